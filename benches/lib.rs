@@ -1,0 +1,2 @@
+//! Benchmarks live in `benches/benches/`; this library is empty on purpose so the package can
+//! hold them.

@@ -1,0 +1,3 @@
+"""Type stubs for the native module built from ``crates/pyhf``."""
+
+__version__: str

@@ -1,0 +1,2 @@
+//! Cross-crate integration tests live in `tests/tests/`; this library is empty on purpose so the
+//! package can hold them.
