@@ -1,0 +1,190 @@
+//! Rigid, frictionless, axis-aligned walls: fixed, moved at a prescribed velocity, or
+//! servo-controlled to a target normal stress (spec §1).
+
+use serde::{Deserialize, Serialize};
+
+/// Which side of the specimen a wall bounds. Each wall is a line `x = position` (left, right) or
+/// `y = position` (bottom, top) whose inward normal points into the specimen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum WallSide {
+    /// `x = position`, grains on the `+x` side.
+    Left,
+    /// `x = position`, grains on the `−x` side.
+    Right,
+    /// `y = position`, grains on the `+y` side.
+    Bottom,
+    /// `y = position`, grains on the `−y` side.
+    Top,
+}
+
+impl WallSide {
+    /// All four sides, in storage order.
+    pub const ALL: [WallSide; 4] = [
+        WallSide::Left,
+        WallSide::Right,
+        WallSide::Bottom,
+        WallSide::Top,
+    ];
+
+    /// Inward unit normal (into the specimen).
+    pub fn inward_normal(self) -> [f64; 2] {
+        match self {
+            WallSide::Left => [1.0, 0.0],
+            WallSide::Right => [-1.0, 0.0],
+            WallSide::Bottom => [0.0, 1.0],
+            WallSide::Top => [0.0, -1.0],
+        }
+    }
+
+    /// Lower-case name, as used in CSV files and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            WallSide::Left => "left",
+            WallSide::Right => "right",
+            WallSide::Bottom => "bottom",
+            WallSide::Top => "top",
+        }
+    }
+
+    /// Parses a lower-case name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "left" => Some(WallSide::Left),
+            "right" => Some(WallSide::Right),
+            "bottom" => Some(WallSide::Bottom),
+            "top" => Some(WallSide::Top),
+            _ => None,
+        }
+    }
+
+    /// True for left/right walls (their coordinate is x).
+    pub fn is_vertical(self) -> bool {
+        matches!(self, WallSide::Left | WallSide::Right)
+    }
+
+    /// Signed distance of a point from the wall line along the inward normal \[m\].
+    #[inline]
+    pub fn distance(self, position: f64, x: f64, y: f64) -> f64 {
+        match self {
+            WallSide::Left => x - position,
+            WallSide::Right => position - x,
+            WallSide::Bottom => y - position,
+            WallSide::Top => position - y,
+        }
+    }
+}
+
+/// How a wall moves.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum WallControl {
+    /// Does not move.
+    Fixed,
+    /// Moves at this velocity along its inward normal \[m/s\] (positive = into the specimen).
+    Velocity(f64),
+    /// Moves so that its normal stress `force / (length · t)` reaches `target_stress` \[Pa\]
+    /// (compression positive).
+    Servo {
+        /// Target normal stress \[Pa\].
+        target_stress: f64,
+    },
+}
+
+/// Servo-control tuning, shared by all servo walls of a world.
+///
+/// Each step a servo wall moves by `gain · (F_target − F) / K_w` along its normal, `K_w` the sum
+/// of the stiffnesses of its current grain contacts, capped at `max_speed · dt`: with `gain = 1`
+/// it would close the force error in one step if the grains stood still; a fraction lets the
+/// grains behind follow. With no contact it approaches at `max_speed`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ServoParams {
+    /// Fraction of the force error corrected per step \[-\], in (0, 1].
+    pub gain: f64,
+    /// Speed limit \[m/s\].
+    pub max_speed: f64,
+}
+
+impl Default for ServoParams {
+    fn default() -> Self {
+        Self {
+            gain: 0.02,
+            max_speed: 0.5,
+        }
+    }
+}
+
+/// One rigid wall and its last measured load.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wall {
+    pub(crate) side: WallSide,
+    pub(crate) position: f64,
+    pub(crate) control: WallControl,
+    /// Velocity along the inward normal in the last step \[m/s\].
+    pub(crate) velocity: f64,
+    /// Sum of the normal forces of its grain contacts, compression positive \[N\].
+    pub(crate) force: f64,
+    /// Sum of the stiffnesses of its grain contacts \[N/m\].
+    pub(crate) stiffness: f64,
+    /// Displacement since the last neighbour rebuild \[m\].
+    pub(crate) drift: f64,
+    /// Per grain, the wall overlap at bonding (`U0` of the wall contact) \[m\]; empty if none.
+    pub(crate) u0: Vec<f64>,
+    /// Grains that may touch it (rebuilt with the neighbour list).
+    pub(crate) candidates: Vec<u32>,
+    /// Per candidate: normal force \[N\] and overlap \[m\] at the last evaluation.
+    pub(crate) contact_force: Vec<f64>,
+    pub(crate) contact_overlap: Vec<f64>,
+}
+
+impl Wall {
+    /// A wall on `side` at `position` \[m\] with the given control.
+    pub fn new(side: WallSide, position: f64, control: WallControl) -> Self {
+        Self {
+            side,
+            position,
+            control,
+            velocity: 0.0,
+            force: 0.0,
+            stiffness: 0.0,
+            drift: 0.0,
+            u0: Vec::new(),
+            candidates: Vec::new(),
+            contact_force: Vec::new(),
+            contact_overlap: Vec::new(),
+        }
+    }
+
+    /// Four fixed walls on the box `[xmin, ymin, xmax, ymax]` \[m\].
+    pub fn box_walls(bounds: [f64; 4]) -> Vec<Wall> {
+        vec![
+            Wall::new(WallSide::Left, bounds[0], WallControl::Fixed),
+            Wall::new(WallSide::Right, bounds[2], WallControl::Fixed),
+            Wall::new(WallSide::Bottom, bounds[1], WallControl::Fixed),
+            Wall::new(WallSide::Top, bounds[3], WallControl::Fixed),
+        ]
+    }
+
+    /// Which side.
+    pub fn side(&self) -> WallSide {
+        self.side
+    }
+    /// Coordinate of the wall line \[m\].
+    pub fn position(&self) -> f64 {
+        self.position
+    }
+    /// Its control mode.
+    pub fn control(&self) -> WallControl {
+        self.control
+    }
+    /// Velocity along the inward normal during the last step \[m/s\].
+    pub fn velocity(&self) -> f64 {
+        self.velocity
+    }
+    /// Total normal force from the grains at the last step, compression positive \[N\].
+    pub fn force(&self) -> f64 {
+        self.force
+    }
+    /// Overlap at bonding of grain `i` with this wall (0 if none) \[m\].
+    pub fn u0(&self, i: usize) -> f64 {
+        self.u0.get(i).copied().unwrap_or(0.0)
+    }
+}
