@@ -123,6 +123,13 @@ impl Particles {
         self.omega[i] = omega;
     }
 
+    /// Moves grain `i` to `(x, y)` \[m\] (for tests and scripted set-ups; the world rebuilds
+    /// its neighbour list after [`crate::World::particles_mut`]).
+    pub fn set_position(&mut self, i: usize, x: f64, y: f64) {
+        self.x[i] = x;
+        self.y[i] = y;
+    }
+
     /// Sets every velocity to zero.
     pub fn zero_velocities(&mut self) {
         self.vx.iter_mut().for_each(|v| *v = 0.0);

@@ -1,0 +1,102 @@
+//! Rigid frictionless walls: normal-only contacts with Kn = Ec·2R, contact lines, prescribed
+//! velocity and servo control to a target stress.
+
+use dem::{ContactPartner, Material, Particles, Wall, WallControl, WallSide, World};
+
+const R: f64 = 0.5e-3;
+
+fn grain_between_platens(damping: f64) -> World {
+    let m = Material {
+        damping,
+        ..Material::table1()
+    };
+    let p = Particles::new(vec![0.0], vec![R], vec![R], &m).unwrap();
+    let walls = vec![
+        Wall::new(WallSide::Bottom, 0.0, WallControl::Fixed),
+        Wall::new(WallSide::Top, 2.0 * R + 1e-6, WallControl::Fixed),
+    ];
+    World::new(p, m, walls).unwrap()
+}
+
+/// A servo wall reaches its stress: one grain squeezed between a fixed bottom and a servo top
+/// platen at 10 MPa. Stress = F/(L·t) with L = the grain's extent 2R (no side walls) and
+/// t = 2R_max, so F = 10 N; each wall contact then overlaps F/(Ec·2R). The damped system
+/// settles geometrically; after 20 000 steps the residual is below 1e-6 relative (asserted).
+#[test]
+fn servo_wall_reaches_its_stress() {
+    let mut w = grain_between_platens(0.7);
+    let target = 10e6;
+    w.set_wall_control(
+        WallSide::Top,
+        WallControl::Servo {
+            target_stress: target,
+        },
+    )
+    .unwrap();
+    w.run(20_000).unwrap();
+    let s = w.wall_stress(WallSide::Top).unwrap();
+    assert!((s - target).abs() < 1e-6 * target, "stress {s}");
+    let f = target * (2.0 * R) * (2.0 * R);
+    assert!((w.wall(WallSide::Top).unwrap().force() - f).abs() < 1e-6 * f);
+    // The fixed bottom wall carries the same force (equilibrium).
+    let fb = w.wall(WallSide::Bottom).unwrap().force();
+    assert!((fb - f).abs() < 1e-6 * f, "bottom {fb}");
+    // Overlap F / (Ec·2R) at both walls.
+    let u = f / Material::table1().wall_stiffness(R);
+    let y = w.particles().y()[0];
+    assert!((y - (R - u)).abs() < 1e-6 * u, "grain centre {y}");
+    let top = w.wall(WallSide::Top).unwrap().position();
+    assert!((top - (y + R - u)).abs() < 1e-6 * u);
+    // Contacts: two wall contacts, normal-only, chord = where the wall cuts the disc.
+    let c = w.contacts();
+    assert_eq!(c.len(), 2);
+    for c in &c {
+        assert!(matches!(c.b, ContactPartner::Wall(_)));
+        assert_eq!(c.shear_force, 0.0);
+        assert!((c.normal_force - f).abs() < 1e-5 * f);
+        let half = (R * R - (R - c.overlap).powi(2)).sqrt();
+        assert!((c.chord_length() - 2.0 * half).abs() < 1e-12);
+    }
+}
+
+/// A wall moved at a prescribed velocity travels exactly v·t, and its force follows the
+/// grain's overlap: Kn_wall = Ec·2R (checked to 1e-9 relative after one step).
+#[test]
+fn prescribed_velocity_wall_and_wall_stiffness() {
+    let mut w = grain_between_platens(0.0);
+    let v = 0.01;
+    w.set_wall_control(WallSide::Top, WallControl::Velocity(v))
+        .unwrap();
+    let top0 = w.wall(WallSide::Top).unwrap().position();
+    let dt = w.time_step();
+    w.run(1000).unwrap();
+    let top = w.wall(WallSide::Top).unwrap().position();
+    assert!(
+        (top - (top0 - 1000.0 * v * dt)).abs() < 1e-15,
+        "moved {}",
+        top0 - top
+    );
+    // Fix the wall, put the grain at a known overlap u and read the force after one step.
+    w.set_wall_control(WallSide::Top, WallControl::Fixed)
+        .unwrap();
+    let u = 2e-6;
+    w.particles_mut().set_position(0, 0.0, top - R + u);
+    w.particles_mut().zero_velocities();
+    w.step().unwrap();
+    let f = w.wall(WallSide::Top).unwrap().force();
+    let want = 3.36e9 * 2.0 * R * u;
+    assert!((f - want).abs() < 1e-9 * want, "{f} vs {want}");
+}
+
+/// Walls are validated: a left wall right of the right wall is refused with both positions.
+#[test]
+fn inconsistent_walls_are_refused() {
+    let m = Material::table1();
+    let p = Particles::new(vec![0.0], vec![0.0], vec![R], &m).unwrap();
+    let walls = vec![
+        Wall::new(WallSide::Left, 1.0, WallControl::Fixed),
+        Wall::new(WallSide::Right, 0.0, WallControl::Fixed),
+    ];
+    let e = World::new(p, m, walls).unwrap_err().to_string();
+    assert!(e.contains("left wall at 1 m"), "{e}");
+}
