@@ -2,11 +2,13 @@
 
 use crate::bond::{BondFailure, BondStatus};
 
-/// Per-pair state and last results. Pairs are stored sorted by `(i, j)`, `i < j`.
+/// Per-pair state, cached constants and last results. Pairs are stored sorted by `(i, j)`,
+/// `i < j`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Interaction {
     pub i: u32,
     pub j: u32,
+    pub status: BondStatus,
     /// Overlap at bonding \[m\]; 0 for pairs never bonded.
     pub u0: f64,
     /// Shear force along the current tangent `t = (−n_y, n_x)` \[N\]. Storing the component on
@@ -15,146 +17,125 @@ pub(crate) struct Interaction {
     pub fs: f64,
     /// Normal force, compression positive \[N\] (after the contact law: 0 when not loaded).
     pub fn_: f64,
-    /// Overlap `U = Ra + Rb − distance` at the last evaluation \[m\].
-    pub u: f64,
-    pub status: BondStatus,
     /// Time of bond failure \[s\] (NaN while intact or never bonded).
     pub break_time: f64,
-    /// Force on grain `i` \[N\] (grain `j` receives the opposite).
-    pub fx: f64,
-    pub fy: f64,
-    /// Moments on `i` and `j` \[N·m\].
-    pub mi: f64,
-    pub mj: f64,
+    /// Cached from the radii (refreshed when radii change): `Ra + Rb`, `Ra² − Rb²`,
+    /// `Kn`, `Ks` (Eq. 3), `T·R²`, `C·R²` (Eq. 6).
+    pub sum: f64,
+    pub r2diff: f64,
+    pub kn: f64,
+    pub ks: f64,
+    pub t_lim: f64,
+    pub c_lim: f64,
 }
 
 impl Interaction {
-    /// A fresh pair, never bonded.
+    /// A fresh pair, never bonded; call [`Interaction::refresh`] before use.
     pub fn new(i: u32, j: u32) -> Self {
         Self {
             i,
             j,
+            status: BondStatus::None,
             u0: 0.0,
             fs: 0.0,
             fn_: 0.0,
-            u: f64::NEG_INFINITY,
-            status: BondStatus::None,
             break_time: f64::NAN,
-            fx: 0.0,
-            fy: 0.0,
-            mi: 0.0,
-            mj: 0.0,
+            sum: 0.0,
+            r2diff: 0.0,
+            kn: 0.0,
+            ks: 0.0,
+            t_lim: 0.0,
+            c_lim: 0.0,
         }
     }
 
-    /// A record that must outlive the neighbour list (bonded once: `U0` kept for life).
+    /// Recomputes the cached constants from the radii and the material.
+    #[inline]
+    pub fn refresh(&mut self, radius: &[f64], m: &crate::material::Material) {
+        let ri = radius[self.i as usize];
+        let rj = radius[self.j as usize];
+        self.sum = ri + rj;
+        self.r2diff = ri * ri - rj * rj;
+        self.kn = m.normal_stiffness(ri, rj);
+        self.ks = m.shear_stiffness(ri, rj);
+        self.t_lim = m.tensile_limit(ri, rj);
+        self.c_lim = m.cohesive_limit(ri, rj);
+    }
+
+    /// A record that must outlive the neighbour list (bonded once: `U0` is kept for life).
     #[inline]
     pub fn is_persistent(&self) -> bool {
         self.status != BondStatus::None
     }
-
-    #[inline]
-    fn clear_output(&mut self) {
-        self.fs = 0.0;
-        self.fn_ = 0.0;
-        self.fx = 0.0;
-        self.fy = 0.0;
-        self.mi = 0.0;
-        self.mj = 0.0;
-    }
 }
 
-/// Material constants the kernel needs, pre-computed once per step.
+/// Material constants the kernel needs beyond the per-pair cache.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ContactParams {
-    pub ec: f64,
-    pub nu: f64,
     pub tan_mu: f64,
-    pub tensile: f64,
-    pub cohesion: f64,
     pub dt: f64,
     pub time: f64,
 }
 
-/// Read-only kinematics of all grains.
-#[derive(Clone, Copy)]
-pub(crate) struct Kinematics<'a> {
-    pub x: &'a [f64],
-    pub y: &'a [f64],
-    pub vx: &'a [f64],
-    pub vy: &'a [f64],
-    pub omega: &'a [f64],
-    pub radius: &'a [f64],
-}
+/// Packed kinematics of one grain, `[x, y, vx, vy, ω, R]`, so that a pair's evaluation touches
+/// two cache lines instead of twelve arrays.
+pub(crate) type Kin = [f64; 6];
 
-/// Evaluates one pair: Eqs. 1–6 with the spec §1 rules, updates its state and writes the force
-/// and moments it exerts.
+/// The force a pair exerts: `[fx, fy]` on grain `i` (grain `j` gets the opposite) and the
+/// moments `[m_i, m_j]` \[N, N·m\].
+pub(crate) type PairForce = [f64; 4];
+
+/// Evaluates one pair: Eqs. 1–6 with the spec §1 rules; updates its state and writes its force.
 ///
 /// Positions are at step `n`, velocities at `n − 1/2` (leapfrog), so the shear increment
 /// `ΔXs = v_rel,t·dt` is the tangential displacement over the last step at the contact point,
 /// grain rotations included. The contact point lies on the radical line (the contact line of the
 /// pore mesh), at distance `d_i = (d² + Ri² − Rj²)/(2d)` from centre `i`.
 #[inline]
-pub(crate) fn evaluate(c: &mut Interaction, k: &Kinematics<'_>, p: &ContactParams) {
-    let i = c.i as usize;
-    let j = c.j as usize;
-    let dx = k.x[j] - k.x[i];
-    let dy = k.y[j] - k.y[i];
+pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p: &ContactParams) {
+    let a = &kin[c.i as usize];
+    let b = &kin[c.j as usize];
+    let dx = b[0] - a[0];
+    let dy = b[1] - a[1];
     let d2 = dx * dx + dy * dy;
-    let ri = k.radius[i];
-    let rj = k.radius[j];
-    let sum = ri + rj;
-    match c.status {
-        BondStatus::None => {
-            // Unbonded: the contact exists only while the discs overlap (U > 0).
-            if d2 >= sum * sum {
-                c.u = sum - d2.sqrt();
-                c.clear_output();
-                return;
-            }
-        }
-        BondStatus::Broken(_) => {
-            // Broken: compression only while U > U0; otherwise force-free (and Coulomb caps the
-            // shear at 0). Cheap early exit for opened cracks.
-            let lim = sum - c.u0;
-            if lim <= 0.0 || d2 >= lim * lim {
-                c.u = sum - d2.sqrt();
-                c.clear_output();
-                return;
-            }
-        }
-        BondStatus::Intact => {}
+    let sum = c.sum;
+    let lim = match c.status {
+        // Unbonded: the contact exists only while the discs overlap (U > 0).
+        BondStatus::None => sum,
+        // Broken: compression only while U > U0, otherwise force-free (the Coulomb cap then
+        // zeroes the shear): a cheap exit for opened cracks.
+        BondStatus::Broken(_) => sum - c.u0,
+        BondStatus::Intact => f64::INFINITY,
+    };
+    if lim <= 0.0 || d2 >= lim * lim {
+        c.fs = 0.0;
+        c.fn_ = 0.0;
+        *out = [0.0; 4];
+        return;
     }
     let dist = d2.sqrt();
     let u = sum - dist;
     // Coincident centres have no direction; pick +x (never happens in a sane packing).
-    let (nx, ny) = if dist > 0.0 {
-        (dx / dist, dy / dist)
+    let (nx, ny, di) = if dist > 0.0 {
+        let inv = 1.0 / dist;
+        // max/min, not clamp: clamp carries a min ≤ max assertion on the hot path.
+        let di = (0.5 * (d2 + c.r2diff) * inv).max(0.0).min(dist);
+        (dx * inv, dy * inv, di)
     } else {
-        (1.0, 0.0)
+        (1.0, 0.0, 0.0)
     };
+    let dj = dist - di;
     let (tx, ty) = (-ny, nx);
-    let kn = p.ec * 2.0 * ri * rj / sum;
-    let ks = p.nu * kn;
-    let (di, dj) = if dist > 0.0 {
-        let di = ((d2 + ri * ri - rj * rj) / (2.0 * dist)).clamp(0.0, dist);
-        (di, dist - di)
-    } else {
-        (0.0, 0.0)
-    };
     // Tangential relative velocity of j's contact point with respect to i's:
     // v_ci = v_i + ω_i·d_i·t, v_cj = v_j − ω_j·d_j·t.
-    let vt =
-        (k.vx[j] - k.vx[i]) * tx + (k.vy[j] - k.vy[i]) * ty - k.omega[j] * dj - k.omega[i] * di;
-    let mut fs = c.fs + ks * vt * p.dt;
-    let mut fn_ = kn * (u - c.u0);
+    let vt = (b[2] - a[2]) * tx + (b[3] - a[3]) * ty - b[4] * dj - a[4] * di;
+    let mut fs = c.fs + c.ks * vt * p.dt;
+    let mut fn_ = c.kn * (u - c.u0);
     if c.status == BondStatus::Intact {
-        let r = ri.min(rj);
-        let r2 = r * r;
-        if -fn_ > p.tensile * r2 {
+        if -fn_ > c.t_lim {
             c.status = BondStatus::Broken(BondFailure::Tension);
             c.break_time = p.time;
-        } else if fs.abs() > p.cohesion * r2 + fn_ * p.tan_mu {
+        } else if fs.abs() > c.c_lim + fn_ * p.tan_mu {
             c.status = BondStatus::Broken(BondFailure::Shear);
             c.break_time = p.time;
         }
@@ -167,13 +148,9 @@ pub(crate) fn evaluate(c: &mut Interaction, k: &Kinematics<'_>, p: &ContactParam
             fs = cap.copysign(fs);
         }
     }
-    c.u = u;
     c.fn_ = fn_;
     c.fs = fs;
-    // Force on i: compression pushes i along −n; shear drags i along +t.
-    c.fx = -fn_ * nx + fs * tx;
-    c.fy = -fn_ * ny + fs * ty;
-    // Moments about each centre of the shear force at the contact point (n × t = 1).
-    c.mi = di * fs;
-    c.mj = dj * fs;
+    // Force on i: compression pushes i along −n; shear drags i along +t. Moments about each
+    // centre of the shear force at the contact point (n × t = 1).
+    *out = [-fn_ * nx + fs * tx, -fn_ * ny + fs * ty, di * fs, dj * fs];
 }

@@ -9,14 +9,11 @@
 /// energy, independent of frequency — the point of this damping for quasi-static loading.
 #[inline]
 pub fn cundall(force: f64, velocity: f64, alpha: f64) -> f64 {
-    let s = force * velocity;
-    if s > 0.0 {
-        force * (1.0 - alpha)
-    } else if s < 0.0 {
-        force * (1.0 + alpha)
-    } else {
-        force
-    }
+    // Branch-free sgn(F·v) ∈ {−1, 0, 1}: the sign is random across grains, so branches would
+    // mispredict half the time. F·(1 − α·s) gives exactly F·(1 ∓ α) or F.
+    let fv = force * velocity;
+    let s = ((fv > 0.0) as i32 - (fv < 0.0) as i32) as f64;
+    force * (1.0 - alpha * s)
 }
 
 #[cfg(test)]

@@ -124,8 +124,8 @@ pub struct Wall {
     pub(crate) force: f64,
     /// Sum of the stiffnesses of its grain contacts \[N/m\].
     pub(crate) stiffness: f64,
-    /// Displacement since the last neighbour rebuild \[m\].
-    pub(crate) drift: f64,
+    /// Position at the last neighbour rebuild \[m\].
+    pub(crate) ref_position: f64,
     /// Per grain, the wall overlap at bonding (`U0` of the wall contact) \[m\]; empty if none.
     pub(crate) u0: Vec<f64>,
     /// Grains that may touch it (rebuilt with the neighbour list).
@@ -145,7 +145,7 @@ impl Wall {
             velocity: 0.0,
             force: 0.0,
             stiffness: 0.0,
-            drift: 0.0,
+            ref_position: position,
             u0: Vec::new(),
             candidates: Vec::new(),
             contact_force: Vec::new(),

@@ -4,7 +4,7 @@ use rayon::prelude::*;
 
 use crate::bond::{Bond, BondStatus};
 use crate::contact::{Contact, ContactPartner};
-use crate::contact_law::{evaluate, ContactParams, Interaction, Kinematics};
+use crate::contact_law::{evaluate, ContactParams, Interaction, Kin, PairForce};
 use crate::error::{finite, positive, DemError};
 use crate::geometry::{circle_chord, wall_chord};
 use crate::integrator::advance;
@@ -22,9 +22,10 @@ use crate::walls::{ServoParams, Wall, WallControl, WallSide};
 /// a factor two on that bound.
 pub const TIME_STEP_SAFETY: f64 = 0.2;
 
-/// Chunk length for the parallel loops: large enough that rayon's task overhead stays small on
-/// one thread, small enough to balance ~1000-grain specimens on two.
-const PAR_MIN_LEN: usize = 512;
+/// Items per parallel task (pairs or grains): large enough that rayon's per-task overhead stays
+/// small on one thread, small enough to balance ~1000-grain specimens on two. Each task is a
+/// plain sequential loop, which the compiler optimises like serial code.
+const CHUNK: usize = 256;
 
 /// The complete mechanical state and its stepping.
 #[derive(Debug, Clone)]
@@ -35,9 +36,18 @@ pub struct World {
     time: f64,
     steps: u64,
     pub(crate) pairs: Vec<Interaction>,
-    adj_start: Vec<u32>,
-    /// Per grain, its pairs in ascending pair order; `2·k + 1` marks grain `j` of pair `k`.
-    adj: Vec<u32>,
+    /// Force of each pair in the last step, parallel to `pairs`.
+    pair_force: Vec<PairForce>,
+    /// Packed `[x, y, vx, vy, ω, R]` per grain, written by the integrator, read by the pairs.
+    kin: Vec<Kin>,
+    /// Radii changed since the pair constants were cached.
+    radii_changed: bool,
+    /// Pairs `row_start[i]..row_start[i+1]` have grain `i` as their first member (pairs are
+    /// sorted by `(i, j)`).
+    row_start: Vec<u32>,
+    /// Per grain, the pairs where it is the second member, ascending: `col[col_start[j]..]`.
+    col_start: Vec<u32>,
+    col: Vec<u32>,
     pub(crate) walls: Vec<Wall>,
     servo: ServoParams,
     /// Factor on the grain–wall stiffness `Ec·2R` (1 except during preparation).
@@ -52,6 +62,8 @@ pub struct World {
     net_m: Vec<f64>,
     ref_x: Vec<f64>,
     ref_y: Vec<f64>,
+    /// Largest squared displacement since the last rebuild, from the last integration \[m²\].
+    max_disp2: f64,
     /// Largest radius growth since the last rebuild \[m\].
     growth: f64,
     margin: f64,
@@ -119,8 +131,12 @@ impl World {
             time: 0.0,
             steps: 0,
             pairs: Vec::new(),
-            adj_start: vec![0; n + 1],
-            adj: Vec::new(),
+            pair_force: Vec::new(),
+            kin: Vec::new(),
+            radii_changed: false,
+            row_start: vec![0; n + 1],
+            col_start: vec![0; n + 1],
+            col: Vec::new(),
             walls,
             servo: ServoParams::default(),
             wall_stiffness_factor: 1.0,
@@ -135,6 +151,7 @@ impl World {
             ref_x: Vec::new(),
             ref_y: Vec::new(),
             growth: 0.0,
+            max_disp2: 0.0,
             margin,
             thickness,
             rebuilds: 0,
@@ -160,32 +177,27 @@ impl World {
     pub fn step(&mut self) -> Result<(), DemError> {
         self.check_rebuild()?;
         let dt = self.dt;
+        if self.radii_changed {
+            self.refresh_pairs();
+        }
         let params = ContactParams {
-            ec: self.material.contact_modulus,
-            nu: self.material.stiffness_ratio,
             tan_mu: self.material.tan_friction(),
-            tensile: self.material.tensile_strength,
-            cohesion: self.material.cohesion,
             dt,
             time: self.time,
         };
         {
-            let p = &self.particles;
-            let kin = Kinematics {
-                x: &p.x,
-                y: &p.y,
-                vx: &p.vx,
-                vy: &p.vy,
-                omega: &p.omega,
-                radius: &p.radius,
-            };
+            let kin = &self.kin;
             self.pairs
-                .par_iter_mut()
-                .with_min_len(PAR_MIN_LEN)
-                .for_each(|c| evaluate(c, &kin, &params));
+                .par_chunks_mut(CHUNK)
+                .zip(self.pair_force.par_chunks_mut(CHUNK))
+                .for_each(|(pairs, forces)| {
+                    for (c, f) in pairs.iter_mut().zip(forces.iter_mut()) {
+                        evaluate(c, f, kin, &params);
+                    }
+                });
         }
         self.wall_forces();
-        self.integrate();
+        self.max_disp2 = self.integrate();
         self.move_walls();
         self.time += dt;
         self.steps += 1;
@@ -234,55 +246,103 @@ impl World {
         }
     }
 
-    fn integrate(&mut self) {
+    /// Gathers forces, damps and integrates every grain; returns the largest squared
+    /// displacement since the last rebuild (NaN/∞ propagate as ∞: a blow-up).
+    fn integrate(&mut self) -> f64 {
         let dt = self.dt;
         let alpha = self.material.damping;
-        let pairs = &self.pairs;
-        let adj_start = &self.adj_start;
-        let adj = &self.adj;
+        let pf = &self.pair_force;
+        let (row_start, col_start, col) = (&self.row_start, &self.col_start, &self.col);
         let (wfx, wfy) = (&self.wall_fx, &self.wall_fy);
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
+        let (rx, ry) = (&self.ref_x, &self.ref_y);
         let p = &mut self.particles;
-        let (mass, inertia) = (&p.mass, &p.inertia);
+        let (mass, inertia, radius) = (&p.mass, &p.inertia, &p.radius);
         (
-            p.x.par_iter_mut(),
-            p.y.par_iter_mut(),
-            p.theta.par_iter_mut(),
-            p.vx.par_iter_mut(),
-            p.vy.par_iter_mut(),
-            p.omega.par_iter_mut(),
-            self.net_fx.par_iter_mut(),
-            self.net_fy.par_iter_mut(),
-            self.net_m.par_iter_mut(),
+            p.x.par_chunks_mut(CHUNK),
+            p.y.par_chunks_mut(CHUNK),
+            p.theta.par_chunks_mut(CHUNK),
+            p.vx.par_chunks_mut(CHUNK),
+            p.vy.par_chunks_mut(CHUNK),
+            p.omega.par_chunks_mut(CHUNK),
+            self.net_fx.par_chunks_mut(CHUNK),
+            self.net_fy.par_chunks_mut(CHUNK),
+            self.net_m.par_chunks_mut(CHUNK),
+            self.kin.par_chunks_mut(CHUNK),
         )
             .into_par_iter()
-            .with_min_len(PAR_MIN_LEN)
             .enumerate()
-            .for_each(|(i, (x, y, th, vx, vy, om, nfx, nfy, nm))| {
-                let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
-                for &e in &adj[adj_start[i] as usize..adj_start[i + 1] as usize] {
-                    let c = &pairs[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        fx += c.fx;
-                        fy += c.fy;
-                        m += c.mi;
-                    } else {
-                        fx -= c.fx;
-                        fy -= c.fy;
-                        m += c.mj;
+            .map(|(ch, (x, y, th, vx, vy, om, nfx, nfy, nm, kin))| {
+                let base = ch * CHUNK;
+                let len = x.len();
+                // Re-slice everything to this chunk so the compiler drops the bounds checks.
+                let (y, th, vx, vy, om) = (
+                    &mut y[..len],
+                    &mut th[..len],
+                    &mut vx[..len],
+                    &mut vy[..len],
+                    &mut om[..len],
+                );
+                let (nfx, nfy, nm, kin) = (
+                    &mut nfx[..len],
+                    &mut nfy[..len],
+                    &mut nm[..len],
+                    &mut kin[..len],
+                );
+                let r = base..base + len;
+                let (wfx, wfy, efx, efy, em) = (
+                    &wfx[r.clone()],
+                    &wfy[r.clone()],
+                    &efx[r.clone()],
+                    &efy[r.clone()],
+                    &em[r.clone()],
+                );
+                let (mass, inertia, radius) =
+                    (&mass[r.clone()], &inertia[r.clone()], &radius[r.clone()]);
+                let (rx, ry) = (&rx[r.clone()], &ry[r.clone()]);
+                let rows = &row_start[base..=base + len];
+                let cols = &col_start[base..=base + len];
+                let mut d2max = 0.0f64;
+                for k in 0..len {
+                    // Fixed order: pairs where the grain comes first, then where it is second.
+                    let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
+                    for f in &pf[rows[k] as usize..rows[k + 1] as usize] {
+                        fx += f[0];
+                        fy += f[1];
+                        m += f[2];
                     }
+                    for &e in &col[cols[k] as usize..cols[k + 1] as usize] {
+                        let f = &pf[e as usize];
+                        fx -= f[0];
+                        fy -= f[1];
+                        m += f[3];
+                    }
+                    fx += wfx[k] + efx[k];
+                    fy += wfy[k] + efy[k];
+                    m += em[k];
+                    nfx[k] = fx;
+                    nfy[k] = fy;
+                    nm[k] = m;
+                    let inv_m = 1.0 / mass[k];
+                    advance(&mut x[k], &mut vx[k], fx, inv_m, alpha, dt);
+                    advance(&mut y[k], &mut vy[k], fy, inv_m, alpha, dt);
+                    advance(&mut th[k], &mut om[k], m, 1.0 / inertia[k], alpha, dt);
+                    kin[k] = [x[k], y[k], vx[k], vy[k], om[k], radius[k]];
+                    let (dx, dy) = (x[k] - rx[k], y[k] - ry[k]);
+                    let d2 = dx * dx + dy * dy;
+                    // NaN fails every comparison; map it to ∞ so the max reports it.
+                    d2max = if d2 <= d2max {
+                        d2max
+                    } else if d2.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        d2
+                    };
                 }
-                fx += wfx[i] + efx[i];
-                fy += wfy[i] + efy[i];
-                m += em[i];
-                *nfx = fx;
-                *nfy = fy;
-                *nm = m;
-                let inv_m = 1.0 / mass[i];
-                advance(x, vx, fx, inv_m, alpha, dt);
-                advance(y, vy, fy, inv_m, alpha, dt);
-                advance(th, om, m, 1.0 / inertia[i], alpha, dt);
-            });
+                d2max
+            })
+            // max is exact, associative and commutative: the reduction order cannot matter.
+            .reduce(|| 0.0, f64::max)
     }
 
     fn move_walls(&mut self) {
@@ -311,7 +371,6 @@ impl World {
             let [nx, ny] = w.side.inward_normal();
             w.velocity = v;
             w.position += v * dt * (nx + ny);
-            w.drift += (v * dt).abs();
         }
     }
 
@@ -322,28 +381,39 @@ impl World {
             self.rebuild();
             return Ok(());
         }
-        let p = &self.particles;
-        let mut d2max = 0.0f64;
-        for i in 0..p.len() {
-            let dx = p.x[i] - self.ref_x[i];
-            let dy = p.y[i] - self.ref_y[i];
-            let d2 = dx * dx + dy * dy;
-            // NaN fails every comparison: catch a blow-up here, where every grain is visited.
-            if !d2.is_finite() {
-                return Err(DemError::NonFinite {
-                    particle: i,
-                    step: self.steps,
-                    dt: self.dt,
-                    dt_crit: self.critical_time_step(),
-                });
-            }
-            d2max = d2max.max(d2);
+        if !self.max_disp2.is_finite() {
+            let p = &self.particles;
+            let particle = (0..p.len())
+                .find(|&i| !(p.x[i].is_finite() && p.y[i].is_finite()))
+                .unwrap_or(0);
+            return Err(DemError::NonFinite {
+                particle,
+                step: self.steps,
+                dt: self.dt,
+                dt_crit: self.critical_time_step(),
+            });
         }
-        let wall_drift = self.walls.iter().map(|w| w.drift).fold(0.0, f64::max);
-        if d2max.sqrt() + self.growth + wall_drift > 0.5 * self.margin {
+        let wall_drift = self
+            .walls
+            .iter()
+            .map(|w| (w.position - w.ref_position).abs())
+            .fold(0.0, f64::max);
+        if self.max_disp2.sqrt() + self.growth + wall_drift > 0.5 * self.margin {
             self.rebuild();
         }
         Ok(())
+    }
+
+    /// Refreshes the pair constants and packed radii after a radius change.
+    fn refresh_pairs(&mut self) {
+        let p = &self.particles;
+        for c in &mut self.pairs {
+            c.refresh(&p.radius, &self.material);
+        }
+        for (k, r) in self.kin.iter_mut().zip(&p.radius) {
+            k[5] = *r;
+        }
+        self.radii_changed = false;
     }
 
     /// Rebuilds candidate pairs (keeping every bonded record), the per-grain adjacency and the
@@ -386,26 +456,35 @@ impl World {
             }
         }
         self.pairs = merged;
-        // CSR adjacency in ascending pair order: the fixed summation order of the gather.
-        let mut start = vec![0u32; n + 1];
+        self.pair_force = vec![[0.0; 4]; self.pairs.len()];
+        for c in &mut self.pairs {
+            c.refresh(&p.radius, &self.material);
+        }
+        self.radii_changed = false;
+        self.kin = (0..n)
+            .map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i], p.radius[i]])
+            .collect();
+        // Adjacency: rows (grain i first, contiguous in the sorted list) and columns (grain j,
+        // CSR in ascending pair order): the fixed summation order of the gather.
+        let mut row = vec![0u32; n + 1];
+        let mut cstart = vec![0u32; n + 1];
         for c in &self.pairs {
-            start[c.i as usize + 1] += 1;
-            start[c.j as usize + 1] += 1;
+            row[c.i as usize + 1] += 1;
+            cstart[c.j as usize + 1] += 1;
         }
         for i in 0..n {
-            start[i + 1] += start[i];
+            row[i + 1] += row[i];
+            cstart[i + 1] += cstart[i];
         }
-        let mut fill = start.clone();
-        let mut adj = vec![0u32; start[n] as usize];
+        let mut fill = cstart.clone();
+        let mut col = vec![0u32; cstart[n] as usize];
         for (k, c) in self.pairs.iter().enumerate() {
-            let k = k as u32;
-            adj[fill[c.i as usize] as usize] = 2 * k;
-            fill[c.i as usize] += 1;
-            adj[fill[c.j as usize] as usize] = 2 * k + 1;
+            col[fill[c.j as usize] as usize] = k as u32;
             fill[c.j as usize] += 1;
         }
-        self.adj_start = start;
-        self.adj = adj;
+        self.row_start = row;
+        self.col_start = cstart;
+        self.col = col;
         // Wall candidates: grains whose gap to the wall is below the margin.
         self.wall_fx.iter_mut().for_each(|f| *f = 0.0);
         self.wall_fy.iter_mut().for_each(|f| *f = 0.0);
@@ -418,11 +497,12 @@ impl World {
             }
             w.contact_force = vec![0.0; w.candidates.len()];
             w.contact_overlap = vec![f64::NEG_INFINITY; w.candidates.len()];
-            w.drift = 0.0;
+            w.ref_position = w.position;
         }
         self.ref_x = p.x.clone();
         self.ref_y = p.y.clone();
         self.growth = 0.0;
+        self.max_disp2 = 0.0;
         self.rebuilds += 1;
         self.needs_rebuild = false;
     }
@@ -517,6 +597,7 @@ impl World {
     pub fn set_material(&mut self, material: Material) -> Result<(), DemError> {
         material.validate()?;
         self.material = material;
+        self.radii_changed = true;
         Ok(())
     }
 
@@ -630,6 +711,7 @@ impl World {
             self.particles.set_radius(i, r, &self.material);
         }
         self.growth = growth;
+        self.radii_changed = true;
         Ok(())
     }
 
@@ -641,6 +723,7 @@ impl World {
             self.particles.set_radius(i, r, &self.material);
         }
         self.growth = growth;
+        self.radii_changed = true;
     }
 
     /// Net force on each grain in the last step, before damping: `(fx, fy, moment)`.
@@ -733,7 +816,6 @@ impl World {
             if u > 0.0 {
                 c.status = BondStatus::Intact;
                 c.u0 = u;
-                c.u = u;
                 c.fs = 0.0;
                 c.fn_ = 0.0;
                 count += 1;
