@@ -129,14 +129,15 @@ const TUNING: Tuning = Tuning {
 };
 
 /// Nominal area fraction `Σπr²/A` expected at porosity `φ` (overlaps counted twice): 1 − φ
-/// above jamming (~16 % for this polydispersity), rising to ~1.09 at 5 % (from trials); only the
-/// first guess of the grain count, corrected after one compaction.
+/// at and above jamming (~16 % for this polydispersity), ≈ 1.00 at 5 % (trials: 0.994 in a
+/// 30 mm box, 1.010 in a 100 mm box — walls loosen the packing next to them). Only the first
+/// guess of the grain count; it is corrected if the final radius scale is off by more than 1 %.
 fn nominal_fraction(phi: f64) -> f64 {
     let jam = 0.16;
     if phi >= jam {
         1.0 - phi
     } else {
-        (1.0 - jam) + (jam - phi) * (1.09 - (1.0 - jam)) / (jam - 0.05)
+        (1.0 - jam) + (jam - phi) * (1.0 - (1.0 - jam)) / (jam - 0.05)
     }
 }
 
@@ -236,11 +237,15 @@ fn compact(
     let max_steps = 400_000u64;
     let mut steps = 0u64;
     let mut radii = vec![0.0; n];
-    // Growth phase: continuous radius growth, slowing down near the target.
+    // Growth phase: continuous radius growth, fast while the packing is loose, slowing down
+    // near the target. Porosity is measured when the growth since the last measurement could
+    // have closed half the gap (dφ ≈ −2(1 − φ)·ds/s), at least every 50 steps.
     while phi > target + TUNING.tolerance {
         let gap = phi - target;
-        let rate = TUNING.growth_rate * (gap / 0.02).clamp(0.02, 1.0);
-        for _ in 0..check_every {
+        let rate = TUNING.growth_rate * (gap / 0.02).clamp(0.02, 4.0);
+        let predicted = (0.5 * gap / (2.0 * (1.0 - phi) * rate)) as u64;
+        let chunk = predicted.clamp(check_every, 40 * check_every);
+        for _ in 0..chunk {
             s *= 1.0 + rate;
             for i in 0..n {
                 radii[i] = r0[i] * s;

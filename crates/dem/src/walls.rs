@@ -107,7 +107,7 @@ impl Default for ServoParams {
     fn default() -> Self {
         Self {
             gain: 0.02,
-            max_speed: 0.5,
+            max_speed: 2.0,
         }
     }
 }
