@@ -147,8 +147,11 @@ fn nominal_fraction(phi: f64) -> f64 {
 /// and of every grain–wall overlap. The grain count is corrected (same seed stream) until the
 /// final radius scale is within 1 % of 1.
 ///
-/// During compaction the wall stiffness is halved (`Ec·R`, a mirrored grain) so that grains
-/// overlap the walls about as much as each other (spec §2); afterwards it is Eq. 3's `Ec·2R`.
+/// During compaction the wall stiffness is `0.75·Ec·2R`, chosen so that grains overlap the walls
+/// about as much as each other (spec §2: mean wall overlap 0.20·R_min against 0.19·R_min
+/// between grains for the reference specimen; with the full `Ec·2R` wall grains overlap about
+/// half as much). After bonding it is Eq. 3's `Ec·2R`, and the wall overlaps become the wall
+/// contacts' `U0`, so the specimen is force-free at bonding.
 /// The returned world has `material`, four fixed walls (box) or two platens (disc), zero
 /// velocities and its clock at zero.
 pub fn prepare(
@@ -223,7 +226,7 @@ fn compact(
     let particles = Particles::new(x, y, radii, &prep_mat)?;
     let bounds = [0.0, 0.0, spec.width, spec.height];
     let mut world = World::new(particles, prep_mat, Wall::box_walls(bounds))?;
-    world.wall_stiffness_factor = 0.5;
+    world.wall_stiffness_factor = 0.75;
     // Time step for the final (largest) radii: mass ∝ R³ and Kn ∝ R, so dt ∝ R; fix it now.
     let dt_final = world.stable_time_step() / s;
     world.set_time_step(world.stable_time_step())?;
@@ -282,7 +285,8 @@ fn compact(
         }
         steps += relax;
         phi = phi_of(&world);
-        if (phi - target).abs() <= TUNING.tolerance {
+        // Aim at a quarter of the tolerance: relaxation moves porosity a little afterwards.
+        if (phi - target).abs() <= 0.25 * TUNING.tolerance {
             break;
         }
         // dφ/ds: from two relaxed states if available, else the estimate −2(1 − φ)/s.
@@ -339,6 +343,11 @@ fn finish(
     }
     world.set_material(*material)?;
     world.wall_stiffness_factor = 1.0;
+    // The world was built with the initial (shrunk) radii: thickness t = 2·R_max and the
+    // Verlet margin 0.1·d_min must follow the final ones.
+    let rmax = world.particles().max_radius();
+    world.set_thickness(2.0 * rmax)?;
+    world.set_verlet_margin(0.2 * rmin)?;
     let dt = world.stable_time_step();
     world.set_time_step(dt)?;
     if spec.shape == SpecimenShape::Disc {

@@ -40,7 +40,8 @@ fn state_bits(w: &World) -> Vec<u64> {
 /// The reference specimen (30×30 mm, d 0.7–1.3 mm, 5 %, Table 1, 20 MPa) prepared, confined
 /// and then loaded (top platen pulled up, random external loads, so bonds break) inside a
 /// 1-thread and a 2-thread rayon pool: the two runs must agree bit for bit at every stage.
-/// Also checks the preparation targets: porosity within 2e-4 of 5 % (the compaction tolerance),
+/// Also checks the preparation targets: porosity within 5e-5 of 5 % (compaction aims at a
+/// quarter of its 2e-4 tolerance and measures the bonded state exactly),
 /// radius scale within 1 % of 1, a grain count in the range spec §6 expects, mean overlap near
 /// 0.18·R_min, and confinement to 20 MPa within 1 % with unbalanced-force ratio below 1e-3.
 #[test]
@@ -116,7 +117,8 @@ fn small_spec(seed: u64) -> SpecimenSpec {
 }
 
 /// Same seed → the same packing, bit for bit (through the CSV text, which prints full
-/// precision); another seed → another packing. Porosity within 2e-4 of a 10 % target too.
+/// precision); another seed → another packing. Porosity within 5e-5 of a 10 % target too, and
+/// the thickness t = 2·R_max follows the final radii.
 #[test]
 fn preparation_is_deterministic_per_seed() {
     let m = Material::table1();
@@ -127,8 +129,9 @@ fn preparation_is_deterministic_per_seed() {
     assert_ne!(p1.to_csv_string(), p3.to_csv_string());
     let mut s = small_spec(7);
     s.porosity = 0.10;
-    let (_, rep) = prepare(&s, &m).unwrap();
-    assert!((rep.porosity - 0.10).abs() <= 2e-4, "{}", rep.porosity);
+    let (w, rep) = prepare(&s, &m).unwrap();
+    assert!((rep.porosity - 0.10).abs() <= 5e-5, "{}", rep.porosity);
+    assert_eq!(w.thickness(), 2.0 * w.particles().max_radius());
 }
 
 /// The exact porosity (power-diagram clipping) against a midpoint grid count on random
