@@ -27,6 +27,10 @@ pub(crate) struct Interaction {
     pub ks: f64,
     pub t_lim: f64,
     pub c_lim: f64,
+    /// Squared centre distance beyond which the pair carries no force: `(Ra+Rb)²` unbonded,
+    /// `(Ra+Rb−U0)²` broken (−1 if `U0 ≥ Ra+Rb`), ∞ while bonded. Refreshed with the constants
+    /// and on breakage, so the kernel's early exit is one comparison.
+    pub active_d2: f64,
 }
 
 impl Interaction {
@@ -46,7 +50,25 @@ impl Interaction {
             ks: 0.0,
             t_lim: 0.0,
             c_lim: 0.0,
+            active_d2: 0.0,
         }
+    }
+
+    /// Recomputes `active_d2` from the status, `U0` and `Ra + Rb`.
+    #[inline]
+    pub fn refresh_limit(&mut self) {
+        self.active_d2 = match self.status {
+            BondStatus::None => self.sum * self.sum,
+            BondStatus::Broken(_) => {
+                let l = self.sum - self.u0;
+                if l > 0.0 {
+                    l * l
+                } else {
+                    -1.0
+                }
+            }
+            BondStatus::Intact => f64::INFINITY,
+        };
     }
 
     /// Recomputes the cached constants from the radii and the material.
@@ -60,6 +82,7 @@ impl Interaction {
         self.ks = m.shear_stiffness(ri, rj);
         self.t_lim = m.tensile_limit(ri, rj);
         self.c_lim = m.cohesive_limit(ri, rj);
+        self.refresh_limit();
     }
 
     /// A record that must outlive the neighbour list (bonded once: `U0` is kept for life).
@@ -98,21 +121,15 @@ pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p:
     let dx = b[0] - a[0];
     let dy = b[1] - a[1];
     let d2 = dx * dx + dy * dy;
-    let sum = c.sum;
-    let lim = match c.status {
-        // Unbonded: the contact exists only while the discs overlap (U > 0).
-        BondStatus::None => sum,
-        // Broken: compression only while U > U0, otherwise force-free (the Coulomb cap then
-        // zeroes the shear): a cheap exit for opened cracks.
-        BondStatus::Broken(_) => sum - c.u0,
-        BondStatus::Intact => f64::INFINITY,
-    };
-    if lim <= 0.0 || d2 >= lim * lim {
+    // Unbonded: force only while the discs overlap (U > 0). Broken: compression only while
+    // U > U0, otherwise force-free (the Coulomb cap then zeroes the shear).
+    if d2 >= c.active_d2 {
         c.fs = 0.0;
         c.fn_ = 0.0;
         *out = [0.0; 4];
         return;
     }
+    let sum = c.sum;
     let dist = d2.sqrt();
     let u = sum - dist;
     // Coincident centres have no direction; pick +x (never happens in a sane packing).
@@ -135,9 +152,11 @@ pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p:
         if -fn_ > c.t_lim {
             c.status = BondStatus::Broken(BondFailure::Tension);
             c.break_time = p.time;
+            c.refresh_limit();
         } else if fs.abs() > c.c_lim + fn_ * p.tan_mu {
             c.status = BondStatus::Broken(BondFailure::Shear);
             c.break_time = p.time;
+            c.refresh_limit();
         }
     }
     if c.status != BondStatus::Intact {

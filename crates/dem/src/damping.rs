@@ -9,11 +9,10 @@
 /// energy, independent of frequency — the point of this damping for quasi-static loading.
 #[inline]
 pub fn cundall(force: f64, velocity: f64, alpha: f64) -> f64 {
-    // Branch-free sgn(F·v) ∈ {−1, 0, 1}: the sign is random across grains, so branches would
-    // mispredict half the time. F·(1 − α·s) gives exactly F·(1 ∓ α) or F.
-    let fv = force * velocity;
-    let s = ((fv > 0.0) as i32 - (fv < 0.0) as i32) as f64;
-    force * (1.0 - alpha * s)
+    // Eq. 7 as written, F − α·sgn(F·v)·F, using sgn(F·v)·F = |F|·sgn(v): branch-free (the sign
+    // is random across grains, so a branch would mispredict half the time). v = 0 leaves F.
+    let a = if velocity == 0.0 { 0.0 } else { alpha };
+    force - (a * force.abs()).copysign(velocity)
 }
 
 #[cfg(test)]
@@ -24,12 +23,14 @@ mod tests {
     #[test]
     fn damping_sign_rule() {
         let a = 0.08;
-        // Force along the motion: reduced.
-        assert_eq!(cundall(10.0, 1.0, a), 10.0 * (1.0 - a));
-        assert_eq!(cundall(-10.0, -2.0, a), -10.0 * (1.0 - a));
-        // Force against the motion: amplified (it brakes harder).
-        assert_eq!(cundall(10.0, -1.0, a), 10.0 * (1.0 + a));
-        assert_eq!(cundall(-10.0, 3.0, a), -10.0 * (1.0 + a));
+        // Force along the motion: reduced, F − α·F.
+        assert_eq!(cundall(10.0, 1.0, a), 10.0 - a * 10.0);
+        assert_eq!(cundall(-10.0, -2.0, a), -10.0 + a * 10.0);
+        // Force against the motion: amplified (it brakes harder), F + α·F.
+        assert_eq!(cundall(10.0, -1.0, a), 10.0 + a * 10.0);
+        assert_eq!(cundall(-10.0, 3.0, a), -10.0 - a * 10.0);
+        // No force: none.
+        assert_eq!(cundall(0.0, 3.0, a), 0.0);
         // At rest: untouched.
         assert_eq!(cundall(10.0, 0.0, a), 10.0);
         // |F_damped| never changes sign for α < 1.

@@ -94,7 +94,7 @@ pub struct PreparationReport {
     pub porosity: f64,
     /// Final common radius scale `s`: diameters are `s·d` with `d` uniform in `[d_min, d_max]`.
     pub radius_scale: f64,
-    /// Bonds created.
+    /// Bonds in the returned specimen (for a disc: those left after trimming).
     pub bonds: usize,
     /// Mean grain–grain overlap at bonding over `R_min` \[-\].
     pub mean_overlap_over_rmin: f64,
@@ -327,7 +327,7 @@ fn finish(
         porosity(p.x(), p.y(), p.radius(), bounds)
     };
     world.particles_mut().zero_velocities();
-    let bonds = world.bond_overlapping();
+    world.bond_overlapping();
     let rmin = world.particles().min_radius();
     let b = world.bonds();
     let mean_overlap = b.iter().map(|b| b.u0).sum::<f64>() / (b.len().max(1) as f64);
@@ -377,6 +377,7 @@ fn finish(
         world.add_wall(Wall::new(WallSide::Top, ymax, WallControl::Fixed))?;
     }
     world.reset_clock();
+    let bonds = world.bond_count();
     let grains = world.len();
     let coordination = 2.0 * world.bond_count() as f64 / grains as f64;
     Ok(PreparationReport {

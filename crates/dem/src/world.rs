@@ -303,6 +303,7 @@ impl World {
                 let rows = &row_start[base..=base + len];
                 let cols = &col_start[base..=base + len];
                 let mut d2max = 0.0f64;
+                let mut nan_probe = 0.0f64;
                 for k in 0..len {
                     // Fixed order: pairs where the grain comes first, then where it is second.
                     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
@@ -330,14 +331,12 @@ impl World {
                     kin[k] = [x[k], y[k], vx[k], vy[k], om[k], radius[k]];
                     let (dx, dy) = (x[k] - rx[k], y[k] - ry[k]);
                     let d2 = dx * dx + dy * dy;
-                    // NaN fails every comparison; map it to ∞ so the max reports it.
-                    d2max = if d2 <= d2max {
-                        d2max
-                    } else if d2.is_nan() {
-                        f64::INFINITY
-                    } else {
-                        d2
-                    };
+                    d2max = d2max.max(d2);
+                    // max() drops NaN; a sum keeps it, so a blow-up is still reported.
+                    nan_probe += d2;
+                }
+                if nan_probe.is_nan() {
+                    d2max = f64::INFINITY;
                 }
                 d2max
             })
@@ -816,6 +815,7 @@ impl World {
             if u > 0.0 {
                 c.status = BondStatus::Intact;
                 c.u0 = u;
+                c.refresh_limit();
                 c.fs = 0.0;
                 c.fn_ = 0.0;
                 count += 1;
