@@ -1,5 +1,8 @@
-//! What other crates see of a contact: partners, forces, overlap and its contact line.
+//! What other crates see of a contact (partners, forces, overlap, contact line) and how the
+//! world lists them.
 
+use crate::bond::BondStatus;
+use crate::geometry::{circle_chord, wall_chord};
 use crate::walls::WallSide;
 use serde::{Deserialize, Serialize};
 
@@ -47,5 +50,74 @@ impl Contact {
         let dx = self.chord[1][0] - self.chord[0][0];
         let dy = self.chord[1][1] - self.chord[0][1];
         (dx * dx + dy * dy).sqrt()
+    }
+}
+
+impl crate::world::World {
+    /// Every contact whose discs overlap (`U > 0`), grain–grain (bonded or not, loaded or not)
+    /// and grain–wall, with its contact line. Normal forces follow the contact law at the current
+    /// positions; shear forces are those of the last step.
+    pub fn contacts(&self) -> Vec<Contact> {
+        let mut out = Vec::with_capacity(self.pairs.len());
+        self.contacts_into(&mut out);
+        out
+    }
+
+    /// As [`World::contacts`], reusing `out`'s allocation.
+    pub fn contacts_into(&self, out: &mut Vec<Contact>) {
+        out.clear();
+        let p = &self.particles;
+        for c in &self.pairs {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let Some(ch) = circle_chord([p.x[i], p.y[i]], ri, [p.x[j], p.y[j]], rj) else {
+                continue;
+            };
+            let kn = self.material.normal_stiffness(ri, rj);
+            let mut fnormal = kn * (ch.overlap - c.u0);
+            let bonded = c.status == BondStatus::Intact;
+            if !bonded {
+                fnormal = fnormal.max(0.0);
+            }
+            out.push(Contact {
+                a: i,
+                b: ContactPartner::Particle(j),
+                normal_force: fnormal,
+                shear_force: if ch.overlap > 0.0 { c.fs } else { 0.0 },
+                overlap: ch.overlap,
+                u0: c.u0,
+                stiffness: kn,
+                bonded,
+                broken: matches!(c.status, BondStatus::Broken(_)),
+                normal: ch.normal,
+                chord: ch.ends,
+            });
+        }
+        let kfac = self.wall_stiffness_factor * self.material.contact_modulus * 2.0;
+        for w in &self.walls {
+            for &c in &w.candidates {
+                let i = c as usize;
+                let r = p.radius[i];
+                let d = w.side.distance(w.position, p.x[i], p.y[i]);
+                let Some(ends) = wall_chord(w.side, w.position, [p.x[i], p.y[i]], r) else {
+                    continue;
+                };
+                let u = r - d;
+                let n = w.side.inward_normal();
+                out.push(Contact {
+                    a: i,
+                    b: ContactPartner::Wall(w.side),
+                    normal_force: (kfac * r * (u - w.u0[i])).max(0.0),
+                    shear_force: 0.0,
+                    overlap: u,
+                    u0: w.u0[i],
+                    stiffness: kfac * r,
+                    bonded: false,
+                    broken: false,
+                    normal: [-n[0], -n[1]],
+                    chord: ends,
+                });
+            }
+        }
     }
 }

@@ -1,6 +1,7 @@
 //! Rigid, frictionless, axis-aligned walls: fixed, moved at a prescribed velocity, or
 //! servo-controlled to a target normal stress (spec §1).
 
+use crate::error::{finite, DemError};
 use serde::{Deserialize, Serialize};
 
 /// Which side of the specimen a wall bounds. Each wall is a line `x = position` (left, right) or
@@ -186,5 +187,166 @@ impl Wall {
     /// Overlap at bonding of grain `i` with this wall (0 if none) \[m\].
     pub fn u0(&self, i: usize) -> f64 {
         self.u0.get(i).copied().unwrap_or(0.0)
+    }
+}
+
+impl crate::world::World {
+    /// The walls, sorted by side (left, right, bottom, top).
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// The wall on `side`, if any.
+    pub fn wall(&self, side: WallSide) -> Option<&Wall> {
+        self.walls.iter().find(|w| w.side == side)
+    }
+
+    /// Changes how the wall on `side` moves.
+    pub fn set_wall_control(
+        &mut self,
+        side: WallSide,
+        control: WallControl,
+    ) -> Result<(), DemError> {
+        match control {
+            WallControl::Velocity(v) => finite(&format!("walls.{}.velocity", side.name()), v)?,
+            WallControl::Servo { target_stress } => finite(
+                &format!("walls.{}.target_stress", side.name()),
+                target_stress,
+            )?,
+            WallControl::Fixed => {}
+        }
+        let Some(w) = self.walls.iter_mut().find(|w| w.side == side) else {
+            return Err(DemError::Walls(format!("there is no {} wall", side.name())));
+        };
+        w.control = control;
+        w.velocity = 0.0;
+        Ok(())
+    }
+
+    /// Removes the wall on `side` (e.g. the lateral walls for an unconfined test); returns it.
+    pub fn remove_wall(&mut self, side: WallSide) -> Option<Wall> {
+        let k = self.walls.iter().position(|w| w.side == side)?;
+        let w = self.walls.remove(k);
+        self.needs_rebuild = true;
+        Some(w)
+    }
+
+    /// Adds a wall (no seats). Errors if a wall on that side exists.
+    pub fn add_wall(&mut self, mut wall: Wall) -> Result<(), DemError> {
+        finite(
+            &format!("walls.{}.position", wall.side.name()),
+            wall.position,
+        )?;
+        if self.wall(wall.side).is_some() {
+            return Err(DemError::Walls(format!(
+                "there is already a {} wall",
+                wall.side.name()
+            )));
+        }
+        wall.u0 = vec![0.0; self.len()];
+        self.walls.push(wall);
+        self.walls.sort_by_key(|w| w.side);
+        self.needs_rebuild = true;
+        Ok(())
+    }
+
+    /// Length of the wall on `side` used for its stress \[m\]: the distance between the two
+    /// perpendicular walls, or the grains' extent where one of them is missing.
+    pub fn wall_length(&self, side: WallSide) -> f64 {
+        let (lo, hi) = if side.is_vertical() {
+            (WallSide::Bottom, WallSide::Top)
+        } else {
+            (WallSide::Left, WallSide::Right)
+        };
+        if let (Some(a), Some(b)) = (self.wall(lo), self.wall(hi)) {
+            return b.position - a.position;
+        }
+        let p = &self.particles;
+        let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..p.len() {
+            let c = if side.is_vertical() { p.y[i] } else { p.x[i] };
+            mn = mn.min(c - p.radius[i]);
+            mx = mx.max(c + p.radius[i]);
+        }
+        mx - mn
+    }
+
+    /// Normal stress on the wall on `side`, `force / (length · t)`, compression positive \[Pa\].
+    pub fn wall_stress(&self, side: WallSide) -> Option<f64> {
+        let w = self.wall(side)?;
+        Some(w.force / (self.wall_length(side) * self.thickness))
+    }
+
+    /// The box `[xmin, ymin, xmax, ymax]` of the four walls, if all four exist.
+    pub fn wall_box(&self) -> Option<[f64; 4]> {
+        Some([
+            self.wall(WallSide::Left)?.position,
+            self.wall(WallSide::Bottom)?.position,
+            self.wall(WallSide::Right)?.position,
+            self.wall(WallSide::Top)?.position,
+        ])
+    }
+
+    pub(crate) fn wall_forces(&mut self) {
+        let p = &self.particles;
+        for w in &self.walls {
+            for &c in &w.candidates {
+                self.wall_fx[c as usize] = 0.0;
+                self.wall_fy[c as usize] = 0.0;
+            }
+        }
+        let kfac = self.wall_stiffness_factor * self.material.contact_modulus * 2.0;
+        for w in &mut self.walls {
+            let [nx, ny] = w.side.inward_normal();
+            let (mut f_tot, mut k_tot) = (0.0, 0.0);
+            for (k, &c) in w.candidates.iter().enumerate() {
+                let i = c as usize;
+                let r = p.radius[i];
+                let u = r - w.side.distance(w.position, p.x[i], p.y[i]);
+                let u0 = w.u0[i];
+                let mut f = 0.0;
+                if u > 0.0 && u > u0 {
+                    let kn = kfac * r;
+                    f = kn * (u - u0);
+                    f_tot += f;
+                    k_tot += kn;
+                    self.wall_fx[i] += f * nx;
+                    self.wall_fy[i] += f * ny;
+                }
+                w.contact_force[k] = f;
+                w.contact_overlap[k] = u;
+            }
+            w.force = f_tot;
+            w.stiffness = k_tot;
+        }
+    }
+
+    pub(crate) fn move_walls(&mut self) {
+        let dt = self.dt;
+        let servo = self.servo;
+        for k in 0..self.walls.len() {
+            let side = self.walls[k].side;
+            let v = match self.walls[k].control {
+                WallControl::Fixed => 0.0,
+                WallControl::Velocity(v) => v,
+                WallControl::Servo { target_stress } => {
+                    let area = self.wall_length(side) * self.thickness;
+                    let w = &self.walls[k];
+                    let df = target_stress * area - w.force;
+                    let v = if w.stiffness > 0.0 {
+                        servo.gain * df / (w.stiffness * dt)
+                    } else if df > 0.0 {
+                        servo.max_speed
+                    } else {
+                        0.0
+                    };
+                    v.clamp(-servo.max_speed, servo.max_speed)
+                }
+            };
+            let w = &mut self.walls[k];
+            let [nx, ny] = w.side.inward_normal();
+            w.velocity = v;
+            w.position += v * dt * (nx + ny);
+        }
     }
 }

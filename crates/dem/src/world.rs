@@ -2,16 +2,13 @@
 
 use rayon::prelude::*;
 
-use crate::bond::{Bond, BondStatus};
-use crate::contact::{Contact, ContactPartner};
 use crate::contact_law::{evaluate, ContactParams, Interaction, Kin, PairForce};
 use crate::error::{finite, positive, DemError};
-use crate::geometry::{circle_chord, wall_chord};
 use crate::integrator::advance;
 use crate::material::Material;
 use crate::neighbour::candidate_pairs;
 use crate::particles::Particles;
-use crate::walls::{ServoParams, Wall, WallControl, WallSide};
+use crate::walls::{ServoParams, Wall, WallSide};
 
 /// Safety factor on [`World::critical_time_step`] for the default time step.
 ///
@@ -32,44 +29,46 @@ const CHUNK: usize = 256;
 pub struct World {
     pub(crate) particles: Particles,
     pub(crate) material: Material,
-    dt: f64,
-    time: f64,
-    steps: u64,
+    pub(crate) dt: f64,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
     pub(crate) pairs: Vec<Interaction>,
     /// Force of each pair in the last step, parallel to `pairs`.
-    pair_force: Vec<PairForce>,
+    pub(crate) pair_force: Vec<PairForce>,
     /// Packed `[x, y, vx, vy, ω, R]` per grain, written by the integrator, read by the pairs.
-    kin: Vec<Kin>,
+    pub(crate) kin: Vec<Kin>,
     /// Radii changed since the pair constants were cached.
-    radii_changed: bool,
+    pub(crate) radii_changed: bool,
+    /// `[1/m, 1/I]` per grain, cached with the pair constants (divisions off the hot path).
+    pub(crate) inv_mass: Vec<[f64; 2]>,
     /// Pairs `row_start[i]..row_start[i+1]` have grain `i` as their first member (pairs are
     /// sorted by `(i, j)`).
-    row_start: Vec<u32>,
+    pub(crate) row_start: Vec<u32>,
     /// Per grain, the pairs where it is the second member, ascending: `col[col_start[j]..]`.
-    col_start: Vec<u32>,
-    col: Vec<u32>,
+    pub(crate) col_start: Vec<u32>,
+    pub(crate) col: Vec<u32>,
     pub(crate) walls: Vec<Wall>,
-    servo: ServoParams,
+    pub(crate) servo: ServoParams,
     /// Factor on the grain–wall stiffness `Ec·2R` (1 except during preparation).
     pub(crate) wall_stiffness_factor: f64,
-    ext_fx: Vec<f64>,
-    ext_fy: Vec<f64>,
-    ext_m: Vec<f64>,
-    wall_fx: Vec<f64>,
-    wall_fy: Vec<f64>,
-    net_fx: Vec<f64>,
-    net_fy: Vec<f64>,
-    net_m: Vec<f64>,
-    ref_x: Vec<f64>,
-    ref_y: Vec<f64>,
+    pub(crate) ext_fx: Vec<f64>,
+    pub(crate) ext_fy: Vec<f64>,
+    pub(crate) ext_m: Vec<f64>,
+    pub(crate) wall_fx: Vec<f64>,
+    pub(crate) wall_fy: Vec<f64>,
+    pub(crate) net_fx: Vec<f64>,
+    pub(crate) net_fy: Vec<f64>,
+    pub(crate) net_m: Vec<f64>,
+    pub(crate) ref_x: Vec<f64>,
+    pub(crate) ref_y: Vec<f64>,
     /// Largest squared displacement since the last rebuild, from the last integration \[m²\].
-    max_disp2: f64,
+    pub(crate) max_disp2: f64,
     /// Largest radius growth since the last rebuild \[m\].
-    growth: f64,
-    margin: f64,
-    thickness: f64,
-    rebuilds: u64,
-    needs_rebuild: bool,
+    pub(crate) growth: f64,
+    pub(crate) margin: f64,
+    pub(crate) thickness: f64,
+    pub(crate) rebuilds: u64,
+    pub(crate) needs_rebuild: bool,
 }
 
 impl World {
@@ -134,6 +133,7 @@ impl World {
             pair_force: Vec::new(),
             kin: Vec::new(),
             radii_changed: false,
+            inv_mass: Vec::new(),
             row_start: vec![0; n + 1],
             col_start: vec![0; n + 1],
             col: Vec::new(),
@@ -212,40 +212,6 @@ impl World {
         Ok(())
     }
 
-    fn wall_forces(&mut self) {
-        let p = &self.particles;
-        for w in &self.walls {
-            for &c in &w.candidates {
-                self.wall_fx[c as usize] = 0.0;
-                self.wall_fy[c as usize] = 0.0;
-            }
-        }
-        let kfac = self.wall_stiffness_factor * self.material.contact_modulus * 2.0;
-        for w in &mut self.walls {
-            let [nx, ny] = w.side.inward_normal();
-            let (mut f_tot, mut k_tot) = (0.0, 0.0);
-            for (k, &c) in w.candidates.iter().enumerate() {
-                let i = c as usize;
-                let r = p.radius[i];
-                let u = r - w.side.distance(w.position, p.x[i], p.y[i]);
-                let u0 = w.u0[i];
-                let mut f = 0.0;
-                if u > 0.0 && u > u0 {
-                    let kn = kfac * r;
-                    f = kn * (u - u0);
-                    f_tot += f;
-                    k_tot += kn;
-                    self.wall_fx[i] += f * nx;
-                    self.wall_fy[i] += f * ny;
-                }
-                w.contact_force[k] = f;
-                w.contact_overlap[k] = u;
-            }
-            w.force = f_tot;
-            w.stiffness = k_tot;
-        }
-    }
-
     /// Gathers forces, damps and integrates every grain; returns the largest squared
     /// displacement since the last rebuild (NaN/∞ propagate as ∞: a blow-up).
     fn integrate(&mut self) -> f64 {
@@ -257,7 +223,7 @@ impl World {
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
         let (rx, ry) = (&self.ref_x, &self.ref_y);
         let p = &mut self.particles;
-        let (mass, inertia, radius) = (&p.mass, &p.inertia, &p.radius);
+        let (inv_mass, radius) = (&self.inv_mass, &p.radius);
         (
             p.x.par_chunks_mut(CHUNK),
             p.y.par_chunks_mut(CHUNK),
@@ -297,8 +263,7 @@ impl World {
                     &efy[r.clone()],
                     &em[r.clone()],
                 );
-                let (mass, inertia, radius) =
-                    (&mass[r.clone()], &inertia[r.clone()], &radius[r.clone()]);
+                let (inv_mass, radius) = (&inv_mass[r.clone()], &radius[r.clone()]);
                 let (rx, ry) = (&rx[r.clone()], &ry[r.clone()]);
                 let rows = &row_start[base..=base + len];
                 let cols = &col_start[base..=base + len];
@@ -324,10 +289,10 @@ impl World {
                     nfx[k] = fx;
                     nfy[k] = fy;
                     nm[k] = m;
-                    let inv_m = 1.0 / mass[k];
+                    let [inv_m, inv_i] = inv_mass[k];
                     advance(&mut x[k], &mut vx[k], fx, inv_m, alpha, dt);
                     advance(&mut y[k], &mut vy[k], fy, inv_m, alpha, dt);
-                    advance(&mut th[k], &mut om[k], m, 1.0 / inertia[k], alpha, dt);
+                    advance(&mut th[k], &mut om[k], m, inv_i, alpha, dt);
                     kin[k] = [x[k], y[k], vx[k], vy[k], om[k], radius[k]];
                     let (dx, dy) = (x[k] - rx[k], y[k] - ry[k]);
                     let d2 = dx * dx + dy * dy;
@@ -342,35 +307,6 @@ impl World {
             })
             // max is exact, associative and commutative: the reduction order cannot matter.
             .reduce(|| 0.0, f64::max)
-    }
-
-    fn move_walls(&mut self) {
-        let dt = self.dt;
-        let servo = self.servo;
-        for k in 0..self.walls.len() {
-            let side = self.walls[k].side;
-            let v = match self.walls[k].control {
-                WallControl::Fixed => 0.0,
-                WallControl::Velocity(v) => v,
-                WallControl::Servo { target_stress } => {
-                    let area = self.wall_length(side) * self.thickness;
-                    let w = &self.walls[k];
-                    let df = target_stress * area - w.force;
-                    let v = if w.stiffness > 0.0 {
-                        servo.gain * df / (w.stiffness * dt)
-                    } else if df > 0.0 {
-                        servo.max_speed
-                    } else {
-                        0.0
-                    };
-                    v.clamp(-servo.max_speed, servo.max_speed)
-                }
-            };
-            let w = &mut self.walls[k];
-            let [nx, ny] = w.side.inward_normal();
-            w.velocity = v;
-            w.position += v * dt * (nx + ny);
-        }
     }
 
     // ----- neighbour list --------------------------------------------------------------------
@@ -412,6 +348,7 @@ impl World {
         for (k, r) in self.kin.iter_mut().zip(&p.radius) {
             k[5] = *r;
         }
+        self.inv_mass = inverse_masses(p);
         self.radii_changed = false;
     }
 
@@ -460,6 +397,7 @@ impl World {
             c.refresh(&p.radius, &self.material);
         }
         self.radii_changed = false;
+        self.inv_mass = inverse_masses(p);
         self.kin = (0..n)
             .map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i], p.radius[i]])
             .collect();
@@ -730,344 +668,9 @@ impl World {
         (&self.net_fx, &self.net_fy, &self.net_m)
     }
 
-    /// Every contact whose discs overlap (`U > 0`), grain–grain (bonded or not, loaded or not)
-    /// and grain–wall, with its contact line. Normal forces follow the contact law at the current
-    /// positions; shear forces are those of the last step.
-    pub fn contacts(&self) -> Vec<Contact> {
-        let mut out = Vec::with_capacity(self.pairs.len());
-        self.contacts_into(&mut out);
-        out
-    }
-
-    /// As [`World::contacts`], reusing `out`'s allocation.
-    pub fn contacts_into(&self, out: &mut Vec<Contact>) {
-        out.clear();
-        let p = &self.particles;
-        for c in &self.pairs {
-            let (i, j) = (c.i as usize, c.j as usize);
-            let (ri, rj) = (p.radius[i], p.radius[j]);
-            let Some(ch) = circle_chord([p.x[i], p.y[i]], ri, [p.x[j], p.y[j]], rj) else {
-                continue;
-            };
-            let kn = self.material.normal_stiffness(ri, rj);
-            let mut fnormal = kn * (ch.overlap - c.u0);
-            let bonded = c.status == BondStatus::Intact;
-            if !bonded {
-                fnormal = fnormal.max(0.0);
-            }
-            out.push(Contact {
-                a: i,
-                b: ContactPartner::Particle(j),
-                normal_force: fnormal,
-                shear_force: if ch.overlap > 0.0 { c.fs } else { 0.0 },
-                overlap: ch.overlap,
-                u0: c.u0,
-                stiffness: kn,
-                bonded,
-                broken: matches!(c.status, BondStatus::Broken(_)),
-                normal: ch.normal,
-                chord: ch.ends,
-            });
-        }
-        let kfac = self.wall_stiffness_factor * self.material.contact_modulus * 2.0;
-        for w in &self.walls {
-            for &c in &w.candidates {
-                let i = c as usize;
-                let r = p.radius[i];
-                let d = w.side.distance(w.position, p.x[i], p.y[i]);
-                let Some(ends) = wall_chord(w.side, w.position, [p.x[i], p.y[i]], r) else {
-                    continue;
-                };
-                let u = r - d;
-                let n = w.side.inward_normal();
-                out.push(Contact {
-                    a: i,
-                    b: ContactPartner::Wall(w.side),
-                    normal_force: (kfac * r * (u - w.u0[i])).max(0.0),
-                    shear_force: 0.0,
-                    overlap: u,
-                    u0: w.u0[i],
-                    stiffness: kfac * r,
-                    bonded: false,
-                    broken: false,
-                    normal: [-n[0], -n[1]],
-                    chord: ends,
-                });
-            }
-        }
-    }
-
-    /// Creates a bond for every overlapping grain pair not yet bonded, with `U0` = its current
-    /// overlap (force-free, spec §1), zeroes its shear force, and seats every grain overlapping a
-    /// wall (`U0` of the wall contact = its overlap). Returns the number of new bonds.
-    pub fn bond_overlapping(&mut self) -> usize {
-        self.rebuild();
-        let p = &self.particles;
-        let mut count = 0;
-        for c in &mut self.pairs {
-            if c.status != BondStatus::None {
-                continue;
-            }
-            let (i, j) = (c.i as usize, c.j as usize);
-            let dx = p.x[j] - p.x[i];
-            let dy = p.y[j] - p.y[i];
-            let u = p.radius[i] + p.radius[j] - (dx * dx + dy * dy).sqrt();
-            if u > 0.0 {
-                c.status = BondStatus::Intact;
-                c.u0 = u;
-                c.refresh_limit();
-                c.fs = 0.0;
-                c.fn_ = 0.0;
-                count += 1;
-            }
-        }
-        for w in &mut self.walls {
-            for &c in &w.candidates {
-                let i = c as usize;
-                let u = p.radius[i] - w.side.distance(w.position, p.x[i], p.y[i]);
-                if u > 0.0 {
-                    w.u0[i] = u;
-                }
-            }
-        }
-        count
-    }
-
-    /// Adds bonds `(i, j, U0)` explicitly (packing import). Errors on bad indices, `i = j`,
-    /// a negative `U0` or a pair bonded twice.
-    pub fn add_bonds(&mut self, bonds: &[(usize, usize, f64)]) -> Result<(), DemError> {
-        let n = self.len();
-        let mut list: Vec<(u32, u32, f64)> = Vec::with_capacity(bonds.len());
-        for &(a, b, u0) in bonds {
-            for (name, v) in [("bond i", a), ("bond j", b)] {
-                if v >= n {
-                    return Err(DemError::IndexOutOfRange {
-                        field: name.into(),
-                        value: v,
-                        count: n,
-                    });
-                }
-            }
-            if a == b {
-                return Err(DemError::InvalidBond {
-                    i: a,
-                    j: b,
-                    reason: "a grain cannot bond to itself".into(),
-                });
-            }
-            crate::error::non_negative(&format!("u0 of bond {a}-{b}"), u0)?;
-            list.push((a.min(b) as u32, a.max(b) as u32, u0));
-        }
-        list.sort_by_key(|p| (p.0, p.1));
-        for k in 1..list.len() {
-            if (list[k].0, list[k].1) == (list[k - 1].0, list[k - 1].1) {
-                return Err(DemError::InvalidBond {
-                    i: list[k].0 as usize,
-                    j: list[k].1 as usize,
-                    reason: "bonded twice".into(),
-                });
-            }
-        }
-        for c in &self.pairs {
-            if c.status != BondStatus::None
-                && list
-                    .binary_search_by(|p| (p.0, p.1).cmp(&(c.i, c.j)))
-                    .is_ok()
-            {
-                return Err(DemError::InvalidBond {
-                    i: c.i as usize,
-                    j: c.j as usize,
-                    reason: "already bonded".into(),
-                });
-            }
-        }
-        // Merge the bonded records into the pair list (both sorted), then rebuild adjacency.
-        let old = std::mem::take(&mut self.pairs);
-        let mut merged = Vec::with_capacity(old.len() + list.len());
-        let mut a = 0;
-        for &(i, j, u0) in &list {
-            while a < old.len() && (old[a].i, old[a].j) < (i, j) {
-                merged.push(old[a]);
-                a += 1;
-            }
-            let mut c = if a < old.len() && (old[a].i, old[a].j) == (i, j) {
-                a += 1;
-                old[a - 1]
-            } else {
-                Interaction::new(i, j)
-            };
-            c.status = BondStatus::Intact;
-            c.u0 = u0;
-            c.fs = 0.0;
-            merged.push(c);
-        }
-        merged.extend_from_slice(&old[a..]);
-        self.pairs = merged;
-        self.rebuild();
-        Ok(())
-    }
-
-    /// Sets the `U0` of grain `i`'s contact with the wall on `side` \[m\] (packing import).
-    pub fn set_wall_seat(&mut self, i: usize, side: WallSide, u0: f64) -> Result<(), DemError> {
-        let n = self.len();
-        if i >= n {
-            return Err(DemError::IndexOutOfRange {
-                field: "wall seat particle".into(),
-                value: i,
-                count: n,
-            });
-        }
-        crate::error::non_negative("wall seat u0", u0)?;
-        let Some(w) = self.walls.iter_mut().find(|w| w.side == side) else {
-            return Err(DemError::Walls(format!(
-                "no {} wall for a seat of grain {i}",
-                side.name()
-            )));
-        };
-        w.u0[i] = u0;
-        Ok(())
-    }
-
-    /// Every bond ever made (intact or broken), sorted by `(i, j)`: a stable order, since bonds
-    /// are only created by [`World::bond_overlapping`] / [`World::add_bonds`].
-    pub fn bonds(&self) -> Vec<Bond> {
-        self.pairs
-            .iter()
-            .filter(|c| c.status != BondStatus::None)
-            .map(|c| {
-                let failure = match c.status {
-                    BondStatus::Broken(f) => Some(f),
-                    _ => None,
-                };
-                Bond {
-                    i: c.i as usize,
-                    j: c.j as usize,
-                    u0: c.u0,
-                    broken: failure.is_some(),
-                    break_time: failure.map(|_| c.break_time),
-                    failure,
-                }
-            })
-            .collect()
-    }
-
-    /// Number of bonds ever made.
-    pub fn bond_count(&self) -> usize {
-        self.pairs
-            .iter()
-            .filter(|c| c.status != BondStatus::None)
-            .count()
-    }
-
-    /// Number of broken bonds.
-    pub fn broken_bond_count(&self) -> usize {
-        self.pairs
-            .iter()
-            .filter(|c| matches!(c.status, BondStatus::Broken(_)))
-            .count()
-    }
-
     /// Number of candidate pairs in the neighbour list (a cost measure).
     pub fn pair_count(&self) -> usize {
         self.pairs.len()
-    }
-
-    // ----- walls ---------------------------------------------------------------------------
-
-    /// The walls, sorted by side (left, right, bottom, top).
-    pub fn walls(&self) -> &[Wall] {
-        &self.walls
-    }
-
-    /// The wall on `side`, if any.
-    pub fn wall(&self, side: WallSide) -> Option<&Wall> {
-        self.walls.iter().find(|w| w.side == side)
-    }
-
-    /// Changes how the wall on `side` moves.
-    pub fn set_wall_control(
-        &mut self,
-        side: WallSide,
-        control: WallControl,
-    ) -> Result<(), DemError> {
-        match control {
-            WallControl::Velocity(v) => finite(&format!("walls.{}.velocity", side.name()), v)?,
-            WallControl::Servo { target_stress } => finite(
-                &format!("walls.{}.target_stress", side.name()),
-                target_stress,
-            )?,
-            WallControl::Fixed => {}
-        }
-        let Some(w) = self.walls.iter_mut().find(|w| w.side == side) else {
-            return Err(DemError::Walls(format!("there is no {} wall", side.name())));
-        };
-        w.control = control;
-        w.velocity = 0.0;
-        Ok(())
-    }
-
-    /// Removes the wall on `side` (e.g. the lateral walls for an unconfined test); returns it.
-    pub fn remove_wall(&mut self, side: WallSide) -> Option<Wall> {
-        let k = self.walls.iter().position(|w| w.side == side)?;
-        let w = self.walls.remove(k);
-        self.needs_rebuild = true;
-        Some(w)
-    }
-
-    /// Adds a wall (no seats). Errors if a wall on that side exists.
-    pub fn add_wall(&mut self, mut wall: Wall) -> Result<(), DemError> {
-        finite(
-            &format!("walls.{}.position", wall.side.name()),
-            wall.position,
-        )?;
-        if self.wall(wall.side).is_some() {
-            return Err(DemError::Walls(format!(
-                "there is already a {} wall",
-                wall.side.name()
-            )));
-        }
-        wall.u0 = vec![0.0; self.len()];
-        self.walls.push(wall);
-        self.walls.sort_by_key(|w| w.side);
-        self.needs_rebuild = true;
-        Ok(())
-    }
-
-    /// Length of the wall on `side` used for its stress \[m\]: the distance between the two
-    /// perpendicular walls, or the grains' extent where one of them is missing.
-    pub fn wall_length(&self, side: WallSide) -> f64 {
-        let (lo, hi) = if side.is_vertical() {
-            (WallSide::Bottom, WallSide::Top)
-        } else {
-            (WallSide::Left, WallSide::Right)
-        };
-        if let (Some(a), Some(b)) = (self.wall(lo), self.wall(hi)) {
-            return b.position - a.position;
-        }
-        let p = &self.particles;
-        let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..p.len() {
-            let c = if side.is_vertical() { p.y[i] } else { p.x[i] };
-            mn = mn.min(c - p.radius[i]);
-            mx = mx.max(c + p.radius[i]);
-        }
-        mx - mn
-    }
-
-    /// Normal stress on the wall on `side`, `force / (length · t)`, compression positive \[Pa\].
-    pub fn wall_stress(&self, side: WallSide) -> Option<f64> {
-        let w = self.wall(side)?;
-        Some(w.force / (self.wall_length(side) * self.thickness))
-    }
-
-    /// The box `[xmin, ymin, xmax, ymax]` of the four walls, if all four exist.
-    pub fn wall_box(&self) -> Option<[f64; 4]> {
-        Some([
-            self.wall(WallSide::Left)?.position,
-            self.wall(WallSide::Bottom)?.position,
-            self.wall(WallSide::Right)?.position,
-            self.wall(WallSide::Top)?.position,
-        ])
     }
 
     // ----- diagnostics ---------------------------------------------------------------------
@@ -1167,4 +770,12 @@ impl World {
         self.time = 0.0;
         self.steps = 0;
     }
+}
+
+fn inverse_masses(p: &Particles) -> Vec<[f64; 2]> {
+    p.mass
+        .iter()
+        .zip(&p.inertia)
+        .map(|(m, i)| [1.0 / m, 1.0 / i])
+        .collect()
 }
