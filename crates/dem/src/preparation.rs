@@ -121,6 +121,14 @@ struct Tuning {
     scale_tolerance: f64,
 }
 
+/// Unbalanced-force ratio at which a compaction relaxation round stops. Bonding makes the
+/// packing force-free whatever its residual forces; relaxing only lets the overlaps (and so the
+/// porosity) settle before the final radius correction.
+const RELAX_UNBALANCED: f64 = 1e-2;
+
+/// Steps between radius increments during growth.
+const GROW_EVERY: u64 = 10;
+
 const TUNING: Tuning = Tuning {
     damping: 0.7,
     growth_rate: 4e-5,
@@ -248,14 +256,17 @@ fn compact(
         let rate = TUNING.growth_rate * (gap / 0.02).clamp(0.02, 4.0);
         let predicted = (0.5 * gap / (2.0 * (1.0 - phi) * rate)) as u64;
         let chunk = predicted.clamp(check_every, 40 * check_every);
-        for _ in 0..chunk {
-            s *= 1.0 + rate;
+        // Radii grow every GROW_EVERY steps (refreshing mass and pair constants is not free);
+        // one increment, GROW_EVERY·rate ≤ 1.6e-3 of the radius, is ~1 µm against ~60 µm
+        // overlaps: still quasi-static.
+        for _ in 0..chunk.div_ceil(GROW_EVERY) {
+            s *= 1.0 + GROW_EVERY as f64 * rate;
             for i in 0..n {
                 radii[i] = r0[i] * s;
             }
             world.set_radii_unchecked(&radii);
-            world.step()?;
-            steps += 1;
+            world.run(GROW_EVERY)?;
+            steps += GROW_EVERY;
         }
         let dt = world.stable_time_step().min(dt_final);
         world.set_time_step(dt)?;
@@ -279,7 +290,7 @@ fn compact(
         while relax < 20_000 {
             world.run(check_every)?;
             relax += check_every;
-            if world.unbalanced_force_ratio() < 1e-3 {
+            if world.unbalanced_force_ratio() < RELAX_UNBALANCED {
                 break;
             }
         }
