@@ -67,7 +67,6 @@ impl crate::world::World {
                 c.u0 = u;
                 c.refresh_limit();
                 c.fs = 0.0;
-                c.fn_ = 0.0;
                 count += 1;
             }
         }

@@ -15,8 +15,6 @@ pub(crate) struct Interaction {
     /// the tangent that turns with the normal is, in 2D, exactly "rotating the previous shear
     /// force into the current tangent plane" (Eq. 2).
     pub fs: f64,
-    /// Normal force, compression positive \[N\] (after the contact law: 0 when not loaded).
-    pub fn_: f64,
     /// Time of bond failure \[s\] (NaN while intact or never bonded).
     pub break_time: f64,
     /// Cached from the radii (refreshed when radii change): `Ra + Rb`, `Ra² − Rb²`,
@@ -42,7 +40,6 @@ impl Interaction {
             status: BondStatus::None,
             u0: 0.0,
             fs: 0.0,
-            fn_: 0.0,
             break_time: f64::NAN,
             sum: 0.0,
             r2diff: 0.0,
@@ -125,7 +122,6 @@ pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p:
     // U > U0, otherwise force-free (the Coulomb cap then zeroes the shear).
     if d2 >= c.active_d2 {
         c.fs = 0.0;
-        c.fn_ = 0.0;
         *out = [0.0; 4];
         return;
     }
@@ -167,7 +163,6 @@ pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p:
             fs = cap.copysign(fs);
         }
     }
-    c.fn_ = fn_;
     c.fs = fs;
     // Force on i: compression pushes i along −n; shear drags i along +t. Moments about each
     // centre of the shear force at the contact point (n × t = 1).

@@ -41,12 +41,10 @@ pub struct World {
     pub(crate) radii_changed: bool,
     /// `[1/m, 1/I]` per grain, cached with the pair constants (divisions off the hot path).
     pub(crate) inv_mass: Vec<[f64; 2]>,
-    /// Pairs `row_start[i]..row_start[i+1]` have grain `i` as their first member (pairs are
-    /// sorted by `(i, j)`).
-    pub(crate) row_start: Vec<u32>,
-    /// Per grain, the pairs where it is the second member, ascending: `col[col_start[j]..]`.
-    pub(crate) col_start: Vec<u32>,
-    pub(crate) col: Vec<u32>,
+    /// Per grain `i`, its pairs `adj[adj_start[i]..adj_start[i+1]]` in ascending pair order,
+    /// each entry `2·k + role` (role 1: `i` is the pair's second grain).
+    pub(crate) adj_start: Vec<u32>,
+    pub(crate) adj: Vec<u32>,
     pub(crate) walls: Vec<Wall>,
     pub(crate) servo: ServoParams,
     /// Factor on the grain–wall stiffness `Ec·2R` (1 except during preparation).
@@ -134,9 +132,8 @@ impl World {
             kin: Vec::new(),
             radii_changed: false,
             inv_mass: Vec::new(),
-            row_start: vec![0; n + 1],
-            col_start: vec![0; n + 1],
-            col: Vec::new(),
+            adj_start: vec![0; n + 1],
+            adj: Vec::new(),
             walls,
             servo: ServoParams::default(),
             wall_stiffness_factor: 1.0,
@@ -218,7 +215,7 @@ impl World {
         let dt = self.dt;
         let alpha = self.material.damping;
         let pf = &self.pair_force;
-        let (row_start, col_start, col) = (&self.row_start, &self.col_start, &self.col);
+        let (adj_start, adj) = (&self.adj_start, &self.adj);
         let (wfx, wfy) = (&self.wall_fx, &self.wall_fy);
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
         let (rx, ry) = (&self.ref_x, &self.ref_y);
@@ -265,23 +262,20 @@ impl World {
                 );
                 let (inv_mass, radius) = (&inv_mass[r.clone()], &radius[r.clone()]);
                 let (rx, ry) = (&rx[r.clone()], &ry[r.clone()]);
-                let rows = &row_start[base..=base + len];
-                let cols = &col_start[base..=base + len];
+                let starts = &adj_start[base..=base + len];
                 let mut d2max = 0.0f64;
                 let mut nan_probe = 0.0f64;
                 for k in 0..len {
-                    // Fixed order: pairs where the grain comes first, then where it is second.
                     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
-                    for f in &pf[rows[k] as usize..rows[k + 1] as usize] {
-                        fx += f[0];
-                        fy += f[1];
-                        m += f[2];
-                    }
-                    for &e in &col[cols[k] as usize..cols[k + 1] as usize] {
-                        let f = &pf[e as usize];
-                        fx -= f[0];
-                        fy -= f[1];
-                        m += f[3];
+                    // One loop over the grain's pairs in ascending order, branch-free in the
+                    // role (multiplying by ±1 is exact): one mispredicted loop exit per grain.
+                    for &e in &adj[starts[k] as usize..starts[k + 1] as usize] {
+                        let f = &pf[(e >> 1) as usize];
+                        let role = (e & 1) as usize;
+                        let sign = 1.0 - 2.0 * role as f64;
+                        fx += sign * f[0];
+                        fy += sign * f[1];
+                        m += f[2 + role];
                     }
                     fx += wfx[k] + efx[k];
                     fy += wfy[k] + efy[k];
@@ -401,27 +395,26 @@ impl World {
         self.kin = (0..n)
             .map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i], p.radius[i]])
             .collect();
-        // Adjacency: rows (grain i first, contiguous in the sorted list) and columns (grain j,
-        // CSR in ascending pair order): the fixed summation order of the gather.
-        let mut row = vec![0u32; n + 1];
-        let mut cstart = vec![0u32; n + 1];
+        // Adjacency (CSR) in ascending pair order: the fixed summation order of the gather.
+        let mut start = vec![0u32; n + 1];
         for c in &self.pairs {
-            row[c.i as usize + 1] += 1;
-            cstart[c.j as usize + 1] += 1;
+            start[c.i as usize + 1] += 1;
+            start[c.j as usize + 1] += 1;
         }
         for i in 0..n {
-            row[i + 1] += row[i];
-            cstart[i + 1] += cstart[i];
+            start[i + 1] += start[i];
         }
-        let mut fill = cstart.clone();
-        let mut col = vec![0u32; cstart[n] as usize];
+        let mut fill = start.clone();
+        let mut adj = vec![0u32; start[n] as usize];
         for (k, c) in self.pairs.iter().enumerate() {
-            col[fill[c.j as usize] as usize] = k as u32;
+            let k = k as u32;
+            adj[fill[c.i as usize] as usize] = 2 * k;
+            fill[c.i as usize] += 1;
+            adj[fill[c.j as usize] as usize] = 2 * k + 1;
             fill[c.j as usize] += 1;
         }
-        self.row_start = row;
-        self.col_start = cstart;
-        self.col = col;
+        self.adj_start = start;
+        self.adj = adj;
         // Wall candidates: grains whose gap to the wall is below the margin.
         self.wall_fx.iter_mut().for_each(|f| *f = 0.0);
         self.wall_fy.iter_mut().for_each(|f| *f = 0.0);
@@ -690,9 +683,10 @@ impl World {
             net += (self.net_fx[i] * self.net_fx[i] + self.net_fy[i] * self.net_fy[i]).sqrt();
         }
         let (mut sum, mut count) = (0.0, 0usize);
-        for c in &self.pairs {
-            if c.fn_ != 0.0 || c.fs != 0.0 {
-                sum += (c.fn_ * c.fn_ + c.fs * c.fs).sqrt();
+        // |F| of each pair from its force vector (|F|² = Fn² + Fs², n ⟂ t).
+        for f in &self.pair_force {
+            if f[0] != 0.0 || f[1] != 0.0 {
+                sum += (f[0] * f[0] + f[1] * f[1]).sqrt();
                 count += 1;
             }
         }
