@@ -64,8 +64,13 @@ fn large(c: &mut Criterion) {
     // Bonded and at rest; servo walls on as in a confined run (every bonded pair is evaluated
     // in full, so the step costs what a confined step costs).
     for s in [WallSide::Left, WallSide::Right, WallSide::Top] {
-        w.set_wall_control(s, WallControl::Servo { target_stress: 20e6 })
-            .expect("servo");
+        w.set_wall_control(
+            s,
+            WallControl::Servo {
+                target_stress: 20e6,
+            },
+        )
+        .expect("servo");
     }
     bench_world(c, "dem_15k", &w);
 }
