@@ -1,0 +1,394 @@
+//! The heat step: explicit (Eqs. 39, 49) or backward-Euler conduction, with computed limits and
+//! automatic sub-cycling, exact energy bookkeeping and per-cell power outputs.
+
+use serde::{Deserialize, Serialize};
+
+use crate::capacity::{fluid_capacity, solid_capacity, temperature_from_energy};
+use crate::coefficients::Coefficients;
+use crate::error::{CellId, LimitKind, ThermoError};
+use crate::fluxes::FluidFluxes;
+use crate::graph::ThermalGraph;
+use crate::implicit::ImplicitSystem;
+use crate::limits::{self, StabilityLimits};
+use crate::options::{HeatOptions, Scheme};
+use crate::properties::PropertyHooks;
+use crate::rates::Rates;
+use crate::state::ThermalState;
+
+/// Per-cell heat powers [W] averaged over the last step (positive = heat into the cell); the
+/// paper's Figs. 10 and 16 plot fluid advection, fluid diffusion and grain diffusion.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CellPowers {
+    /// Net advected enthalpy into each VP (channels and reservoir links).
+    pub fluid_advection: Vec<f64>,
+    /// Conduction into each VP from other VPs (T2T, S2S) and Dirichlet faces.
+    pub fluid_conduction: Vec<f64>,
+    /// Conduction into each VP from the solid cells it borders.
+    pub fluid_exchange: Vec<f64>,
+    /// Conduction into each solid cell from solid cells (same grain and across contacts) and
+    /// Dirichlet faces.
+    pub solid_conduction: Vec<f64>,
+    /// Conduction into each solid cell from the VPs it borders.
+    pub solid_exchange: Vec<f64>,
+}
+
+impl CellPowers {
+    /// Total fluid diffusion power per VP: `fluid_conduction + fluid_exchange` [W].
+    pub fn fluid_diffusion(&self) -> Vec<f64> {
+        self.fluid_conduction
+            .iter()
+            .zip(&self.fluid_exchange)
+            .map(|(a, b)| a + b)
+            .collect()
+    }
+
+    /// Total solid diffusion power per solid cell: `solid_conduction + solid_exchange` [W].
+    pub fn solid_diffusion(&self) -> Vec<f64> {
+        self.solid_conduction
+            .iter()
+            .zip(&self.solid_exchange)
+            .map(|(a, b)| a + b)
+            .collect()
+    }
+}
+
+/// What a step did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepReport {
+    /// The step [s].
+    pub dt: f64,
+    /// Sub-steps taken.
+    pub substeps: usize,
+    /// Sub-step length [s].
+    pub dt_sub: f64,
+    /// The explicit limits at the start of the step.
+    pub limits: StabilityLimits,
+    /// The limit that governed sub-cycling.
+    pub governing: LimitKind,
+    /// CG iterations summed over sub-steps (0 for the explicit scheme).
+    pub cg_iterations: usize,
+    /// Enthalpy brought in by reservoir links during the step [J].
+    pub reservoir_energy: f64,
+    /// Heat conducted in through Dirichlet faces during the step [J].
+    pub boundary_energy: f64,
+}
+
+/// The heat solver: options plus reusable work arrays (no allocation per step once sized).
+#[derive(Debug, Clone, Default)]
+pub struct HeatSolver {
+    options: HeatOptions,
+    coef: Coefficients,
+    rates: Rates,
+    system: ImplicitSystem,
+    powers: CellPowers,
+    tf_new: Vec<f64>,
+    ts_new: Vec<f64>,
+}
+
+fn zeroed(v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n, 0.0);
+}
+
+fn check_finite(cells: &[f64], id: fn(usize) -> CellId) -> Result<(), ThermoError> {
+    if cells.iter().fold(true, |acc, x| acc & x.is_finite()) {
+        return Ok(());
+    }
+    let i = cells.iter().position(|x| !x.is_finite()).unwrap_or(0);
+    Err(ThermoError::NonFinite {
+        cell: id(i),
+        value: cells[i],
+    })
+}
+
+impl HeatSolver {
+    /// A solver with validated options.
+    pub fn new(options: HeatOptions) -> Result<Self, ThermoError> {
+        options.validate()?;
+        Ok(Self {
+            options,
+            ..Self::default()
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &HeatOptions {
+        &self.options
+    }
+
+    /// Per-cell powers of the last step.
+    pub fn powers(&self) -> &CellPowers {
+        &self.powers
+    }
+
+    /// The explicit stability limits a step of length `dt` would see (the VP heat capacity at the
+    /// step end enters through `dt`).
+    pub fn limits<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ThermalGraph,
+        props: &P,
+        state: &ThermalState,
+        fluxes: &FluidFluxes<'_>,
+        dt: f64,
+    ) -> Result<StabilityLimits, ThermoError> {
+        self.check_inputs(graph, state, fluxes, dt)?;
+        self.coef.prepare(graph, props, state, fluxes, dt)?;
+        Ok(limits::compute(&self.coef))
+    }
+
+    fn check_inputs(
+        &self,
+        graph: &ThermalGraph,
+        state: &ThermalState,
+        fluxes: &FluidFluxes<'_>,
+        dt: f64,
+    ) -> Result<(), ThermoError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ThermoError::InvalidTimeStep { dt });
+        }
+        graph.validate()?;
+        state.check_shape(graph)?;
+        fluxes.validate(graph)
+    }
+
+    /// Advance `state` by `dt` [s] with the flow's mass fluxes (advection) and conduction.
+    /// Sub-cycles in equal sub-steps below `safety ×` the governing limit, or refuses with
+    /// [`ThermoError::StepAboveLimit`] when sub-cycling is off. The VP masses in `state` advance
+    /// by `dt·Σ ṁ`; energy crossing reservoir links and Dirichlet faces goes to `state.ledger`.
+    /// Input and limit errors leave the state unchanged; a numerical failure after sub-stepping
+    /// began ([`ThermoError::SolverNotConverged`], [`ThermoError::TemperatureInversion`],
+    /// [`ThermoError::NonFinite`]) leaves it partially advanced, to be discarded (it is updated in
+    /// place: copying it every step would cost as much as the step).
+    pub fn step<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ThermalGraph,
+        props: &P,
+        state: &mut ThermalState,
+        fluxes: &FluidFluxes<'_>,
+        dt: f64,
+    ) -> Result<StepReport, ThermoError> {
+        let limits = self.limits(graph, props, state, fluxes, dt)?;
+        let governing = match self.options.scheme {
+            Scheme::Explicit => LimitKind::Combined,
+            Scheme::ImplicitConduction => LimitKind::Advection,
+        };
+        let (limit, cell) = limits.get(governing);
+        let allowed = self.options.safety * limit;
+        let substeps = if dt <= allowed {
+            1
+        } else {
+            let cell = cell.unwrap_or(CellId::Fluid(0));
+            if !self.options.subcycling {
+                return Err(ThermoError::StepAboveLimit {
+                    dt,
+                    limit,
+                    safety: self.options.safety,
+                    kind: governing,
+                    cell,
+                });
+            }
+            let needed = (dt / allowed).ceil();
+            if needed.is_nan() || needed > self.options.max_substeps as f64 {
+                return Err(ThermoError::TooManySubsteps {
+                    dt,
+                    needed,
+                    max: self.options.max_substeps,
+                    kind: governing,
+                    limit,
+                });
+            }
+            needed as usize
+        };
+        let dt_sub = dt / substeps as f64;
+
+        let work = state;
+        let nf = graph.n_fluid;
+        let ns = graph.n_solid();
+        let p = &mut self.powers;
+        zeroed(&mut p.fluid_advection, nf);
+        zeroed(&mut p.fluid_conduction, nf);
+        zeroed(&mut p.fluid_exchange, nf);
+        zeroed(&mut p.solid_conduction, ns);
+        zeroed(&mut p.solid_exchange, ns);
+        let mut cg_iterations = 0;
+        let (mut reservoir_energy, mut boundary_energy) = (0.0, 0.0);
+        for _ in 0..substeps {
+            self.rates.reset(nf, ns);
+            self.rates
+                .add_advection(graph, &self.coef, fluxes, &work.fluid_temperature);
+            match self.options.scheme {
+                Scheme::Explicit => {
+                    self.rates.add_conduction(
+                        graph,
+                        &self.coef,
+                        &work.fluid_temperature,
+                        &work.solid_temperature,
+                    );
+                    self.advance_masses(work, dt_sub);
+                }
+                Scheme::ImplicitConduction => {
+                    self.advance_masses(work, dt_sub);
+                    cg_iterations += self.implicit_conduction(graph, work, dt_sub)?;
+                }
+            }
+            self.apply_rates(graph, work, dt, dt_sub);
+            reservoir_energy += dt_sub * self.rates.reservoir;
+            boundary_energy += dt_sub * self.rates.boundary;
+            let (r, p) = (&self.rates, &mut self.powers);
+            for (acc, src) in [
+                (&mut p.fluid_advection, &r.adv_fluid),
+                (&mut p.fluid_conduction, &r.cond_fluid),
+                (&mut p.fluid_exchange, &r.exch_fluid),
+                (&mut p.solid_conduction, &r.cond_solid),
+                (&mut p.solid_exchange, &r.exch_solid),
+            ] {
+                for (a, s) in acc.iter_mut().zip(src) {
+                    *a += s;
+                }
+            }
+        }
+        let inv_n = 1.0 / substeps as f64;
+        let p = &mut self.powers;
+        for v in [
+            &mut p.fluid_advection,
+            &mut p.fluid_conduction,
+            &mut p.fluid_exchange,
+            &mut p.solid_conduction,
+            &mut p.solid_exchange,
+        ] {
+            v.iter_mut().for_each(|x| *x *= inv_n);
+        }
+        if !props.is_constant() {
+            recover_temperatures(graph, props, work)?;
+        }
+        check_finite(&work.fluid_temperature, CellId::Fluid)?;
+        check_finite(&work.solid_temperature, CellId::Solid)?;
+        work.ledger.reservoir += reservoir_energy;
+        work.ledger.boundary += boundary_energy;
+        work.time += dt;
+        Ok(StepReport {
+            dt,
+            substeps,
+            dt_sub,
+            limits,
+            governing,
+            cg_iterations,
+            reservoir_energy,
+            boundary_energy,
+        })
+    }
+
+    fn advance_masses(&self, work: &mut ThermalState, dt_sub: f64) {
+        for i in 0..work.liquid_mass.len() {
+            work.liquid_mass[i] += dt_sub * self.coef.dm_liquid[i];
+            work.gas_mass[i] += dt_sub * self.coef.dm_gas[i];
+        }
+    }
+
+    /// Add `dt_sub × rates` to the energies and recover temperatures with the lagged capacities.
+    fn apply_rates(&self, graph: &ThermalGraph, work: &mut ThermalState, dt: f64, dt_sub: f64) {
+        let (c, r) = (&self.coef, &self.rates);
+        let tr = graph.t_ref;
+        for i in 0..work.fluid_energy.len() {
+            work.fluid_energy[i] += dt_sub * (r.adv_fluid[i] + r.cond_fluid[i] + r.exch_fluid[i]);
+            let cap = work.liquid_mass[i] * c.cp_liquid[i] + work.gas_mass[i] * c.cp_gas[i];
+            // A VP drained to round-off has no meaningful temperature: keep the old one (its
+            // residual energy is round-off of the throughput and stays in the balance).
+            let scale = c.cap_fluid_start[i] + dt * (c.in_rate[i] + c.out_rate[i]);
+            if cap > 1e-12 * scale {
+                work.fluid_temperature[i] = tr + work.fluid_energy[i] / cap;
+            }
+        }
+        for j in 0..work.solid_energy.len() {
+            work.solid_energy[j] += dt_sub * (r.cond_solid[j] + r.exch_solid[j]);
+            work.solid_temperature[j] = tr + work.solid_energy[j] / c.cap_solid[j];
+        }
+    }
+
+    /// Backward-Euler conduction for one sub-step: solve for the end temperatures, then evaluate
+    /// the conduction rates at them (into `self.rates`).
+    fn implicit_conduction(
+        &mut self,
+        graph: &ThermalGraph,
+        work: &ThermalState,
+        dt_sub: f64,
+    ) -> Result<usize, ThermoError> {
+        let nf = graph.n_fluid;
+        let ns = graph.n_solid();
+        let tr = graph.t_ref;
+        let (c, r, sys) = (&self.coef, &self.rates, &mut self.system);
+        sys.reset(nf + ns);
+        for i in 0..nf {
+            let cap = work.liquid_mass[i] * c.cp_liquid[i] + work.gas_mass[i] * c.cp_gas[i];
+            sys.diag[i] = cap.max(0.0) / dt_sub;
+            sys.weight[i] = if cap > 0.0 { dt_sub / cap } else { 0.0 };
+            sys.rhs[i] = work.fluid_energy[i] / dt_sub + r.adv_fluid[i];
+            sys.x[i] = work.fluid_temperature[i] - tr;
+        }
+        for j in 0..ns {
+            sys.diag[nf + j] = c.cap_solid[j] / dt_sub;
+            sys.weight[nf + j] = dt_sub / c.cap_solid[j];
+            sys.rhs[nf + j] = work.solid_energy[j] / dt_sub;
+            sys.x[nf + j] = work.solid_temperature[j] - tr;
+        }
+        sys.add_conduction(graph, c);
+        for i in 0..nf + ns {
+            if sys.diag[i] <= 0.0 {
+                // An isolated, drained VP: its row is empty; pin it to its old temperature.
+                sys.diag[i] = 1.0;
+                sys.rhs[i] = sys.x[i];
+            }
+            if sys.weight[i] == 0.0 {
+                sys.weight[i] = 1.0 / sys.diag[i];
+            }
+        }
+        let it = sys.solve(
+            graph,
+            c,
+            self.options.cg_tolerance,
+            self.options.cg_max_iterations,
+        )?;
+        self.tf_new.clear();
+        self.tf_new.extend(sys.x[..nf].iter().map(|x| x + tr));
+        self.ts_new.clear();
+        self.ts_new.extend(sys.x[nf..].iter().map(|x| x + tr));
+        self.rates
+            .add_conduction(graph, &self.coef, &self.tf_new, &self.ts_new);
+        Ok(it)
+    }
+}
+
+/// With temperature-dependent properties, restore `E = C(T)(T − T_ref)` exactly by solving for
+/// `T` (energy, the conserved variable, is not touched).
+fn recover_temperatures<P: PropertyHooks + ?Sized>(
+    graph: &ThermalGraph,
+    props: &P,
+    work: &mut ThermalState,
+) -> Result<(), ThermoError> {
+    let tr = graph.t_ref;
+    for i in 0..graph.n_fluid {
+        let (mq, mp) = (work.liquid_mass[i], work.gas_mass[i]);
+        if mq.max(0.0) + mp.max(0.0) <= 0.0 {
+            continue;
+        }
+        work.fluid_temperature[i] = temperature_from_energy(
+            CellId::Fluid(i),
+            work.fluid_energy[i],
+            tr,
+            work.fluid_temperature[i],
+            false,
+            |t| fluid_capacity(graph, props, mq, mp, t),
+        )?;
+    }
+    for j in 0..graph.n_solid() {
+        work.solid_temperature[j] = temperature_from_energy(
+            CellId::Solid(j),
+            work.solid_energy[j],
+            tr,
+            work.solid_temperature[j],
+            false,
+            |t| solid_capacity(graph, props, j, t),
+        )?;
+    }
+    Ok(())
+}
