@@ -1,6 +1,6 @@
 //! A synthetic graph with the size and connectivity of the reference specimen's (30×30 mm,
 //! ~1 200 grains): a structured triangulation of the box, triangles grouped into grains by
-//! nearest jittered seed, triangles on grain borders turned into VPs with a fixed probability.
+//! nearest jittered seed, the border triangles of a random subset of grain pairs turned into VPs.
 //! Faces then follow from shared edges: VP–VP → T2T, same grain → internal, two grains →
 //! contact, grain–VP → exchange; one S2S channel per touching grain pair joins a VP next to
 //! each side of the contact. The geometry is real (areas, edge lengths, centroid distances),
@@ -21,7 +21,7 @@ pub struct SpecimenSpec {
     pub grid: usize,
     /// Grains per side (seeds on a jittered `n × n` grid).
     pub grains_per_side: usize,
-    /// Probability that a grain-border triangle is a VP.
+    /// Probability that the border between two touching grains is open pore space.
     pub pore_probability: f64,
     /// S2S aperture [m] (Eq. 8 at 20 MPa gives ≈ 8.8e-9 m).
     pub s2s_aperture: f64,
@@ -36,7 +36,7 @@ impl SpecimenSpec {
             side: 0.03,
             grid: 95,
             grains_per_side: 35,
-            pore_probability: 0.55,
+            pore_probability: 0.7,
             s2s_aperture: 8.8e-9,
             thickness: 2.6e-3,
         }
@@ -130,17 +130,20 @@ pub fn synthetic_specimen(spec: &SpecimenSpec) -> SyntheticSpecimen {
             (ts[0], ts[1], p, q)
         })
         .collect();
-    // VPs: border triangles with probability `pore_probability`.
-    let mut border = vec![false; tris.len()];
+    // VPs: the border between two grains is open pore space (both sides' border triangles become
+    // VPs) with probability `pore_probability` per grain pair, a contact otherwise; so pores are
+    // connected strips along grain boundaries and contacts separate them, as in a packing.
+    let open = |g1: usize, g2: usize| {
+        let (lo, hi) = (g1.min(g2) as u64, g1.max(g2) as u64);
+        hash_unit(1_000_003 + lo * 1_000_033 + hi) < spec.pore_probability
+    };
+    let mut is_fluid = vec![false; tris.len()];
     for &(a, b, _, _) in &interior {
-        if grain[a] != grain[b] {
-            border[a] = true;
-            border[b] = true;
+        if grain[a] != grain[b] && open(grain[a], grain[b]) {
+            is_fluid[a] = true;
+            is_fluid[b] = true;
         }
     }
-    let is_fluid: Vec<bool> = (0..tris.len())
-        .map(|t| border[t] && hash_unit(1_000_003 + t as u64) < spec.pore_probability)
-        .collect();
     let mut index = vec![0u32; tris.len()];
     let (mut nf, mut ns) = (0u32, 0u32);
     for t in 0..tris.len() {
@@ -196,6 +199,20 @@ pub fn synthetic_specimen(spec: &SpecimenSpec) -> SyntheticSpecimen {
             fluid_neighbour[a] = index[b];
         }
     }
+    // Fallback: the first VP found next to any cell of each grain.
+    let mut grain_vp = vec![u32::MAX; seeds.len()];
+    for t in 0..tris.len() {
+        if !is_fluid[t] && fluid_neighbour[t] != u32::MAX && grain_vp[grain[t]] == u32::MAX {
+            grain_vp[grain[t]] = fluid_neighbour[t];
+        }
+    }
+    let vp_of = |t: usize| {
+        if fluid_neighbour[t] != u32::MAX {
+            fluid_neighbour[t]
+        } else {
+            grain_vp[grain[t]]
+        }
+    };
     let mut s2s: BTreeMap<(u32, u32), (u32, u32, f64)> = BTreeMap::new();
     for &(a, b, p, q) in &interior {
         let len = distance(p, q);
@@ -223,7 +240,7 @@ pub fn synthetic_specimen(spec: &SpecimenSpec) -> SyntheticSpecimen {
                 } else {
                     SolidFaceKind::Internal
                 });
-                let (fa, fb) = (fluid_neighbour[a], fluid_neighbour[b]);
+                let (fa, fb) = (vp_of(a), vp_of(b));
                 if contact && fa != u32::MAX && fb != u32::MAX && fa != fb {
                     let (ga, gb) = (grain_id[grain[a]], grain_id[grain[b]]);
                     let pair = if ga < gb { (ga, gb) } else { (gb, ga) };

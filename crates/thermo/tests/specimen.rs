@@ -1,0 +1,229 @@
+//! The synthetic reference-size graph: consistency of advection with mass-weighted heat capacity,
+//! fluid–solid exchange, property hooks, per-grain temperatures, determinism.
+
+mod common;
+
+use common::{T_INJ, T_ROCK};
+use thermo::synthetic::hash_unit;
+use thermo::synthetic::specimen::{synthetic_specimen, SpecimenSpec, SyntheticSpecimen};
+use thermo::*;
+
+fn masses(sp: &SyntheticSpecimen, liquid: f64) -> (Vec<f64>, Vec<f64>) {
+    let t = sp.graph.thickness;
+    (
+        sp.fluid_area
+            .iter()
+            .map(|a| liquid * 1000.0 * a * t)
+            .collect(),
+        sp.fluid_area
+            .iter()
+            .map(|a| (1.0 - liquid) * 170.0 * a * t)
+            .collect(),
+    )
+}
+
+/// Divergent (not mass-conserving per VP) random fluxes, both phases, small against the masses.
+fn random_fluxes(sp: &SyntheticSpecimen, scale: f64) -> OwnedFluxes {
+    let mut fl = OwnedFluxes::stagnant(&sp.graph, 0.6);
+    for k in 0..sp.graph.n_channels() {
+        fl.channel_liquid[k] = scale * (hash_unit(3 * k as u64) - 0.5);
+        fl.channel_gas[k] = 0.2 * scale * (hash_unit(3 * k as u64 + 1) - 0.5);
+    }
+    fl
+}
+
+#[test]
+fn reference_size_counts() {
+    let sp = synthetic_specimen(&SpecimenSpec::reference());
+    let g = &sp.graph;
+    g.validate().unwrap();
+    // The sizes the benchmark claims (docs/performance/thermo.md).
+    assert!((1100..=1300).contains(&g.n_grains), "grains {}", g.n_grains);
+    assert!((5000..=10_000).contains(&g.n_fluid), "VPs {}", g.n_fluid);
+    assert!(
+        (8000..=13_000).contains(&g.n_solid()),
+        "solid cells {}",
+        g.n_solid()
+    );
+    let s2s = g
+        .channels
+        .kind
+        .iter()
+        .filter(|k| **k == ChannelKind::S2S)
+        .count();
+    assert!(s2s > 300, "S2S channels {s2s}");
+    eprintln!(
+        "synthetic reference: {} grains, {} VPs, {} solid cells, {} channels ({} S2S), {} solid \
+         faces, {} exchange faces",
+        g.n_grains,
+        g.n_fluid,
+        g.n_solid(),
+        g.n_channels(),
+        s2s,
+        g.solid_faces.a.len(),
+        g.exchange.solid.len()
+    );
+    // Cells tile the box.
+    let area: f64 = sp.fluid_area.iter().chain(&g.solid.area).sum();
+    assert!((area / (0.03 * 0.03) - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn uniform_temperature_stays_uniform_under_arbitrary_fluxes() {
+    // With the mass-weighted capacity and the VP masses advanced by the same fluxes, advection of
+    // a uniform field changes nothing (a volume-averaged c_p, the paper's Eq. 36, would not).
+    let sp = synthetic_specimen(&SpecimenSpec::reference());
+    let g = &sp.graph;
+    let (mq, mp) = masses(&sp, 0.6);
+    let mut st = ThermalState::uniform(g, &ConstantProperties, mq, mp, 300.0, 300.0).unwrap();
+    let fl = random_fluxes(&sp, 1e-7);
+    let mut solver = HeatSolver::new(HeatOptions::default()).unwrap();
+    for _ in 0..20 {
+        solver
+            .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-5)
+            .unwrap();
+    }
+    let dev = st
+        .fluid_temperature
+        .iter()
+        .chain(&st.solid_temperature)
+        .map(|t| (t - 300.0).abs())
+        .fold(0.0, f64::max);
+    // Round-off of T_ref + E/C with E/C ≈ 27 K: a few 1e-14 K.
+    assert!(dev < 1e-11, "max deviation {dev} K");
+    let p = solver.powers();
+    assert!(p
+        .fluid_conduction
+        .iter()
+        .chain(&p.solid_exchange)
+        .all(|&q| q.abs() < 1e-12));
+}
+
+#[test]
+fn cold_fluid_cools_grains_through_exchange() {
+    let sp = synthetic_specimen(&SpecimenSpec::reference());
+    let g = &sp.graph;
+    let (mq, mp) = masses(&sp, 0.6);
+    let mut st = ThermalState::uniform(g, &ConstantProperties, mq, mp, T_INJ, T_ROCK).unwrap();
+    let fl = OwnedFluxes::stagnant(g, 0.6);
+    let mut solver = HeatSolver::new(HeatOptions::default()).unwrap();
+    let rep = solver
+        .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-3)
+        .unwrap();
+    let p = solver.powers();
+    // Powers [W] sum to zero in a closed system, and every VP receives heat from the grains.
+    let total: f64 = p.fluid_exchange.iter().chain(&p.solid_exchange).sum();
+    let scale: f64 = p.fluid_exchange.iter().map(|q| q.abs()).sum();
+    assert!(total.abs() < 1e-12 * scale);
+    assert!(p.fluid_exchange.iter().all(|&q| q >= 0.0));
+    assert!(p.fluid_advection.iter().all(|&q| q == 0.0));
+    // Grains cool, fluid warms, both stay between the two temperatures.
+    let tg = grain_mean_temperature(g, &st).unwrap();
+    assert_eq!(tg.len(), g.n_grains);
+    // (A grain with no VP neighbour cools only later, through its contacts: hence ≤.)
+    assert!(tg.iter().all(|&t| t <= T_ROCK && t > T_INJ));
+    assert!(tg.iter().filter(|&&t| t < T_ROCK).count() > g.n_grains / 2);
+    // (VPs with no grain neighbour only warm through other VPs, later: hence ≥.)
+    assert!(st
+        .fluid_temperature
+        .iter()
+        .all(|&t| (T_INJ..T_ROCK).contains(&t)));
+    assert!(st.fluid_temperature.iter().filter(|&&t| t > T_INJ).count() > g.n_fluid / 2);
+    assert!(rep.limits.diffusion.is_finite() && rep.limits.advection.is_infinite());
+}
+
+#[test]
+fn temperature_dependent_properties_conserve_energy() {
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 30,
+        grains_per_side: 10,
+        side: 0.01,
+        ..SpecimenSpec::reference()
+    });
+    let g = &sp.graph;
+    let props = LinearProperties {
+        t0: 300.0,
+        k_cp_liquid: 1e-3,
+        k_cp_gas: 5e-4,
+        k_conductivity_liquid: 2e-3,
+        k_conductivity_gas: 3e-3,
+        k_solid_rho_cp: 1e-3,
+        k_solid_conductivity: -1e-3,
+    };
+    let (mq, mp) = masses(&sp, 0.6);
+    let ts = (0..g.n_solid())
+        .map(|j| T_INJ + 60.0 * hash_unit(j as u64))
+        .collect();
+    let mut st = ThermalState::new(g, &props, mq, mp, vec![T_ROCK; g.n_fluid], ts).unwrap();
+    let fl = random_fluxes(&sp, 1e-8);
+    for scheme in [Scheme::Explicit, Scheme::ImplicitConduction] {
+        let mut solver = HeatSolver::new(HeatOptions {
+            scheme,
+            ..HeatOptions::default()
+        })
+        .unwrap();
+        for _ in 0..50 {
+            solver.step(g, &props, &mut st, &fl.view(), 2e-4).unwrap();
+        }
+    }
+    let e0 = st.ledger.initial;
+    assert!(st.energy_balance_error().abs() < 1e-13 * e0);
+    // The invariant E = C(T)(T − T_ref) holds after the inversion (rebuild from energies).
+    let back = ThermalState::from_energies(
+        g,
+        &props,
+        st.liquid_mass.clone(),
+        st.gas_mass.clone(),
+        st.fluid_energy.clone(),
+        st.solid_energy.clone(),
+        st.time,
+        st.ledger,
+    )
+    .unwrap();
+    let dev = back
+        .fluid_temperature
+        .iter()
+        .zip(&st.fluid_temperature)
+        .chain(back.solid_temperature.iter().zip(&st.solid_temperature))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(dev < 1e-9, "T from E differs by {dev} K");
+}
+
+#[test]
+fn results_are_bit_identical_across_runs_and_thread_pools() {
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 40,
+        grains_per_side: 12,
+        side: 0.012,
+        ..SpecimenSpec::reference()
+    });
+    let g = &sp.graph;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (mq, mp) = masses(&sp, 0.6);
+            let mut st =
+                ThermalState::uniform(g, &ConstantProperties, mq, mp, T_INJ, T_ROCK).unwrap();
+            let fl = random_fluxes(&sp, 1e-8);
+            for scheme in [Scheme::Explicit, Scheme::ImplicitConduction] {
+                let mut s = HeatSolver::new(HeatOptions {
+                    scheme,
+                    ..HeatOptions::default()
+                })
+                .unwrap();
+                for _ in 0..10 {
+                    s.step(g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
+                        .unwrap();
+                }
+            }
+            st
+        })
+    };
+    let a = run(1);
+    let b = run(2);
+    assert_eq!(a, b);
+}
