@@ -98,7 +98,7 @@ fn advect(r: &mut Run, dt: f64, steps: usize, subcycling: bool) -> Vec<StepRepor
         // the inlet temperature; 1e-10 K allows for round-off only.
         for &t in &r.state.fluid_temperature {
             assert!(
-                t >= T_INJ - 1e-10 && t <= T_ROCK + 1e-10,
+                (T_INJ - 1e-10..=T_ROCK + 1e-10).contains(&t),
                 "T = {t} out of bounds"
             );
         }
