@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use thermo::synthetic::bar::{analytical_temperature, granular_bar, BarSpec, GranularBar};
 use thermo::{
     grain_mean_temperature, ConstantProperties, HeatOptions, HeatSolver, OwnedFluxes, ThermalState,
-    ROCK_CONDUCTIVITY, ROCK_RHO_CP,
+    ValidGraph, ROCK_CONDUCTIVITY, ROCK_RHO_CP,
 };
 
 const T0: f64 = 343.15;
@@ -36,7 +36,7 @@ fn spec(n_grains: usize, n_arc: usize) -> BarSpec {
 
 /// Run the bar to each dimensionless time `τ = D t / ℓ²` and return (τ, max error, grain temps).
 fn run(bar: &GranularBar, taus: &[f64]) -> Vec<(f64, f64, Vec<f64>)> {
-    let g = &bar.graph;
+    let g = &ValidGraph::new(bar.graph.clone()).unwrap();
     let props = ConstantProperties;
     let mut state = ThermalState::uniform(g, &props, vec![], vec![], T0, T0).expect("state");
     let fluxes = OwnedFluxes::stagnant(g, 1.0);

@@ -9,13 +9,6 @@ use crate::graph::{CellSide, ThermalGraph};
 use crate::properties::PropertyHooks;
 use crate::state::ThermalState;
 
-/// Harmonic mean `2ab/(a+b)`: two equal half-lengths in series (the T2T and S2S face
-/// conductivity, since only the centroid distance `L` is known for a fluid–fluid channel).
-#[inline]
-fn harmonic(a: f64, b: f64) -> f64 {
-    2.0 * a * b / (a + b)
-}
-
 /// Lagged coefficients of one heat step. All rates in W/K or kg/s, capacities in J/K.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Coefficients {
@@ -24,6 +17,16 @@ pub(crate) struct Coefficients {
     pub cp_gas: Vec<f64>,
     /// `λ_eff = α_q λ_q + (1 − α_q) λ_p` per VP (Eq. 34).
     pub lambda_fluid: Vec<f64>,
+    /// `1/λ_eff` per VP (one division per cell instead of two per face).
+    pub inv_lambda_fluid: Vec<f64>,
+    /// Cached geometry: `2·width·t/length` per channel (so `G = geo/(1/λ_a + 1/λ_b)`, the
+    /// harmonic mean of two equal halves `L/2`), and per exchange face the solid half-resistance
+    /// `dist_s/(λ_s·length·t)` and `dist_f/(length·t)`.
+    pub geo_channel: Vec<f64>,
+    pub ex_solid_r: Vec<f64>,
+    pub ex_fluid_d: Vec<f64>,
+    /// `1/C` per solid cell.
+    pub inv_cap_solid: Vec<f64>,
     /// VP heat capacity at the step start and end (`m + dt·Σṁ`).
     pub cap_fluid_start: Vec<f64>,
     pub cap_fluid_end: Vec<f64>,
@@ -39,6 +42,10 @@ pub(crate) struct Coefficients {
     /// Solid heat capacity and conductivity.
     pub cap_solid: Vec<f64>,
     pub lambda_solid: Vec<f64>,
+    /// Solid–solid part of `gsum_solid` (cached with `g_solid_face`).
+    pub gsum_solid_internal: Vec<f64>,
+    /// Graph identity the cached solid coefficients belong to.
+    pub cached_graph: Option<u64>,
     /// Face conductances [W/K].
     pub g_channel: Vec<f64>,
     pub g_solid_face: Vec<f64>,
@@ -55,17 +62,20 @@ fn refill(v: &mut Vec<f64>, n: usize) {
 }
 
 impl Coefficients {
-    /// Evaluate everything for a step of length `dt`. The graph, state and fluxes are validated.
+    /// Evaluate everything for a step of length `dt`. The graph is valid and the state and
+    /// fluxes have been checked against it. With constant properties the solid capacities,
+    /// conductivities and solid–solid conductances depend on the geometry only and are reused
+    /// while the graph keeps its identity `graph_id`.
     pub fn prepare<P: PropertyHooks + ?Sized>(
         &mut self,
         graph: &ThermalGraph,
+        graph_id: u64,
         props: &P,
         state: &ThermalState,
         fluxes: &FluidFluxes<'_>,
         dt: f64,
     ) -> Result<(), ThermoError> {
         let nf = graph.n_fluid;
-        let ns = graph.n_solid();
         let t = graph.thickness;
         let mat = &graph.fluid_material;
         let constant = props.is_constant();
@@ -74,6 +84,7 @@ impl Coefficients {
         self.cp_liquid.resize(nf, 0.0);
         self.cp_gas.resize(nf, 0.0);
         self.lambda_fluid.resize(nf, 0.0);
+        self.inv_lambda_fluid.resize(nf, 0.0);
         if constant {
             self.cp_liquid.fill(mat.cp_liquid);
             self.cp_gas.fill(mat.cp_gas);
@@ -91,38 +102,32 @@ impl Coefficients {
                 self.lambda_fluid[i] = a * props.conductivity_liquid(mat.conductivity_liquid, ti)
                     + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
             }
+            check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
         }
-        // Solid cells.
-        self.cap_solid.resize(ns, 0.0);
-        self.lambda_solid.resize(ns, 0.0);
-        for j in 0..ns {
-            let tj = state.solid_temperature[j];
-            self.cap_solid[j] = solid_capacity(graph, props, j, tj);
-            self.lambda_solid[j] = if constant {
-                graph.solid.conductivity[j]
-            } else {
-                props.solid_conductivity(graph.solid.conductivity[j], tj)
-            };
+        for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
+            *inv = 1.0 / l;
         }
-        check_capacity(&self.cap_solid, false)?;
-        check_conductivity("solid conductivity (hook)", &self.lambda_solid)?;
-        check_conductivity("fluid conductivity λ_eff", &self.lambda_fluid)?;
+        if !(constant && self.cached_graph == Some(graph_id)) {
+            self.prepare_solid(graph, props, state, constant)?;
+            self.prepare_geometry(graph);
+        }
+        self.gsum_solid.clear();
+        self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
 
         refill(&mut self.gsum_fluid, nf);
-        refill(&mut self.gsum_solid, ns);
         refill(&mut self.dm_liquid, nf);
         refill(&mut self.dm_gas, nf);
         refill(&mut self.out_rate, nf);
         refill(&mut self.in_rate, nf);
 
-        // Fluid–fluid channels: G = λ_face·width·t/L; advection capacity rates upwind.
+        // Fluid–fluid channels: G = λ_face·width·t/L; heat-capacity rates |ṁ|c_p upwind.
         let ch = &graph.channels;
         let nc = ch.a.len();
         self.g_channel.resize(nc, 0.0);
         for k in 0..nc {
             let (a, b) = (ch.a[k] as usize, ch.b[k] as usize);
-            let lam = harmonic(self.lambda_fluid[a], self.lambda_fluid[b]);
-            let g = lam * ch.width[k] * t / ch.length[k];
+            // Harmonic mean of the two cells' λ_eff: two equal halves L/2 in series.
+            let g = self.geo_channel[k] / (self.inv_lambda_fluid[a] + self.inv_lambda_fluid[b]);
             self.g_channel[k] = g;
             self.gsum_fluid[a] += g;
             self.gsum_fluid[b] += g;
@@ -131,12 +136,14 @@ impl Coefficients {
             self.dm_liquid[b] += fq;
             self.dm_gas[a] -= fp;
             self.dm_gas[b] += fp;
-            for (f, cp) in [(fq, &self.cp_liquid), (fp, &self.cp_gas)] {
-                let (up, down) = if f >= 0.0 { (a, b) } else { (b, a) };
-                let w = f.abs() * cp[up];
-                self.out_rate[up] += w;
-                self.in_rate[down] += w;
-            }
+            let (up, down) = if fq >= 0.0 { (a, b) } else { (b, a) };
+            let w = fq.abs() * self.cp_liquid[up];
+            self.out_rate[up] += w;
+            self.in_rate[down] += w;
+            let (up, down) = if fp >= 0.0 { (a, b) } else { (b, a) };
+            let w = fp.abs() * self.cp_gas[up];
+            self.out_rate[up] += w;
+            self.in_rate[down] += w;
         }
         // Reservoir links.
         let res = &graph.reservoirs;
@@ -159,27 +166,13 @@ impl Coefficients {
                 }
             }
         }
-        // Solid–solid faces: two half-cell resistances in series.
-        let sf = &graph.solid_faces;
-        let nsf = sf.a.len();
-        self.g_solid_face.resize(nsf, 0.0);
-        for k in 0..nsf {
-            let (a, b) = (sf.a[k] as usize, sf.b[k] as usize);
-            let r = sf.dist_a[k] / self.lambda_solid[a] + sf.dist_b[k] / self.lambda_solid[b];
-            let g = sf.length[k] * t / r;
-            self.g_solid_face[k] = g;
-            self.gsum_solid[a] += g;
-            self.gsum_solid[b] += g;
-        }
-        // Fluid–solid exchange: the same series resistance with λ_eff on the fluid side.
+        // Fluid–solid exchange: two half-cell resistances in series, λ_eff on the fluid side.
         let ex = &graph.exchange;
         let ne = ex.solid.len();
         self.g_exchange.resize(ne, 0.0);
         for k in 0..ne {
             let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
-            let r =
-                ex.dist_solid[k] / self.lambda_solid[s] + ex.dist_fluid[k] / self.lambda_fluid[f];
-            let g = ex.length[k] * t / r;
+            let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
             self.g_exchange[k] = g;
             self.gsum_solid[s] += g;
             self.gsum_fluid[f] += g;
@@ -208,26 +201,112 @@ impl Coefficients {
         // VP heat capacities at both ends of the step, and mass positivity.
         self.cap_fluid_start.resize(nf, 0.0);
         self.cap_fluid_end.resize(nf, 0.0);
+        let mut negative = None;
         for i in 0..nf {
             let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
             let mq_end = mq + dt * self.dm_liquid[i];
             let mp_end = mp + dt * self.dm_gas[i];
             // Round-off allowance: a flow step that drains a VP exactly leaves |m_end| ≲ 1e-15 m.
-            for (phase, m0, m1) in [("liquid", mq, mq_end), ("gas", mp, mp_end)] {
-                if m1 < -1e-12 * m0 {
-                    return Err(ThermoError::NegativeMass {
-                        vp: i,
-                        phase,
-                        mass: m1,
-                        mass_before: m0,
-                        dt,
-                    });
-                }
+            if ((mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp)) && negative.is_none() {
+                negative = Some(i);
             }
-            self.cap_fluid_start[i] = mq * self.cp_liquid[i] + mp * self.cp_gas[i];
-            self.cap_fluid_end[i] = (mq_end * self.cp_liquid[i] + mp_end * self.cp_gas[i]).max(0.0);
+            let (cq, cp) = (self.cp_liquid[i], self.cp_gas[i]);
+            self.cap_fluid_start[i] = mq * cq + mp * cp;
+            self.cap_fluid_end[i] = (mq_end * cq + mp_end * cp).max(0.0);
+        }
+        if let Some(vp) = negative {
+            let (mq, mp) = (state.liquid_mass[vp], state.gas_mass[vp]);
+            let mq_end = mq + dt * self.dm_liquid[vp];
+            let (phase, mass, mass_before) = if mq_end < -1e-12 * mq {
+                ("liquid", mq_end, mq)
+            } else {
+                ("gas", mp + dt * self.dm_gas[vp], mp)
+            };
+            return Err(ThermoError::NegativeMass {
+                vp,
+                phase,
+                mass,
+                mass_before,
+                dt,
+            });
         }
         Ok(())
+    }
+
+    /// Solid capacities, conductivities and solid–solid conductances.
+    fn prepare_solid<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ThermalGraph,
+        props: &P,
+        state: &ThermalState,
+        constant: bool,
+    ) -> Result<(), ThermoError> {
+        let ns = graph.n_solid();
+        let t = graph.thickness;
+        self.cap_solid.resize(ns, 0.0);
+        self.lambda_solid.resize(ns, 0.0);
+        for j in 0..ns {
+            let tj = state.solid_temperature[j];
+            self.cap_solid[j] = solid_capacity(graph, props, j, tj);
+            self.lambda_solid[j] = if constant {
+                graph.solid.conductivity[j]
+            } else {
+                props.solid_conductivity(graph.solid.conductivity[j], tj)
+            };
+        }
+        check_capacity(&self.cap_solid, false)?;
+        check_conductivity("solid conductivity (hook)", &self.lambda_solid)?;
+        refill(&mut self.gsum_solid_internal, ns);
+        let sf = &graph.solid_faces;
+        let nsf = sf.a.len();
+        self.g_solid_face.resize(nsf, 0.0);
+        for k in 0..nsf {
+            let (a, b) = (sf.a[k] as usize, sf.b[k] as usize);
+            let r = sf.dist_a[k] / self.lambda_solid[a] + sf.dist_b[k] / self.lambda_solid[b];
+            let g = sf.length[k] * t / r;
+            self.g_solid_face[k] = g;
+            self.gsum_solid_internal[a] += g;
+            self.gsum_solid_internal[b] += g;
+        }
+        self.cached_graph = None;
+        Ok(())
+    }
+
+    /// Per-graph geometric factors of the channels and exchange faces.
+    fn prepare_geometry(&mut self, graph: &ThermalGraph) {
+        let t = graph.thickness;
+        let ch = &graph.channels;
+        self.geo_channel.clear();
+        self.geo_channel.extend(
+            ch.width
+                .iter()
+                .zip(&ch.length)
+                .map(|(w, l)| 2.0 * w * t / l),
+        );
+        let ex = &graph.exchange;
+        let ne = ex.solid.len();
+        self.ex_solid_r.resize(ne, 0.0);
+        self.ex_fluid_d.resize(ne, 0.0);
+        for k in 0..ne {
+            let area = ex.length[k] * t;
+            if area > 0.0 {
+                let s = ex.solid[k] as usize;
+                self.ex_solid_r[k] = ex.dist_solid[k] / (self.lambda_solid[s] * area);
+                self.ex_fluid_d[k] = ex.dist_fluid[k] / area;
+            } else {
+                // A zero-length segment conducts nothing: G = 1/∞ = 0.
+                self.ex_solid_r[k] = f64::INFINITY;
+                self.ex_fluid_d[k] = 0.0;
+            }
+        }
+        self.inv_cap_solid.clear();
+        self.inv_cap_solid
+            .extend(self.cap_solid.iter().map(|c| 1.0 / c));
+    }
+
+    /// Mark the solid coefficients as valid for graph `id` (constant properties only).
+    pub fn mark_cached(&mut self, id: u64) {
+        self.cached_graph = Some(id);
     }
 }
 

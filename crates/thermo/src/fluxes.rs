@@ -2,7 +2,7 @@
 //! VP liquid volume fractions.
 
 use crate::error::ThermoError;
-use crate::graph::{check_positive, ThermalGraph};
+use crate::graph::ThermalGraph;
 
 /// Borrowed flow data for one heat step. Mass fluxes [kg/s] are the flow's fluxes averaged over
 /// the heat step (Σ over flow sub-steps of `ṁ·Δt_flow`, divided by the heat `dt`), so that
@@ -61,16 +61,20 @@ impl OwnedFluxes {
 }
 
 fn check_finite(field: &'static str, v: &[f64]) -> Result<(), ThermoError> {
-    if v.iter().fold(true, |acc, x| acc & x.is_finite()) {
+    // Fast path: a sum is finite iff every term is (barring overflow past 1e308, which the slow
+    // path then reports correctly as a false alarm check).
+    if v.iter().sum::<f64>().is_finite() {
         return Ok(());
     }
-    let index = v.iter().position(|x| !x.is_finite()).unwrap_or(0);
-    Err(ThermoError::InvalidValue {
-        field,
-        index,
-        value: v[index],
-        reason: "must be finite",
-    })
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(ThermoError::InvalidValue {
+            field,
+            index,
+            value: v[index],
+            reason: "must be finite",
+        }),
+        None => Ok(()),
+    }
 }
 
 impl FluidFluxes<'_> {
@@ -105,8 +109,19 @@ impl FluidFluxes<'_> {
         let nr = graph.reservoirs.vp.len();
         check("fluxes.reservoir_liquid", self.reservoir_liquid.len(), nr)?;
         check("fluxes.reservoir_gas", self.reservoir_gas.len(), nr)?;
-        check_positive("fluxes.liquid_fraction", self.liquid_fraction, true)?;
-        if let Some(index) = self.liquid_fraction.iter().position(|&a| a > 1.0) {
+        check_finite("fluxes.liquid_fraction", self.liquid_fraction)?;
+        let (lo, hi) = self
+            .liquid_fraction
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+                (lo.min(a), hi.max(a))
+            });
+        if lo < 0.0 || hi > 1.0 {
+            let index = self
+                .liquid_fraction
+                .iter()
+                .position(|&a| !(0.0..=1.0).contains(&a));
+            let index = index.unwrap_or(0);
             return Err(ThermoError::InvalidValue {
                 field: "fluxes.liquid_fraction",
                 index,

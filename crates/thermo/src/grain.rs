@@ -2,17 +2,16 @@
 //! `R = R0·(1 + α_exp·(T_p − T_p0))`, `T_p` area-weighted over the grain's solid cells).
 
 use crate::error::ThermoError;
-use crate::graph::ThermalGraph;
 use crate::state::ThermalState;
+use crate::valid::ValidGraph;
 
 /// Area-weighted mean temperature [K] of every grain's solid cells, written into `out`
 /// (resized to `n_grains`). Sums run in cell order, so the result is deterministic.
 pub fn grain_mean_temperature_into(
-    graph: &ThermalGraph,
+    graph: &ValidGraph,
     state: &ThermalState,
     out: &mut Vec<f64>,
 ) -> Result<(), ThermoError> {
-    graph.validate()?;
     state.check_shape(graph)?;
     let ng = graph.n_grains;
     let mut area = vec![0.0; ng];
@@ -24,7 +23,7 @@ pub fn grain_mean_temperature_into(
         area[g] += a;
         out[g] += a * state.solid_temperature[j];
     }
-    // validate() guarantees every grain owns a cell of positive area.
+    // A ValidGraph guarantees every grain owns a cell of positive area.
     for (t, a) in out.iter_mut().zip(&area) {
         *t /= a;
     }
@@ -33,7 +32,7 @@ pub fn grain_mean_temperature_into(
 
 /// Area-weighted mean temperature [K] of every grain (see [`grain_mean_temperature_into`]).
 pub fn grain_mean_temperature(
-    graph: &ThermalGraph,
+    graph: &ValidGraph,
     state: &ThermalState,
 ) -> Result<Vec<f64>, ThermoError> {
     let mut out = Vec::new();

@@ -27,6 +27,7 @@ mod rates;
 pub mod solver;
 pub mod state;
 pub mod synthetic;
+pub mod valid;
 
 pub use error::{CellId, LimitKind, ThermoError};
 pub use fluxes::{FluidFluxes, OwnedFluxes};
@@ -43,3 +44,4 @@ pub use properties::{
 };
 pub use solver::{CellPowers, HeatSolver, StepReport};
 pub use state::{EnergyLedger, ThermalState};
+pub use valid::ValidGraph;

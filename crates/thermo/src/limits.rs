@@ -39,48 +39,49 @@ impl StabilityLimits {
     }
 }
 
+/// Keep the largest inverse limit `rate/C` and its cell; `f64::max` semantics: a NaN
+/// (`0·∞`, a cell with neither capacity nor rates) is never selected.
 #[inline]
-fn ratio(c: f64, rate: f64) -> f64 {
-    if rate > 0.0 {
-        c / rate
-    } else {
-        f64::INFINITY
-    }
-}
-
-#[inline]
-fn keep_min(best: &mut (f64, Option<CellId>), value: f64, cell: CellId) {
-    if value < best.0 {
+fn keep_max(best: &mut (f64, Option<CellId>), value: f64, cell: CellId) {
+    if value > best.0 {
         *best = (value, Some(cell));
     }
 }
 
-/// Compute the limits from prepared coefficients (first minimum in index order wins ties, so the
-/// reported cell is deterministic).
+fn limit(best: (f64, Option<CellId>)) -> (f64, Option<CellId>) {
+    (1.0 / best.0, best.1)
+}
+
+/// Compute the limits from prepared coefficients (first extremum in index order wins ties, so
+/// the reported cell is deterministic). Works with inverse limits `rate/C` so that each cell
+/// costs two divisions, not six.
 pub(crate) fn compute(c: &Coefficients) -> StabilityLimits {
-    let mut dif = (f64::INFINITY, None);
-    let mut adv = (f64::INFINITY, None);
-    let mut com = (f64::INFINITY, None);
+    let mut dif = (0.0, None);
+    let mut adv = (0.0, None);
+    let mut com = (0.0, None);
     for i in 0..c.cap_fluid_start.len() {
-        let (c0, c1) = (c.cap_fluid_start[i], c.cap_fluid_end[i]);
+        let (i0, i1) = (1.0 / c.cap_fluid_start[i], 1.0 / c.cap_fluid_end[i]);
         let (out, inn, g) = (c.out_rate[i], c.in_rate[i], c.gsum_fluid[i]);
         let cell = CellId::Fluid(i);
-        keep_min(&mut dif, ratio(c0.min(c1), g), cell);
-        keep_min(&mut adv, ratio(c0, out).min(ratio(c1, inn)), cell);
-        keep_min(&mut com, ratio(c0, out + g).min(ratio(c1, inn + g)), cell);
+        keep_max(&mut dif, g * i0.max(i1), cell);
+        keep_max(&mut adv, (out * i0).max(inn * i1), cell);
+        keep_max(&mut com, ((out + g) * i0).max((inn + g) * i1), cell);
     }
-    for j in 0..c.cap_solid.len() {
-        let l = ratio(c.cap_solid[j], c.gsum_solid[j]);
+    for j in 0..c.inv_cap_solid.len() {
+        let v = c.gsum_solid[j] * c.inv_cap_solid[j];
         let cell = CellId::Solid(j);
-        keep_min(&mut dif, l, cell);
-        keep_min(&mut com, l, cell);
+        keep_max(&mut dif, v, cell);
+        keep_max(&mut com, v, cell);
     }
+    let (diffusion, diffusion_cell) = limit(dif);
+    let (advection, advection_cell) = limit(adv);
+    let (combined, combined_cell) = limit(com);
     StabilityLimits {
-        diffusion: dif.0,
-        diffusion_cell: dif.1,
-        advection: adv.0,
-        advection_cell: adv.1,
-        combined: com.0,
-        combined_cell: com.1,
+        diffusion,
+        diffusion_cell,
+        advection,
+        advection_cell,
+        combined,
+        combined_cell,
     }
 }

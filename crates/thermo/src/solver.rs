@@ -14,6 +14,7 @@ use crate::options::{HeatOptions, Scheme};
 use crate::properties::PropertyHooks;
 use crate::rates::Rates;
 use crate::state::ThermalState;
+use crate::valid::ValidGraph;
 
 /// Per-cell heat powers [W] averaged over the last step (positive = heat into the cell); the
 /// paper's Figs. 10 and 16 plot fluid advection, fluid diffusion and grain diffusion.
@@ -125,14 +126,18 @@ impl HeatSolver {
     /// step end enters through `dt`).
     pub fn limits<P: PropertyHooks + ?Sized>(
         &mut self,
-        graph: &ThermalGraph,
+        graph: &ValidGraph,
         props: &P,
         state: &ThermalState,
         fluxes: &FluidFluxes<'_>,
         dt: f64,
     ) -> Result<StabilityLimits, ThermoError> {
         self.check_inputs(graph, state, fluxes, dt)?;
-        self.coef.prepare(graph, props, state, fluxes, dt)?;
+        self.coef
+            .prepare(graph, graph.id(), props, state, fluxes, dt)?;
+        if props.is_constant() {
+            self.coef.mark_cached(graph.id());
+        }
         Ok(limits::compute(&self.coef))
     }
 
@@ -146,7 +151,6 @@ impl HeatSolver {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ThermoError::InvalidTimeStep { dt });
         }
-        graph.validate()?;
         state.check_shape(graph)?;
         fluxes.validate(graph)
     }
@@ -161,13 +165,14 @@ impl HeatSolver {
     /// place: copying it every step would cost as much as the step).
     pub fn step<P: PropertyHooks + ?Sized>(
         &mut self,
-        graph: &ThermalGraph,
+        graph: &ValidGraph,
         props: &P,
         state: &mut ThermalState,
         fluxes: &FluidFluxes<'_>,
         dt: f64,
     ) -> Result<StepReport, ThermoError> {
         let limits = self.limits(graph, props, state, fluxes, dt)?;
+        let graph: &ThermalGraph = graph;
         let governing = match self.options.scheme {
             Scheme::Explicit => LimitKind::Combined,
             Scheme::ImplicitConduction => LimitKind::Advection,
@@ -205,11 +210,13 @@ impl HeatSolver {
         let nf = graph.n_fluid;
         let ns = graph.n_solid();
         let p = &mut self.powers;
-        zeroed(&mut p.fluid_advection, nf);
-        zeroed(&mut p.fluid_conduction, nf);
-        zeroed(&mut p.fluid_exchange, nf);
-        zeroed(&mut p.solid_conduction, ns);
-        zeroed(&mut p.solid_exchange, ns);
+        if substeps > 1 {
+            zeroed(&mut p.fluid_advection, nf);
+            zeroed(&mut p.fluid_conduction, nf);
+            zeroed(&mut p.fluid_exchange, nf);
+            zeroed(&mut p.solid_conduction, ns);
+            zeroed(&mut p.solid_exchange, ns);
+        }
         let mut cg_iterations = 0;
         let (mut reservoir_energy, mut boundary_energy) = (0.0, 0.0);
         for _ in 0..substeps {
@@ -234,7 +241,16 @@ impl HeatSolver {
             self.apply_rates(graph, work, dt, dt_sub);
             reservoir_energy += dt_sub * self.rates.reservoir;
             boundary_energy += dt_sub * self.rates.boundary;
-            let (r, p) = (&self.rates, &mut self.powers);
+            let (r, p) = (&mut self.rates, &mut self.powers);
+            if substeps == 1 {
+                // The rates of the only sub-step are the powers: hand the buffers over.
+                std::mem::swap(&mut p.fluid_advection, &mut r.adv_fluid);
+                std::mem::swap(&mut p.fluid_conduction, &mut r.cond_fluid);
+                std::mem::swap(&mut p.fluid_exchange, &mut r.exch_fluid);
+                std::mem::swap(&mut p.solid_conduction, &mut r.cond_solid);
+                std::mem::swap(&mut p.solid_exchange, &mut r.exch_solid);
+                continue;
+            }
             for (acc, src) in [
                 (&mut p.fluid_advection, &r.adv_fluid),
                 (&mut p.fluid_conduction, &r.cond_fluid),
@@ -242,21 +258,23 @@ impl HeatSolver {
                 (&mut p.solid_conduction, &r.cond_solid),
                 (&mut p.solid_exchange, &r.exch_solid),
             ] {
-                for (a, s) in acc.iter_mut().zip(src) {
+                for (a, s) in acc.iter_mut().zip(src.iter()) {
                     *a += s;
                 }
             }
         }
-        let inv_n = 1.0 / substeps as f64;
-        let p = &mut self.powers;
-        for v in [
-            &mut p.fluid_advection,
-            &mut p.fluid_conduction,
-            &mut p.fluid_exchange,
-            &mut p.solid_conduction,
-            &mut p.solid_exchange,
-        ] {
-            v.iter_mut().for_each(|x| *x *= inv_n);
+        if substeps > 1 {
+            let inv_n = 1.0 / substeps as f64;
+            let p = &mut self.powers;
+            for v in [
+                &mut p.fluid_advection,
+                &mut p.fluid_conduction,
+                &mut p.fluid_exchange,
+                &mut p.solid_conduction,
+                &mut p.solid_exchange,
+            ] {
+                v.iter_mut().for_each(|x| *x *= inv_n);
+            }
         }
         if !props.is_constant() {
             recover_temperatures(graph, props, work)?;
@@ -301,7 +319,7 @@ impl HeatSolver {
         }
         for j in 0..work.solid_energy.len() {
             work.solid_energy[j] += dt_sub * (r.cond_solid[j] + r.exch_solid[j]);
-            work.solid_temperature[j] = tr + work.solid_energy[j] / c.cap_solid[j];
+            work.solid_temperature[j] = tr + work.solid_energy[j] * c.inv_cap_solid[j];
         }
     }
 

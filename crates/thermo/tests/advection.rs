@@ -13,7 +13,7 @@ const MQ: f64 = 2.6e-8;
 const MP: f64 = 4.4e-9;
 
 struct Run {
-    graph: ThermalGraph,
+    graph: ValidGraph,
     state: ThermalState,
     fluxes: OwnedFluxes,
 }
@@ -21,7 +21,7 @@ struct Run {
 /// A chain carrying liquid flux `fq` and gas flux `fp` [kg/s] from the inlet reservoir to the
 /// outlet; `width` > 0 adds fluid conduction along it.
 fn setup(fq: f64, fp: f64, width: f64, gas: bool) -> Run {
-    let graph = channel_chain(
+    let graph = ValidGraph::new(channel_chain(
         N,
         width,
         1e-4,
@@ -29,7 +29,8 @@ fn setup(fq: f64, fp: f64, width: f64, gas: bool) -> Run {
         273.15,
         T_INJ,
         FluidMaterial::table1(),
-    );
+    ))
+    .unwrap();
     let mp = if gas { MP } else { 0.0 };
     let state = ThermalState::uniform(
         &graph,

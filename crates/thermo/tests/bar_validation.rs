@@ -10,7 +10,7 @@ use thermo::*;
 /// Max over grains of |T_grain − T_analytical(x_centre)| / ΔT at each dimensionless time
 /// τ = D t / ℓ², explicit scheme at 0.9 × its limit.
 fn errors(bar: &GranularBar, taus: &[f64]) -> Vec<f64> {
-    let g = &bar.graph;
+    let g = &ValidGraph::new(bar.graph.clone()).unwrap();
     let props = ConstantProperties;
     let mut state = ThermalState::uniform(g, &props, vec![], vec![], T_ROCK, T_ROCK).unwrap();
     let fluxes = OwnedFluxes::stagnant(g, 1.0);
@@ -85,16 +85,20 @@ fn effective_diffusivity_is_fit_free_from_steady_state() {
     // Hold the far end too, solve the steady state with the implicit scheme, and check that the
     // conducted power equals ΔT / (N·R_p): the geometry-derived period resistance is the exact
     // discrete one (no fitting anywhere in the comparison above).
-    let mut b = bar(12, 6);
+    let b = bar(12, 6);
     let per = b.cells_per_grain;
     let n = b.centre_x.len();
-    let g = &mut b.graph;
+    let g = &mut ValidGraph::new(b.graph.clone()).unwrap();
     let (len, dist) = (g.dirichlet.length[0], g.dirichlet.dist[0]);
-    g.dirichlet.side.push(CellSide::Solid);
-    g.dirichlet.cell.push(((n - 1) * per) as u32); // the last grain's right chord cell
-    g.dirichlet.length.push(len);
-    g.dirichlet.dist.push(dist);
-    g.dirichlet.temperature.push(T_ROCK);
+    g.update(|g| {
+        g.dirichlet.side.push(CellSide::Solid);
+        g.dirichlet.cell.push(((n - 1) * per) as u32); // the last grain's right chord cell
+        g.dirichlet.length.push(len);
+        g.dirichlet.dist.push(dist);
+        g.dirichlet.temperature.push(T_ROCK);
+    })
+    .unwrap();
+    let g = &*g;
     let props = ConstantProperties;
     let mut state = ThermalState::uniform(g, &props, vec![], vec![], T_ROCK, T_ROCK).unwrap();
     let fluxes = OwnedFluxes::stagnant(g, 1.0);

@@ -22,7 +22,7 @@ fn small() -> SyntheticSpecimen {
 
 /// Masses (liquid 60 %, gas 40 % by volume at 1000 / 170 kg/m³) and seeded random temperatures.
 fn state(sp: &SyntheticSpecimen) -> ThermalState {
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let t = g.thickness;
     let mq = sp.fluid_area.iter().map(|a| 0.6 * 1000.0 * a * t).collect();
     let mp = sp.fluid_area.iter().map(|a| 0.4 * 170.0 * a * t).collect();
@@ -48,7 +48,7 @@ fn oscillating(fl: &mut OwnedFluxes, pattern: &[f64], phase: f64, amp: f64) {
 #[test]
 fn closed_system_conserves_energy_over_1e5_steps() {
     let sp = small();
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let mut st = state(&sp);
     let e0 = st.total_energy();
     let (mq0, mp0) = st.total_mass();
@@ -98,7 +98,7 @@ fn closed_system_conserves_energy_over_1e5_steps() {
 #[test]
 fn step_above_limit_is_subcycled_exactly_like_manual_substeps() {
     let sp = small();
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let pattern: Vec<f64> = (0..g.n_channels())
         .map(|k| hash_unit(5 + k as u64) - 0.5)
         .collect();
@@ -172,7 +172,7 @@ fn step_above_limit_is_subcycled_exactly_like_manual_substeps() {
 }
 
 fn run(sp: &SyntheticSpecimen, scheme: Scheme, dt: f64, t_end: f64) -> (ThermalState, usize) {
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let mut st = state(sp);
     let fl = OwnedFluxes::stagnant(g, 0.6);
     let mut solver = HeatSolver::new(HeatOptions {
@@ -199,7 +199,7 @@ fn max_diff(a: &ThermalState, b: &ThermalState) -> f64 {
 #[test]
 fn implicit_conduction_is_stable_monotone_conservative_and_first_order() {
     let sp = small();
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let st = state(&sp);
     let fl = OwnedFluxes::stagnant(g, 0.6);
     let lim = HeatSolver::new(HeatOptions::default())

@@ -30,6 +30,7 @@ fn chain() -> (ThermalGraph, ThermalState, OwnedFluxes) {
 }
 
 fn step_err(g: &ThermalGraph, st: &mut ThermalState, fl: &OwnedFluxes, dt: f64) -> String {
+    let g = &ValidGraph::new(g.clone()).unwrap();
     let mut s = HeatSolver::new(HeatOptions::default()).unwrap();
     s.step(g, &ConstantProperties, st, &fl.view(), dt)
         .unwrap_err()

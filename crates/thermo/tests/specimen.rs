@@ -35,7 +35,7 @@ fn random_fluxes(sp: &SyntheticSpecimen, scale: f64) -> OwnedFluxes {
 #[test]
 fn reference_size_counts() {
     let sp = synthetic_specimen(&SpecimenSpec::reference());
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     g.validate().unwrap();
     // The sizes the benchmark claims (docs/performance/thermo.md).
     assert!((1100..=1300).contains(&g.n_grains), "grains {}", g.n_grains);
@@ -73,7 +73,7 @@ fn uniform_temperature_stays_uniform_under_arbitrary_fluxes() {
     // With the mass-weighted capacity and the VP masses advanced by the same fluxes, advection of
     // a uniform field changes nothing (a volume-averaged c_p, the paper's Eq. 36, would not).
     let sp = synthetic_specimen(&SpecimenSpec::reference());
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let (mq, mp) = masses(&sp, 0.6);
     let mut st = ThermalState::uniform(g, &ConstantProperties, mq, mp, 300.0, 300.0).unwrap();
     let fl = random_fluxes(&sp, 1e-7);
@@ -102,7 +102,7 @@ fn uniform_temperature_stays_uniform_under_arbitrary_fluxes() {
 #[test]
 fn cold_fluid_cools_grains_through_exchange() {
     let sp = synthetic_specimen(&SpecimenSpec::reference());
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let (mq, mp) = masses(&sp, 0.6);
     let mut st = ThermalState::uniform(g, &ConstantProperties, mq, mp, T_INJ, T_ROCK).unwrap();
     let fl = OwnedFluxes::stagnant(g, 0.6);
@@ -140,7 +140,7 @@ fn temperature_dependent_properties_conserve_energy() {
         side: 0.01,
         ..SpecimenSpec::reference()
     });
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let props = LinearProperties {
         t0: 300.0,
         k_cp_liquid: 1e-3,
@@ -198,7 +198,7 @@ fn results_are_bit_identical_across_runs_and_thread_pools() {
         side: 0.012,
         ..SpecimenSpec::reference()
     });
-    let g = &sp.graph;
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -226,4 +226,46 @@ fn results_are_bit_identical_across_runs_and_thread_pools() {
     let a = run(1);
     let b = run(2);
     assert_eq!(a, b);
+}
+
+#[test]
+fn changing_the_graph_refreshes_cached_conductances() {
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 30,
+        grains_per_side: 10,
+        side: 0.01,
+        ..SpecimenSpec::reference()
+    });
+    let mut g = ValidGraph::new(sp.graph.clone()).unwrap();
+    let (mq, mp) = masses(&sp, 0.6);
+    let tf = (0..g.n_fluid)
+        .map(|i| T_INJ + 60.0 * hash_unit(i as u64))
+        .collect();
+    let ts = vec![T_ROCK; g.n_solid()];
+    let mut st = ThermalState::new(&g, &ConstantProperties, mq, mp, tf, ts).unwrap();
+    let fl = OwnedFluxes::stagnant(&g, 0.6);
+    let mut solver = HeatSolver::new(HeatOptions::default()).unwrap();
+    solver
+        .step(&g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
+        .unwrap();
+    assert!(solver
+        .powers()
+        .fluid_conduction
+        .iter()
+        .any(|q| q.abs() > 0.0));
+    // Closing every channel (width 0) must switch VP–VP conduction off at the next step, even
+    // though the solver cached coefficients for the previous graph version.
+    g.set_channel_widths(&vec![0.0; g.n_channels()]).unwrap();
+    solver
+        .step(&g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
+        .unwrap();
+    assert!(solver.powers().fluid_conduction.iter().all(|&q| q == 0.0));
+    // Bad widths are refused and leave the graph as it was.
+    let err = g
+        .set_channel_widths(&vec![-1.0; g.n_channels()])
+        .unwrap_err();
+    assert!(err.to_string().contains("channels.width[0]"), "{err}");
+    let err = g.update(|g| g.solid.area[3] = f64::NAN).unwrap_err();
+    assert!(err.to_string().contains("solid.area[3]"), "{err}");
+    assert!(g.solid.area[3].is_finite());
 }

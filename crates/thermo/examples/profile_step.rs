@@ -1,0 +1,50 @@
+//! Runs `N` (first argument, default 200) explicit heat steps on the synthetic reference-size
+//! graph; for instruction-count profiling (`valgrind --tool=callgrind`), which is repeatable on a
+//! shared machine where wall-clock benchmarks are not.
+
+use thermo::synthetic::hash_unit;
+use thermo::synthetic::specimen::{synthetic_specimen, SpecimenSpec};
+use thermo::{
+    ConstantProperties, HeatOptions, HeatSolver, OwnedFluxes, Scheme, ThermalState, ValidGraph,
+};
+
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(200);
+    let implicit = std::env::args().nth(2).is_some_and(|s| s == "implicit");
+    let sp = synthetic_specimen(&SpecimenSpec::reference());
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
+    let t = g.thickness;
+    let mq = sp.fluid_area.iter().map(|a| 0.6 * 1000.0 * a * t).collect();
+    let mp = sp.fluid_area.iter().map(|a| 0.4 * 170.0 * a * t).collect();
+    let mut st = ThermalState::uniform(g, &ConstantProperties, mq, mp, 277.15, 343.15).unwrap();
+    let mut fl = OwnedFluxes::stagnant(g, 0.6);
+    for k in 0..g.n_channels() {
+        fl.channel_liquid[k] = 1e-7 * (hash_unit(3 * k as u64) - 0.5);
+        fl.channel_gas[k] = 2e-8 * (hash_unit(3 * k as u64 + 1) - 0.5);
+    }
+    let scheme = if implicit {
+        Scheme::ImplicitConduction
+    } else {
+        Scheme::Explicit
+    };
+    let mut solver = HeatSolver::new(HeatOptions {
+        scheme,
+        ..HeatOptions::default()
+    })
+    .unwrap();
+    let start = std::time::Instant::now();
+    for _ in 0..n {
+        solver
+            .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-8)
+            .unwrap();
+    }
+    let el = start.elapsed().as_secs_f64();
+    println!(
+        "{n} steps: {:.1} µs/step, E = {:.6e} J",
+        el / n as f64 * 1e6,
+        st.total_energy()
+    );
+}
