@@ -56,6 +56,14 @@ pub(crate) struct Coefficients {
     pub cp_res_gas: Vec<f64>,
 }
 
+/// `(upstream, downstream)` cells of a channel `a → b` carrying mass flux `f`, without a branch.
+#[inline]
+pub(crate) fn upwind(f: f64, a: usize, b: usize) -> (usize, usize) {
+    let ends = [b, a];
+    let pos = usize::from(f >= 0.0);
+    (ends[pos], ends[1 - pos])
+}
+
 fn refill(v: &mut Vec<f64>, n: usize) {
     v.clear();
     v.resize(n, 0.0);
@@ -136,11 +144,12 @@ impl Coefficients {
             self.dm_liquid[b] += fq;
             self.dm_gas[a] -= fp;
             self.dm_gas[b] += fp;
-            let (up, down) = if fq >= 0.0 { (a, b) } else { (b, a) };
+            // Branch-free upwind selection: flux signs in channel order are unpredictable.
+            let (up, down) = upwind(fq, a, b);
             let w = fq.abs() * self.cp_liquid[up];
             self.out_rate[up] += w;
             self.in_rate[down] += w;
-            let (up, down) = if fp >= 0.0 { (a, b) } else { (b, a) };
+            let (up, down) = upwind(fp, a, b);
             let w = fp.abs() * self.cp_gas[up];
             self.out_rate[up] += w;
             self.in_rate[down] += w;

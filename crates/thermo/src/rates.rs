@@ -3,7 +3,7 @@
 //! and Dirichlet faces (two-point flux `G·(T_a − T_b)`). Every face adds `+q` to one cell and `−q`
 //! to the other, so the rates sum to the boundary inflow (energy is conserved to round-off).
 
-use crate::coefficients::Coefficients;
+use crate::coefficients::{upwind, Coefficients};
 use crate::fluxes::FluidFluxes;
 use crate::graph::{CellSide, ThermalGraph};
 
@@ -60,7 +60,7 @@ impl Rates {
                 (fluxes.channel_liquid[k], &c.cp_liquid),
                 (fluxes.channel_gas[k], &c.cp_gas),
             ] {
-                let up = if f >= 0.0 { a } else { b };
+                let up = upwind(f, a, b).0;
                 w += f * cp[up] * (tf[up] - tr);
             }
             self.adv_fluid[a] -= w;
