@@ -111,6 +111,8 @@ impl Coefficients {
                     + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
             }
             check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
+            crate::graph::check_positive("liquid c_p (hook)", &self.cp_liquid, false)?;
+            crate::graph::check_positive("gas c_p (hook)", &self.cp_gas, false)?;
         }
         for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
             *inv = 1.0 / l;
@@ -162,6 +164,14 @@ impl Coefficients {
         for r in 0..nr {
             let v = res.vp[r] as usize;
             let (cq, cp) = fluid_cp(graph, props, res.temperature[r]);
+            if !(cq > 0.0 && cp > 0.0 && cq.is_finite() && cp.is_finite()) {
+                return Err(ThermoError::InvalidValue {
+                    field: "reservoir c_p (hook)",
+                    index: r,
+                    value: if cq > 0.0 { cp } else { cq },
+                    reason: "must be finite and > 0",
+                });
+            }
             self.cp_res_liquid[r] = cq;
             self.cp_res_gas[r] = cp;
             let (fq, fp) = (fluxes.reservoir_liquid[r], fluxes.reservoir_gas[r]);

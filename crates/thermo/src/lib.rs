@@ -17,6 +17,7 @@ mod capacity;
 mod coefficients;
 pub mod error;
 pub mod fluxes;
+pub mod geometry;
 pub mod grain;
 pub mod graph;
 mod implicit;

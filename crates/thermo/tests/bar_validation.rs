@@ -151,3 +151,16 @@ fn bar_structure() {
     let fan: f64 = b.graph.solid.area[..b.cells_per_grain].iter().sum();
     assert!(fan < exact && fan > 0.94 * exact, "fan {fan} exact {exact}");
 }
+
+#[test]
+fn face_geometry_helper() {
+    // Unit right triangle pair sharing the hypotenuse edge (1,0)–(0,1).
+    let (p, q) = ([1.0, 0.0], [0.0, 1.0]);
+    let ca = geometry::centroid([0.0, 0.0], p, q);
+    let cb = geometry::centroid([1.0, 1.0], p, q);
+    let (len, da, db) = geometry::face_geometry(p, q, ca, cb);
+    assert!((len - 2f64.sqrt()).abs() < 1e-15);
+    // Centroid (1/3, 1/3) lies (1 − 2/3)/√2 from the line x + y = 1.
+    assert!((da - (1.0 / 3.0) / 2f64.sqrt()).abs() < 1e-15);
+    assert!((db - da).abs() < 1e-15);
+}
