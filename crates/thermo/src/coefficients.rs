@@ -44,8 +44,10 @@ pub(crate) struct Coefficients {
     pub lambda_solid: Vec<f64>,
     /// Solid–solid part of `gsum_solid` (cached with `g_solid_face`).
     pub gsum_solid_internal: Vec<f64>,
-    /// Graph identity the cached solid coefficients belong to.
-    pub cached_graph: Option<u64>,
+    /// Graph identities the cached coefficients belong to: solid and exchange factors follow the
+    /// topology identity, the channel factors the full identity (S2S widths change each step).
+    pub cached_topology: Option<u64>,
+    pub cached_channels: Option<u64>,
     /// Face conductances [W/K].
     pub g_channel: Vec<f64>,
     pub g_solid_face: Vec<f64>,
@@ -73,11 +75,11 @@ impl Coefficients {
     /// Evaluate everything for a step of length `dt`. The graph is valid and the state and
     /// fluxes have been checked against it. With constant properties the solid capacities,
     /// conductivities and solid–solid conductances depend on the geometry only and are reused
-    /// while the graph keeps its identity `graph_id`.
+    /// while the graph keeps its identities `(graph_id, topology_id)`.
     pub fn prepare<P: PropertyHooks + ?Sized>(
         &mut self,
         graph: &ThermalGraph,
-        graph_id: u64,
+        graph_id: (u64, u64),
         props: &P,
         state: &ThermalState,
         fluxes: &FluidFluxes<'_>,
@@ -117,9 +119,12 @@ impl Coefficients {
         for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
             *inv = 1.0 / l;
         }
-        if !(constant && self.cached_graph == Some(graph_id)) {
+        if !(constant && self.cached_topology == Some(graph_id.1)) {
             self.prepare_solid(graph, props, state, constant)?;
-            self.prepare_geometry(graph);
+            self.prepare_exchange(graph);
+        }
+        if !(constant && self.cached_channels == Some(graph_id.0)) {
+            self.prepare_channels(graph);
         }
         self.gsum_solid.clear();
         self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
@@ -287,12 +292,12 @@ impl Coefficients {
             self.gsum_solid_internal[a] += g;
             self.gsum_solid_internal[b] += g;
         }
-        self.cached_graph = None;
+        self.cached_topology = None;
         Ok(())
     }
 
-    /// Per-graph geometric factors of the channels and exchange faces.
-    fn prepare_geometry(&mut self, graph: &ThermalGraph) {
+    /// Geometric factors of the channels.
+    fn prepare_channels(&mut self, graph: &ThermalGraph) {
         let t = graph.thickness;
         let ch = &graph.channels;
         self.geo_channel.clear();
@@ -302,6 +307,12 @@ impl Coefficients {
                 .zip(&ch.length)
                 .map(|(w, l)| 2.0 * w * t / l),
         );
+        self.cached_channels = None;
+    }
+
+    /// Geometric factors of the exchange faces and the inverse solid capacities.
+    fn prepare_exchange(&mut self, graph: &ThermalGraph) {
+        let t = graph.thickness;
         let ex = &graph.exchange;
         let ne = ex.solid.len();
         self.ex_solid_r.resize(ne, 0.0);
@@ -323,9 +334,11 @@ impl Coefficients {
             .extend(self.cap_solid.iter().map(|c| 1.0 / c));
     }
 
-    /// Mark the solid coefficients as valid for graph `id` (constant properties only).
-    pub fn mark_cached(&mut self, id: u64) {
-        self.cached_graph = Some(id);
+    /// Mark the cached coefficients as valid for `(graph_id, topology_id)` (constant
+    /// properties only).
+    pub fn mark_cached(&mut self, id: (u64, u64)) {
+        self.cached_channels = Some(id.0);
+        self.cached_topology = Some(id.1);
     }
 }
 

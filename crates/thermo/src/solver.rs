@@ -133,10 +133,10 @@ impl HeatSolver {
         dt: f64,
     ) -> Result<StabilityLimits, ThermoError> {
         self.check_inputs(graph, state, fluxes, dt)?;
-        self.coef
-            .prepare(graph, graph.id(), props, state, fluxes, dt)?;
+        let ids = (graph.id(), graph.topology_id());
+        self.coef.prepare(graph, ids, props, state, fluxes, dt)?;
         if props.is_constant() {
-            self.coef.mark_cached(graph.id());
+            self.coef.mark_cached(ids);
         }
         Ok(limits::compute(&self.coef))
     }

@@ -21,15 +21,18 @@ fn fresh_id() -> u64 {
 pub struct ValidGraph {
     graph: ThermalGraph,
     id: u64,
+    topology_id: u64,
 }
 
 impl ValidGraph {
     /// Validate and wrap.
     pub fn new(graph: ThermalGraph) -> Result<Self, ThermoError> {
         graph.validate()?;
+        let id = fresh_id();
         Ok(Self {
             graph,
-            id: fresh_id(),
+            id,
+            topology_id: id,
         })
     }
 
@@ -40,6 +43,7 @@ impl ValidGraph {
         g.validate()?;
         self.graph = g;
         self.id = fresh_id();
+        self.topology_id = self.id;
         Ok(())
     }
 
@@ -73,6 +77,12 @@ impl ValidGraph {
     /// Identity of this graph version (changes with every modification).
     pub fn id(&self) -> u64 {
         self.id
+    }
+
+    /// Identity of everything but the channel widths (changes with [`ValidGraph::update`] only),
+    /// so the per-step aperture update keeps the solid conductances cached.
+    pub fn topology_id(&self) -> u64 {
+        self.topology_id
     }
 }
 
