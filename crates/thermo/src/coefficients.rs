@@ -66,9 +66,10 @@ pub(crate) fn upwind(f: f64, a: usize, b: usize) -> (usize, usize) {
     (ends[pos], ends[1 - pos])
 }
 
+/// Size `v` to `n` zeros (`fill` compiles to a memset; `clear` + `resize` writes element-wise).
 fn refill(v: &mut Vec<f64>, n: usize) {
-    v.clear();
     v.resize(n, 0.0);
+    v.fill(0.0);
 }
 
 impl Coefficients {
@@ -225,20 +226,26 @@ impl Coefficients {
         // VP heat capacities at both ends of the step, and mass positivity.
         self.cap_fluid_start.resize(nf, 0.0);
         self.cap_fluid_end.resize(nf, 0.0);
-        let mut negative = None;
+        let mut any_negative = false;
         for i in 0..nf {
             let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
             let mq_end = mq + dt * self.dm_liquid[i];
             let mp_end = mp + dt * self.dm_gas[i];
             // Round-off allowance: a flow step that drains a VP exactly leaves |m_end| ≲ 1e-15 m.
-            if ((mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp)) && negative.is_none() {
-                negative = Some(i);
-            }
+            any_negative |= (mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp);
             let (cq, cp) = (self.cp_liquid[i], self.cp_gas[i]);
             self.cap_fluid_start[i] = mq * cq + mp * cp;
             self.cap_fluid_end[i] = (mq_end * cq + mp_end * cp).max(0.0);
         }
-        if let Some(vp) = negative {
+        // Slow path only on failure: find the first offending VP for the message.
+        let negative = || {
+            (0..nf).find(|&i| {
+                let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
+                (mq + dt * self.dm_liquid[i] < -1e-12 * mq)
+                    | (mp + dt * self.dm_gas[i] < -1e-12 * mp)
+            })
+        };
+        if let Some(vp) = any_negative.then(negative).flatten() {
             let (mq, mp) = (state.liquid_mass[vp], state.gas_mass[vp]);
             let mq_end = mq + dt * self.dm_liquid[vp];
             let (phase, mass, mass_before) = if mq_end < -1e-12 * mq {

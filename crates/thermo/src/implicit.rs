@@ -44,8 +44,8 @@ impl ImplicitSystem {
             &mut self.p,
             &mut self.ap,
         ] {
-            v.clear();
             v.resize(n, 0.0);
+            v.fill(0.0);
         }
     }
 

@@ -26,9 +26,10 @@ pub(crate) struct Rates {
     pub boundary: f64,
 }
 
+/// Size `v` to `n` zeros (`fill` compiles to a memset; `clear` + `resize` writes element-wise).
 fn zero(v: &mut Vec<f64>, n: usize) {
-    v.clear();
     v.resize(n, 0.0);
+    v.fill(0.0);
 }
 
 impl Rates {

@@ -86,9 +86,10 @@ pub struct HeatSolver {
     ts_new: Vec<f64>,
 }
 
+/// Size `v` to `n` zeros (`fill` compiles to a memset; `clear` + `resize` writes element-wise).
 fn zeroed(v: &mut Vec<f64>, n: usize) {
-    v.clear();
     v.resize(n, 0.0);
+    v.fill(0.0);
 }
 
 fn check_finite(cells: &[f64], id: fn(usize) -> CellId) -> Result<(), ThermoError> {
