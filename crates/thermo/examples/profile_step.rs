@@ -14,7 +14,19 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(200);
     let implicit = std::env::args().nth(2).is_some_and(|s| s == "implicit");
-    let sp = synthetic_specimen(&SpecimenSpec::reference());
+    // Optional third argument: grid squares per side (default: the reference specimen's 95).
+    let grid: usize = std::env::args()
+        .nth(3)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(95);
+    let spec = SpecimenSpec::reference();
+    let spec = SpecimenSpec {
+        grid,
+        grains_per_side: (spec.grains_per_side * grid).div_ceil(spec.grid),
+        side: spec.side * grid as f64 / spec.grid as f64,
+        ..spec
+    };
+    let sp = synthetic_specimen(&spec);
     let g = &ValidGraph::new(sp.graph.clone()).unwrap();
     let t = g.thickness;
     let mq = sp.fluid_area.iter().map(|a| 0.6 * 1000.0 * a * t).collect();
@@ -42,9 +54,11 @@ fn main() {
             .unwrap();
     }
     let el = start.elapsed().as_secs_f64();
+    let cells = g.n_fluid + g.n_solid();
+    let us = el / n as f64 * 1e6;
     println!(
-        "{n} steps: {:.1} µs/step, E = {:.6e} J",
-        el / n as f64 * 1e6,
+        "{n} steps, {cells} cells: {us:.1} µs/step wall ({:.1} ns/cell), E = {:.6e} J",
+        us * 1e3 / cells as f64,
         st.total_energy()
     );
 }
