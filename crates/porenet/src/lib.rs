@@ -1,3 +1,31 @@
 //! The virtual pore network (spec §2): the pore space between grains triangulated into virtual
 //! pores (VPs) and solid cells, T2T and S2S channels, mesh motion, remeshing with exact
 //! mass-conserving transfer, and fluid forces on grains.
+//!
+//! Entry points: [`build_mesh`], [`move_mesh`], [`needs_remesh`], [`remesh_and_transfer`],
+//! [`fluid_forces`]. Inputs are plain data ([`MeshInput`], [`MeshParams`]); outputs are the
+//! structure-of-arrays fields of [`Mesh`].
+
+mod build;
+mod clip;
+mod contact;
+mod error;
+mod forces;
+mod input;
+mod mesh;
+mod motion;
+pub mod packing;
+mod solid_region;
+mod transfer;
+
+pub use build::{build_mesh, exact_solid_areas};
+pub use clip::{clip_triangles, polygon_area};
+pub use contact::{detect_contacts, ContactList, NearPairs, Partner};
+pub use error::MeshError;
+pub use forces::{fluid_forces, s2s_mean_pressure, FluidForces, FluidLoads};
+pub use input::{InjectionSlot, MeshInput, MeshParams, Wall, Walls};
+pub use mesh::*;
+pub use motion::{move_mesh, needs_remesh, update_solid_areas, RemeshReason};
+pub use transfer::{
+    remesh_and_transfer, transfer_fields, transfer_map, TransferMap, TransferReport,
+};

@@ -1,0 +1,834 @@
+//! Full mesh construction (spec §2, "recommended construction"): clipped discs → polygons →
+//! constrained Delaunay triangulation (spade) → VPs, solid cells, channels, segments, regions.
+
+use crate::contact::{detect_contacts, ContactList, Partner};
+use crate::error::MeshError;
+use crate::input::{MeshInput, MeshParams, Wall};
+use crate::mesh::*;
+use crate::solid_region::{
+    clip_grain, contact_lines, corner_position, exact_area, polygonise, EdgeKind, PVert, Region,
+    VKey,
+};
+use rayon::prelude::*;
+use rustc_hash::FxHashMap;
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+
+/// Builds the mesh of the current geometry from scratch. Never panics: invalid input returns a
+/// [`MeshError`] naming the grain or field.
+pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, MeshError> {
+    input.validate()?;
+    params.validate(&input.walls)?;
+    let n = input.len();
+    let r_min = input.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    let d_min = if n > 0 { 2.0 * r_min } else { 0.0 };
+    // A pair can close its gap by at most twice the per-grain motion threshold before the
+    // motion trigger fires, so pairs within this margin are the only candidates for new contacts.
+    let margin = 2.5 * params.motion_fraction * d_min;
+    let (contacts, near) = detect_contacts(input, margin)?;
+    let lines = contact_lines(input, &contacts);
+
+    // Contacts of each grain (CSR).
+    let mut adj_start = vec![0u32; n + 1];
+    for c in 0..contacts.len() {
+        adj_start[contacts.a[c] as usize + 1] += 1;
+        if let Partner::Grain(b) = contacts.partner[c] {
+            adj_start[b as usize + 1] += 1;
+        }
+    }
+    for g in 0..n {
+        adj_start[g + 1] += adj_start[g];
+    }
+    let mut fill = adj_start.clone();
+    let mut adj = vec![0u32; adj_start[n] as usize];
+    for c in 0..contacts.len() {
+        let a = contacts.a[c] as usize;
+        adj[fill[a] as usize] = c as u32;
+        fill[a] += 1;
+        if let Partner::Grain(b) = contacts.partner[c] {
+            adj[fill[b as usize] as usize] = c as u32;
+            fill[b as usize] += 1;
+        }
+    }
+
+    // Exact regions and polygons, one grain per task (independent, so thread-count invariant).
+    let slot = params.slot.extent();
+    let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
+        .into_par_iter()
+        .map(|g| {
+            let cs = &adj[adj_start[g] as usize..adj_start[g + 1] as usize];
+            let region = clip_grain(input, &contacts, &lines, g as u32, cs);
+            let area = exact_area(&region, [input.x[g], input.y[g]], input.radius[g]);
+            let mut poly = Vec::new();
+            polygonise(
+                input,
+                &contacts,
+                &region,
+                g as u32,
+                params.n_seg,
+                slot,
+                &mut poly,
+            );
+            (region, area, poly)
+        })
+        .collect();
+
+    // Global vertices: one per key.
+    let mut vb = VertexBuilder::new(contacts.len());
+    let mut poly_start = vec![0u32; n + 1];
+    let mut poly_ids: Vec<u32> = Vec::new();
+    let mut centre_id = vec![NONE; n];
+    for g in 0..n {
+        let poly = &per_grain[g].2;
+        for &(key, p) in poly {
+            let id = vb.get_or_add(key, p, &contacts);
+            vb.add_owner(id, g as u32);
+            poly_ids.push(id);
+        }
+        poly_start[g + 1] = poly_ids.len() as u32;
+        // The grain centre as a Steiner point gives fan-shaped solid cells instead of slivers
+        // between nearly cocircular arc vertices; only if well inside the polygon.
+        if poly.len() >= 3 && centre_inside(poly, [input.x[g], input.y[g]], 0.3 * input.radius[g]) {
+            let id = vb.push(VKey::Centre(g as u32), [input.x[g], input.y[g]], 0);
+            vb.add_owner(id, g as u32);
+            centre_id[g] = id;
+        }
+    }
+    let w = &input.walls;
+    for (a, b) in [(0u8, 2u8), (1, 2), (0, 3), (1, 3)] {
+        vb.get_or_add(VKey::Corner(a, b), corner_position(w, a, b), &contacts);
+    }
+    for (side, xs) in [(0u8, slot.0), (1u8, slot.1)] {
+        vb.get_or_add(VKey::SlotEnd(side), [xs, w.y_min], &contacts);
+    }
+
+    // Constraint edges: polygon edges off the walls, and the wall chains.
+    let mut edges: Vec<[usize; 2]> = Vec::with_capacity(poly_ids.len() + 64);
+    for g in 0..n {
+        let ids = &poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize];
+        let m = ids.len();
+        if m < 3 {
+            continue;
+        }
+        for k in 0..m {
+            let (a, b) = (ids[k], ids[(k + 1) % m]);
+            if a == b || vb.walls[a as usize] & vb.walls[b as usize] != 0 {
+                continue;
+            }
+            edges.push([a.min(b) as usize, a.max(b) as usize]);
+        }
+    }
+    for wall in Wall::ALL {
+        let bit = 1u8 << wall as u8;
+        let mut on: Vec<u32> = (0..vb.x.len() as u32)
+            .filter(|&v| vb.walls[v as usize] & bit != 0)
+            .collect();
+        let coord = |v: u32| match wall {
+            Wall::Left | Wall::Right => vb.y[v as usize],
+            _ => vb.x[v as usize],
+        };
+        on.sort_by(|&a, &b| coord(a).total_cmp(&coord(b)).then(a.cmp(&b)));
+        for k in 1..on.len() {
+            let (a, b) = (on[k - 1], on[k]);
+            edges.push([a.min(b) as usize, a.max(b) as usize]);
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+
+    // Wall vertices sit exactly on the wall lines (their formulas return the wall coordinate),
+    // so the chains are straight; snap anyway in case a triple point drifted by round-off.
+    for v in 0..vb.x.len() {
+        let m = vb.walls[v];
+        if m & 1 != 0 {
+            vb.x[v] = w.x_min;
+        }
+        if m & 2 != 0 {
+            vb.x[v] = w.x_max;
+        }
+        if m & 4 != 0 {
+            vb.y[v] = w.y_min;
+        }
+        if m & 8 != 0 {
+            vb.y[v] = w.y_max;
+        }
+    }
+
+    let tri = triangulate(&mut vb, &mut edges)?;
+    assemble(
+        input, params, contacts, near, &lines, per_grain, vb, poly_start, poly_ids, tri, d_min,
+    )
+}
+
+/// Exact clipped-disc area of every grain [m²] (no triangulation): for porosity measurements.
+pub fn exact_solid_areas(input: &MeshInput<'_>) -> Result<Vec<f64>, MeshError> {
+    let (contacts, _) = detect_contacts(input, 0.0)?;
+    let lines = contact_lines(input, &contacts);
+    let n = input.len();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for c in 0..contacts.len() {
+        adj[contacts.a[c] as usize].push(c as u32);
+        if let Partner::Grain(b) = contacts.partner[c] {
+            adj[b as usize].push(c as u32);
+        }
+    }
+    Ok((0..n)
+        .map(|g| {
+            let region = clip_grain(input, &contacts, &lines, g as u32, &adj[g]);
+            exact_area(&region, [input.x[g], input.y[g]], input.radius[g])
+        })
+        .collect())
+}
+
+/// `true` if `c` is at least `margin` inside the convex CCW polygon.
+fn centre_inside(poly: &[PVert], c: [f64; 2], margin: f64) -> bool {
+    let m = poly.len();
+    (0..m).all(|k| {
+        let p = poly[k].1;
+        let q = poly[(k + 1) % m].1;
+        let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
+        let len = ex.hypot(ey);
+        len > 0.0 && (ex * (c[1] - p[1]) - ey * (c[0] - p[0])) / len > margin
+    })
+}
+
+/// Vertex set under construction.
+pub(crate) struct VertexBuilder {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub key: Vec<VKey>,
+    /// Bit `w` set if the vertex lies on wall `w`.
+    pub walls: Vec<u8>,
+    /// Grains whose solid polygon uses the vertex (up to three).
+    pub owners: Vec<[u32; 3]>,
+    chord: Vec<u32>,
+    map: FxHashMap<VKey, u32>,
+    /// Vertices merged into an identical one.
+    pub merged: usize,
+    /// Constraint conflicts reported by spade.
+    pub conflicts: usize,
+}
+
+impl VertexBuilder {
+    fn new(n_contacts: usize) -> Self {
+        VertexBuilder {
+            x: Vec::new(),
+            y: Vec::new(),
+            key: Vec::new(),
+            walls: Vec::new(),
+            owners: Vec::new(),
+            chord: vec![NONE; 2 * n_contacts],
+            map: FxHashMap::default(),
+            merged: 0,
+            conflicts: 0,
+        }
+    }
+
+    fn push(&mut self, key: VKey, p: [f64; 2], walls: u8) -> u32 {
+        let id = self.x.len() as u32;
+        self.x.push(p[0]);
+        self.y.push(p[1]);
+        self.key.push(key);
+        self.walls.push(walls);
+        self.owners.push([NONE; 3]);
+        id
+    }
+
+    fn get_or_add(&mut self, key: VKey, p: [f64; 2], contacts: &ContactList) -> u32 {
+        let wall_base = u32::MAX - 3;
+        match key {
+            VKey::Arc(..) | VKey::ArcMid(..) | VKey::Centre(..) => self.push(key, p, 0),
+            VKey::Chord(c, s) => {
+                let slot = 2 * c as usize + s as usize;
+                if self.chord[slot] != NONE {
+                    return self.chord[slot];
+                }
+                let walls = match contacts.partner[c as usize] {
+                    Partner::Wall(w) => 1u8 << w as u8,
+                    _ => 0,
+                };
+                let id = self.push(key, p, walls);
+                self.chord[slot] = id;
+                id
+            }
+            _ => {
+                if let Some(&id) = self.map.get(&key) {
+                    return id;
+                }
+                let walls = match key {
+                    VKey::Triple(gs) => gs
+                        .iter()
+                        .filter(|&&g| g >= wall_base)
+                        .fold(0u8, |m, &g| m | 1 << (g - wall_base)),
+                    VKey::Corner(a, b) => (1u8 << a) | (1u8 << b),
+                    VKey::SlotEnd(_) => 1 << Wall::Bottom as u8,
+                    _ => 0,
+                };
+                let id = self.push(key, p, walls);
+                self.map.insert(key, id);
+                id
+            }
+        }
+    }
+
+    fn add_owner(&mut self, v: u32, g: u32) {
+        let o = &mut self.owners[v as usize];
+        if o.contains(&g) {
+            return;
+        }
+        if let Some(s) = o.iter_mut().find(|s| **s == NONE) {
+            *s = g;
+        }
+    }
+
+    pub(crate) fn id_of(&self, key: VKey) -> u32 {
+        match key {
+            VKey::Chord(c, s) => self.chord[2 * c as usize + s as usize],
+            _ => self.map.get(&key).copied().unwrap_or(NONE),
+        }
+    }
+}
+
+/// Triangles with their neighbours across edge `k` (`v_k → v_{k+1}`), [`NONE`] = outside.
+pub(crate) struct Triangles {
+    pub v: Vec<[u32; 3]>,
+    pub nbr: Vec<[u32; 3]>,
+}
+
+/// Runs spade's bulk-loaded CDT. Vertices with identical positions are merged first (spade
+/// would silently drop them and shift indices).
+fn triangulate(
+    vb: &mut VertexBuilder,
+    edges: &mut Vec<[usize; 2]>,
+) -> Result<Triangles, MeshError> {
+    let n = vb.x.len();
+    let mut pts: Vec<Point2<f64>> = Vec::with_capacity(n);
+    for v in 0..n {
+        // spade refuses |coordinate| below ~1e-142 (other than 0).
+        let snap = |c: f64| if c.abs() < 1e-100 { 0.0 } else { c };
+        pts.push(Point2::new(snap(vb.x[v]), snap(vb.y[v])));
+    }
+    let mut conflicts = 0usize;
+    let load = |pts: Vec<Point2<f64>>, edges: Vec<[usize; 2]>, conflicts: &mut usize| {
+        // spade panics only on invariant violations; a panic here would be a bug in spade or a
+        // non-finite coordinate (excluded above), so it is turned into an error, never a crash.
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mut k = 0usize;
+            let r = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+                pts,
+                edges,
+                |_| k += 1,
+            );
+            (r, k)
+        }))
+        .map_err(|_| MeshError::Triangulation("spade panicked".into()))
+        .and_then(|(r, k)| {
+            *conflicts += k;
+            r.map_err(|e| MeshError::Triangulation(format!("{e:?}")))
+        })
+    };
+    let mut cdt = load(pts.clone(), edges.clone(), &mut conflicts)?;
+    if cdt.num_vertices() != n {
+        // Merge exact duplicates: keep the first, redirect the others.
+        let mut seen: FxHashMap<(u64, u64), u32> = FxHashMap::default();
+        let mut rep = vec![0u32; n];
+        let mut keep: Vec<u32> = Vec::new();
+        for v in 0..n {
+            let k = (pts[v].x.to_bits(), pts[v].y.to_bits());
+            match seen.get(&k) {
+                Some(&r) => rep[v] = r,
+                None => {
+                    seen.insert(k, keep.len() as u32);
+                    rep[v] = keep.len() as u32;
+                    keep.push(v as u32);
+                }
+            }
+        }
+        vb.merged = n - keep.len();
+        // Rewrite every structure to the merged indices.
+        let old_owners = vb.owners.clone();
+        let mut nb = VertexBuilder::new(0);
+        for &v in &keep {
+            let v = v as usize;
+            nb.push(vb.key[v], [vb.x[v], vb.y[v]], vb.walls[v]);
+        }
+        for v in 0..n {
+            let r = rep[v];
+            nb.walls[r as usize] |= vb.walls[v];
+            for &o in &old_owners[v] {
+                if o != NONE {
+                    nb.add_owner(r, o);
+                }
+            }
+        }
+        for c in vb.chord.iter_mut() {
+            if *c != NONE {
+                *c = rep[*c as usize];
+            }
+        }
+        for id in vb.map.values_mut() {
+            *id = rep[*id as usize];
+        }
+        vb.x = nb.x;
+        vb.y = nb.y;
+        vb.key = nb.key;
+        vb.walls = nb.walls;
+        vb.owners = nb.owners;
+        for e in edges.iter_mut() {
+            let (a, b) = (rep[e[0]] as usize, rep[e[1]] as usize);
+            *e = [a.min(b), a.max(b)];
+        }
+        edges.retain(|e| e[0] != e[1]);
+        edges.sort_unstable();
+        edges.dedup();
+        let pts2: Vec<Point2<f64>> = keep.iter().map(|&v| pts[v as usize]).collect();
+        conflicts = 0;
+        cdt = load(pts2, edges.clone(), &mut conflicts)?;
+        if cdt.num_vertices() != keep.len() {
+            return Err(MeshError::Triangulation(
+                "vertex count changed after merging duplicates".into(),
+            ));
+        }
+    }
+    vb.conflicts = conflicts;
+    let nf = cdt.num_all_faces();
+    let mut face_map = vec![NONE; nf];
+    let mut count = 0u32;
+    for f in cdt.inner_faces() {
+        face_map[f.fix().index()] = count;
+        count += 1;
+    }
+    let mut v = Vec::with_capacity(count as usize);
+    let mut nbr = Vec::with_capacity(count as usize);
+    for f in cdt.inner_faces() {
+        let es = f.adjacent_edges();
+        let mut tv = [0u32; 3];
+        let mut tn = [NONE; 3];
+        for k in 0..3 {
+            tv[k] = es[k].from().fix().index() as u32;
+            let of = es[k].rev().face();
+            tn[k] = if of.is_outer() {
+                NONE
+            } else {
+                face_map[of.fix().index()]
+            };
+        }
+        v.push(tv);
+        nbr.push(tn);
+    }
+    Ok(Triangles { v, nbr })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn assemble(
+    input: &MeshInput<'_>,
+    params: &MeshParams,
+    contacts: ContactList,
+    near: crate::contact::NearPairs,
+    lines: &[crate::solid_region::ContactLine],
+    per_grain: Vec<(Region, f64, Vec<PVert>)>,
+    vb: VertexBuilder,
+    _poly_start: Vec<u32>,
+    _poly_ids: Vec<u32>,
+    tri: Triangles,
+    d_min: f64,
+) -> Result<Mesh, MeshError> {
+    let n = input.len();
+    let nt = tri.v.len();
+    let (vx, vy) = (&vb.x, &vb.y);
+    let t = params.thickness;
+
+    // Classification: a triangle is a solid cell of grain g iff all three vertices belong to g's
+    // convex polygon (a triangle of a convex polygon's vertices lies inside it; a pore triangle
+    // always has a vertex that is not on the polygon).
+    let mut owner = vec![NONE; nt];
+    for (k, tv) in tri.v.iter().enumerate() {
+        let o0 = vb.owners[tv[0] as usize];
+        for &g in &o0 {
+            if g != NONE
+                && vb.owners[tv[1] as usize].contains(&g)
+                && vb.owners[tv[2] as usize].contains(&g)
+            {
+                owner[k] = g;
+                break;
+            }
+        }
+    }
+    // Index maps: VPs in triangle order, solids grouped by grain.
+    let mut cell = vec![0u32; nt];
+    let mut vp_tri = Vec::new();
+    let mut grain_solid_start = vec![0u32; n + 1];
+    for k in 0..nt {
+        if owner[k] == NONE {
+            cell[k] = vp_tri.len() as u32;
+            vp_tri.push(tri.v[k]);
+        } else {
+            grain_solid_start[owner[k] as usize + 1] += 1;
+        }
+    }
+    for g in 0..n {
+        grain_solid_start[g + 1] += grain_solid_start[g];
+    }
+    let n_solid = grain_solid_start[n] as usize;
+    let mut solid_tri = vec![[0u32; 3]; n_solid];
+    let mut solid_grain = vec![0u32; n_solid];
+    let mut sfill = grain_solid_start.clone();
+    for k in 0..nt {
+        let g = owner[k];
+        if g != NONE {
+            let s = sfill[g as usize];
+            sfill[g as usize] += 1;
+            cell[k] = s;
+            solid_tri[s as usize] = tri.v[k];
+            solid_grain[s as usize] = g;
+        }
+    }
+    let n_vp = vp_tri.len();
+    let vp_area: Vec<f64> = vp_tri.iter().map(|&tv| tri_area(vx, vy, tv)).collect();
+    let solid_area: Vec<f64> = solid_tri.iter().map(|&tv| tri_area(vx, vy, tv)).collect();
+    let nonpositive = vp_area
+        .iter()
+        .chain(solid_area.iter())
+        .filter(|&&a| a <= 0.0)
+        .count();
+    let vp_cen: Vec<[f64; 2]> = vp_tri.iter().map(|&tv| tri_centroid(vx, vy, tv)).collect();
+
+    // Edges of every triangle: channels and segments.
+    let mut t2t = T2tChannels::default();
+    let mut grain_seg = GrainSegments::default();
+    let mut vp_wall = WallSegments::default();
+    let mut solid_wall = WallSegments::default();
+    let mut solid_faces = SolidFaces::default();
+    let (slo, shi) = params.slot.extent();
+    let wall_of = |a: u32, b: u32| -> Option<Wall> {
+        let m = vb.walls[a as usize] & vb.walls[b as usize];
+        (m != 0).then(|| Wall::from_index(m.trailing_zeros() as usize))
+    };
+    let mut union = UnionFind::new(n_vp);
+    for k in 0..nt {
+        let tv = tri.v[k];
+        for e in 0..3 {
+            let (a, b) = (tv[e], tv[(e + 1) % 3]);
+            let nb = tri.nbr[k][e];
+            let me_vp = owner[k] == NONE;
+            if nb == NONE {
+                let wall = wall_of(a, b).unwrap_or(Wall::Bottom);
+                let in_slot = wall == Wall::Bottom
+                    && [a, b]
+                        .iter()
+                        .all(|&v| vx[v as usize] >= slo && vx[v as usize] <= shi);
+                let segs = if me_vp { &mut vp_wall } else { &mut solid_wall };
+                segs.cell.push(cell[k]);
+                segs.wall.push(wall);
+                segs.v0.push(a);
+                segs.v1.push(b);
+                segs.in_slot.push(in_slot);
+                continue;
+            }
+            let nb = nb as usize;
+            let nb_vp = owner[nb] == NONE;
+            match (me_vp, nb_vp) {
+                (true, true) => {
+                    if cell[k] < cell[nb] {
+                        let (ia, ib) = (cell[k] as usize, cell[nb] as usize);
+                        let (ca, cb) = (vp_cen[ia], vp_cen[ib]);
+                        let (lx, ly) = (cb[0] - ca[0], cb[1] - ca[1]);
+                        let (ex, ey) = (
+                            vx[b as usize] - vx[a as usize],
+                            vy[b as usize] - vy[a as usize],
+                        );
+                        let l = lx.hypot(ly);
+                        let el = ex.hypot(ey);
+                        let sin_w = if l > 0.0 && el > 0.0 {
+                            ((ex * ly - ey * lx).abs() / (l * el)).min(1.0)
+                        } else {
+                            0.0
+                        };
+                        t2t.vp_a.push(ia as u32);
+                        t2t.vp_b.push(ib as u32);
+                        t2t.length.push(l);
+                        t2t.edge.push(el);
+                        t2t.omega.push(sin_w.asin());
+                        t2t.aperture.push(params.gamma * el * sin_w);
+                        t2t.v0.push(a);
+                        t2t.v1.push(b);
+                        union.union(ia, ib);
+                    }
+                }
+                (true, false) => {
+                    grain_seg.vp.push(cell[k]);
+                    grain_seg.grain.push(owner[nb]);
+                    grain_seg.solid.push(cell[nb]);
+                    grain_seg.v0.push(a);
+                    grain_seg.v1.push(b);
+                }
+                (false, false) => {
+                    if k < nb {
+                        solid_faces.a.push(cell[k]);
+                        solid_faces.b.push(cell[nb]);
+                        solid_faces.v0.push(a);
+                        solid_faces.v1.push(b);
+                        let (ga, gb) = (owner[k], owner[nb]);
+                        let c = if ga != gb {
+                            contacts
+                                .find(ga.min(gb), Partner::Grain(ga.max(gb)))
+                                .map(|c| c as u32)
+                                .unwrap_or(NONE)
+                        } else {
+                            NONE
+                        };
+                        solid_faces.contact.push(c);
+                    }
+                }
+                (false, true) => {}
+            }
+        }
+    }
+    let (vp_region, n_regions) = union.labels();
+    let mut vp_seg_start = vec![0u32; n_vp + 1];
+    for &v in &grain_seg.vp {
+        vp_seg_start[v as usize + 1] += 1;
+    }
+    for i in 0..n_vp {
+        vp_seg_start[i + 1] += vp_seg_start[i];
+    }
+    let mut slot_vps: Vec<u32> = (0..vp_wall.cell.len())
+        .filter(|&s| vp_wall.in_slot[s])
+        .map(|s| vp_wall.cell[s])
+        .collect();
+    slot_vps.sort_unstable();
+    slot_vps.dedup();
+
+    // Contact lines and S2S channels.
+    let mut best_vp = vec![NONE; vx.len()];
+    for (i, tv) in vp_tri.iter().enumerate() {
+        for &v in tv {
+            let b = &mut best_vp[v as usize];
+            if *b == NONE || vp_area[*b as usize] < vp_area[i] {
+                *b = i as u32;
+            }
+        }
+    }
+    let mut s2s = S2sChannels::default();
+    let mut contact_s2s = vec![NONE; contacts.len()];
+    let mut without_line = 0usize;
+    for c in 0..contacts.len() {
+        let a = contacts.a[c] as usize;
+        let mut found = find_line(&per_grain[a].0, c as u32, &vb);
+        if found.is_none() {
+            if let Partner::Grain(b) = contacts.partner[c] {
+                found = find_line(&per_grain[b as usize].0, c as u32, &vb).map(|(p, q)| (q, p));
+            }
+        }
+        match found {
+            Some((v0, v1)) if v0 != NONE && v1 != NONE && v0 != v1 => {
+                contact_s2s[c] = s2s.contact.len() as u32;
+                s2s.contact.push(c as u32);
+                s2s.v0.push(v0);
+                s2s.v1.push(v1);
+                s2s.vp_a.push(best_vp[v0 as usize]);
+                s2s.vp_b.push(best_vp[v1 as usize]);
+                s2s.length.push(
+                    (vx[v1 as usize] - vx[v0 as usize]).hypot(vy[v1 as usize] - vy[v0 as usize]),
+                );
+                s2s.vp_fallback.push(NONE);
+            }
+            _ => without_line += 1,
+        }
+    }
+    resolve_s2s_ends(&mut s2s, &contacts, &grain_seg, n);
+    let s2s_without_vp = (0..s2s.contact.len())
+        .filter(|&s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE)
+        .count();
+
+    // Motion rules.
+    let mut unit = vec![[0.0; 2]; vx.len()];
+    for v in 0..vx.len() {
+        if let VKey::Arc(g, _) | VKey::ArcMid(g, _) = vb.key[v] {
+            let g = g as usize;
+            let r = input.radius[g];
+            unit[v] = [(vx[v] - input.x[g]) / r, (vy[v] - input.y[g]) / r];
+        }
+    }
+    let _ = lines;
+    let grain_exact_area = per_grain.iter().map(|p| p.1).collect();
+    let stats = BuildStats {
+        vertices: vx.len(),
+        triangles: nt,
+        contacts_without_line: without_line,
+        constraint_conflicts: vb.conflicts,
+        merged_vertices: vb.merged,
+        nonpositive_triangles: nonpositive,
+        s2s_without_vp,
+    };
+    let vp_volume = vp_area.iter().map(|a| a * t).collect();
+    Ok(Mesh {
+        params: *params,
+        n_grains: n,
+        vp_volume,
+        vp_dvdt: vec![0.0; n_vp],
+        vp_region,
+        n_regions,
+        solid_grain,
+        grain_solid_start,
+        grain_exact_area,
+        contacts,
+        contact_s2s,
+        t2t,
+        s2s,
+        grain_seg,
+        vp_seg_start,
+        vp_wall,
+        solid_wall,
+        solid_faces,
+        slot_vps,
+        stats,
+        counters: RemeshCounters::default(),
+        motion: VertexMotion {
+            key: vb.key.clone(),
+            unit,
+        },
+        build: BuildState {
+            x: input.x.to_vec(),
+            y: input.y.to_vec(),
+            radius: input.radius.to_vec(),
+            theta: input.theta.to_vec(),
+            walls: Some(input.walls),
+            vp_area: vp_area.clone(),
+            solid_area: solid_area.clone(),
+            near,
+            d_min,
+        },
+        lost_contact: false,
+        scratch_rot: Vec::new(),
+        scratch_lines: Vec::new(),
+        vx: vb.x,
+        vy: vb.y,
+        vp_tri,
+        vp_area,
+        solid_tri,
+        solid_area,
+    })
+}
+
+/// End vertices of contact `c`'s line in a grain's region (CCW around that grain).
+fn find_line(region: &Region, c: u32, vb: &VertexBuilder) -> Option<(u32, u32)> {
+    let m = region.verts.len();
+    (0..m).find_map(|k| {
+        (region.verts[k].edge == EdgeKind::Line(c)).then(|| {
+            (
+                vb.id_of(region.verts[k].key),
+                vb.id_of(region.verts[(k + 1) % m].key),
+            )
+        })
+    })
+}
+
+/// S2S ends at triple points have no pore: take the pore at the far end of a neighbouring
+/// contact line that shares the vertex (the fluid path continues along it), and give every S2S
+/// without any end VP a fallback VP (one bordering its grains) to load it under pressure.
+fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSegments, n: usize) {
+    let ns = s2s.contact.len();
+    let mut ends: Vec<(u32, u32)> = Vec::with_capacity(2 * ns);
+    for s in 0..ns {
+        ends.push((s2s.v0[s], s as u32));
+        ends.push((s2s.v1[s], s as u32));
+    }
+    ends.sort_unstable();
+    let lookup = |v: u32| {
+        let lo = ends.partition_point(|e| e.0 < v);
+        let hi = ends.partition_point(|e| e.0 <= v);
+        lo..hi
+    };
+    let (a0, b0) = (s2s.vp_a.clone(), s2s.vp_b.clone());
+    for s in 0..ns {
+        for end in 0..2 {
+            let (v, cur) = if end == 0 {
+                (s2s.v0[s], a0[s])
+            } else {
+                (s2s.v1[s], b0[s])
+            };
+            if cur != NONE {
+                continue;
+            }
+            let mut pick = NONE;
+            for &(_, o) in &ends[lookup(v)] {
+                let o = o as usize;
+                if o == s {
+                    continue;
+                }
+                let far = if s2s.v0[o] == v { b0[o] } else { a0[o] };
+                if far != NONE && (pick == NONE || far < pick) {
+                    pick = far;
+                }
+            }
+            if end == 0 {
+                s2s.vp_a[s] = pick;
+            } else {
+                s2s.vp_b[s] = pick;
+            }
+        }
+    }
+    // Fallback VP: the first VP bordering grain a, else its partner.
+    let mut first_vp = vec![NONE; n];
+    for k in 0..seg.vp.len() {
+        let g = seg.grain[k] as usize;
+        if first_vp[g] == NONE {
+            first_vp[g] = seg.vp[k];
+        }
+    }
+    for s in 0..ns {
+        if s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE {
+            let c = s2s.contact[s] as usize;
+            let mut f = first_vp[contacts.a[c] as usize];
+            if f == NONE {
+                if let Partner::Grain(b) = contacts.partner[c] {
+                    f = first_vp[b as usize];
+                }
+            }
+            s2s.vp_fallback[s] = f;
+        }
+    }
+}
+
+/// Union–find with path halving; labels are assigned in order of first VP, so deterministic.
+struct UnionFind {
+    p: Vec<u32>,
+}
+
+impl UnionFind {
+    fn new(n: usize) -> Self {
+        UnionFind {
+            p: (0..n as u32).collect(),
+        }
+    }
+    fn find(&mut self, mut a: usize) -> usize {
+        while self.p[a] as usize != a {
+            let g = self.p[self.p[a] as usize];
+            self.p[a] = g;
+            a = g as usize;
+        }
+        a
+    }
+    fn union(&mut self, a: usize, b: usize) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            self.p[hi] = lo as u32;
+        }
+    }
+    fn labels(mut self) -> (Vec<u32>, usize) {
+        let n = self.p.len();
+        let mut label = vec![NONE; n];
+        let mut out = vec![0u32; n];
+        let mut k = 0u32;
+        for i in 0..n {
+            let r = self.find(i);
+            if label[r] == NONE {
+                label[r] = k;
+                k += 1;
+            }
+            out[i] = label[r];
+        }
+        (out, k as usize)
+    }
+}

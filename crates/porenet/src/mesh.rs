@@ -1,0 +1,297 @@
+//! The pore mesh as compact arrays (structure of arrays) for tight flux, heat and force loops.
+//!
+//! Index conventions: vertices, triangles, VPs, solid cells, channels and segments are `u32`
+//! indices into the arrays of one [`Mesh`]; [`NONE`] marks "no such item".
+
+use crate::contact::{ContactList, NearPairs};
+use crate::input::{MeshParams, Wall, Walls};
+use crate::solid_region::VKey;
+use serde::{Deserialize, Serialize};
+
+/// Marker for a missing index (an S2S end at a triple point, an outer neighbour...).
+pub const NONE: u32 = u32::MAX;
+
+/// T2T channels: one per edge shared by two VPs (spec §2, Eq. 9).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct T2tChannels {
+    /// First VP (`vp_a < vp_b`).
+    pub vp_a: Vec<u32>,
+    /// Second VP.
+    pub vp_b: Vec<u32>,
+    /// Channel length `L`: distance between the VP centroids [m].
+    pub length: Vec<f64>,
+    /// Shared edge length `e` [m].
+    pub edge: Vec<f64>,
+    /// Angle `ω` between the shared edge and the centroid line [rad], in `(0, π/2]`.
+    pub omega: Vec<f64>,
+    /// Aperture `h = γ·e·sin ω` (Eq. 9) [m].
+    pub aperture: Vec<f64>,
+    /// Shared edge end vertices.
+    pub v0: Vec<u32>,
+    /// Shared edge end vertices.
+    pub v1: Vec<u32>,
+}
+
+/// S2S channels: one per contact line, grain–grain and grain–wall (spec §2, Eq. 8).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct S2sChannels {
+    /// The contact (index into [`Mesh::contacts`]) whose normal stress sets the aperture (Eq. 8).
+    pub contact: Vec<u32>,
+    /// Contact-line end vertex (counter-clockwise around the contact's first grain).
+    pub v0: Vec<u32>,
+    /// Other contact-line end vertex.
+    pub v1: Vec<u32>,
+    /// VP at the `v0` end, [`NONE`] if no pore reaches that end (a triple point or wall corner).
+    pub vp_a: Vec<u32>,
+    /// VP at the `v1` end, or [`NONE`].
+    pub vp_b: Vec<u32>,
+    /// Channel length `L` = contact-line length [m].
+    pub length: Vec<f64>,
+    /// The VP whose pressure loads the contact line when both ends are [`NONE`] (the nearest
+    /// pore along the contact-line graph), else [`NONE`].
+    pub vp_fallback: Vec<u32>,
+}
+
+/// Grain–VP boundary segments (fluid forces, fluid–solid heat). The segment runs `v0 → v1`
+/// counter-clockwise around its VP, so the grain lies on its right.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GrainSegments {
+    /// The VP.
+    pub vp: Vec<u32>,
+    /// The grain.
+    pub grain: Vec<u32>,
+    /// The solid cell on the other side.
+    pub solid: Vec<u32>,
+    /// Start vertex.
+    pub v0: Vec<u32>,
+    /// End vertex.
+    pub v1: Vec<u32>,
+}
+
+/// Cell–wall boundary segments (`v0 → v1` counter-clockwise around the cell).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct WallSegments {
+    /// The cell (VP index for [`Mesh::vp_wall`], solid index for [`Mesh::solid_wall`]).
+    pub cell: Vec<u32>,
+    /// The wall.
+    pub wall: Vec<Wall>,
+    /// Start vertex.
+    pub v0: Vec<u32>,
+    /// End vertex.
+    pub v1: Vec<u32>,
+    /// Length inside the injection slot [m] (the slot ends are mesh vertices, so this is either
+    /// the whole segment length or 0).
+    pub in_slot: Vec<bool>,
+}
+
+/// Faces between two solid cells: inside one grain or across a contact line.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolidFaces {
+    /// First solid cell.
+    pub a: Vec<u32>,
+    /// Second solid cell.
+    pub b: Vec<u32>,
+    /// Face end vertex.
+    pub v0: Vec<u32>,
+    /// Face end vertex.
+    pub v1: Vec<u32>,
+    /// Contact index if the face lies on a contact line (grains differ), else [`NONE`].
+    pub contact: Vec<u32>,
+}
+
+/// Counts of what the build found and repaired.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BuildStats {
+    /// Mesh vertices.
+    pub vertices: usize,
+    /// Triangles (VPs + solid cells).
+    pub triangles: usize,
+    /// Contacts whose chord is entirely cut off by other grains (no contact line).
+    pub contacts_without_line: usize,
+    /// Constraint edges spade reported as crossing another one (skipped).
+    pub constraint_conflicts: usize,
+    /// Vertices dropped because another vertex had exactly the same position.
+    pub merged_vertices: usize,
+    /// Triangles whose floating-point area is ≤ 0.
+    pub nonpositive_triangles: usize,
+    /// S2S channels with no VP at either end.
+    pub s2s_without_vp: usize,
+}
+
+/// How many remeshes each trigger caused (spec §2: "count remeshes").
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RemeshCounters {
+    /// A new contact appeared.
+    pub contact_appeared: u64,
+    /// A contact was lost (the circles no longer cut each other).
+    pub contact_lost: u64,
+    /// A triangle inverted or fell below the degenerate area fraction.
+    pub triangle_degenerate: u64,
+    /// The accumulated motion passed its threshold.
+    pub motion: u64,
+    /// Remeshes requested by the caller.
+    pub forced: u64,
+}
+
+impl RemeshCounters {
+    /// Total number of remeshes.
+    pub fn total(&self) -> u64 {
+        self.contact_appeared
+            + self.contact_lost
+            + self.triangle_degenerate
+            + self.motion
+            + self.forced
+    }
+}
+
+/// Motion rule of the vertices, kept from the build.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct VertexMotion {
+    pub key: Vec<VKey>,
+    /// World unit vector of arc vertices at build time (zero for other vertices).
+    pub unit: Vec<[f64; 2]>,
+}
+
+/// The grain and wall state the mesh was built from (for the motion trigger).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct BuildState {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub radius: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub walls: Option<Walls>,
+    pub vp_area: Vec<f64>,
+    pub solid_area: Vec<f64>,
+    pub near: NearPairs,
+    pub d_min: f64,
+}
+
+/// The virtual pore network of one geometry: vertices, VPs, solid cells, channels, boundary
+/// segments and pore regions.
+#[derive(Debug, Clone)]
+pub struct Mesh {
+    /// Parameters it was built with.
+    pub params: MeshParams,
+    /// Number of grains.
+    pub n_grains: usize,
+    /// Vertex x [m] (follows the grains between remeshes).
+    pub vx: Vec<f64>,
+    /// Vertex y [m].
+    pub vy: Vec<f64>,
+    /// VP triangles, counter-clockwise vertex indices.
+    pub vp_tri: Vec<[u32; 3]>,
+    /// VP area [m²].
+    pub vp_area: Vec<f64>,
+    /// VP volume `V = area·t` [m³].
+    pub vp_volume: Vec<f64>,
+    /// `dV/dt` of the last [`crate::move_mesh`] (Eq. 25) [m³/s]; zero after a build.
+    pub vp_dvdt: Vec<f64>,
+    /// Pore region (connected component of VPs through shared edges) of each VP.
+    pub vp_region: Vec<u32>,
+    /// Number of pore regions.
+    pub n_regions: usize,
+    /// Solid cell triangles, counter-clockwise, grouped by grain.
+    pub solid_tri: Vec<[u32; 3]>,
+    /// Grain owning each solid cell.
+    pub solid_grain: Vec<u32>,
+    /// Solid cell area [m²].
+    pub solid_area: Vec<f64>,
+    /// Solid cells of grain `g` are `grain_solid_start[g]..grain_solid_start[g + 1]`.
+    pub grain_solid_start: Vec<u32>,
+    /// Exact area of each grain's clipped disc [m²] (arcs, not polygons).
+    pub grain_exact_area: Vec<f64>,
+    /// The contacts (grain pairs and grain–wall) of this geometry.
+    pub contacts: ContactList,
+    /// S2S channel of each contact, [`NONE`] if the contact has no contact line.
+    pub contact_s2s: Vec<u32>,
+    /// T2T channels.
+    pub t2t: T2tChannels,
+    /// S2S channels.
+    pub s2s: S2sChannels,
+    /// Grain–VP segments (grouped by VP, in VP order).
+    pub grain_seg: GrainSegments,
+    /// Grain segments of VP `i` are `vp_seg_start[i]..vp_seg_start[i + 1]`.
+    pub vp_seg_start: Vec<u32>,
+    /// VP–wall segments.
+    pub vp_wall: WallSegments,
+    /// Solid cell–wall segments (the grains' wall cuts).
+    pub solid_wall: WallSegments,
+    /// Solid–solid faces.
+    pub solid_faces: SolidFaces,
+    /// VPs that face the injection slot (each listed once).
+    pub slot_vps: Vec<u32>,
+    /// Build diagnostics.
+    pub stats: BuildStats,
+    /// Remesh trigger counts (carried over by [`crate::remesh_and_transfer`]).
+    pub counters: RemeshCounters,
+    pub(crate) motion: VertexMotion,
+    pub(crate) build: BuildState,
+    /// Set by the last move if a contact chord vanished.
+    pub(crate) lost_contact: bool,
+    pub(crate) scratch_rot: Vec<[f64; 2]>,
+    pub(crate) scratch_lines: Vec<crate::solid_region::ContactLine>,
+}
+
+impl Mesh {
+    /// Number of VPs.
+    pub fn n_vp(&self) -> usize {
+        self.vp_tri.len()
+    }
+
+    /// Number of solid cells.
+    pub fn n_solid(&self) -> usize {
+        self.solid_tri.len()
+    }
+
+    /// Length of the segment between vertices `a` and `b` [m].
+    #[inline]
+    pub fn seg_length(&self, a: u32, b: u32) -> f64 {
+        let (a, b) = (a as usize, b as usize);
+        (self.vx[b] - self.vx[a]).hypot(self.vy[b] - self.vy[a])
+    }
+
+    /// Centroid of VP `i` [m].
+    pub fn vp_centroid(&self, i: usize) -> [f64; 2] {
+        tri_centroid(&self.vx, &self.vy, self.vp_tri[i])
+    }
+
+    /// Centroid of solid cell `i` [m].
+    pub fn solid_centroid(&self, i: usize) -> [f64; 2] {
+        tri_centroid(&self.vx, &self.vy, self.solid_tri[i])
+    }
+
+    /// Σ VP area [m²].
+    pub fn total_vp_area(&self) -> f64 {
+        self.vp_area.iter().sum()
+    }
+
+    /// Σ solid area [m²].
+    pub fn total_solid_area(&self) -> f64 {
+        self.solid_area.iter().sum()
+    }
+
+    /// Polygon (meshed) solid area of grain `g` [m²].
+    pub fn grain_solid_area(&self, g: usize) -> f64 {
+        let (a, b) = (
+            self.grain_solid_start[g] as usize,
+            self.grain_solid_start[g + 1] as usize,
+        );
+        self.solid_area[a..b].iter().sum()
+    }
+}
+
+/// Signed area of a triangle (positive if counter-clockwise) [m²], from differences to the first
+/// vertex so that far-from-origin coordinates lose no digits.
+#[inline]
+pub fn tri_area(vx: &[f64], vy: &[f64], t: [u32; 3]) -> f64 {
+    let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+    let (x0, y0) = (vx[a], vy[a]);
+    0.5 * ((vx[b] - x0) * (vy[c] - y0) - (vx[c] - x0) * (vy[b] - y0))
+}
+
+/// Centroid of a triangle [m].
+#[inline]
+pub fn tri_centroid(vx: &[f64], vy: &[f64], t: [u32; 3]) -> [f64; 2] {
+    let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+    [(vx[a] + vx[b] + vx[c]) / 3.0, (vy[a] + vy[b] + vy[c]) / 3.0]
+}

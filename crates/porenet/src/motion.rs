@@ -1,0 +1,253 @@
+//! Mesh motion between remeshes and the remesh triggers (spec §2).
+//!
+//! Vertices follow their grains: arc vertices rigidly (rotated with the grain, at the current
+//! radius, so thermal expansion scales them radially), contact-line ends as the current
+//! circle–circle (or circle–wall) intersections, triple points as the current radical centres,
+//! wall vertices with their walls. The topology is frozen until [`needs_remesh`] says otherwise.
+
+use crate::contact::Partner;
+use crate::error::MeshError;
+use crate::input::{MeshInput, Wall};
+use crate::mesh::{tri_area, Mesh};
+use crate::solid_region::{contact_line, corner_position, triple_position, VKey};
+use serde::{Deserialize, Serialize};
+
+/// Why the mesh must be rebuilt.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum RemeshReason {
+    /// A near pair started to overlap.
+    ContactAppeared {
+        /// Grain.
+        a: u32,
+        /// Its new partner.
+        partner: Partner,
+    },
+    /// Contact `contact` (index into [`Mesh::contacts`]) no longer overlaps.
+    ContactLost {
+        /// Contact index.
+        contact: u32,
+    },
+    /// A cell's area fell below `degenerate_fraction` of its built area (or inverted).
+    TriangleDegenerate {
+        /// `true` for a VP, `false` for a solid cell.
+        vp: bool,
+        /// Cell index.
+        cell: u32,
+    },
+    /// Accumulated motion of a grain (or wall, `grain = None`) passed the threshold.
+    Motion {
+        /// The grain, or `None` for a wall.
+        grain: Option<u32>,
+        /// Its accumulated motion [m].
+        amount: f64,
+    },
+    /// The caller asked for a rebuild.
+    Forced,
+}
+
+fn check_len(mesh: &Mesh, input: &MeshInput<'_>) -> Result<(), MeshError> {
+    let n = mesh.n_grains;
+    for (name, len) in [
+        ("x", input.x.len()),
+        ("y", input.y.len()),
+        ("radius", input.radius.len()),
+        ("theta", input.theta.len()),
+    ] {
+        if len != n {
+            return Err(MeshError::BadParameter {
+                field: name,
+                value: len as f64,
+                reason: "grain array length differs from the mesh's grain count",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// `(sin x, cos x)`; a Taylor series for the small rotations between remeshes (error below
+/// 1e-18 for |x| < 0.1, several times cheaper than `sin_cos`), `sin_cos` otherwise.
+#[inline]
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < 0.1 {
+        let x2 = x * x;
+        let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+        let c = 1.0
+            - x2 / 2.0
+                * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+        (s, c)
+    } else {
+        x.sin_cos()
+    }
+}
+
+/// Moves every vertex to the current grain and wall state (positions only).
+pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result<(), MeshError> {
+    check_len(mesh, input)?;
+    let n = mesh.n_grains;
+    // Per grain: rotation since the build, scaled by the current radius.
+    let mut rot = std::mem::take(&mut mesh.scratch_rot);
+    rot.clear();
+    rot.extend((0..n).map(|g| {
+        let (s, c) = small_sin_cos(input.theta[g] - mesh.build.theta[g]);
+        let r = input.radius[g];
+        [r * c, r * s]
+    }));
+    let nc = mesh.contacts.len();
+    let mut lines = std::mem::take(&mut mesh.scratch_lines);
+    lines.clear();
+    let mut lost = false;
+    for c in 0..nc {
+        let l = contact_line(input, mesh.contacts.a[c], mesh.contacts.partner[c]);
+        lost |= !l.ok;
+        lines.push(l);
+    }
+    mesh.lost_contact = lost;
+    let (slo, shi) = mesh.params.slot.extent();
+    for v in 0..mesh.vx.len() {
+        let p = match mesh.motion.key[v] {
+            VKey::Arc(g, _) | VKey::ArcMid(g, _) => {
+                let g = g as usize;
+                let [u0, u1] = mesh.motion.unit[v];
+                let [rc, rs] = rot[g];
+                [
+                    input.x[g] + rc * u0 - rs * u1,
+                    input.y[g] + rs * u0 + rc * u1,
+                ]
+            }
+            VKey::Centre(g) => [input.x[g as usize], input.y[g as usize]],
+            VKey::Chord(c, s) => {
+                let l = &lines[c as usize];
+                if l.ok {
+                    l.end(s)
+                } else {
+                    [mesh.vx[v], mesh.vy[v]]
+                }
+            }
+            VKey::Triple(gs) => triple_position(input, gs, [mesh.vx[v], mesh.vy[v]]),
+            VKey::Corner(a, b) => corner_position(&input.walls, a, b),
+            VKey::SlotEnd(s) => [if s == 0 { slo } else { shi }, input.walls.y_min],
+        };
+        mesh.vx[v] = p[0];
+        mesh.vy[v] = p[1];
+    }
+    mesh.scratch_rot = rot;
+    mesh.scratch_lines = lines;
+    Ok(())
+}
+
+/// Moves the mesh with the grains and walls and updates every VP's area, volume `V = area·t`
+/// and `dV/dt = (V_new − V_old)/dt` (Eq. 25; the finite difference makes the flow's mass update
+/// exactly consistent with the volume change). `dt` [s] > 0.
+pub fn move_mesh(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) -> Result<(), MeshError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(MeshError::BadParameter {
+            field: "dt",
+            value: dt,
+            reason: "time step must be finite and > 0",
+        });
+    }
+    update_positions(mesh, input)?;
+    let t = mesh.params.thickness;
+    let inv_dt = 1.0 / dt;
+    for i in 0..mesh.vp_tri.len() {
+        let a = tri_area(&mesh.vx, &mesh.vy, mesh.vp_tri[i]);
+        let v = a * t;
+        mesh.vp_dvdt[i] = (v - mesh.vp_volume[i]) * inv_dt;
+        mesh.vp_volume[i] = v;
+        mesh.vp_area[i] = a;
+    }
+    Ok(())
+}
+
+/// Recomputes the solid cell areas from the current vertex positions (for the heat solver;
+/// separate from [`move_mesh`] because flow does not need it every step).
+pub fn update_solid_areas(mesh: &mut Mesh) {
+    for i in 0..mesh.solid_tri.len() {
+        mesh.solid_area[i] = tri_area(&mesh.vx, &mesh.vy, mesh.solid_tri[i]);
+    }
+}
+
+/// Checks the remesh triggers against the current geometry (call after [`move_mesh`]).
+/// Returns the first trigger found, in the order: contact lost, contact appeared, degenerate
+/// triangle, motion.
+pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshReason>, MeshError> {
+    check_len(mesh, input)?;
+    let w = &input.walls;
+    let overlap = |a: u32, p: Partner| -> f64 {
+        let a = a as usize;
+        let (x, y, r) = (input.x[a], input.y[a], input.radius[a]);
+        match p {
+            Partner::Grain(b) => {
+                let b = b as usize;
+                r + input.radius[b] - (input.x[b] - x).hypot(input.y[b] - y)
+            }
+            Partner::Wall(wall) => {
+                let p = w.position(wall);
+                r - match wall {
+                    Wall::Left => x - p,
+                    Wall::Right => p - x,
+                    Wall::Bottom => y - p,
+                    Wall::Top => p - y,
+                }
+            }
+        }
+    };
+    let cs = &mesh.contacts;
+    for c in 0..cs.len() {
+        if overlap(cs.a[c], cs.partner[c]) <= 0.0 || !contact_line(input, cs.a[c], cs.partner[c]).ok
+        {
+            return Ok(Some(RemeshReason::ContactLost { contact: c as u32 }));
+        }
+    }
+    let near = &mesh.build.near;
+    for k in 0..near.a.len() {
+        if overlap(near.a[k], near.partner[k]) > 0.0 {
+            return Ok(Some(RemeshReason::ContactAppeared {
+                a: near.a[k],
+                partner: near.partner[k],
+            }));
+        }
+    }
+    let f = mesh.params.degenerate_fraction;
+    for i in 0..mesh.vp_tri.len() {
+        if tri_area(&mesh.vx, &mesh.vy, mesh.vp_tri[i]) <= f * mesh.build.vp_area[i] {
+            return Ok(Some(RemeshReason::TriangleDegenerate {
+                vp: true,
+                cell: i as u32,
+            }));
+        }
+    }
+    for i in 0..mesh.solid_tri.len() {
+        if tri_area(&mesh.vx, &mesh.vy, mesh.solid_tri[i]) <= f * mesh.build.solid_area[i] {
+            return Ok(Some(RemeshReason::TriangleDegenerate {
+                vp: false,
+                cell: i as u32,
+            }));
+        }
+    }
+    let limit = mesh.params.motion_fraction * mesh.build.d_min;
+    let b = &mesh.build;
+    for g in 0..mesh.n_grains {
+        let m = (input.x[g] - b.x[g]).hypot(input.y[g] - b.y[g])
+            + input.radius[g] * (input.theta[g] - b.theta[g]).abs()
+            + (input.radius[g] - b.radius[g]).abs();
+        if m > limit {
+            return Ok(Some(RemeshReason::Motion {
+                grain: Some(g as u32),
+                amount: m,
+            }));
+        }
+    }
+    if let Some(bw) = b.walls {
+        for wall in Wall::ALL {
+            let m = (w.position(wall) - bw.position(wall)).abs();
+            if m > limit {
+                return Ok(Some(RemeshReason::Motion {
+                    grain: None,
+                    amount: m,
+                }));
+            }
+        }
+    }
+    Ok(None)
+}

@@ -1,0 +1,467 @@
+//! The solid region of one grain: its disc clipped by the power bisector (radical line) of every
+//! overlapping neighbour and by the walls (spec §2), kept exactly (arcs and chords) and then
+//! polygonised for the triangulation.
+//!
+//! Every vertex carries a symbolic [`VKey`] (which circles and lines make it) and its
+//! coordinates are computed from the key by one canonical formula, so the two grains of a contact
+//! (or the three grains of a triple point) share the vertex bit for bit.
+
+use crate::contact::{pair_chord, partner_code, ContactList, Partner};
+use crate::input::{MeshInput, Wall, Walls};
+use std::f64::consts::PI;
+
+const TAU: f64 = 2.0 * PI;
+
+/// Symbolic identity of a mesh vertex. It is also the vertex's motion rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub(crate) enum VKey {
+    /// Centre of a grain (an interior Steiner point of its solid cell).
+    Centre(u32),
+    /// Arc vertex of grain `g` at body-fixed grid angle `k·2π/n_seg`.
+    Arc(u32, u32),
+    /// Extra arc vertex at the middle of a short arc (grain, index of the arc in the region).
+    ArcMid(u32, u32),
+    /// End `side` (0 or 1) of the chord of contact `c`.
+    Chord(u32, u8),
+    /// Intersection of two lines of a grain's region: the sorted generator codes (grain indices,
+    /// walls as `u32::MAX − 3 + w`) of the three sites that meet there.
+    Triple([u32; 3]),
+    /// Box corner of two walls (`Wall as u8`, ascending).
+    Corner(u8, u8),
+    /// End of the injection slot (0 = low x, 1 = high x).
+    SlotEnd(u8),
+}
+
+/// Kind of the boundary edge that leaves a region vertex (counter-clockwise).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum EdgeKind {
+    /// An arc of the grain's circle.
+    Arc,
+    /// A straight piece of the line of contact `c` (radical line or wall).
+    Line(u32),
+}
+
+/// A vertex of a grain's exact region.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RVert {
+    pub key: VKey,
+    pub p: [f64; 2],
+    pub edge: EdgeKind,
+}
+
+/// The exact clipped disc of one grain.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Region {
+    /// `true` if no line cuts the disc.
+    pub full: bool,
+    /// Counter-clockwise vertices (empty if `full`, or if the region vanished).
+    pub verts: Vec<RVert>,
+}
+
+/// Per-contact canonical line data, computed once from the first grain's point of view.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ContactLine {
+    pub foot: [f64; 2],
+    /// Unit normal pointing from grain `a` towards its partner.
+    pub n: [f64; 2],
+    /// Half chord length [m].
+    pub h: f64,
+    pub ok: bool,
+}
+
+impl ContactLine {
+    /// Canonical chord end `side` (0: foot − h·n⊥, 1: foot + h·n⊥, n⊥ = n rotated +90°).
+    #[inline]
+    pub fn end(&self, side: u8) -> [f64; 2] {
+        let s = if side == 0 { -self.h } else { self.h };
+        [self.foot[0] - s * self.n[1], self.foot[1] + s * self.n[0]]
+    }
+}
+
+/// Line data of every contact of the current geometry.
+pub(crate) fn contact_lines(input: &MeshInput<'_>, contacts: &ContactList) -> Vec<ContactLine> {
+    (0..contacts.len())
+        .map(|c| contact_line(input, contacts.a[c], contacts.partner[c]))
+        .collect()
+}
+
+#[inline]
+pub(crate) fn contact_line(input: &MeshInput<'_>, a: u32, partner: Partner) -> ContactLine {
+    let i = a as usize;
+    let (x, y, r) = (input.x[i], input.y[i], input.radius[i]);
+    let res = match partner {
+        Partner::Grain(j) => {
+            let j = j as usize;
+            pair_chord(x, y, r, input.x[j], input.y[j], input.radius[j])
+        }
+        Partner::Wall(w) => crate::contact::wall_chord(x, y, r, w, input.walls.position(w)),
+    };
+    match res {
+        Some((foot, n, h)) => ContactLine {
+            foot,
+            n,
+            h,
+            ok: true,
+        },
+        None => ContactLine {
+            foot: [x, y],
+            n: [1.0, 0.0],
+            h: 0.0,
+            ok: false,
+        },
+    }
+}
+
+/// Radical line of grains `i < j` as `(n, d)`, `n·p = d`, with `n` from `i` to `j`; defined even
+/// when the circles do not cut each other.
+fn pair_line(input: &MeshInput<'_>, i: usize, j: usize) -> ([f64; 2], f64) {
+    let (xi, yi, ri) = (input.x[i], input.y[i], input.radius[i]);
+    let (xj, yj, rj) = (input.x[j], input.y[j], input.radius[j]);
+    let dx = xj - xi;
+    let dy = yj - yi;
+    let d2 = (dx * dx + dy * dy).max(1e-300);
+    let d = d2.sqrt();
+    let a = (d2 + ri * ri - rj * rj) / (2.0 * d);
+    let n = [dx / d, dy / d];
+    let foot = [xi + a * n[0], yi + a * n[1]];
+    (n, n[0] * foot[0] + n[1] * foot[1])
+}
+
+fn wall_line(walls: &Walls, w: Wall) -> ([f64; 2], f64) {
+    walls.halfplane(w)
+}
+
+fn line_of_code(input: &MeshInput<'_>, g: u32, code: u32) -> ([f64; 2], f64) {
+    if code >= u32::MAX - 3 {
+        wall_line(
+            &input.walls,
+            Wall::from_index((code - (u32::MAX - 3)) as usize),
+        )
+    } else {
+        pair_line(input, g as usize, code as usize)
+    }
+}
+
+fn intersect_lines(l1: ([f64; 2], f64), l2: ([f64; 2], f64), fallback: [f64; 2]) -> [f64; 2] {
+    let ([a, b], d1) = l1;
+    let ([c, e], d2) = l2;
+    let det = a * e - b * c;
+    if det.abs() < 1e-14 {
+        return fallback;
+    }
+    [(d1 * e - d2 * b) / det, (a * d2 - c * d1) / det]
+}
+
+/// Canonical coordinates of a vertex key that is not a grain-own vertex.
+pub(crate) fn triple_position(
+    input: &MeshInput<'_>,
+    gens: [u32; 3],
+    fallback: [f64; 2],
+) -> [f64; 2] {
+    let wall_base = u32::MAX - 3;
+    let [g1, g2, g3] = gens;
+    if g2 >= wall_base {
+        // One grain and two walls: a box corner.
+        let w1 = Wall::from_index((g2 - wall_base) as usize);
+        let w2 = Wall::from_index((g3 - wall_base) as usize);
+        return corner_position(&input.walls, w1 as u8, w2 as u8);
+    }
+    let l1 = pair_line(input, g1 as usize, g2 as usize);
+    let l2 = line_of_code(input, g1, g3);
+    intersect_lines(l1, l2, fallback)
+}
+
+/// Position of the corner of walls `a` and `b`.
+pub(crate) fn corner_position(walls: &Walls, a: u8, b: u8) -> [f64; 2] {
+    let (mut x, mut y) = (walls.x_min, walls.y_min);
+    for w in [a, b] {
+        match Wall::from_index(w as usize) {
+            Wall::Left => x = walls.x_min,
+            Wall::Right => x = walls.x_max,
+            Wall::Bottom => y = walls.y_min,
+            Wall::Top => y = walls.y_max,
+        }
+    }
+    [x, y]
+}
+
+#[inline]
+fn angle_from(c: [f64; 2], p: [f64; 2]) -> f64 {
+    (p[1] - c[1]).atan2(p[0] - c[0])
+}
+
+/// `true` if `p` lies strictly inside the counter-clockwise arc from `a` to `b` around `c`.
+fn on_arc(c: [f64; 2], a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
+    let aa = angle_from(c, a);
+    let mut span = (angle_from(c, b) - aa).rem_euclid(TAU);
+    if span == 0.0 {
+        span = TAU;
+    }
+    let t = (angle_from(c, p) - aa).rem_euclid(TAU);
+    t > 0.0 && t < span
+}
+
+/// Clips grain `g`'s disc by the lines of its contacts `cs` (indices into `contacts`).
+pub(crate) fn clip_grain(
+    input: &MeshInput<'_>,
+    contacts: &ContactList,
+    lines: &[ContactLine],
+    g: u32,
+    cs: &[u32],
+) -> Region {
+    let gi = g as usize;
+    let c = [input.x[gi], input.y[gi]];
+    let r = input.radius[gi];
+    let mut region = Region {
+        full: true,
+        verts: Vec::new(),
+    };
+    let mut out: Vec<RVert> = Vec::with_capacity(16);
+    let mut s: Vec<f64> = Vec::with_capacity(16);
+    for &ci in cs {
+        let cl = &lines[ci as usize];
+        if !cl.ok {
+            continue;
+        }
+        let is_a = contacts.a[ci as usize] == g;
+        let other = if is_a {
+            partner_code(contacts.partner[ci as usize])
+        } else {
+            contacts.a[ci as usize]
+        };
+        // This grain's half-plane n·p ≤ d (exact negation for the second grain).
+        let (n, d) = if is_a {
+            (cl.n, cl.n[0] * cl.foot[0] + cl.n[1] * cl.foot[1])
+        } else {
+            (
+                [-cl.n[0], -cl.n[1]],
+                -(cl.n[0] * cl.foot[0] + cl.n[1] * cl.foot[1]),
+            )
+        };
+        // Chord ends as this grain sees them: `pm` is where a CCW walk leaves the half-plane,
+        // `pp` where it re-enters.
+        let (side_m, side_p) = if is_a { (0u8, 1u8) } else { (1u8, 0u8) };
+        let pm = RVert {
+            key: VKey::Chord(ci, side_m),
+            p: cl.end(side_m),
+            edge: EdgeKind::Line(ci),
+        };
+        let pp = RVert {
+            key: VKey::Chord(ci, side_p),
+            p: cl.end(side_p),
+            edge: EdgeKind::Arc,
+        };
+        if region.full {
+            region.full = false;
+            region.verts.clear();
+            region.verts.push(pm);
+            region.verts.push(pp);
+            continue;
+        }
+        let m = region.verts.len();
+        if m < 2 {
+            break;
+        }
+        s.clear();
+        s.extend(
+            region
+                .verts
+                .iter()
+                .map(|v| n[0] * v.p[0] + n[1] * v.p[1] - d),
+        );
+        if s.iter().all(|&v| v <= 0.0)
+            && !region.verts.iter().enumerate().any(|(k, v)| {
+                v.edge == EdgeKind::Arc && on_arc(c, v.p, region.verts[(k + 1) % m].p, pm.p)
+            })
+        {
+            continue; // nothing cut off
+        }
+        out.clear();
+        for k in 0..m {
+            let a = region.verts[k];
+            let b = region.verts[(k + 1) % m];
+            let (sa, sb) = (s[k], s[(k + 1) % m]);
+            let (ain, bin) = (sa <= 0.0, sb <= 0.0);
+            if ain {
+                out.push(a);
+            }
+            match a.edge {
+                EdgeKind::Line(lc) => {
+                    if ain != bin {
+                        let lother = {
+                            let la = contacts.a[lc as usize];
+                            if la == g {
+                                partner_code(contacts.partner[lc as usize])
+                            } else {
+                                la
+                            }
+                        };
+                        let key = triple_key(g, lother, other);
+                        let t = sa / (sa - sb);
+                        let fb = [
+                            a.p[0] + t * (b.p[0] - a.p[0]),
+                            a.p[1] + t * (b.p[1] - a.p[1]),
+                        ];
+                        let p = match key {
+                            VKey::Triple(gs) => triple_position(input, gs, fb),
+                            VKey::Corner(w1, w2) => corner_position(&input.walls, w1, w2),
+                            _ => fb,
+                        };
+                        let edge = if ain { EdgeKind::Line(ci) } else { a.edge };
+                        out.push(RVert { key, p, edge });
+                    }
+                }
+                EdgeKind::Arc => match (ain, bin) {
+                    (true, false) => out.push(pm),
+                    (false, true) => out.push(pp),
+                    (true, true) => {
+                        if on_arc(c, a.p, b.p, pm.p) && on_arc(c, a.p, b.p, pp.p) {
+                            out.push(pm);
+                            out.push(pp);
+                        }
+                    }
+                    (false, false) => {
+                        if on_arc(c, a.p, b.p, pm.p) && on_arc(c, a.p, b.p, pp.p) {
+                            out.push(pp);
+                            out.push(pm);
+                        }
+                    }
+                },
+            }
+        }
+        std::mem::swap(&mut region.verts, &mut out);
+        if region.verts.len() < 2 {
+            region.verts.clear();
+            break;
+        }
+    }
+    let _ = r;
+    region
+}
+
+/// Key of the intersection of two lines of grain `g` whose other sites are `o1` and `o2`.
+fn triple_key(g: u32, o1: u32, o2: u32) -> VKey {
+    let wall_base = u32::MAX - 3;
+    if o1 >= wall_base && o2 >= wall_base {
+        let (a, b) = ((o1 - wall_base) as u8, (o2 - wall_base) as u8);
+        return VKey::Corner(a.min(b), a.max(b));
+    }
+    let mut gs = [g, o1, o2];
+    gs.sort_unstable();
+    VKey::Triple(gs)
+}
+
+/// Exact area of a region [m²]: the polygon of its vertices plus a circular segment per arc.
+pub(crate) fn exact_area(region: &Region, c: [f64; 2], r: f64) -> f64 {
+    if region.full {
+        return PI * r * r;
+    }
+    let m = region.verts.len();
+    if m < 2 {
+        return 0.0;
+    }
+    let mut a = 0.0;
+    for k in 0..m {
+        let p = region.verts[k].p;
+        let q = region.verts[(k + 1) % m].p;
+        a += 0.5 * ((p[0] - c[0]) * (q[1] - c[1]) - (q[0] - c[0]) * (p[1] - c[1]));
+        if region.verts[k].edge == EdgeKind::Arc {
+            let mut span = (angle_from(c, q) - angle_from(c, p)).rem_euclid(TAU);
+            if span == 0.0 && m == 1 {
+                span = TAU;
+            }
+            a += 0.5 * r * r * (span - span.sin());
+        }
+    }
+    a
+}
+
+/// A polygon vertex: key and position.
+pub(crate) type PVert = (VKey, [f64; 2]);
+
+/// Polygonises a region: arcs get the body-fixed grid vertices `θ + k·2π/n_seg` that lie more
+/// than `0.3·2π/n_seg` from the arc ends (so unchanged arcs are reproduced by every remesh),
+/// the bottom wall edge gets the slot ends that fall on it. Appends to `out`, CCW.
+pub(crate) fn polygonise(
+    input: &MeshInput<'_>,
+    contacts: &ContactList,
+    region: &Region,
+    g: u32,
+    n_seg: usize,
+    slot: (f64, f64),
+    out: &mut Vec<PVert>,
+) {
+    let gi = g as usize;
+    let c = [input.x[gi], input.y[gi]];
+    let r = input.radius[gi];
+    let th = input.theta[gi];
+    let step = TAU / n_seg as f64;
+    let arc_point = |k: i64| -> PVert {
+        let psi = th + k as f64 * step;
+        let (sn, cs) = psi.sin_cos();
+        (
+            VKey::Arc(g, k.rem_euclid(n_seg as i64) as u32),
+            [c[0] + r * cs, c[1] + r * sn],
+        )
+    };
+    out.clear();
+    if region.full {
+        for k in 0..n_seg as i64 {
+            out.push(arc_point(k));
+        }
+        return;
+    }
+    let m = region.verts.len();
+    if m < 2 {
+        return;
+    }
+    let delta = 0.3 * step;
+    for k in 0..m {
+        let a = region.verts[k];
+        let b = region.verts[(k + 1) % m];
+        out.push((a.key, a.p));
+        match a.edge {
+            EdgeKind::Arc => {
+                let alpha = angle_from(c, a.p);
+                let span = (angle_from(c, b.p) - alpha).rem_euclid(TAU);
+                let rel = (alpha - th).rem_euclid(TAU);
+                let k_lo = ((rel + delta) / step).floor() as i64 + 1;
+                let k_hi = ((rel + span - delta) / step).ceil() as i64 - 1;
+                for kk in k_lo..=k_hi {
+                    out.push(arc_point(kk));
+                }
+            }
+            EdgeKind::Line(lc) => {
+                if contacts.partner[lc as usize] == Partner::Wall(Wall::Bottom) {
+                    let y = input.walls.y_min;
+                    for (side, xs) in [(0u8, slot.0), (1u8, slot.1)] {
+                        if xs > a.p[0] && xs < b.p[0] {
+                            out.push((VKey::SlotEnd(side), [xs, y]));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if out.len() < 3 {
+        // A tiny cap: add the middle of every arc so the polygon has an area.
+        let mut extra: Vec<PVert> = Vec::with_capacity(out.len() + m);
+        let mut idx = 0;
+        for k in 0..m {
+            let a = region.verts[k];
+            let b = region.verts[(k + 1) % m];
+            while idx < out.len() && out[idx].0 != a.key {
+                idx += 1;
+            }
+            extra.push((a.key, a.p));
+            if a.edge == EdgeKind::Arc {
+                let alpha = angle_from(c, a.p);
+                let span = (angle_from(c, b.p) - alpha).rem_euclid(TAU);
+                let psi = alpha + 0.5 * span;
+                let (sn, cs) = psi.sin_cos();
+                extra.push((VKey::ArcMid(g, k as u32), [c[0] + r * cs, c[1] + r * sn]));
+            }
+        }
+        *out = extra;
+    }
+}
