@@ -16,6 +16,15 @@ fn main() {
         p.len(),
         p.porosity().unwrap()
     );
+    if std::env::var("LOOP").is_ok() {
+        let prm = MeshParams::new(&w, 2.0 * p.r_max());
+        let t0 = std::time::Instant::now();
+        for _ in 0..50 {
+            let _ = build_mesh(&p.input(), &prm).unwrap();
+        }
+        println!("avg build {:?}", t0.elapsed() / 50);
+        return;
+    }
     for n_seg in [8, 16, 32] {
         let mut prm = MeshParams::new(&w, 2.0 * p.r_max());
         prm.n_seg = n_seg;
@@ -27,3 +36,5 @@ fn main() {
             dt, m.vx.len(), m.n_vp(), m.n_solid(), m.t2t.vp_a.len(), m.s2s.contact.len(), m.contacts.len(), m.n_regions, (tot - w.area()) / w.area(), m.stats);
     }
 }
+#[allow(dead_code)]
+fn unused() {}

@@ -153,7 +153,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
         }
     }
 
-    let tri = triangulate(&mut vb, &mut edges)?;
+    let tri = triangulate(&mut vb, &mut edges, 1e-9 * d_min.max(1e-300))?;
     assemble(
         input, params, contacts, near, &lines, per_grain, vb, poly_start, poly_ids, tri, d_min,
     )
@@ -294,57 +294,66 @@ pub(crate) struct Triangles {
     pub nbr: Vec<[u32; 3]>,
 }
 
-/// Runs spade's bulk-loaded CDT. Vertices with identical positions are merged first (spade
-/// would silently drop them and shift indices).
+/// Runs spade's bulk-loaded CDT. Vertices closer than `eps` (round-off twins such as a chord
+/// end that coincides with a triple point) are merged first: spade would otherwise drop exact
+/// duplicates silently (shifting indices) and see crossing constraints between near twins.
 fn triangulate(
     vb: &mut VertexBuilder,
     edges: &mut Vec<[usize; 2]>,
+    eps: f64,
 ) -> Result<Triangles, MeshError> {
     let n = vb.x.len();
-    let mut pts: Vec<Point2<f64>> = Vec::with_capacity(n);
-    for v in 0..n {
-        // spade refuses |coordinate| below ~1e-142 (other than 0).
-        let snap = |c: f64| if c.abs() < 1e-100 { 0.0 } else { c };
-        pts.push(Point2::new(snap(vb.x[v]), snap(vb.y[v])));
-    }
-    let mut conflicts = 0usize;
-    let load = |pts: Vec<Point2<f64>>, edges: Vec<[usize; 2]>, conflicts: &mut usize| {
-        // spade panics only on invariant violations; a panic here would be a bug in spade or a
-        // non-finite coordinate (excluded above), so it is turned into an error, never a crash.
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let mut k = 0usize;
-            let r = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
-                pts,
-                edges,
-                |_| k += 1,
-            );
-            (r, k)
-        }))
-        .map_err(|_| MeshError::Triangulation("spade panicked".into()))
-        .and_then(|(r, k)| {
-            *conflicts += k;
-            r.map_err(|e| MeshError::Triangulation(format!("{e:?}")))
-        })
-    };
-    let mut cdt = load(pts.clone(), edges.clone(), &mut conflicts)?;
-    if cdt.num_vertices() != n {
-        // Merge exact duplicates: keep the first, redirect the others.
-        let mut seen: FxHashMap<(u64, u64), u32> = FxHashMap::default();
-        let mut rep = vec![0u32; n];
-        let mut keep: Vec<u32> = Vec::new();
-        for v in 0..n {
-            let k = (pts[v].x.to_bits(), pts[v].y.to_bits());
-            match seen.get(&k) {
-                Some(&r) => rep[v] = r,
-                None => {
-                    seen.insert(k, keep.len() as u32);
-                    rep[v] = keep.len() as u32;
-                    keep.push(v as u32);
+    // Sweep in x order: O(n log n).
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_unstable_by(|&a, &b| {
+        vb.x[a as usize]
+            .total_cmp(&vb.x[b as usize])
+            .then(a.cmp(&b))
+    });
+    let mut rep: Vec<u32> = (0..n as u32).collect();
+    let mut any = false;
+    for a in 0..n {
+        let i = order[a] as usize;
+        if rep[i] as usize != i {
+            continue;
+        }
+        for &j in &order[a + 1..] {
+            let j = j as usize;
+            if vb.x[j] - vb.x[i] > eps {
+                break;
+            }
+            if rep[j] as usize == j && (vb.y[j] - vb.y[i]).abs() <= eps {
+                // Keep the lower index as representative.
+                let (lo, hi) = (i.min(j), i.max(j));
+                rep[hi] = lo as u32;
+                if lo != i {
+                    rep[i] = lo as u32;
                 }
+                any = true;
             }
         }
+    }
+    if any {
+        // Resolve chains and compact the kept vertices in index order.
+        for v in 0..n {
+            let mut r = rep[v] as usize;
+            while rep[r] as usize != r {
+                r = rep[r] as usize;
+            }
+            rep[v] = r as u32;
+        }
+        let mut new_id = vec![NONE; n];
+        let mut keep: Vec<u32> = Vec::new();
+        for v in 0..n {
+            if rep[v] as usize == v {
+                new_id[v] = keep.len() as u32;
+                keep.push(v as u32);
+            }
+        }
+        for v in 0..n {
+            rep[v] = new_id[rep[v] as usize];
+        }
         vb.merged = n - keep.len();
-        // Rewrite every structure to the merged indices.
         let old_owners = vb.owners.clone();
         let mut nb = VertexBuilder::new(0);
         for &v in &keep {
@@ -380,14 +389,30 @@ fn triangulate(
         edges.retain(|e| e[0] != e[1]);
         edges.sort_unstable();
         edges.dedup();
-        let pts2: Vec<Point2<f64>> = keep.iter().map(|&v| pts[v as usize]).collect();
-        conflicts = 0;
-        cdt = load(pts2, edges.clone(), &mut conflicts)?;
-        if cdt.num_vertices() != keep.len() {
-            return Err(MeshError::Triangulation(
-                "vertex count changed after merging duplicates".into(),
-            ));
-        }
+    }
+    let nv = vb.x.len();
+    // spade refuses |coordinate| below ~1e-142 (other than 0).
+    let snap = |c: f64| if c.abs() < 1e-100 { 0.0 } else { c };
+    let pts: Vec<Point2<f64>> = (0..nv)
+        .map(|v| Point2::new(snap(vb.x[v]), snap(vb.y[v])))
+        .collect();
+    // spade panics only on violated invariants; a panic would be a spade bug (non-finite input
+    // is excluded by validation), so it is turned into an error rather than a crash.
+    let mut conflicts = 0usize;
+    let cdt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+            pts,
+            edges.clone(),
+            |_| conflicts += 1,
+        )
+    }))
+    .map_err(|_| MeshError::Triangulation("spade panicked".into()))?
+    .map_err(|e| MeshError::Triangulation(format!("{e:?}")))?;
+    if cdt.num_vertices() != nv {
+        return Err(MeshError::Triangulation(format!(
+            "spade kept {} of {nv} vertices",
+            cdt.num_vertices()
+        )));
     }
     vb.conflicts = conflicts;
     let nf = cdt.num_all_faces();
@@ -768,7 +793,9 @@ fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSe
             }
         }
     }
-    // Fallback VP: the first VP bordering grain a, else its partner.
+    // Fallback VP: the first VP bordering the nearest grain (breadth-first over the contact
+    // graph from the contact's grains) that borders any VP. Grains fully enclosed by contacts
+    // (common at 5 % porosity) thus see the pressure of the closest pore.
     let mut first_vp = vec![NONE; n];
     for k in 0..seg.vp.len() {
         let g = seg.grain[k] as usize;
@@ -776,17 +803,43 @@ fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSe
             first_vp[g] = seg.vp[k];
         }
     }
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for c in 0..contacts.len() {
+        if let Partner::Grain(b) = contacts.partner[c] {
+            adj[contacts.a[c] as usize].push(b);
+            adj[b as usize].push(contacts.a[c]);
+        }
+    }
+    let mut seen = vec![u32::MAX; n];
+    let mut queue = std::collections::VecDeque::new();
     for s in 0..ns {
-        if s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE {
-            let c = s2s.contact[s] as usize;
-            let mut f = first_vp[contacts.a[c] as usize];
-            if f == NONE {
-                if let Partner::Grain(b) = contacts.partner[c] {
-                    f = first_vp[b as usize];
+        if s2s.vp_a[s] != NONE || s2s.vp_b[s] != NONE {
+            continue;
+        }
+        let c = s2s.contact[s] as usize;
+        queue.clear();
+        let mut start = vec![contacts.a[c]];
+        if let Partner::Grain(b) = contacts.partner[c] {
+            start.push(b);
+        }
+        for &g in &start {
+            seen[g as usize] = s as u32;
+            queue.push_back(g);
+        }
+        let mut found = NONE;
+        while let Some(g) = queue.pop_front() {
+            if first_vp[g as usize] != NONE {
+                found = first_vp[g as usize];
+                break;
+            }
+            for &h in &adj[g as usize] {
+                if seen[h as usize] != s as u32 {
+                    seen[h as usize] = s as u32;
+                    queue.push_back(h);
                 }
             }
-            s2s.vp_fallback[s] = f;
         }
+        s2s.vp_fallback[s] = found;
     }
 }
 

@@ -190,7 +190,13 @@ fn angle_from(c: [f64; 2], p: [f64; 2]) -> f64 {
     (p[1] - c[1]).atan2(p[0] - c[0])
 }
 
-/// `true` if `p` lies strictly inside the counter-clockwise arc from `a` to `b` around `c`.
+/// Angular tolerance [rad] below which two points on a circle count as the same point: a
+/// crossing that close to an arc end is the arc end (round-off twins of degenerate triple
+/// points must not open a spurious full-circle arc).
+const ANG_TOL: f64 = 1e-9;
+
+/// `true` if `p` lies strictly inside the counter-clockwise arc from `a` to `b` around `c`
+/// (by more than [`ANG_TOL`] from either end).
 fn on_arc(c: [f64; 2], a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
     let aa = angle_from(c, a);
     let mut span = (angle_from(c, b) - aa).rem_euclid(TAU);
@@ -198,7 +204,28 @@ fn on_arc(c: [f64; 2], a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
         span = TAU;
     }
     let t = (angle_from(c, p) - aa).rem_euclid(TAU);
-    t > 0.0 && t < span
+    t > ANG_TOL && t < span - ANG_TOL
+}
+
+/// Angular span of the CCW arc edge leaving vertex `k` of a region. Ends closer than
+/// [`ANG_TOL`] give 0, except for a two-vertex region (one chord and one arc) whose arc is the
+/// large one when the centre lies inside the chord's half-plane.
+pub(crate) fn arc_span(region: &Region, k: usize, c: [f64; 2]) -> f64 {
+    let m = region.verts.len();
+    let a = region.verts[k].p;
+    let b = region.verts[(k + 1) % m].p;
+    let span = (angle_from(c, b) - angle_from(c, a)).rem_euclid(TAU);
+    if span > ANG_TOL && span < TAU - ANG_TOL {
+        return span;
+    }
+    if m == 2 {
+        // Chord from b to a: the centre is inside if it lies left of b → a.
+        let side = (a[0] - b[0]) * (c[1] - b[1]) - (a[1] - b[1]) * (c[0] - b[0]);
+        if side > 0.0 {
+            return TAU;
+        }
+    }
+    0.0
 }
 
 /// Clips grain `g`'s disc by the lines of its contacts `cs` (indices into `contacts`).
@@ -366,10 +393,7 @@ pub(crate) fn exact_area(region: &Region, c: [f64; 2], r: f64) -> f64 {
         let q = region.verts[(k + 1) % m].p;
         a += 0.5 * ((p[0] - c[0]) * (q[1] - c[1]) - (q[0] - c[0]) * (p[1] - c[1]));
         if region.verts[k].edge == EdgeKind::Arc {
-            let mut span = (angle_from(c, q) - angle_from(c, p)).rem_euclid(TAU);
-            if span == 0.0 && m == 1 {
-                span = TAU;
-            }
+            let span = arc_span(region, k, c);
             a += 0.5 * r * r * (span - span.sin());
         }
     }
@@ -423,7 +447,7 @@ pub(crate) fn polygonise(
         match a.edge {
             EdgeKind::Arc => {
                 let alpha = angle_from(c, a.p);
-                let span = (angle_from(c, b.p) - alpha).rem_euclid(TAU);
+                let span = arc_span(region, k, c);
                 let rel = (alpha - th).rem_euclid(TAU);
                 let k_lo = ((rel + delta) / step).floor() as i64 + 1;
                 let k_hi = ((rel + span - delta) / step).ceil() as i64 - 1;
@@ -449,14 +473,13 @@ pub(crate) fn polygonise(
         let mut idx = 0;
         for k in 0..m {
             let a = region.verts[k];
-            let b = region.verts[(k + 1) % m];
             while idx < out.len() && out[idx].0 != a.key {
                 idx += 1;
             }
             extra.push((a.key, a.p));
-            if a.edge == EdgeKind::Arc {
+            if a.edge == EdgeKind::Arc && arc_span(region, k, c) > 0.0 {
                 let alpha = angle_from(c, a.p);
-                let span = (angle_from(c, b.p) - alpha).rem_euclid(TAU);
+                let span = arc_span(region, k, c);
                 let psi = alpha + 0.5 * span;
                 let (sn, cs) = psi.sin_cos();
                 extra.push((VKey::ArcMid(g, k as u32), [c[0] + r * cs, c[1] + r * sn]));

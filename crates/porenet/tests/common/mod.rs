@@ -49,8 +49,8 @@ pub fn edge_cases() -> Packing {
     // Triple overlap around (2, 2) mm.
     for k in 0..3 {
         let a = k as f64 * std::f64::consts::TAU / 3.0 + 0.1;
-        x.push(2e-3 + 0.5e-3 * a.cos());
-        y.push(2e-3 + 0.5e-3 * a.sin());
+        x.push(2e-3 + 0.42e-3 * a.cos());
+        y.push(2e-3 + 0.42e-3 * a.sin());
         rad.push(r);
     }
     // Two grains 1e-9 m apart.
