@@ -59,43 +59,86 @@ impl Packing {
     }
 }
 
-/// Reads `x,y,radius` lines [m]. A first line that does not parse as numbers is a header;
-/// blank lines and lines starting with `#` are skipped; reading stops at a line starting with
-/// `bond` (the DEM's optional bond section). Orientations are set to 0.
-pub fn read_packing_csv(path: &std::path::Path, walls: Walls) -> Result<Packing, MeshError> {
+/// Reads a packing file: `x,y,radius` per line [m] (fields separated by commas, semicolons or
+/// white space; a non-numeric first line is a header; `#` lines are comments). The DEM's
+/// sections are understood: `# box` followed by `xmin,ymin,xmax,ymax` gives the walls (else
+/// `walls` must be given), `# bonds` and `# wall_seats` are skipped. Orientations are 0.
+pub fn read_packing_csv(
+    path: &std::path::Path,
+    walls: Option<Walls>,
+) -> Result<Packing, MeshError> {
     let err = |reason: String| MeshError::PackingFile {
         path: path.display().to_string(),
         reason,
     };
     let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
     let (mut x, mut y, mut radius) = (Vec::new(), Vec::new(), Vec::new());
-    let mut first = true;
+    let mut bounds: Option<Walls> = None;
+    #[derive(PartialEq)]
+    enum Sec {
+        Grains,
+        Box,
+        Other,
+    }
+    let mut sec = Sec::Grains;
+    let mut header_allowed = true;
     for (ln, line) in text.lines().enumerate() {
         let l = line.trim();
-        if l.is_empty() || l.starts_with('#') {
+        if l.is_empty() {
             continue;
         }
-        if l.to_ascii_lowercase().starts_with("bond") {
-            break;
-        }
-        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
-        let nums: Result<Vec<f64>, _> = f.iter().take(3).map(|s| s.parse::<f64>()).collect();
-        match nums {
-            Ok(v) if f.len() >= 3 => {
-                x.push(v[0]);
-                y.push(v[1]);
-                radius.push(v[2]);
+        if let Some(head) = l.strip_prefix('#') {
+            match head.trim().to_ascii_lowercase().as_str() {
+                "box" => sec = Sec::Box,
+                "bonds" | "wall_seats" => sec = Sec::Other,
+                _ => {}
             }
-            _ if first => {}
-            _ => {
-                return Err(err(format!(
-                    "line {}: expected `x,y,radius`, got `{l}`",
-                    ln + 1
-                )))
-            }
+            continue;
         }
-        first = false;
+        let f: Vec<&str> = l
+            .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .collect();
+        let nums: Result<Vec<f64>, _> = f.iter().map(|s| s.parse::<f64>()).collect();
+        match sec {
+            Sec::Grains => match nums {
+                Ok(v) if v.len() >= 3 => {
+                    x.push(v[0]);
+                    y.push(v[1]);
+                    radius.push(v[2]);
+                    header_allowed = false;
+                }
+                _ if header_allowed => header_allowed = false,
+                _ => {
+                    return Err(err(format!(
+                        "line {}: expected `x,y,radius`, got `{l}`",
+                        ln + 1
+                    )))
+                }
+            },
+            Sec::Box => match nums {
+                Ok(v) if v.len() == 4 => {
+                    bounds = Some(Walls {
+                        x_min: v[0],
+                        y_min: v[1],
+                        x_max: v[2],
+                        y_max: v[3],
+                    })
+                }
+                Err(_) => {} // the section's header line
+                _ => {
+                    return Err(err(format!(
+                        "line {}: expected `xmin,ymin,xmax,ymax`, got `{l}`",
+                        ln + 1
+                    )))
+                }
+            },
+            Sec::Other => {}
+        }
     }
+    let walls = bounds
+        .or(walls)
+        .ok_or_else(|| err("no `# box` section and no box given".into()))?;
     let n = x.len();
     Ok(Packing {
         x,
@@ -111,8 +154,14 @@ pub fn write_packing_csv(path: &std::path::Path, p: &Packing) -> std::io::Result
     use std::fmt::Write;
     let mut s = String::from("x,y,radius\n");
     for i in 0..p.len() {
-        let _ = writeln!(s, "{:.17e},{:.17e},{:.17e}", p.x[i], p.y[i], p.radius[i]);
+        let _ = writeln!(s, "{:e},{:e},{:e}", p.x[i], p.y[i], p.radius[i]);
     }
+    let w = &p.walls;
+    let _ = writeln!(
+        s,
+        "# box\n{:e},{:e},{:e},{:e}",
+        w.x_min, w.y_min, w.x_max, w.y_max
+    );
     std::fs::write(path, s)
 }
 
