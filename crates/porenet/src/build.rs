@@ -54,6 +54,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
     let slot = params.slot.extent();
     let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
+        .with_min_len(256)
         .map(|g| {
             let cs = &adj[adj_start[g] as usize..adj_start[g + 1] as usize];
             let region = clip_grain(input, &contacts, &lines, g as u32, cs);

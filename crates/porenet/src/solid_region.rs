@@ -400,6 +400,16 @@ pub(crate) fn exact_area(region: &Region, c: [f64; 2], r: f64) -> f64 {
     a
 }
 
+/// Radial factor of arc grid vertex `k`: `1 − (1 + k mod 5)·1e-10`. All boundary points of a
+/// grain lie on one circle, and four cocircular points send every Delaunay in-circle test of
+/// spade's robust predicates down the slow exact path (measured: half the build time). Pulling
+/// the arc vertices inside by ≤ 5e-10·R (≤ 3e-13 m, far below the 1e-9 m gaps the mesher must
+/// resolve) breaks the ties while keeping them on a body-fixed, remesh-reproducible grid.
+#[inline]
+pub(crate) fn arc_radius_factor(k: u32) -> f64 {
+    1.0 - (1.0 + (k % 5) as f64) * 1e-10
+}
+
 /// A polygon vertex: key and position.
 pub(crate) type PVert = (VKey, [f64; 2]);
 
@@ -423,10 +433,9 @@ pub(crate) fn polygonise(
     let arc_point = |k: i64| -> PVert {
         let psi = th + k as f64 * step;
         let (sn, cs) = psi.sin_cos();
-        (
-            VKey::Arc(g, k.rem_euclid(n_seg as i64) as u32),
-            [c[0] + r * cs, c[1] + r * sn],
-        )
+        let kk = k.rem_euclid(n_seg as i64) as u32;
+        let rr = r * arc_radius_factor(kk);
+        (VKey::Arc(g, kk), [c[0] + rr * cs, c[1] + rr * sn])
     };
     out.clear();
     if region.full {
@@ -482,7 +491,8 @@ pub(crate) fn polygonise(
                 let span = arc_span(region, k, c);
                 let psi = alpha + 0.5 * span;
                 let (sn, cs) = psi.sin_cos();
-                extra.push((VKey::ArcMid(g, k as u32), [c[0] + r * cs, c[1] + r * sn]));
+                let rr = r * arc_radius_factor(k as u32 + 1);
+                extra.push((VKey::ArcMid(g, k as u32), [c[0] + rr * cs, c[1] + rr * sn]));
             }
         }
         *out = extra;
