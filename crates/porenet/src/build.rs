@@ -666,15 +666,7 @@ fn assemble(
         .filter(|&s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE)
         .count();
 
-    // Motion rules.
-    let mut unit = vec![[0.0; 2]; vx.len()];
-    for v in 0..vx.len() {
-        if let VKey::Arc(g, _) | VKey::ArcMid(g, _) = vb.key[v] {
-            let g = g as usize;
-            let r = input.radius[g];
-            unit[v] = [(vx[v] - input.x[g]) / r, (vy[v] - input.y[g]) / r];
-        }
-    }
+    let motion = VertexMotion::new(vb.key.clone(), vx, vy, input.x, input.y, input.radius);
     let _ = lines;
     let grain_exact_area = per_grain.iter().map(|p| p.1).collect();
     let stats = BuildStats {
@@ -709,10 +701,7 @@ fn assemble(
         slot_vps,
         stats,
         counters: RemeshCounters::default(),
-        motion: VertexMotion {
-            key: vb.key.clone(),
-            unit,
-        },
+        motion,
         build: BuildState {
             x: input.x.to_vec(),
             y: input.y.to_vec(),

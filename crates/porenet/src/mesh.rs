@@ -144,12 +144,52 @@ impl RemeshCounters {
     }
 }
 
-/// Motion rule of the vertices, kept from the build.
+/// Motion rule of the vertices, kept from the build, grouped by kind so the per-step update runs
+/// tight branch-free loops.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct VertexMotion {
     pub key: Vec<VKey>,
-    /// World unit vector of arc vertices at build time (zero for other vertices).
-    pub unit: Vec<[f64; 2]>,
+    /// Arc vertices: vertex, grain, and the vertex offset at build time divided by the build
+    /// radius (rotated and scaled by the current radius when moving).
+    pub arc_v: Vec<u32>,
+    pub arc_g: Vec<u32>,
+    pub arc_ux: Vec<f64>,
+    pub arc_uy: Vec<f64>,
+    /// Grain centres: vertex, grain.
+    pub centre: Vec<(u32, u32)>,
+    /// Chord ends: vertex, contact, side.
+    pub chord: Vec<(u32, u32, u8)>,
+    /// Everything else (triple points, corners, slot ends): vertex.
+    pub other: Vec<u32>,
+}
+
+impl VertexMotion {
+    pub(crate) fn new(
+        key: Vec<VKey>,
+        vx: &[f64],
+        vy: &[f64],
+        gx: &[f64],
+        gy: &[f64],
+        gr: &[f64],
+    ) -> Self {
+        let mut m = VertexMotion::default();
+        for (v, &k) in key.iter().enumerate() {
+            match k {
+                VKey::Arc(g, _) | VKey::ArcMid(g, _) => {
+                    let g = g as usize;
+                    m.arc_v.push(v as u32);
+                    m.arc_g.push(g as u32);
+                    m.arc_ux.push((vx[v] - gx[g]) / gr[g]);
+                    m.arc_uy.push((vy[v] - gy[g]) / gr[g]);
+                }
+                VKey::Centre(g) => m.centre.push((v as u32, g)),
+                VKey::Chord(c, s) => m.chord.push((v as u32, c, s)),
+                _ => m.other.push(v as u32),
+            }
+        }
+        m.key = key;
+        m
+    }
 }
 
 /// The grain and wall state the mesh was built from (for the motion trigger).

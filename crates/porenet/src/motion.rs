@@ -103,32 +103,38 @@ pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result
     }
     mesh.lost_contact = lost;
     let (slo, shi) = mesh.params.slot.extent();
-    for v in 0..mesh.vx.len() {
-        let p = match mesh.motion.key[v] {
-            VKey::Arc(g, _) | VKey::ArcMid(g, _) => {
-                let g = g as usize;
-                let [u0, u1] = mesh.motion.unit[v];
-                let [rc, rs] = rot[g];
-                [
-                    input.x[g] + rc * u0 - rs * u1,
-                    input.y[g] + rs * u0 + rc * u1,
-                ]
-            }
-            VKey::Centre(g) => [input.x[g as usize], input.y[g as usize]],
-            VKey::Chord(c, s) => {
-                let l = &lines[c as usize];
-                if l.ok {
-                    l.end(s)
-                } else {
-                    [mesh.vx[v], mesh.vy[v]]
-                }
-            }
-            VKey::Triple(gs) => triple_position(input, gs, [mesh.vx[v], mesh.vy[v]]),
+    let mo = &mesh.motion;
+    let (vx, vy) = (&mut mesh.vx, &mut mesh.vy);
+    for k in 0..mo.arc_v.len() {
+        let g = mo.arc_g[k] as usize;
+        let v = mo.arc_v[k] as usize;
+        let (u0, u1) = (mo.arc_ux[k], mo.arc_uy[k]);
+        let [rc, rs] = rot[g];
+        vx[v] = input.x[g] + rc * u0 - rs * u1;
+        vy[v] = input.y[g] + rs * u0 + rc * u1;
+    }
+    for &(v, g) in &mo.centre {
+        vx[v as usize] = input.x[g as usize];
+        vy[v as usize] = input.y[g as usize];
+    }
+    for &(v, c, s) in &mo.chord {
+        let l = &lines[c as usize];
+        if l.ok {
+            let p = l.end(s);
+            vx[v as usize] = p[0];
+            vy[v as usize] = p[1];
+        }
+    }
+    for &v in &mo.other {
+        let v = v as usize;
+        let p = match mo.key[v] {
+            VKey::Triple(gs) => triple_position(input, gs, [vx[v], vy[v]]),
             VKey::Corner(a, b) => corner_position(&input.walls, a, b),
             VKey::SlotEnd(s) => [if s == 0 { slo } else { shi }, input.walls.y_min],
+            _ => [vx[v], vy[v]],
         };
-        mesh.vx[v] = p[0];
-        mesh.vy[v] = p[1];
+        vx[v] = p[0];
+        vy[v] = p[1];
     }
     mesh.scratch_rot = rot;
     mesh.scratch_lines = lines;
