@@ -662,6 +662,15 @@ fn assemble(
         }
     }
     resolve_s2s_ends(&mut s2s, &contacts, &grain_seg, n);
+    let slot_s2s: Vec<u32> = (0..s2s.contact.len() as u32)
+        .filter(|&k| {
+            let k = k as usize;
+            let (x0, x1) = (vx[s2s.v0[k] as usize], vx[s2s.v1[k] as usize]);
+            contacts.partner[s2s.contact[k] as usize] == Partner::Wall(Wall::Bottom)
+                && x0.min(x1) < shi
+                && x0.max(x1) > slo
+        })
+        .collect();
     let s2s_without_vp = (0..s2s.contact.len())
         .filter(|&s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE)
         .count();
@@ -699,6 +708,7 @@ fn assemble(
         solid_wall,
         solid_faces,
         slot_vps,
+        slot_s2s,
         stats,
         counters: RemeshCounters::default(),
         motion,

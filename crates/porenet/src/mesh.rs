@@ -260,6 +260,9 @@ pub struct Mesh {
     pub solid_faces: SolidFaces,
     /// VPs that face the injection slot (each listed once).
     pub slot_vps: Vec<u32>,
+    /// S2S channels of bottom-wall contacts whose contact line overlaps the slot: the slot feeds
+    /// them directly when grains cover it (the grain's wall cut faces the reservoir).
+    pub slot_s2s: Vec<u32>,
     /// Build diagnostics.
     pub stats: BuildStats,
     /// Remesh trigger counts (carried over by [`crate::remesh_and_transfer`]).

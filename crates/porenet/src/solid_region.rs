@@ -196,15 +196,34 @@ fn angle_from(c: [f64; 2], p: [f64; 2]) -> f64 {
 const ANG_TOL: f64 = 1e-9;
 
 /// `true` if `p` lies strictly inside the counter-clockwise arc from `a` to `b` around `c`
-/// (by more than [`ANG_TOL`] from either end).
+/// (by more than [`ANG_TOL`] from either end). Cross products instead of `atan2`: this runs for
+/// every arc at every clip.
 fn on_arc(c: [f64; 2], a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
-    let aa = angle_from(c, a);
-    let mut span = (angle_from(c, b) - aa).rem_euclid(TAU);
-    if span == 0.0 {
-        span = TAU;
+    let (ax, ay) = (a[0] - c[0], a[1] - c[1]);
+    let (bx, by) = (b[0] - c[0], b[1] - c[1]);
+    let (px, py) = (p[0] - c[0], p[1] - c[1]);
+    let na = (ax * ax + ay * ay).sqrt();
+    let nb = (bx * bx + by * by).sqrt();
+    let np = (px * px + py * py).sqrt();
+    // Sines of the angles a→p and p→b, a→b (normalised cross products).
+    let s_ap = (ax * py - ay * px) / (na * np);
+    let s_pb = (px * by - py * bx) / (np * nb);
+    let s_ab = (ax * by - ay * bx) / (na * nb);
+    let c_ab = (ax * bx + ay * by) / (na * nb);
+    if s_ab.abs() <= ANG_TOL && c_ab > 0.0 {
+        // a and b coincide: the arc is the full circle.
+        let c_ap = (ax * px + ay * py) / (na * np);
+        return !(s_ap.abs() <= ANG_TOL && c_ap > 0.0);
     }
-    let t = (angle_from(c, p) - aa).rem_euclid(TAU);
-    t > ANG_TOL && t < span - ANG_TOL
+    if s_ab > 0.0 || (s_ab.abs() <= ANG_TOL && c_ab < 0.0 && s_ap > 0.0) {
+        // Span ≤ π: p must be left of a and right of b.
+        s_ap > ANG_TOL && s_pb > ANG_TOL
+    } else {
+        // Span > π: p is on the arc unless it lies in the complementary arc b → a (span < π).
+        let s_bp = -s_pb;
+        let s_pa = -s_ap;
+        !(s_bp >= -ANG_TOL && s_pa >= -ANG_TOL)
+    }
 }
 
 /// Angular span of the CCW arc edge leaving vertex `k` of a region. Ends closer than

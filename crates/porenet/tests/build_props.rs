@@ -3,7 +3,9 @@
 mod common;
 use common::*;
 use porenet::packing::Packing;
-use porenet::{build_mesh, fluid_forces, FluidForces, FluidLoads, Mesh, MeshError, NONE};
+use porenet::{
+    build_mesh, fluid_forces, FluidForces, FluidLoads, Mesh, MeshError, Partner, Wall, NONE,
+};
 
 /// The packing set: dense (≈5 % porosity), medium, loose with 1e-9 m gaps, size ratio 10, and
 /// the hand-made edge cases. 28 packings.
@@ -340,6 +342,12 @@ fn slot_and_wall_segments() {
     }
     // The slot ends are vertices, so the in-slot segments tile the slot exactly.
     assert!((covered - (hi - lo)).abs() < 1e-15, "covered {covered}");
+    // Grain 7's wall contact line covers part of the slot: its S2S is listed as slot-fed.
+    let c7 = m.contacts.find(7, Partner::Wall(Wall::Bottom)).unwrap();
+    assert_eq!(m.slot_s2s, vec![m.contact_s2s[c7]]);
+    // Its wall cut (half chord sqrt(0.5² − 0.35²) = 0.357 mm) covers the whole 0.5 mm slot, so
+    // no VP touches the slot.
+    assert!(m.slot_vps.is_empty());
     // The wall segments (VP + solid) tile the box perimeter.
     let mut per = 0.0;
     for segs in [&m.vp_wall, &m.solid_wall] {
