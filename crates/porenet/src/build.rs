@@ -187,7 +187,7 @@ fn centre_inside(poly: &[PVert], c: [f64; 2], margin: f64) -> bool {
         let p = poly[k].1;
         let q = poly[(k + 1) % m].1;
         let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
-        let len = ex.hypot(ey);
+        let len = crate::mesh::len2(ex, ey);
         len > 0.0 && (ex * (c[1] - p[1]) - ey * (c[0] - p[0])) / len > margin
     })
 }
@@ -562,8 +562,8 @@ fn assemble(
                             vx[b as usize] - vx[a as usize],
                             vy[b as usize] - vy[a as usize],
                         );
-                        let l = lx.hypot(ly);
-                        let el = ex.hypot(ey);
+                        let l = crate::mesh::len2(lx, ly);
+                        let el = crate::mesh::len2(ex, ey);
                         let sin_w = if l > 0.0 && el > 0.0 {
                             ((ex * ly - ey * lx).abs() / (l * el)).min(1.0)
                         } else {
@@ -653,9 +653,10 @@ fn assemble(
                 s2s.v1.push(v1);
                 s2s.vp_a.push(best_vp[v0 as usize]);
                 s2s.vp_b.push(best_vp[v1 as usize]);
-                s2s.length.push(
-                    (vx[v1 as usize] - vx[v0 as usize]).hypot(vy[v1 as usize] - vy[v0 as usize]),
-                );
+                s2s.length.push(crate::mesh::len2(
+                    vx[v1 as usize] - vx[v0 as usize],
+                    vy[v1 as usize] - vy[v0 as usize],
+                ));
                 s2s.vp_fallback.push(NONE);
             }
             _ => without_line += 1,

@@ -155,7 +155,7 @@ pub fn fluid_forces(
             Partner::Wall(w) => {
                 // Split a bottom wall cut at the slot ends: the slot part carries the reservoir
                 // pressure.
-                let len = ex.hypot(ey);
+                let len = crate::mesh::len2(ex, ey);
                 let mut pieces: [(f64, f64, f64); 2] = [(0.0, 1.0, p), (1.0, 1.0, p)];
                 let mut np = 1;
                 if w == Wall::Bottom && len > 0.0 {
@@ -185,7 +185,7 @@ pub fn fluid_forces(
                     let (qx, qy) = (pb[0] - pa[0], pb[1] - pa[1]);
                     let f = [-pp * t * qy, pp * t * qx];
                     add(out, ga, f, [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])]);
-                    out.wall_force[w as usize] += pp * t * qx.hypot(qy);
+                    out.wall_force[w as usize] += pp * t * crate::mesh::len2(qx, qy);
                 }
             }
         }
@@ -221,7 +221,7 @@ pub fn fluid_forces(
                     let g = gs.grain[q] as usize;
                     let (a, b) = (rel(gs.v0[q], g), rel(gs.v1[q], g));
                     let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-                    let len = ex.hypot(ey);
+                    let len = crate::mesh::len2(ex, ey);
                     if len <= 0.0 {
                         continue;
                     }

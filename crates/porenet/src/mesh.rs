@@ -290,7 +290,7 @@ impl Mesh {
     #[inline]
     pub fn seg_length(&self, a: u32, b: u32) -> f64 {
         let (a, b) = (a as usize, b as usize);
-        (self.vx[b] - self.vx[a]).hypot(self.vy[b] - self.vy[a])
+        crate::mesh::len2(self.vx[b] - self.vx[a], self.vy[b] - self.vy[a])
     }
 
     /// Centroid of VP `i` [m].
@@ -321,6 +321,13 @@ impl Mesh {
         );
         self.solid_area[a..b].iter().sum()
     }
+}
+
+/// Length of the vector `(x, y)` [m]. Plain `sqrt(x² + y²)`: glibc's `hypot` guards against
+/// overflow that mesh coordinates (~1e-3 m) cannot reach, at several times the cost.
+#[inline]
+pub fn len2(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
 }
 
 /// Signed area of a triangle (positive if counter-clockwise) [m²], from differences to the first

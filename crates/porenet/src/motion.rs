@@ -185,7 +185,7 @@ pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshR
         match p {
             Partner::Grain(b) => {
                 let b = b as usize;
-                r + input.radius[b] - (input.x[b] - x).hypot(input.y[b] - y)
+                r + input.radius[b] - crate::mesh::len2(input.x[b] - x, input.y[b] - y)
             }
             Partner::Wall(wall) => {
                 let p = w.position(wall);
@@ -200,7 +200,10 @@ pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshR
     };
     let cs = &mesh.contacts;
     for c in 0..cs.len() {
-        if overlap(cs.a[c], cs.partner[c]) <= 0.0 || !contact_line(input, cs.a[c], cs.partner[c]).ok
+        // The chord test repeats the last move's (flagged in `lost_contact`), so it only runs
+        // when that flag is set.
+        if overlap(cs.a[c], cs.partner[c]) <= 0.0
+            || (mesh.lost_contact && !contact_line(input, cs.a[c], cs.partner[c]).ok)
         {
             return Ok(Some(RemeshReason::ContactLost { contact: c as u32 }));
         }
@@ -234,7 +237,7 @@ pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshR
     let limit = mesh.params.motion_fraction * mesh.build.d_min;
     let b = &mesh.build;
     for g in 0..mesh.n_grains {
-        let m = (input.x[g] - b.x[g]).hypot(input.y[g] - b.y[g])
+        let m = crate::mesh::len2(input.x[g] - b.x[g], input.y[g] - b.y[g])
             + input.radius[g] * (input.theta[g] - b.theta[g]).abs()
             + (input.radius[g] - b.radius[g]).abs();
         if m > limit {
