@@ -102,40 +102,6 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
         vb.get_or_add(VKey::SlotEnd(side), [xs, w.y_min], &contacts);
     }
 
-    // Constraint edges: polygon edges off the walls, and the wall chains.
-    let mut edges: Vec<[usize; 2]> = Vec::with_capacity(poly_ids.len() + 64);
-    for g in 0..n {
-        let ids = &poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize];
-        let m = ids.len();
-        if m < 3 {
-            continue;
-        }
-        for k in 0..m {
-            let (a, b) = (ids[k], ids[(k + 1) % m]);
-            if a == b || vb.walls[a as usize] & vb.walls[b as usize] != 0 {
-                continue;
-            }
-            edges.push([a.min(b) as usize, a.max(b) as usize]);
-        }
-    }
-    for wall in Wall::ALL {
-        let bit = 1u8 << wall as u8;
-        let mut on: Vec<u32> = (0..vb.x.len() as u32)
-            .filter(|&v| vb.walls[v as usize] & bit != 0)
-            .collect();
-        let coord = |v: u32| match wall {
-            Wall::Left | Wall::Right => vb.y[v as usize],
-            _ => vb.x[v as usize],
-        };
-        on.sort_by(|&a, &b| coord(a).total_cmp(&coord(b)).then(a.cmp(&b)));
-        for k in 1..on.len() {
-            let (a, b) = (on[k - 1], on[k]);
-            edges.push([a.min(b) as usize, a.max(b) as usize]);
-        }
-    }
-    edges.sort_unstable();
-    edges.dedup();
-
     // Wall vertices sit exactly on the wall lines (their formulas return the wall coordinate),
     // so the chains are straight; snap anyway in case a triple point drifted by round-off.
     for v in 0..vb.x.len() {
@@ -153,10 +119,73 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
             vb.y[v] = w.y_max;
         }
     }
+    let rep = merge_twins(&mut vb, 1e-9 * d_min.max(1e-300));
+    // Polygons in merged ids, without repeated consecutive vertices.
+    let polys: Vec<Vec<u32>> = (0..n)
+        .map(|g| {
+            let mut ids: Vec<u32> = poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize]
+                .iter()
+                .map(|&v| rep.as_ref().map_or(v, |r| r[v as usize]))
+                .collect();
+            ids.dedup();
+            while ids.len() > 1 && ids.first() == ids.last() {
+                ids.pop();
+            }
+            ids
+        })
+        .collect();
+    if let Some(r) = &rep {
+        for c in centre_id.iter_mut() {
+            if *c != NONE {
+                *c = r[*c as usize];
+            }
+        }
+    }
+    // Wall chains: every vertex on a wall, sorted along it.
+    let chains: [Vec<u32>; 4] = Wall::ALL.map(|wall| {
+        let bit = 1u8 << wall as u8;
+        let mut on: Vec<u32> = (0..vb.x.len() as u32)
+            .filter(|&v| vb.walls[v as usize] & bit != 0)
+            .collect();
+        let coord = |v: u32| match wall {
+            Wall::Left | Wall::Right => vb.y[v as usize],
+            _ => vb.x[v as usize],
+        };
+        on.sort_by(|&a, &b| coord(a).total_cmp(&coord(b)).then(a.cmp(&b)));
+        on
+    });
 
-    let tri = triangulate(&mut vb, &mut edges, 1e-9 * d_min.max(1e-300))?;
+    let (tri, owner) = match crate::pockets::triangulate_pockets(&vb, &polys, &centre_id, &chains) {
+        Some((t, o)) => (t, Some(o)),
+        None => {
+            // Constraint edges: polygon edges off the walls, and the wall chains.
+            let mut edges: Vec<[usize; 2]> = Vec::with_capacity(poly_ids.len() + 64);
+            for ids in &polys {
+                let m = ids.len();
+                if m < 3 {
+                    continue;
+                }
+                for k in 0..m {
+                    let (a, b) = (ids[k], ids[(k + 1) % m]);
+                    if a == b || vb.walls[a as usize] & vb.walls[b as usize] != 0 {
+                        continue;
+                    }
+                    edges.push([a.min(b) as usize, a.max(b) as usize]);
+                }
+            }
+            for on in &chains {
+                for k in 1..on.len() {
+                    let (a, b) = (on[k - 1], on[k]);
+                    edges.push([a.min(b) as usize, a.max(b) as usize]);
+                }
+            }
+            edges.sort_unstable();
+            edges.dedup();
+            (triangulate(&mut vb, &edges)?, None)
+        }
+    };
     assemble(
-        input, params, contacts, near, &lines, per_grain, vb, poly_start, poly_ids, tri, d_min,
+        input, params, contacts, near, &lines, per_grain, vb, owner, tri, d_min,
     )
 }
 
@@ -298,11 +327,7 @@ pub(crate) struct Triangles {
 /// Runs spade's bulk-loaded CDT. Vertices closer than `eps` (round-off twins such as a chord
 /// end that coincides with a triple point) are merged first: spade would otherwise drop exact
 /// duplicates silently (shifting indices) and see crossing constraints between near twins.
-fn triangulate(
-    vb: &mut VertexBuilder,
-    edges: &mut Vec<[usize; 2]>,
-    eps: f64,
-) -> Result<Triangles, MeshError> {
+fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
     let n = vb.x.len();
     // Sweep in x order: O(n log n).
     let mut order: Vec<u32> = (0..n as u32).collect();
@@ -383,14 +408,14 @@ fn triangulate(
         vb.key = nb.key;
         vb.walls = nb.walls;
         vb.owners = nb.owners;
-        for e in edges.iter_mut() {
-            let (a, b) = (rep[e[0]] as usize, rep[e[1]] as usize);
-            *e = [a.min(b), a.max(b)];
-        }
-        edges.retain(|e| e[0] != e[1]);
-        edges.sort_unstable();
-        edges.dedup();
+        return Some(rep);
     }
+    None
+}
+
+/// One constrained Delaunay triangulation of the whole box (the fallback when the pore space
+/// is not a set of simple pockets).
+fn triangulate(vb: &mut VertexBuilder, edges: &[[usize; 2]]) -> Result<Triangles, MeshError> {
     let nv = vb.x.len();
     // spade refuses |coordinate| below ~1e-142 (other than 0).
     let snap = |c: f64| if c.abs() < 1e-100 { 0.0 } else { c };
@@ -403,7 +428,7 @@ fn triangulate(
     let cdt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
             pts,
-            edges.clone(),
+            edges.to_vec(),
             |_| conflicts += 1,
         )
     }))
@@ -453,8 +478,7 @@ fn assemble(
     lines: &[crate::solid_region::ContactLine],
     per_grain: Vec<(Region, f64, Vec<PVert>)>,
     vb: VertexBuilder,
-    _poly_start: Vec<u32>,
-    _poly_ids: Vec<u32>,
+    owner_given: Option<Vec<u32>>,
     tri: Triangles,
     d_min: f64,
 ) -> Result<Mesh, MeshError> {
@@ -467,7 +491,12 @@ fn assemble(
     // convex polygon (a triangle of a convex polygon's vertices lies inside it; a pore triangle
     // always has a vertex that is not on the polygon).
     let mut owner = vec![NONE; nt];
-    for (k, tv) in tri.v.iter().enumerate() {
+    let given = owner_given.is_some();
+    let pocket_triangulation = given;
+    if let Some(o) = owner_given {
+        owner = o;
+    }
+    for (k, tv) in tri.v.iter().enumerate().filter(|_| !given) {
         let o0 = vb.owners[tv[0] as usize];
         for &g in &o0 {
             if g != NONE
@@ -687,6 +716,7 @@ fn assemble(
         merged_vertices: vb.merged,
         nonpositive_triangles: nonpositive,
         s2s_without_vp,
+        pocket_triangulation,
     };
     let vp_volume = vp_area.iter().map(|a| a * t).collect();
     Ok(Mesh {

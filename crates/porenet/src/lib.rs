@@ -15,6 +15,7 @@ mod input;
 mod mesh;
 mod motion;
 pub mod packing;
+mod pockets;
 mod solid_region;
 mod transfer;
 

@@ -116,6 +116,9 @@ pub struct BuildStats {
     pub nonpositive_triangles: usize,
     /// S2S channels with no VP at either end.
     pub s2s_without_vp: usize,
+    /// `true` if the fast path ran (grains fanned, one small CDT per pore pocket); `false` if
+    /// the whole box went through one CDT (pore space with holes, e.g. loose packings).
+    pub pocket_triangulation: bool,
 }
 
 /// How many remeshes each trigger caused (spec §2: "count remeshes").

@@ -165,13 +165,22 @@ fn uniform_pressure_balances(name: &str, p: &Packing, m: &Mesh) {
 fn property_packings() {
     let set = packings();
     assert!(set.len() >= 24);
+    let (mut pockets, mut whole) = (0, 0);
     for (name, p) in &set {
         for n_seg in [8, 16] {
             let m =
                 build_mesh(&p.input(), &params(p, n_seg)).unwrap_or_else(|e| panic!("{name}: {e}"));
             check_mesh(name, p, &m);
+            if m.stats.pocket_triangulation {
+                pockets += 1;
+            } else {
+                whole += 1;
+            }
         }
     }
+    // Both triangulation paths (pockets, and one CDT of the box) must have been checked.
+    eprintln!("pocket path {pockets}, whole-box path {whole}");
+    assert!(pockets > 0 && whole > 0);
 }
 
 #[test]

@@ -1,0 +1,237 @@
+//! Fast path of the triangulation: grain polygons are fanned directly (they are convex) and only
+//! the pore pockets go through spade, one small constrained Delaunay triangulation per pocket
+//! (independent, so they run in parallel). A CDT restricted to a region bounded by constraints
+//! is the CDT of that region, so the VPs are the same as with one CDT of the whole box; the
+//! saving is the grain interiors (most of the box at 5 % porosity) and the cost of one large
+//! triangulation. Pockets with holes (loose packings, where the pore space surrounds grains)
+//! or any anomaly return `None` and the caller falls back to the single CDT of the box.
+
+use crate::build::{Triangles, VertexBuilder};
+use crate::mesh::NONE;
+use rayon::prelude::*;
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+
+fn common_other(vb: &VertexBuilder, a: u32, b: u32, g: u32) -> bool {
+    let (oa, ob) = (&vb.owners[a as usize], &vb.owners[b as usize]);
+    oa.iter().any(|&h| h != NONE && h != g && ob.contains(&h))
+}
+
+fn common_any(vb: &VertexBuilder, a: u32, b: u32) -> bool {
+    let (oa, ob) = (&vb.owners[a as usize], &vb.owners[b as usize]);
+    oa.iter().any(|&h| h != NONE && ob.contains(&h))
+}
+
+/// `chains[w]`: the vertices on wall `w` sorted along it (x for bottom/top, y for left/right).
+pub(crate) fn triangulate_pockets(
+    vb: &VertexBuilder,
+    polys: &[Vec<u32>],
+    centre_id: &[u32],
+    chains: &[Vec<u32>; 4],
+) -> Option<(Triangles, Vec<u32>)> {
+    let nv = vb.x.len();
+    let mut tv: Vec<[u32; 3]> = Vec::new();
+    let mut owner: Vec<u32> = Vec::new();
+    // Solid cells: fans of the convex polygons, from the centre if it is a vertex, else from a
+    // vertex off the walls (the bottom wall edge may hold collinear slot ends).
+    for (g, ids) in polys.iter().enumerate() {
+        let m = ids.len();
+        if m < 3 {
+            continue;
+        }
+        if centre_id[g] != NONE {
+            for k in 0..m {
+                tv.push([centre_id[g], ids[k], ids[(k + 1) % m]]);
+                owner.push(g as u32);
+            }
+        } else {
+            let apex = (0..m)
+                .find(|&k| vb.walls[ids[k] as usize] == 0)
+                .unwrap_or(0);
+            for j in 1..m - 1 {
+                tv.push([ids[apex], ids[(apex + j) % m], ids[(apex + j + 1) % m]]);
+                owner.push(g as u32);
+            }
+        }
+    }
+    // Pore boundary: directed edges with the pore on the left.
+    let mut next = vec![NONE; nv];
+    let mut ok = true;
+    let mut add = |a: u32, b: u32, next: &mut Vec<u32>| {
+        if next[a as usize] != NONE {
+            ok = false;
+        }
+        next[a as usize] = b;
+    };
+    for (g, ids) in polys.iter().enumerate() {
+        let m = ids.len();
+        if m < 3 {
+            continue;
+        }
+        for k in 0..m {
+            let (a, b) = (ids[k], ids[(k + 1) % m]);
+            if a == b
+                || vb.walls[a as usize] & vb.walls[b as usize] != 0
+                || common_other(vb, a, b, g as u32)
+            {
+                continue;
+            }
+            add(b, a, &mut next);
+        }
+    }
+    // Box boundary, counter-clockwise: bottom +x, right +y, top −x, left −y.
+    for (w, ch) in chains.iter().enumerate() {
+        for k in 1..ch.len() {
+            let (a, b) = (ch[k - 1], ch[k]);
+            if a == b || common_any(vb, a, b) {
+                continue;
+            }
+            match w {
+                1 | 2 => add(a, b, &mut next), // right (ascending y), bottom (ascending x)
+                _ => add(b, a, &mut next),     // left, top: descending
+            }
+        }
+    }
+    if !ok {
+        return None;
+    }
+    // Trace the loops; every loop must be a counter-clockwise simple pocket (no holes).
+    let mut visited = vec![false; nv];
+    let mut loops: Vec<Vec<u32>> = Vec::new();
+    for s in 0..nv {
+        if next[s] == NONE || visited[s] {
+            continue;
+        }
+        let mut lp = Vec::new();
+        let mut v = s as u32;
+        loop {
+            if visited[v as usize] {
+                if v as usize != s {
+                    return None; // two loops through one vertex
+                }
+                break;
+            }
+            visited[v as usize] = true;
+            lp.push(v);
+            v = next[v as usize];
+            if v == NONE {
+                return None;
+            }
+        }
+        let (x0, y0) = (vb.x[lp[0] as usize], vb.y[lp[0] as usize]);
+        let mut area = 0.0;
+        for k in 1..lp.len().saturating_sub(1) {
+            let (a, b) = (lp[k] as usize, lp[k + 1] as usize);
+            area += (vb.x[a] - x0) * (vb.y[b] - y0) - (vb.x[b] - x0) * (vb.y[a] - y0);
+        }
+        if lp.len() < 3 || area <= 0.0 {
+            return None;
+        }
+        loops.push(lp);
+    }
+    // One CDT per pocket, in parallel; a pocket result is `None` on any conflict.
+    let pocket_tris: Vec<Option<Vec<[u32; 3]>>> = loops
+        .par_iter()
+        .with_min_len(16)
+        .map(|lp| pocket_cdt(vb, lp))
+        .collect();
+    for p in pocket_tris {
+        for t in p? {
+            tv.push(t);
+            owner.push(NONE);
+        }
+    }
+    // Adjacency through directed edges (CSR by start vertex).
+    let nt = tv.len();
+    let mut start = vec![0u32; nv + 1];
+    for t in &tv {
+        for &a in t {
+            start[a as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut out = vec![(0u32, 0u32); start[nv] as usize];
+    for (ti, t) in tv.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            out[fill[a as usize] as usize] = (b, ti as u32);
+            fill[a as usize] += 1;
+        }
+    }
+    let mut nbr = vec![[NONE; 3]; nt];
+    for (ti, t) in tv.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let list = &out[start[b as usize] as usize..start[b as usize + 1] as usize];
+            let mut found = NONE;
+            for &(to, tj) in list {
+                if to == a {
+                    if found != NONE {
+                        return None; // an edge used twice in one direction
+                    }
+                    found = tj;
+                }
+            }
+            nbr[ti][k] = found;
+        }
+    }
+    Some((Triangles { v: tv, nbr }, owner))
+}
+
+/// CDT of one pocket (a CCW simple polygon of global vertex ids): the triangles inside it.
+fn pocket_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+    let m = lp.len();
+    if m == 3 {
+        return Some(vec![[lp[0], lp[1], lp[2]]]);
+    }
+    let pts: Vec<Point2<f64>> = lp
+        .iter()
+        .map(|&v| Point2::new(vb.x[v as usize], vb.y[v as usize]))
+        .collect();
+    let edges: Vec<[usize; 2]> = (0..m).map(|k| [k, (k + 1) % m]).collect();
+    let mut conflicts = 0usize;
+    let cdt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(pts, edges, |_| {
+            conflicts += 1
+        })
+    }))
+    .ok()?
+    .ok()?;
+    if conflicts > 0 || cdt.num_vertices() != m {
+        return None;
+    }
+    let mut out = Vec::with_capacity(m - 2);
+    for f in cdt.inner_faces() {
+        let vs = f.vertices().map(|v| v.fix().index());
+        let c = vs.iter().fold([0.0, 0.0], |acc, &i| {
+            [
+                acc[0] + vb.x[lp[i] as usize] / 3.0,
+                acc[1] + vb.y[lp[i] as usize] / 3.0,
+            ]
+        });
+        if inside(vb, lp, c) {
+            out.push(vs.map(|i| lp[i]));
+        }
+    }
+    // A simple polygon of m vertices has m − 2 triangles.
+    (out.len() == m - 2).then_some(out)
+}
+
+/// Crossing-number point-in-polygon test.
+fn inside(vb: &VertexBuilder, lp: &[u32], p: [f64; 2]) -> bool {
+    let m = lp.len();
+    let mut c = false;
+    for k in 0..m {
+        let (a, b) = (lp[k] as usize, lp[(k + 1) % m] as usize);
+        let (ax, ay, bx, by) = (vb.x[a], vb.y[a], vb.x[b], vb.y[b]);
+        if (ay > p[1]) != (by > p[1]) {
+            let x = ax + (p[1] - ay) / (by - ay) * (bx - ax);
+            if p[0] < x {
+                c = !c;
+            }
+        }
+    }
+    c
+}
