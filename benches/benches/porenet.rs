@@ -1,7 +1,7 @@
 //! Pore-network benchmarks (issue 3): full build, per-step motion update, trigger check, remesh
 //! with transfer, fluid forces, on the reference specimen (tests/data/packing_reference_5pct.csv,
 //! 1114 grains from `dem::prepare` + `confine`, seed 1) and on a 15 000-grain synthetic packing
-//! (porenet's own seeded generator, ≈5 % porosity, 110 × 110 mm).
+//! (porenet's own seeded generator, ≈5 % porosity, 115 × 115 mm).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use porenet::packing::{grown_overlapping, read_packing_csv, Packing};
@@ -19,9 +19,9 @@ fn reference() -> Packing {
 fn large() -> Packing {
     let w = Walls {
         x_min: 0.0,
-        x_max: 0.11,
+        x_max: 0.115,
         y_min: 0.0,
-        y_max: 0.11,
+        y_max: 0.115,
     };
     grown_overlapping(15, w, 0.7e-3, 1.3e-3, 0.05, 0.35, 400).expect("large packing")
 }
