@@ -79,8 +79,8 @@ pub struct WallSegments {
     pub v0: Vec<u32>,
     /// End vertex.
     pub v1: Vec<u32>,
-    /// Length inside the injection slot [m] (the slot ends are mesh vertices, so this is either
-    /// the whole segment length or 0).
+    /// `true` if the segment lies in the injection slot (the slot ends are mesh vertices, so a
+    /// segment is either wholly inside or wholly outside).
     pub in_slot: Vec<bool>,
 }
 
