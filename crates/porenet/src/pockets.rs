@@ -186,6 +186,11 @@ fn pocket_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
     if m == 3 {
         return Some(vec![[lp[0], lp[1], lp[2]]]);
     }
+    if m == 4 {
+        if let Some(t) = quad(vb, lp) {
+            return Some(t);
+        }
+    }
     let pts: Vec<Point2<f64>> = lp
         .iter()
         .map(|&v| Point2::new(vb.x[v as usize], vb.y[v as usize]))
@@ -217,6 +222,37 @@ fn pocket_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
     }
     // A simple polygon of m vertices has m − 2 triangles.
     (out.len() == m - 2).then_some(out)
+}
+
+/// Constrained Delaunay triangulation of a quadrilateral pocket without spade (most pockets of a
+/// dense specimen have 3–5 vertices, and a spade triangulation per pocket is mostly allocation):
+/// the diagonal whose two triangles are counter-clockwise, the Delaunay one if both are.
+/// `None` (→ spade) when the floating-point orientation cannot decide.
+fn quad(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+    let p = |i: usize| [vb.x[lp[i] as usize], vb.y[lp[i] as usize]];
+    let orient = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
+    };
+    let (a, b, c, d) = (p(0), p(1), p(2), p(3));
+    let ac_ok = orient(a, b, c) > 0.0 && orient(a, c, d) > 0.0;
+    let bd_ok = orient(b, c, d) > 0.0 && orient(b, d, a) > 0.0;
+    let ac = [[lp[0], lp[1], lp[2]], [lp[0], lp[2], lp[3]]];
+    let bd = [[lp[1], lp[2], lp[3]], [lp[1], lp[3], lp[0]]];
+    match (ac_ok, bd_ok) {
+        (true, false) => Some(ac.to_vec()),
+        (false, true) => Some(bd.to_vec()),
+        (true, true) => {
+            // In-circle test of d against the circumcircle of (a, b, c), relative to d.
+            let (ax, ay) = (a[0] - d[0], a[1] - d[1]);
+            let (bx, by) = (b[0] - d[0], b[1] - d[1]);
+            let (cx, cy) = (c[0] - d[0], c[1] - d[1]);
+            let det = (ax * ax + ay * ay) * (bx * cy - cx * by)
+                - (bx * bx + by * by) * (ax * cy - cx * ay)
+                + (cx * cx + cy * cy) * (ax * by - bx * ay);
+            Some(if det > 0.0 { bd.to_vec() } else { ac.to_vec() })
+        }
+        (false, false) => None,
+    }
 }
 
 /// Crossing-number point-in-polygon test.
