@@ -171,7 +171,7 @@ fn frames_of_varying_size_read_back_bit_for_bit() {
         w.write_frame(f).unwrap();
         w.append_diagnostics(&diag(k as u64)).unwrap();
     }
-    w.close().unwrap();
+    drop(w);
 
     let sums = frame_summaries(&path).unwrap();
     assert_eq!(sums.len(), frames.len());
@@ -207,8 +207,26 @@ fn frames_of_varying_size_read_back_bit_for_bit() {
     let rows = read_diagnostics(&path).unwrap();
     assert_eq!(rows, (0..6).map(diag).collect::<Vec<_>>());
 
-    // Documented layout: root attributes, /meta, frame attributes.
+    // Documented layout: root attributes, /meta, frame attributes. The frames are external
+    // links to out.frames/NNNNNN.h5; the process's working directory is not the file's, so
+    // this also checks that HDF5 resolves them relative to out.h5 (as h5py users rely on).
+    assert_ne!(std::env::current_dir().unwrap(), dir.path());
     let f = hdf5::File::open(&path).unwrap();
+    assert_eq!(
+        f.attr("format")
+            .unwrap()
+            .read_scalar::<hdf5::types::VarLenUnicode>()
+            .unwrap()
+            .as_str(),
+        "porefrac-output"
+    );
+    assert_eq!(
+        f.dataset("frame_index/step")
+            .unwrap()
+            .read_raw::<u64>()
+            .unwrap(),
+        vec![0, 10_000, 20_000, 30_000, 40_000, 50_000]
+    );
     let fr = f.group("frames/000003").unwrap();
     assert_eq!(
         fr.attr("step").unwrap().read_scalar::<u64>().unwrap(),
@@ -331,6 +349,8 @@ fn unwritable_output_paths_are_clear_errors() {
 
     let e = H5Writer::create(&dir.path().join("a:b.h5"), &meta()).unwrap_err();
     assert!(e.to_string().contains("':'"), "{e}");
+    let e = H5Writer::create(&dir.path().join("out.hdf"), &meta()).unwrap_err();
+    assert!(e.to_string().contains(".h5"), "{e}");
 }
 
 #[test]
@@ -369,12 +389,16 @@ fn reopen_drops_frames_and_rows_after_the_checkpoint_step() {
 
 const CHILD_ENV: &str = "POREFRAC_TEST_H5_CHILD";
 
-/// Child half of the SIGKILL test: writes frames as fast as it can until killed.
+const KILL_GRAINS: usize = 1500;
+
+/// Child half of the SIGKILL test: writes frames until killed. The frames are built up front
+/// so that nearly all of the child's time is spent inside the writer.
 fn child_writer(path: &Path) {
+    let frames: Vec<Frame> = (0..400).map(|k| synthetic_frame(k, KILL_GRAINS)).collect();
     let mut w = H5Writer::create(path, &meta()).unwrap();
-    for k in 0.. {
-        w.write_frame(&synthetic_frame(k, 3000)).unwrap();
-        w.append_diagnostics(&diag(k)).unwrap();
+    for (k, f) in frames.iter().enumerate() {
+        w.write_frame(f).unwrap();
+        w.append_diagnostics(&diag(k as u64)).unwrap();
     }
 }
 
@@ -386,7 +410,8 @@ fn killed_run_leaves_a_readable_file() {
     }
     let dir = tempfile::tempdir().unwrap();
     // Several kills at different instants, so some land in the middle of a frame write.
-    for (trial, delay_ms) in [150u64, 230, 310, 390, 470].into_iter().enumerate() {
+    let mut hits = 0;
+    for (trial, delay_ms) in [40u64, 90, 140, 190, 240, 290].into_iter().enumerate() {
         let path = dir.path().join(format!("killed{trial}.h5"));
         let mut child = Command::new(std::env::current_exe().unwrap())
             .args([
@@ -412,6 +437,12 @@ fn killed_run_leaves_a_readable_file() {
         std::thread::sleep(Duration::from_millis(delay_ms));
         child.kill().unwrap(); // SIGKILL on Unix
         child.wait().unwrap();
+        // A temporary file or an unlisted frame shows the kill landed inside a write.
+        let frames_dir = hf::output::frames_dir_for(&path);
+        let in_write = hf::output::tmp_path(&path).exists()
+            || hf::output::tmp_path(&hf::output::xdmf_path_for(&path)).exists()
+            || std::fs::read_dir(&frames_dir).unwrap().count() > info(&path).unwrap().frames.len();
+        hits += usize::from(in_write);
 
         let fi = info(&path).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
         assert!(
@@ -423,7 +454,7 @@ fn killed_run_leaves_a_readable_file() {
             let f = read_frame(&path, s.index).unwrap();
             assert_eq!(
                 f,
-                synthetic_frame(s.index, 3000),
+                synthetic_frame(s.index, KILL_GRAINS),
                 "trial {trial} frame {}",
                 s.index
             );
@@ -433,14 +464,21 @@ fn killed_run_leaves_a_readable_file() {
             assert_eq!(*row, diag(k as u64));
         }
         eprintln!(
-            "trial {trial}: {} complete frames, {} incomplete, {} diagnostics rows",
+            "trial {trial}: {} listed frames, {} unlisted frame files, {} diagnostics rows",
             fi.frames.len(),
-            fi.incomplete_frames,
+            fi.unlisted_frame_files,
             fi.diagnostics_rows
         );
         // The file can be resumed from its last complete frame.
         let last = fi.frames.last().unwrap().step;
         let w = H5Writer::reopen(&path, last).unwrap();
         assert_eq!(w.frames().len(), fi.frames.len());
+        assert_eq!(
+            std::fs::read_dir(&frames_dir).unwrap().count(),
+            fi.frames.len()
+        );
     }
+    // Otherwise the test showed nothing about interrupted writes.
+    assert!(hits > 0, "no kill landed inside a write");
+    eprintln!("{hits} of 6 kills landed inside a write");
 }

@@ -71,3 +71,23 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     drop(f);
     commit(&tmp, path)
 }
+
+/// Writes a new HDF5 file at `path` atomically: `fill` writes into `path.tmp` (a stale one
+/// from a crash is truncated first), the file is closed, then [`commit`]ted.
+pub(crate) fn write_h5_atomic(
+    path: &Path,
+    fill: impl FnOnce(&Path, &hdf5::File) -> Result<()>,
+) -> Result<()> {
+    let tmp = tmp_path(path);
+    probe_create(&tmp).map_err(|e| match e {
+        OutputError::NotWritable { reason, .. } => OutputError::NotWritable {
+            path: path.to_path_buf(),
+            reason,
+        },
+        other => other,
+    })?;
+    let file = hdf5::File::create(&tmp).map_err(super::error::h5err(&tmp, "create file"))?;
+    fill(&tmp, &file)?;
+    file.close().map_err(super::error::h5err(&tmp, "close"))?;
+    commit(&tmp, path)
+}

@@ -5,9 +5,9 @@
 //! so reading gives back the same bits.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::atomic::{commit, probe_create, tmp_path};
+use super::atomic::write_h5_atomic;
 use super::error::{h5err, OutputError, Result};
 use super::frame::{check_name, Array};
 use super::h5io::{
@@ -21,11 +21,6 @@ pub const CHECKPOINT_FORMAT: &str = "porefrac-checkpoint";
 /// Version of the checkpoint layout; a file with another version is refused with
 /// [`OutputError::Version`].
 pub const CHECKPOINT_FORMAT_VERSION: u32 = 1;
-
-/// The checkpoint path used for an output file (`out.h5` → `out.ckpt.h5`).
-pub fn checkpoint_path_for(h5: &Path) -> PathBuf {
-    h5.with_extension("ckpt.h5")
-}
 
 /// Everything needed to continue a run bit-for-bit.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -75,25 +70,15 @@ impl Checkpoint {
 /// crash), fsync, rename over `path`, fsync the directory.
 pub fn write_checkpoint(path: &Path, ckpt: &Checkpoint) -> Result<()> {
     ckpt.check_names()?;
-    let tmp = tmp_path(path);
-    probe_create(&tmp).map_err(|e| match e {
-        OutputError::NotWritable { reason, .. } => OutputError::NotWritable {
-            path: path.to_path_buf(),
-            reason,
-        },
-        other => other,
-    })?;
-    write_h5(&tmp, ckpt)?;
-    commit(&tmp, path)
+    write_h5_atomic(path, |tmp, file| write_h5(tmp, file, ckpt))
 }
 
-fn write_h5(tmp: &Path, c: &Checkpoint) -> Result<()> {
-    let file = hdf5::File::create(tmp).map_err(h5err(tmp, "create file"))?;
-    write_str_attr(tmp, &file, "format", CHECKPOINT_FORMAT)?;
-    write_attr(tmp, &file, "format_version", &CHECKPOINT_FORMAT_VERSION)?;
-    write_str_attr(tmp, &file, "porefrac_version", crate::VERSION)?;
-    write_attr(tmp, &file, "step", &c.step)?;
-    write_attr(tmp, &file, "time_s", &c.time_s)?;
+fn write_h5(tmp: &Path, file: &hdf5::File, c: &Checkpoint) -> Result<()> {
+    write_str_attr(tmp, file, "format", CHECKPOINT_FORMAT)?;
+    write_attr(tmp, file, "format_version", &CHECKPOINT_FORMAT_VERSION)?;
+    write_str_attr(tmp, file, "porefrac_version", crate::VERSION)?;
+    write_attr(tmp, file, "step", &c.step)?;
+    write_attr(tmp, file, "time_s", &c.time_s)?;
     let group = |n: &str| file.create_group(n).map_err(h5err(tmp, format!("/{n}")));
     let arrays = group("arrays")?;
     for (n, a) in &c.arrays {
@@ -112,7 +97,7 @@ fn write_h5(tmp: &Path, c: &Checkpoint) -> Result<()> {
     for (n, b) in &c.blobs {
         write_array(tmp, &blobs, n, &Array::from_vec(b.clone()))?;
     }
-    file.close().map_err(h5err(tmp, "close"))
+    Ok(())
 }
 
 /// Reads a checkpoint back; a file of another format version gives [`OutputError::Version`]

@@ -229,3 +229,13 @@ pub(crate) fn read_scalar_dataset<T: H5Type>(
         .and_then(|d| d.read_scalar::<T>())
         .map_err(h5err(file, object(group, name)))
 }
+
+/// Writes a 1-D dataset of any HDF5 type (e.g. `u64` steps).
+pub(crate) fn write_vec<T: H5Type>(
+    file: &Path,
+    group: &hdf5::Group,
+    name: &str,
+    v: &[T],
+) -> Result<()> {
+    write_typed(group, name, v, &[v.len()]).map_err(h5err(file, object(group, name)))
+}

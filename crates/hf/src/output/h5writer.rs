@@ -1,20 +1,29 @@
-//! [`H5Writer`]: creates `out.h5` (layout in docs/output.md), appends frames and diagnostics
-//! rows, flushes after each so a killed run leaves a file readable up to its last complete
-//! frame, and rewrites the XDMF file beside it after every frame.
+//! [`H5Writer`]: writes a run's output as the index file `out.h5` plus one file per frame in
+//! `out.frames/` and the XDMF file `out.xmf` (layout in docs/output.md and [`super::layout`]).
+//!
+//! Why not append to one HDF5 file in place: HDF5 1.10 has no metadata journal, and a process
+//! killed while the library updates a file can leave it unreadable ("addr overflow", "bad heap
+//! free list" — seen in this crate's SIGKILL test with in-place appends and a flush after
+//! every frame). Instead every file is written once under a temporary name and renamed into
+//! place; the small index file is rewritten the same way after every frame or diagnostics
+//! row. A kill at any instant therefore leaves `out.h5` listing exactly the frames and rows
+//! that were completely written.
 
+use std::fs;
 use std::path::{Path, PathBuf};
 
-use hdf5::Extent;
-
-use super::atomic::probe_create;
-use super::error::{h5err, OutputError, Result};
+use super::atomic::{probe_create, write_h5_atomic};
+use super::error::{h5err, ioerr, OutputError, Result};
 use super::frame::{DiagnosticsRow, Frame, Topology};
-use super::h5io::{write_array, write_attr, write_str_attr, write_str_dataset};
-use super::reader::{
-    check_format, frame_name, frame_path, open_h5, read_stored_frames, timeseries_columns,
-    FrameSummary, OUTPUT_FORMAT, OUTPUT_FORMAT_VERSION,
+use super::h5io::{write_array, write_attr, write_str_attr, write_str_dataset, write_vec};
+use super::layout::{
+    file_name, frame_file_for, frame_file_name, frames_dir_for, is_frame_file_name, xdmf_path_for,
 };
-use super::xdmf::{write_xdmf, xdmf_path_for};
+use super::reader::{
+    frame_file_summary, read_index, FrameSummary, TimeSeries, FRAME_FORMAT, OUTPUT_FORMAT,
+    OUTPUT_FORMAT_VERSION,
+};
+use super::xdmf::write_xdmf;
 
 /// Run-level metadata stored once in `/meta`.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -25,144 +34,118 @@ pub struct RunMeta {
     pub seed: u64,
 }
 
-/// Rows per chunk of the resizable `/timeseries` datasets: 512 × 8 B = 4 KiB, one small write
-/// per output and few chunks for runs with thousands of outputs.
-const TS_CHUNK: usize = 512;
-
-/// Appends frames and diagnostics to one `out.h5` and keeps `out.xmf` in step with it.
+/// Appends frames and diagnostics rows to one run's output.
 #[derive(Debug)]
 pub struct H5Writer {
     path: PathBuf,
+    frames_dir: PathBuf,
     xmf: PathBuf,
-    file: hdf5::File,
+    meta: RunMeta,
     frames: Vec<FrameSummary>,
-    next_index: u64,
-    /// Diagnostics columns, fixed by the first row (or by the file on reopen).
-    columns: Option<Vec<String>>,
-    ts_rows: usize,
+    ts: TimeSeries,
 }
 
 impl H5Writer {
-    /// Creates (truncating) `path` with the root format attributes and `/meta`, and an XDMF
-    /// file beside it. A missing or read-only directory is a [`OutputError::NotWritable`].
+    /// Starts a new output at `path` (replacing an earlier run's index, frame files and XDMF
+    /// there), writing an index with no frames. A missing or read-only directory is an
+    /// [`OutputError::NotWritable`] naming the path.
     pub fn create(path: &Path, meta: &RunMeta) -> Result<Self> {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        if name.is_empty() || name.contains(':') {
-            // XDMF data items read "file:/path", so a ':' in the file name cannot be referenced.
+        let name = file_name(path);
+        if name.is_empty() || name.contains(':') || !name.ends_with(".h5") {
+            // XDMF data items read "file:/path", so a ':' cannot be referenced; the `.h5`
+            // suffix keeps the sibling names (out.frames, out.xmf) distinct from the file.
             return Err(OutputError::NotWritable {
                 path: path.to_path_buf(),
-                reason: "the file name must be non-empty and must not contain ':' (XDMF cannot reference it)".into(),
+                reason: "the file name must end in .h5 and must not contain ':' (XDMF cannot reference it)".into(),
             });
         }
         probe_create(path)?;
-        let xmf = xdmf_path_for(path);
-        let mut b = hdf5::File::with_options();
-        // No HDF5 1.10 file lock, so ParaView or `porefrac info` can read the file during a run.
-        b.with_fapl(|p| p.file_locking(false));
-        let file = b.create(path).map_err(h5err(path, "create file"))?;
-        write_str_attr(path, &file, "format", OUTPUT_FORMAT)?;
-        write_attr(path, &file, "format_version", &OUTPUT_FORMAT_VERSION)?;
-        write_str_attr(path, &file, "porefrac_version", crate::VERSION)?;
-        let m = file.create_group("meta").map_err(h5err(path, "/meta"))?;
-        write_attr(path, &m, "seed", &meta.seed)?;
-        write_str_dataset(path, &m, "scene", &meta.scene)?;
-        file.create_group("frames")
-            .map_err(h5err(path, "/frames"))?;
-        file.flush().map_err(h5err(path, "flush"))?;
-        let w = Self {
-            path: path.to_path_buf(),
-            xmf,
-            file,
-            frames: Vec::new(),
-            next_index: 0,
-            columns: None,
-            ts_rows: 0,
-        };
-        w.rewrite_xdmf()?;
-        Ok(w)
-    }
-
-    /// Reopens an existing output file to continue a run resumed from a checkpoint taken at
-    /// `keep_through_step`: frames and diagnostics rows with a larger step, and frames left
-    /// incomplete by a kill, are removed, so the resumed run appends exactly what an
-    /// uninterrupted run would have written.
-    pub fn reopen(path: &Path, keep_through_step: u64) -> Result<Self> {
-        let file = open_h5(path, true)?;
-        check_format(path, &file, "output", OUTPUT_FORMAT, OUTPUT_FORMAT_VERSION)?;
-        let frames_g = file.group("frames").map_err(h5err(path, "/frames"))?;
-        let mut frames = Vec::new();
-        for s in read_stored_frames(path, &file)? {
-            if s.complete && s.summary.step <= keep_through_step {
-                frames.push(s.summary);
-            } else {
-                frames_g
-                    .unlink(&s.link)
-                    .map_err(h5err(path, format!("unlink /frames/{}", s.link)))?;
-            }
-        }
-        let next_index = frames.last().map_or(0, |f| f.index + 1);
-        let columns = timeseries_columns(path, &file)?;
-        let mut ts_rows = 0;
-        if columns.is_some() {
-            let ts = file
-                .group("timeseries")
-                .map_err(h5err(path, "/timeseries"))?;
-            let steps: Vec<u64> = ts
-                .dataset("step")
-                .and_then(|d| d.read_raw())
-                .map_err(h5err(path, "/timeseries/step"))?;
-            ts_rows = steps
-                .iter()
-                .take_while(|&&s| s <= keep_through_step)
-                .count();
-            for n in ts.member_names().map_err(h5err(path, "/timeseries"))? {
-                let ds = ts
-                    .dataset(&n)
-                    .map_err(h5err(path, format!("/timeseries/{n}")))?;
-                ds.resize((ts_rows,))
-                    .map_err(h5err(path, format!("/timeseries/{n}")))?;
-            }
-        }
-        file.flush().map_err(h5err(path, "flush"))?;
+        let frames_dir = frames_dir_for(path);
+        fs::create_dir_all(&frames_dir).map_err(|e| OutputError::NotWritable {
+            path: frames_dir.clone(),
+            reason: format!("cannot create the frames directory: {e}"),
+        })?;
+        remove_frame_files(&frames_dir, |_| true)?;
         let w = Self {
             path: path.to_path_buf(),
             xmf: xdmf_path_for(path),
-            file,
-            frames,
-            next_index,
-            columns,
-            ts_rows,
+            frames_dir,
+            meta: meta.clone(),
+            frames: Vec::new(),
+            ts: TimeSeries::default(),
         };
-        w.rewrite_xdmf()?;
+        w.commit_index()?;
+        w.commit_xdmf()?;
         Ok(w)
     }
 
-    /// The HDF5 file's path.
+    /// Reopens an output to continue a run resumed from a checkpoint taken at
+    /// `keep_through_step`: frames and diagnostics rows with a larger step are dropped (their
+    /// files deleted), so the resumed run appends exactly what an uninterrupted run would have.
+    /// This holds if the run writes the output of a step before the checkpoint of that step.
+    pub fn reopen(path: &Path, keep_through_step: u64) -> Result<Self> {
+        let index = read_index(path)?;
+        let frames_dir = frames_dir_for(path);
+        let mut frames = Vec::new();
+        for &(i, _, step) in &index.frames {
+            if step <= keep_through_step {
+                frames.push(frame_file_summary(&frame_file_for(path, i))?);
+            }
+        }
+        let keep: Vec<String> = frames.iter().map(|f| frame_file_name(f.index)).collect();
+        // Also removes stale `.tmp` files and frames written after the last index update.
+        remove_frame_files(&frames_dir, |n| !keep.iter().any(|k| k == n))?;
+        let mut ts = index.timeseries;
+        let n = ts
+            .step
+            .iter()
+            .take_while(|&&s| s <= keep_through_step)
+            .count();
+        ts.truncate(n);
+        let w = Self {
+            path: path.to_path_buf(),
+            xmf: xdmf_path_for(path),
+            frames_dir,
+            meta: RunMeta {
+                scene: index.scene,
+                seed: index.seed,
+            },
+            frames,
+            ts,
+        };
+        w.commit_index()?;
+        w.commit_xdmf()?;
+        Ok(w)
+    }
+
+    /// The index file's path (`out.h5`).
     pub fn path(&self) -> &Path {
         &self.path
     }
 
-    /// The XDMF file's path (beside the HDF5 file).
+    /// The directory holding the frame files (`out.frames`).
+    pub fn frames_dir(&self) -> &Path {
+        &self.frames_dir
+    }
+
+    /// The XDMF file's path (`out.xmf`).
     pub fn xdmf_path(&self) -> &Path {
         &self.xmf
     }
 
-    /// Summaries of the frames written so far (complete frames only).
+    /// Summaries of the frames written so far.
     pub fn frames(&self) -> &[FrameSummary] {
         &self.frames
     }
 
-    /// Number of diagnostics rows in the file.
+    /// Number of diagnostics rows written so far.
     pub fn diagnostics_rows(&self) -> usize {
-        self.ts_rows
+        self.ts.rows()
     }
 
-    /// Appends `frame` as `/frames/{index:06}`, flushes, and rewrites the XDMF file. The frame
-    /// is validated first (see [`Frame::validate`]) and its time must exceed the previous
-    /// frame's, so nothing is written for a bad frame.
+    /// Writes `frame` as the next frame file, then the index and the XDMF file. The frame is
+    /// validated first (see [`Frame::validate`]) and must be later in time than the previous
+    /// one, so nothing is written for a bad frame.
     pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
         frame.validate()?;
         if let Some(last) = self.frames.last() {
@@ -177,69 +160,18 @@ impl H5Writer {
                 });
             }
         }
-        let index = self.next_index;
-        let link = frame_name(index);
-        let res = self.write_frame_group(frame, index, &link);
-        if res.is_err() {
-            // Best effort: drop the partial group so the next attempt can reuse the name; if
-            // this fails too, readers skip it because `complete` was never set.
-            if let Ok(g) = self.file.group("frames") {
-                let _ = g.unlink(&link);
-            }
-            return res;
-        }
-        self.file.flush().map_err(h5err(&self.path, "flush"))?;
+        let index = self.frames.last().map_or(0, |f| f.index + 1);
+        write_h5_atomic(&frame_file_for(&self.path, index), |p, f| {
+            write_frame_file(p, f, frame, index)
+        })?;
         self.frames.push(FrameSummary::of(frame, index));
-        self.next_index += 1;
-        self.rewrite_xdmf()
+        self.commit_index()?;
+        self.commit_xdmf()
     }
 
-    fn write_frame_group(&self, frame: &Frame, index: u64, link: &str) -> Result<()> {
-        let p = &self.path;
-        let fg = self
-            .file
-            .create_group(&format!("frames/{link}"))
-            .map_err(h5err(p, frame_path(index)))?;
-        write_attr(p, &fg, "index", &index)?;
-        write_attr(p, &fg, "time_s", &frame.time_s)?;
-        write_attr(p, &fg, "step", &frame.step)?;
-        for g in frame.groups() {
-            let gg = fg
-                .create_group(g.name())
-                .map_err(h5err(p, format!("{}/{}", frame_path(index), g.name())))?;
-            let t = g.topology();
-            write_str_attr(p, &gg, "topology", t.kind())?;
-            write_attr(p, &gg, "rows", &(g.rows() as u64))?;
-            match t {
-                Topology::None => {}
-                Topology::Points { position } => write_str_attr(p, &gg, "position", position)?,
-                Topology::Lines {
-                    vertices,
-                    position,
-                    connectivity,
-                }
-                | Topology::Triangles {
-                    vertices,
-                    position,
-                    connectivity,
-                } => {
-                    write_str_attr(p, &gg, "vertex_group", vertices)?;
-                    write_str_attr(p, &gg, "position", position)?;
-                    write_str_attr(p, &gg, "connectivity", connectivity)?;
-                }
-            }
-            for (name, a) in g.fields() {
-                write_array(p, &gg, name, a)?;
-            }
-        }
-        // Written last: marks the frame as complete for readers and for `reopen`.
-        write_attr(p, &fg, "complete", &1u8)
-    }
-
-    /// Appends one row to `/timeseries` and flushes. The first row fixes the columns; later
-    /// rows must have exactly the same ones (an error names the missing or extra columns).
+    /// Appends one diagnostics row and rewrites the index. The first row fixes the columns;
+    /// later rows must have exactly the same ones (the error names missing and extra columns).
     pub fn append_diagnostics(&mut self, row: &DiagnosticsRow) -> Result<()> {
-        let p = self.path.clone();
         if !row.time_s.is_finite() {
             return Err(OutputError::Diagnostics {
                 step: row.step,
@@ -247,7 +179,7 @@ impl H5Writer {
             });
         }
         let names: Vec<String> = row.values().map(|(n, _)| n.to_string()).collect();
-        match &self.columns {
+        match &self.ts.columns {
             Some(cols) if *cols != names => {
                 let missing: Vec<&String> = cols.iter().filter(|c| !names.contains(c)).collect();
                 let extra: Vec<&String> = names.iter().filter(|c| !cols.contains(c)).collect();
@@ -258,58 +190,121 @@ impl H5Writer {
             }
             Some(_) => {}
             None => {
-                let ts = self
-                    .file
-                    .create_group("timeseries")
-                    .map_err(h5err(&p, "/timeseries"))?;
-                let mk = |n: &str, u64col: bool| -> Result<()> {
-                    let b = if u64col {
-                        ts.new_dataset::<u64>()
-                    } else {
-                        ts.new_dataset::<f64>()
-                    };
-                    b.chunk(TS_CHUNK)
-                        .shape(Extent::resizable(0))
-                        .create(n)
-                        .map_err(h5err(&p, format!("/timeseries/{n}")))?;
-                    Ok(())
-                };
-                mk("time_s", false)?;
-                mk("step", true)?;
-                for n in &names {
-                    mk(n, false)?;
-                }
-                self.columns = Some(names.clone());
+                self.ts.values = vec![Vec::new(); names.len()];
+                self.ts.columns = Some(names);
             }
         }
-        let ts = self
-            .file
-            .group("timeseries")
-            .map_err(h5err(&p, "/timeseries"))?;
-        let n = self.ts_rows;
-        let put = |name: &str, f: &dyn Fn(&hdf5::Dataset) -> hdf5::Result<()>| -> Result<()> {
-            let obj = format!("/timeseries/{name}");
-            let ds = ts.dataset(name).map_err(h5err(&p, obj.clone()))?;
-            ds.resize((n + 1,))
-                .and_then(|_| f(&ds))
-                .map_err(h5err(&p, obj))
-        };
-        put("time_s", &|d| d.write_slice(&[row.time_s], n..n + 1))?;
-        put("step", &|d| d.write_slice(&[row.step], n..n + 1))?;
-        for (name, v) in row.values() {
-            put(name, &|d| d.write_slice(&[v], n..n + 1))?;
+        self.ts.time_s.push(row.time_s);
+        self.ts.step.push(row.step);
+        for (v, (_, x)) in self.ts.values.iter_mut().zip(row.values()) {
+            v.push(x);
         }
-        self.ts_rows += 1;
-        self.file.flush().map_err(h5err(&p, "flush"))
+        if let Err(e) = self.commit_index() {
+            // Keep memory and file in step: the row is not in the file.
+            let n = self.ts.rows() - 1;
+            self.ts.truncate(n);
+            return Err(e);
+        }
+        Ok(())
     }
 
-    fn rewrite_xdmf(&self) -> Result<()> {
-        write_xdmf(&self.xmf, &self.path, &self.frames)
+    /// Atomically rewrites the index file from the in-memory state.
+    fn commit_index(&self) -> Result<()> {
+        let dir_name = file_name(&self.frames_dir);
+        write_h5_atomic(&self.path, |p, f| {
+            write_str_attr(p, f, "format", OUTPUT_FORMAT)?;
+            write_attr(p, f, "format_version", &OUTPUT_FORMAT_VERSION)?;
+            write_str_attr(p, f, "porefrac_version", crate::VERSION)?;
+            write_str_attr(p, f, "frames_dir", &dir_name)?;
+            let g = |n: &str| f.create_group(n).map_err(h5err(p, format!("/{n}")));
+            let m = g("meta")?;
+            write_attr(p, &m, "seed", &self.meta.seed)?;
+            write_str_dataset(p, &m, "scene", &self.meta.scene)?;
+            let fi = g("frame_index")?;
+            let ix: Vec<u64> = self.frames.iter().map(|f| f.index).collect();
+            let t: Vec<f64> = self.frames.iter().map(|f| f.time_s).collect();
+            let st: Vec<u64> = self.frames.iter().map(|f| f.step).collect();
+            write_vec(p, &fi, "index", &ix)?;
+            write_vec(p, &fi, "time_s", &t)?;
+            write_vec(p, &fi, "step", &st)?;
+            let links = g("frames")?;
+            for fr in &self.frames {
+                let name = frame_file_name(fr.index);
+                let link = name.trim_end_matches(".h5");
+                links
+                    .link_external(&format!("{dir_name}/{name}"), "/", link)
+                    .map_err(h5err(p, format!("/frames/{link}")))?;
+            }
+            if let Some(cols) = &self.ts.columns {
+                let ts = g("timeseries")?;
+                write_vec(p, &ts, "time_s", &self.ts.time_s)?;
+                write_vec(p, &ts, "step", &self.ts.step)?;
+                for (c, v) in cols.iter().zip(&self.ts.values) {
+                    write_vec(p, &ts, c, v)?;
+                }
+            }
+            Ok(())
+        })
     }
 
-    /// Flushes and closes the file.
-    pub fn close(self) -> Result<()> {
-        self.file.flush().map_err(h5err(&self.path, "flush"))?;
-        self.file.close().map_err(h5err(&self.path, "close"))
+    fn commit_xdmf(&self) -> Result<()> {
+        write_xdmf(&self.xmf, &file_name(&self.frames_dir), &self.frames)
     }
+}
+
+/// Writes one frame file's content (root attributes, one HDF5 group per frame group).
+fn write_frame_file(p: &Path, f: &hdf5::File, frame: &Frame, index: u64) -> Result<()> {
+    write_str_attr(p, f, "format", FRAME_FORMAT)?;
+    write_attr(p, f, "format_version", &OUTPUT_FORMAT_VERSION)?;
+    write_str_attr(p, f, "porefrac_version", crate::VERSION)?;
+    write_attr(p, f, "index", &index)?;
+    write_attr(p, f, "time_s", &frame.time_s)?;
+    write_attr(p, f, "step", &frame.step)?;
+    for g in frame.groups() {
+        let gg = f
+            .create_group(g.name())
+            .map_err(h5err(p, format!("/{}", g.name())))?;
+        let t = g.topology();
+        write_str_attr(p, &gg, "topology", t.kind())?;
+        write_attr(p, &gg, "rows", &(g.rows() as u64))?;
+        match t {
+            Topology::None => {}
+            Topology::Points { position } => write_str_attr(p, &gg, "position", position)?,
+            Topology::Lines {
+                vertices,
+                position,
+                connectivity,
+            }
+            | Topology::Triangles {
+                vertices,
+                position,
+                connectivity,
+            } => {
+                write_str_attr(p, &gg, "vertex_group", vertices)?;
+                write_str_attr(p, &gg, "position", position)?;
+                write_str_attr(p, &gg, "connectivity", connectivity)?;
+            }
+        }
+        for (name, a) in g.fields() {
+            write_array(p, &gg, name, a)?;
+        }
+    }
+    Ok(())
+}
+
+/// Deletes our frame files (and their `.tmp`) in `dir` for which `doomed(name)` holds.
+fn remove_frame_files(dir: &Path, doomed: impl Fn(&str) -> bool) -> Result<()> {
+    let entries = match fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(ioerr("list", dir)(e)),
+    };
+    for e in entries {
+        let e = e.map_err(ioerr("list", dir))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if is_frame_file_name(&name) && doomed(&name) {
+            fs::remove_file(e.path()).map_err(ioerr("remove", &e.path()))?;
+        }
+    }
+    Ok(())
 }

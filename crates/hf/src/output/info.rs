@@ -4,31 +4,29 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use super::error::{h5err, Result};
+use super::error::Result;
 use super::frame::DiagnosticsRow;
-use super::h5io::{read_attr, read_str_dataset};
-use super::reader::{
-    check_format, open_h5, read_diagnostics, read_stored_frames, FrameSummary, OUTPUT_FORMAT,
-    OUTPUT_FORMAT_VERSION,
-};
+use super::layout::{frame_file_for, frame_file_name, frames_dir_for, is_frame_file_name};
+use super::reader::{frame_file_summary, read_index, FrameSummary, OUTPUT_FORMAT_VERSION};
 
-/// Summary of one output file.
+/// Summary of one run's output.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileInfo {
-    /// The file.
+    /// The index file.
     pub path: PathBuf,
     /// Layout version (see docs/output.md).
     pub format_version: u32,
-    /// porefrac version that created the file.
+    /// porefrac version that wrote the index.
     pub porefrac_version: String,
     /// The run's random seed.
     pub seed: u64,
     /// The scene text stored in `/meta/scene`.
     pub scene: String,
-    /// Completely written frames, in order.
+    /// The frames listed in the index, in order.
     pub frames: Vec<FrameSummary>,
-    /// Frames left incomplete by an interrupted write (ignored by readers).
-    pub incomplete_frames: usize,
+    /// Files in the frames directory that the index does not list (a frame or temporary file
+    /// written just before a kill); readers ignore them, `reopen` deletes them.
+    pub unlisted_frame_files: usize,
     /// Number of diagnostics rows.
     pub diagnostics_rows: usize,
     /// The last diagnostics row, if any.
@@ -42,33 +40,34 @@ impl FileInfo {
     }
 }
 
-/// Summarises an output file.
+/// Summarises the output whose index file is `path` (`porefrac info out.h5`).
 pub fn info(path: &Path) -> Result<FileInfo> {
-    let file = open_h5(path, false)?;
-    check_format(path, &file, "output", OUTPUT_FORMAT, OUTPUT_FORMAT_VERSION)?;
-    let porefrac_version = super::h5io::read_str_attr(path, &file, "porefrac_version")?;
-    let meta = file.group("meta").map_err(h5err(path, "/meta"))?;
-    let seed = read_attr(path, &meta, "seed")?;
-    let scene = read_str_dataset(path, &meta, "scene")?;
-    let stored = read_stored_frames(path, &file)?;
-    let incomplete_frames = stored.iter().filter(|s| !s.complete).count();
-    let frames = stored
-        .into_iter()
-        .filter(|s| s.complete)
-        .map(|s| s.summary)
-        .collect();
-    drop(file);
-    let diag = read_diagnostics(path)?;
+    let index = read_index(path)?;
+    let frames = index
+        .frames
+        .iter()
+        .map(|&(i, _, _)| frame_file_summary(&frame_file_for(path, i)))
+        .collect::<Result<Vec<_>>>()?;
+    let listed: Vec<String> = frames.iter().map(|f| frame_file_name(f.index)).collect();
+    let unlisted_frame_files = std::fs::read_dir(frames_dir_for(path))
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| is_frame_file_name(n) && !listed.contains(n))
+                .count()
+        })
+        .unwrap_or(0);
+    let ts = &index.timeseries;
     Ok(FileInfo {
         path: path.to_path_buf(),
         format_version: OUTPUT_FORMAT_VERSION,
-        porefrac_version,
-        seed,
-        scene,
+        porefrac_version: index.porefrac_version,
+        seed: index.seed,
+        scene: index.scene,
         frames,
-        incomplete_frames,
-        diagnostics_rows: diag.len(),
-        last_diagnostics: diag.last().cloned(),
+        unlisted_frame_files,
+        diagnostics_rows: ts.rows(),
+        last_diagnostics: ts.rows().checked_sub(1).map(|i| ts.row(i)),
     })
 }
 
@@ -93,18 +92,18 @@ impl fmt::Display for FileInfo {
             )?,
             _ => writeln!(f, "frames: 0")?,
         }
-        if self.incomplete_frames > 0 {
+        if self.unlisted_frame_files > 0 {
             writeln!(
                 f,
-                "incomplete frames (interrupted writes, ignored): {}",
-                self.incomplete_frames
+                "unlisted frame files (written just before an interruption, ignored): {}",
+                self.unlisted_frame_files
             )?;
         }
         if let Some(last) = self.frames.last() {
             writeln!(
                 f,
                 "last frame {} (t = {:e} s, step {}):",
-                last.h5_path(),
+                frame_file_for(&self.path, last.index).display(),
                 last.time_s,
                 last.step
             )?;

@@ -1,17 +1,21 @@
-//! Reading `out.h5` back: the frame index (metadata only), whole frames and the diagnostics time
-//! series. Used by `porefrac info`, by [`H5Writer::reopen`](super::H5Writer::reopen) on resume,
-//! and by tests.
+//! Reading a run's output back: the index file `out.h5` (metadata, frame list, diagnostics)
+//! and the frame files `out.frames/NNNNNN.h5`. Used by `porefrac info`, by
+//! [`H5Writer::reopen`](super::H5Writer::reopen) on resume, and by tests.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::error::{h5err, ioerr, OutputError, Result};
 use super::frame::{DiagnosticsRow, Dtype, Frame, Group, Topology};
-use super::h5io::{dataset_meta, read_array, read_attr, read_str_attr};
+use super::h5io::{dataset_meta, read_array, read_attr, read_str_attr, read_str_dataset};
+use super::layout::frame_file_for;
 
-/// Value of the root attribute `format` of an output file.
+/// Value of the root attribute `format` of an output index file.
 pub const OUTPUT_FORMAT: &str = "porefrac-output";
-/// Version of the output layout described in `docs/output.md`; bumped on incompatible changes.
+/// Value of the root attribute `format` of a frame file.
+pub const FRAME_FORMAT: &str = "porefrac-frame";
+/// Version of the output layout described in `docs/output.md` (index and frame files); bumped
+/// on incompatible changes.
 pub const OUTPUT_FORMAT_VERSION: u32 = 1;
 
 /// Name, type and shape of one stored field.
@@ -48,7 +52,8 @@ impl GroupSummary {
 /// One stored frame, without its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameSummary {
-    /// Frame number (0, 1, 2, … in writing order); the HDF5 group is `/frames/{index:06}`.
+    /// Frame number (0, 1, 2, … in writing order): file `out.frames/{index:06}.h5`, link
+    /// `/frames/{index:06}` in `out.h5`.
     pub index: u64,
     /// Simulated time (s).
     pub time_s: f64,
@@ -85,39 +90,24 @@ impl FrameSummary {
         }
     }
 
-    /// HDF5 path of this frame's group.
-    pub fn h5_path(&self) -> String {
-        frame_path(self.index)
-    }
-
     /// A group's summary by name.
     pub fn group(&self, name: &str) -> Option<&GroupSummary> {
         self.groups.iter().find(|g| g.name == name)
     }
 }
 
-/// HDF5 link name of frame `index` inside `/frames` (zero-padded so names sort in order up to
-/// a million frames; readers sort by the `index` attribute, not by name).
-pub(crate) fn frame_name(index: u64) -> String {
-    format!("{index:06}")
-}
-
-/// HDF5 path of frame `index`.
-pub fn frame_path(index: u64) -> String {
-    format!("/frames/{}", frame_name(index))
-}
-
-/// Opens an HDF5 file without taking the HDF5 1.10 file lock, so files being written by a run
-/// can be inspected (the writer opens without the lock too; see docs/output.md).
+/// Opens an HDF5 file, with a clear error if it is missing or not HDF5.
 pub(crate) fn open_h5(path: &Path, write: bool) -> Result<hdf5::File> {
     if !path.exists() {
         return Err(ioerr("open", path)(std::io::Error::from(
             std::io::ErrorKind::NotFound,
         )));
     }
-    let mut b = hdf5::File::with_options();
-    b.with_fapl(|p| p.file_locking(false));
-    let f = if write { b.open_rw(path) } else { b.open(path) };
+    let f = if write {
+        hdf5::File::open_rw(path)
+    } else {
+        hdf5::File::open(path)
+    };
     f.map_err(|e| OutputError::Format {
         path: path.to_path_buf(),
         kind: "HDF5",
@@ -162,13 +152,6 @@ pub(crate) fn check_format(
     Ok(written_by)
 }
 
-/// Opens an output file read-only and checks its format and version.
-pub(crate) fn open_output(path: &Path) -> Result<hdf5::File> {
-    let f = open_h5(path, false)?;
-    check_format(path, &f, "output", OUTPUT_FORMAT, OUTPUT_FORMAT_VERSION)?;
-    Ok(f)
-}
-
 fn read_topology(path: &Path, g: &hdf5::Group) -> Result<Topology> {
     let kind = read_str_attr(path, g, "topology")?;
     let s = |n: &str| read_str_attr(path, g, n);
@@ -190,182 +173,210 @@ fn read_topology(path: &Path, g: &hdf5::Group) -> Result<Topology> {
         other => {
             return Err(OutputError::Format {
                 path: path.to_path_buf(),
-                kind: "output",
+                kind: "frame",
                 reason: format!("group {} has unknown topology {other:?}", g.name()),
             })
         }
     })
 }
 
-/// A stored frame's summary and whether it was completely written (its `complete` attribute is
-/// set last, after every dataset, so a run killed mid-frame leaves an incomplete frame).
-pub(crate) struct StoredFrame {
-    pub link: String,
-    pub summary: FrameSummary,
-    pub complete: bool,
-}
-
-/// Reads the index of every frame group under `/frames`, sorted by frame number.
-pub(crate) fn read_stored_frames(path: &Path, file: &hdf5::File) -> Result<Vec<StoredFrame>> {
-    let frames = match file.group("frames") {
-        Ok(g) => g,
-        Err(_) => return Ok(Vec::new()),
-    };
-    let mut out = Vec::new();
-    for link in frames.member_names().map_err(h5err(path, "/frames"))? {
-        let g = frames
-            .group(&link)
-            .map_err(h5err(path, format!("/frames/{link}")))?;
-        let complete = read_attr::<u8>(path, &g, "complete")
-            .map(|c| c == 1)
-            .unwrap_or(false);
-        let attrs = (|| -> Result<(u64, f64, u64)> {
-            Ok((
-                read_attr(path, &g, "index")?,
-                read_attr(path, &g, "time_s")?,
-                read_attr(path, &g, "step")?,
-            ))
-        })();
-        let (index, time_s, step) = match attrs {
-            Ok(a) => a,
-            // A frame killed before its attributes were written is incomplete by definition.
-            Err(_) if !complete => (u64::MAX, f64::NAN, 0),
-            Err(e) => return Err(e),
-        };
-        let mut groups = Vec::new();
-        if complete {
-            for gname in g.member_names().map_err(h5err(path, g.name()))? {
-                let gg = g
-                    .group(&gname)
-                    .map_err(h5err(path, format!("{}/{gname}", g.name())))?;
-                let topology = read_topology(path, &gg)?;
-                let rows: u64 = read_attr(path, &gg, "rows")?;
-                let mut fields = Vec::new();
-                for fname in gg.member_names().map_err(h5err(path, gg.name()))? {
-                    let (dtype, shape) = dataset_meta(path, &gg, &fname)?;
-                    fields.push(FieldSummary {
-                        name: fname,
-                        dtype,
-                        shape,
-                    });
-                }
-                groups.push(GroupSummary {
-                    name: gname,
-                    topology,
-                    rows: rows as usize,
-                    fields,
-                });
-            }
+/// Opens a frame file and reads its summary (metadata only).
+fn open_frame_file(path: &Path) -> Result<(hdf5::File, FrameSummary)> {
+    let f = open_h5(path, false)?;
+    check_format(path, &f, "frame", FRAME_FORMAT, OUTPUT_FORMAT_VERSION)?;
+    let index = read_attr(path, &f, "index")?;
+    let time_s = read_attr(path, &f, "time_s")?;
+    let step = read_attr(path, &f, "step")?;
+    let mut groups = Vec::new();
+    for gname in f.member_names().map_err(h5err(path, "/"))? {
+        let gg = f.group(&gname).map_err(h5err(path, format!("/{gname}")))?;
+        let topology = read_topology(path, &gg)?;
+        let rows: u64 = read_attr(path, &gg, "rows")?;
+        let mut fields = Vec::new();
+        for fname in gg.member_names().map_err(h5err(path, gg.name()))? {
+            let (dtype, shape) = dataset_meta(path, &gg, &fname)?;
+            fields.push(FieldSummary {
+                name: fname,
+                dtype,
+                shape,
+            });
         }
-        out.push(StoredFrame {
-            link,
-            summary: FrameSummary {
-                index,
-                time_s,
-                step,
-                groups,
-            },
-            complete,
+        groups.push(GroupSummary {
+            name: gname,
+            topology,
+            rows: rows as usize,
+            fields,
         });
     }
-    out.sort_by_key(|f| f.summary.index);
-    Ok(out)
+    Ok((
+        f,
+        FrameSummary {
+            index,
+            time_s,
+            step,
+            groups,
+        },
+    ))
 }
 
-/// Summaries of the completely written frames of an output file, in order.
-pub fn frame_summaries(path: &Path) -> Result<Vec<FrameSummary>> {
-    let f = open_output(path)?;
-    Ok(read_stored_frames(path, &f)?
-        .into_iter()
-        .filter(|s| s.complete)
-        .map(|s| s.summary)
-        .collect())
+/// Summary of the frame file at `path`.
+pub(crate) fn frame_file_summary(path: &Path) -> Result<FrameSummary> {
+    Ok(open_frame_file(path)?.1)
 }
 
-/// Reads frame number `index` back completely (bit-for-bit the arrays that were written).
-pub fn read_frame(path: &Path, index: u64) -> Result<Frame> {
-    let f = open_output(path)?;
-    let stored = read_stored_frames(path, &f)?;
-    let s = stored
-        .into_iter()
-        .find(|s| s.complete && s.summary.index == index)
-        .ok_or_else(|| OutputError::Missing {
+/// Everything in an index file.
+pub(crate) struct Index {
+    pub porefrac_version: String,
+    pub seed: u64,
+    pub scene: String,
+    /// (index, time_s, step) of the listed frames, in order.
+    pub frames: Vec<(u64, f64, u64)>,
+    pub timeseries: TimeSeries,
+}
+
+/// The diagnostics time series, column-wise.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct TimeSeries {
+    /// Column names (fixed by the first row), in name order.
+    pub columns: Option<Vec<String>>,
+    pub time_s: Vec<f64>,
+    pub step: Vec<u64>,
+    /// One vector per column, same order as `columns`.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl TimeSeries {
+    pub fn rows(&self) -> usize {
+        self.time_s.len()
+    }
+
+    pub fn row(&self, i: usize) -> DiagnosticsRow {
+        let cols = self.columns.as_deref().unwrap_or_default();
+        let values: BTreeMap<String, f64> = cols
+            .iter()
+            .zip(&self.values)
+            .map(|(c, v)| (c.clone(), v[i]))
+            .collect();
+        DiagnosticsRow::from_parts(self.time_s[i], self.step[i], values)
+    }
+
+    /// Keeps the first `n` rows.
+    pub fn truncate(&mut self, n: usize) {
+        self.time_s.truncate(n);
+        self.step.truncate(n);
+        for v in &mut self.values {
+            v.truncate(n);
+        }
+    }
+}
+
+fn read_vec<T: hdf5::H5Type>(path: &Path, g: &hdf5::Group, name: &str) -> Result<Vec<T>> {
+    g.dataset(name)
+        .and_then(|d| d.read_raw())
+        .map_err(h5err(path, format!("{}/{name}", g.name())))
+}
+
+/// Reads and checks an index file.
+pub(crate) fn read_index(path: &Path) -> Result<Index> {
+    let f = open_h5(path, false)?;
+    let porefrac_version = check_format(path, &f, "output", OUTPUT_FORMAT, OUTPUT_FORMAT_VERSION)?;
+    let meta = f.group("meta").map_err(h5err(path, "/meta"))?;
+    let seed = read_attr(path, &meta, "seed")?;
+    let scene = read_str_dataset(path, &meta, "scene")?;
+    let fi = f
+        .group("frame_index")
+        .map_err(h5err(path, "/frame_index"))?;
+    let (idx, time, step): (Vec<u64>, Vec<f64>, Vec<u64>) = (
+        read_vec(path, &fi, "index")?,
+        read_vec(path, &fi, "time_s")?,
+        read_vec(path, &fi, "step")?,
+    );
+    if idx.len() != time.len() || idx.len() != step.len() {
+        return Err(OutputError::Format {
             path: path.to_path_buf(),
-            what: "complete frame",
+            kind: "output",
+            reason: "/frame_index columns differ in length".into(),
+        });
+    }
+    let frames = idx
+        .into_iter()
+        .zip(time)
+        .zip(step)
+        .map(|((i, t), s)| (i, t, s))
+        .collect();
+    let mut timeseries = TimeSeries::default();
+    if let Ok(ts) = f.group("timeseries") {
+        let names = ts.member_names().map_err(h5err(path, "/timeseries"))?;
+        let cols: Vec<String> = names
+            .into_iter()
+            .filter(|n| n != "time_s" && n != "step")
+            .collect();
+        timeseries.time_s = read_vec(path, &ts, "time_s")?;
+        timeseries.step = read_vec(path, &ts, "step")?;
+        for c in &cols {
+            let v: Vec<f64> = read_vec(path, &ts, c)?;
+            if v.len() != timeseries.rows() {
+                return Err(OutputError::Format {
+                    path: path.to_path_buf(),
+                    kind: "output",
+                    reason: format!(
+                        "/timeseries/{c} has {} rows, time_s has {}",
+                        v.len(),
+                        timeseries.rows()
+                    ),
+                });
+            }
+            timeseries.values.push(v);
+        }
+        timeseries.columns = Some(cols);
+    }
+    Ok(Index {
+        porefrac_version,
+        seed,
+        scene,
+        frames,
+        timeseries,
+    })
+}
+
+/// Summaries of the frames listed in the output file `path`, in order.
+pub fn frame_summaries(path: &Path) -> Result<Vec<FrameSummary>> {
+    read_index(path)?
+        .frames
+        .iter()
+        .map(|&(i, _, _)| frame_file_summary(&frame_file_for(path, i)))
+        .collect()
+}
+
+/// Reads frame number `index` of the output file `path` back completely (bit-for-bit the
+/// arrays that were written).
+pub fn read_frame(path: &Path, index: u64) -> Result<Frame> {
+    let listed = read_index(path)?.frames.iter().any(|&(i, _, _)| i == index);
+    if !listed {
+        return Err(OutputError::Missing {
+            path: path.to_path_buf(),
+            what: "frame",
             name: index.to_string(),
-        })?;
-    let fg = f
-        .group(&format!("frames/{}", s.link))
-        .map_err(h5err(path, frame_path(index)))?;
-    let mut frame = Frame::new(s.summary.time_s, s.summary.step);
-    for gs in &s.summary.groups {
-        let gg = fg
+        });
+    }
+    let fpath = frame_file_for(path, index);
+    let (f, s) = open_frame_file(&fpath)?;
+    let mut frame = Frame::new(s.time_s, s.step);
+    for gs in &s.groups {
+        let gg = f
             .group(&gs.name)
-            .map_err(h5err(path, format!("{}/{}", fg.name(), gs.name)))?;
+            .map_err(h5err(&fpath, format!("/{}", gs.name)))?;
         let mut group = Group::new(&gs.name, gs.topology.clone())?;
         for fs in &gs.fields {
-            group.insert(&fs.name, read_array(path, &gg, &fs.name)?)?;
+            group.insert(&fs.name, read_array(&fpath, &gg, &fs.name)?)?;
         }
         frame.add_group(group)?;
     }
     Ok(frame)
 }
 
-/// Column names of `/timeseries` other than the axis (`time_s`, `step`), in name order.
-pub(crate) fn timeseries_columns(path: &Path, file: &hdf5::File) -> Result<Option<Vec<String>>> {
-    let ts = match file.group("timeseries") {
-        Ok(g) => g,
-        Err(_) => return Ok(None),
-    };
-    let names = ts.member_names().map_err(h5err(path, "/timeseries"))?;
-    Ok(Some(
-        names
-            .into_iter()
-            .filter(|n| n != "time_s" && n != "step")
-            .collect(),
-    ))
-}
-
-/// Reads the whole diagnostics time series.
+/// Reads the whole diagnostics time series of the output file `path`.
 pub fn read_diagnostics(path: &Path) -> Result<Vec<DiagnosticsRow>> {
-    let f = open_output(path)?;
-    let Some(cols) = timeseries_columns(path, &f)? else {
-        return Ok(Vec::new());
-    };
-    let ts = f.group("timeseries").map_err(h5err(path, "/timeseries"))?;
-    let rd = |n: &str| -> Result<hdf5::Dataset> {
-        ts.dataset(n)
-            .map_err(h5err(path, format!("/timeseries/{n}")))
-    };
-    let time: Vec<f64> = rd("time_s")?
-        .read_raw()
-        .map_err(h5err(path, "/timeseries/time_s"))?;
-    let step: Vec<u64> = rd("step")?
-        .read_raw()
-        .map_err(h5err(path, "/timeseries/step"))?;
-    let mut columns = Vec::new();
-    for c in &cols {
-        let v: Vec<f64> = rd(c)?
-            .read_raw()
-            .map_err(h5err(path, format!("/timeseries/{c}")))?;
-        columns.push(v);
-    }
-    // Rows are appended to every column before the flush, so lengths agree; a file killed in
-    // the middle of an append is truncated to the shortest column.
-    let n = columns
-        .iter()
-        .map(Vec::len)
-        .chain([time.len(), step.len()])
-        .min()
-        .unwrap_or(0);
-    Ok((0..n)
-        .map(|i| {
-            let values: BTreeMap<String, f64> = cols
-                .iter()
-                .zip(&columns)
-                .map(|(c, v)| (c.clone(), v[i]))
-                .collect();
-            DiagnosticsRow::from_parts(time[i], step[i], values)
-        })
-        .collect())
+    let ts = read_index(path)?.timeseries;
+    Ok((0..ts.rows()).map(|i| ts.row(i)).collect())
 }

@@ -1,6 +1,6 @@
 //! The XDMF (version 2) description written beside `out.h5`, so ParaView's "XDMF Reader" opens
 //! grains, bonds, virtual pores and solid cells over time without copying any data: the XML only
-//! points at HDF5 datasets (`out.h5:/frames/000042/grains/xy`).
+//! points at HDF5 datasets in the frame files (`out.frames/000042.h5:/grains/xy`).
 //!
 //! Structure: one temporal collection per group name (`grains`, `bonds`, `vps`, …), each holding
 //! one uniform grid per frame with its `<Time>`. Points groups are `Polyvertex` grids (one vertex
@@ -12,17 +12,13 @@
 //! (an empty HDF5 data item makes the readers fail).
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::atomic::write_atomic;
 use super::error::Result;
 use super::frame::Topology;
+use super::layout::frame_file_name;
 use super::reader::{FrameSummary, GroupSummary};
-
-/// The `.xmf` path beside an output file (`out.h5` → `out.xmf`).
-pub fn xdmf_path_for(h5: &Path) -> PathBuf {
-    h5.with_extension("xmf")
-}
 
 /// Escapes text for an XML attribute or element.
 fn esc(s: &str) -> String {
@@ -44,7 +40,7 @@ fn dims(shape: &[usize]) -> String {
 fn data_item(
     out: &mut String,
     indent: &str,
-    h5: &str,
+    frames_dir: &str,
     frame: &FrameSummary,
     group: &str,
     field: &GroupField,
@@ -52,10 +48,10 @@ fn data_item(
     let (nt, prec) = field.dtype.xdmf();
     let _ = writeln!(
         out,
-        "{indent}<DataItem Dimensions=\"{}\" NumberType=\"{nt}\" Precision=\"{prec}\" Format=\"HDF\">{}:{}/{}/{}</DataItem>",
+        "{indent}<DataItem Dimensions=\"{}\" NumberType=\"{nt}\" Precision=\"{prec}\" Format=\"HDF\">{}/{}:/{}/{}</DataItem>",
         dims(&field.shape),
-        esc(h5),
-        frame.h5_path(),
+        esc(frames_dir),
+        frame_file_name(frame.index),
         group,
         field.name
     );
@@ -78,7 +74,7 @@ fn drawable(frame: &FrameSummary, g: &GroupSummary) -> bool {
 }
 
 /// One uniform grid for group `g` of `frame`.
-fn grid(out: &mut String, h5: &str, frame: &FrameSummary, g: &GroupSummary) {
+fn grid(out: &mut String, frames_dir: &str, frame: &FrameSummary, g: &GroupSummary) {
     let i = "      ";
     let _ = writeln!(
         out,
@@ -116,7 +112,7 @@ fn grid(out: &mut String, h5: &str, frame: &FrameSummary, g: &GroupSummary) {
                 g.rows
             );
             if let Some(c) = g.field(connectivity) {
-                data_item(out, &format!("{i}    "), h5, frame, &g.name, c);
+                data_item(out, &format!("{i}    "), frames_dir, frame, &g.name, c);
             }
             let _ = writeln!(out, "{i}  </Topology>");
             // `drawable` guarantees the vertex group exists.
@@ -127,7 +123,7 @@ fn grid(out: &mut String, h5: &str, frame: &FrameSummary, g: &GroupSummary) {
     };
     let _ = writeln!(out, "{i}  <Geometry GeometryType=\"XY\">");
     if let Some(p) = vgroup.field(pos) {
-        data_item(out, &format!("{i}    "), h5, frame, &vgroup.name, p);
+        data_item(out, &format!("{i}    "), frames_dir, frame, &vgroup.name, p);
     }
     let _ = writeln!(out, "{i}  </Geometry>");
     let skip = g.topology.geometry_fields();
@@ -143,15 +139,15 @@ fn grid(out: &mut String, h5: &str, frame: &FrameSummary, g: &GroupSummary) {
             "{i}  <Attribute Name=\"{}\" AttributeType=\"{ty}\" Center=\"{center}\">",
             f.name
         );
-        data_item(out, &format!("{i}    "), h5, frame, &g.name, f);
+        data_item(out, &format!("{i}    "), frames_dir, frame, &g.name, f);
         let _ = writeln!(out, "{i}  </Attribute>");
     }
     let _ = writeln!(out, "{i}</Grid>");
 }
 
-/// The XDMF document for `frames` stored in the HDF5 file named `h5_name` (relative to the
-/// `.xmf`, i.e. in the same directory).
-pub fn xdmf_document(h5_name: &str, frames: &[FrameSummary]) -> String {
+/// The XDMF document for `frames`, whose files are in the directory `frames_dir` (relative
+/// to the `.xmf`, i.e. beside it).
+pub fn xdmf_document(frames_dir: &str, frames: &[FrameSummary]) -> String {
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n  <Domain>\n");
     // Group names in first-appearance order, so the collections are stable across rewrites.
@@ -170,7 +166,7 @@ pub fn xdmf_document(h5_name: &str, frames: &[FrameSummary]) -> String {
         );
         for f in frames {
             if let Some(g) = f.group(name).filter(|g| drawable(f, g)) {
-                grid(&mut out, h5_name, f, g);
+                grid(&mut out, frames_dir, f, g);
             }
         }
         out.push_str("    </Grid>\n");
@@ -179,11 +175,8 @@ pub fn xdmf_document(h5_name: &str, frames: &[FrameSummary]) -> String {
     out
 }
 
-/// Atomically (re)writes `xmf` describing `frames` of the HDF5 file `h5`.
-pub fn write_xdmf(xmf: &Path, h5: &Path, frames: &[FrameSummary]) -> Result<()> {
-    let name = h5
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    write_atomic(xmf, xdmf_document(&name, frames).as_bytes())
+/// Atomically (re)writes `xmf` describing `frames` stored in `frames_dir` (a directory name
+/// relative to the `.xmf`).
+pub fn write_xdmf(xmf: &Path, frames_dir: &str, frames: &[FrameSummary]) -> Result<()> {
+    write_atomic(xmf, xdmf_document(frames_dir, frames).as_bytes())
 }
