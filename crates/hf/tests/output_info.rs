@@ -57,12 +57,19 @@ fn info_summarises_frames_groups_and_last_diagnostics() {
         "out.frames/000002.h5",
         "grains (points, 5 rows)",
         "f64[5x2]",
-        "broken_bonds",
-        "4e0",
         "seed 7",
     ] {
         assert!(text.contains(needle), "{needle:?} missing from:\n{text}");
     }
+    // Counts print as integers, other values in scientific notation.
+    let line = |name: &str| {
+        text.lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap()
+            .to_string()
+    };
+    assert!(line("broken_bonds").ends_with(" 4"), "{text}");
+    assert!(line("mass_balance_rel_error").ends_with(" 1e-12"), "{text}");
 }
 
 #[test]

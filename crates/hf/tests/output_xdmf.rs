@@ -55,18 +55,28 @@ fn frame(k: usize) -> Frame {
     if k >= 1 {
         f.add_group(vps).unwrap();
     }
-    let cells = Group::new("solid_cells", Topology::triangles("grains", "xy", "tri"))
+    // Solid cells are triangles of the pore mesh, whose vertices (a group that is not drawn
+    // itself) differ from the grain centres, as in the model (spec §2).
+    let mesh = Group::new("mesh_vertices", Topology::None)
         .unwrap()
-        .with(
-            "tri",
-            Array::from_flat(if k == 2 { vec![] } else { vec![0u32, 1, 2] }, 3).unwrap(),
-        )
-        .unwrap()
-        .with(
-            "T",
-            Array::from_vec(if k == 2 { vec![] } else { vec![343.15] }),
-        )
+        .with("xy", Array::from_rows(&vec![[0.5e-3, 0.5e-3]; 2 * n + 1]))
         .unwrap();
+    f.add_group(mesh).unwrap();
+    let cells = Group::new(
+        "solid_cells",
+        Topology::triangles("mesh_vertices", "xy", "tri"),
+    )
+    .unwrap()
+    .with(
+        "tri",
+        Array::from_flat(if k == 2 { vec![] } else { vec![0u32, 1, 2] }, 3).unwrap(),
+    )
+    .unwrap()
+    .with(
+        "T",
+        Array::from_vec(if k == 2 { vec![] } else { vec![343.15] }),
+    )
+    .unwrap();
     f.add_group(cells).unwrap();
     f
 }
@@ -191,7 +201,13 @@ fn xdmf_references_existing_datasets_with_their_shapes() {
             );
             assert_eq!(gd.len(), 2);
             assert_eq!(gd[1], 2);
-            let n_vertices = frames[k].group("grains").unwrap().rows();
+            let vertex_group = match group.topology() {
+                Topology::Lines { vertices, .. } | Topology::Triangles { vertices, .. } => {
+                    vertices.as_str()
+                }
+                _ => gname.as_str(),
+            };
+            let n_vertices = frames[k].group(vertex_group).unwrap().rows();
             assert_eq!(gd[0], n_vertices);
             n_items += 1;
 
@@ -228,6 +244,10 @@ fn xdmf_references_existing_datasets_with_their_shapes() {
     // Per-group time lists: grains and bonds in all 4 frames, VPs from frame 1, solid cells
     // skipping the empty frame 2; each strictly increasing.
     let t = |k: usize| frames[k].time_s;
+    assert!(
+        !times_by_group.contains_key("mesh_vertices"),
+        "a Topology::None group is not drawn"
+    );
     assert_eq!(times_by_group["grains"], (0..4).map(t).collect::<Vec<_>>());
     assert_eq!(times_by_group["bonds"], (0..4).map(t).collect::<Vec<_>>());
     assert_eq!(times_by_group["vps"], (1..4).map(t).collect::<Vec<_>>());

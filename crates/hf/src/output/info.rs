@@ -124,11 +124,21 @@ impl fmt::Display for FileInfo {
         if let Some(d) = &self.last_diagnostics {
             writeln!(f, "; last at t = {:e} s, step {}:", d.time_s, d.step)?;
             for (n, v) in d.values() {
-                writeln!(f, "  {n:<28} {v:e}")?;
+                writeln!(f, "  {n:<28} {}", number(v))?;
             }
         } else {
             writeln!(f)?;
         }
         Ok(())
+    }
+}
+
+/// Whole numbers (counts such as broken bonds) as integers, everything else in shortest
+/// round-trip scientific notation.
+fn number(v: f64) -> String {
+    if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v:e}")
     }
 }
