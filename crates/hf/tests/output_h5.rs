@@ -294,12 +294,18 @@ fn diagnostics_columns_are_fixed_by_the_first_row() {
         msg.contains("broken_bonds") && msg.contains("new_column"),
         "{msg}"
     );
+    // Steps must not go back (resume truncates at the first row past the checkpoint).
+    let mut back = diag(0);
+    back.step = 0;
+    w.append_diagnostics(&diag(1)).unwrap();
+    let e = w.append_diagnostics(&back).unwrap_err();
+    assert!(e.to_string().contains("must not decrease"), "{e}");
     // Reserved and invalid names are refused when set.
     assert!(DiagnosticsRow::new(0.0, 0).set("time_s", 1.0).is_err());
     assert!(DiagnosticsRow::new(0.0, 0).set("a/b", 1.0).is_err());
-    // The failed row left the file consistent: still one row.
+    // The failed rows left the file consistent: the two good rows.
     drop(w);
-    assert_eq!(read_diagnostics(&path).unwrap().len(), 1);
+    assert_eq!(read_diagnostics(&path).unwrap(), vec![diag(0), diag(1)]);
 }
 
 #[test]

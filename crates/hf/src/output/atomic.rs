@@ -46,6 +46,20 @@ pub(crate) fn probe_create(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Creates (truncating) `path.tmp`, reporting a failure as [`OutputError::NotWritable`] for
+/// `path`; returns the temporary path.
+pub(crate) fn probe_tmp(path: &Path) -> Result<PathBuf> {
+    let tmp = tmp_path(path);
+    probe_create(&tmp).map_err(|e| match e {
+        OutputError::NotWritable { reason, .. } => OutputError::NotWritable {
+            path: path.to_path_buf(),
+            reason,
+        },
+        other => other,
+    })?;
+    Ok(tmp)
+}
+
 /// fsyncs a file or directory.
 fn sync(path: &Path) -> Result<()> {
     fs::File::open(path)
@@ -78,16 +92,16 @@ pub(crate) fn write_h5_atomic(
     path: &Path,
     fill: impl FnOnce(&Path, &hdf5::File) -> Result<()>,
 ) -> Result<()> {
-    let tmp = tmp_path(path);
-    probe_create(&tmp).map_err(|e| match e {
-        OutputError::NotWritable { reason, .. } => OutputError::NotWritable {
-            path: path.to_path_buf(),
-            reason,
-        },
-        other => other,
-    })?;
-    let file = hdf5::File::create(&tmp).map_err(super::error::h5err(&tmp, "create file"))?;
-    fill(&tmp, &file)?;
-    file.close().map_err(super::error::h5err(&tmp, "close"))?;
+    let tmp = probe_tmp(path)?;
+    let res = (|| {
+        let file = hdf5::File::create(&tmp).map_err(super::error::h5err(&tmp, "create file"))?;
+        fill(&tmp, &file)?;
+        file.close().map_err(super::error::h5err(&tmp, "close"))
+    })();
+    if res.is_err() {
+        // The final name is untouched; do not leave the partial file behind either.
+        let _ = fs::remove_file(&tmp);
+    }
+    res?;
     commit(&tmp, path)
 }

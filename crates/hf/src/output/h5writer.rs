@@ -12,7 +12,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use super::atomic::{probe_create, write_h5_atomic};
+use super::atomic::{probe_tmp, write_h5_atomic};
 use super::error::{h5err, ioerr, OutputError, Result};
 use super::frame::{DiagnosticsRow, Frame, Topology};
 use super::h5io::{write_array, write_attr, write_str_attr, write_str_dataset, write_vec};
@@ -59,12 +59,19 @@ impl H5Writer {
                 reason: "the file name must end in .h5 and must not contain ':' (XDMF cannot reference it)".into(),
             });
         }
-        probe_create(path)?;
+        // Checks the directory before anything else is created (the old index stays until the
+        // new one replaces it).
+        probe_tmp(path)?;
         let frames_dir = frames_dir_for(path);
-        fs::create_dir_all(&frames_dir).map_err(|e| OutputError::NotWritable {
-            path: frames_dir.clone(),
-            reason: format!("cannot create the frames directory: {e}"),
-        })?;
+        match fs::create_dir(&frames_dir) {
+            Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
+                return Err(OutputError::NotWritable {
+                    path: frames_dir,
+                    reason: format!("cannot create the frames directory: {e}"),
+                })
+            }
+            _ => {}
+        }
         remove_frame_files(&frames_dir, |_| true)?;
         let w = Self {
             path: path.to_path_buf(),
@@ -161,11 +168,16 @@ impl H5Writer {
             }
         }
         let index = self.frames.last().map_or(0, |f| f.index + 1);
-        write_h5_atomic(&frame_file_for(&self.path, index), |p, f| {
-            write_frame_file(p, f, frame, index)
-        })?;
+        let file = frame_file_for(&self.path, index);
+        write_h5_atomic(&file, |p, f| write_frame_file(p, f, frame, index))?;
         self.frames.push(FrameSummary::of(frame, index));
-        self.commit_index()?;
+        if let Err(e) = self.commit_index() {
+            // Keep memory and files in step: the frame is not in the index, so drop it (an
+            // unlisted frame file would be ignored by readers anyway).
+            self.frames.pop();
+            let _ = fs::remove_file(&file);
+            return Err(e);
+        }
         self.commit_xdmf()
     }
 
@@ -177,6 +189,15 @@ impl H5Writer {
                 step: row.step,
                 reason: format!("time_s is {}", row.time_s),
             });
+        }
+        if let Some(&last) = self.ts.step.last() {
+            // `reopen` truncates at the first row past the checkpoint step.
+            if row.step < last {
+                return Err(OutputError::Diagnostics {
+                    step: row.step,
+                    reason: format!("the previous row is at step {last}; steps must not decrease"),
+                });
+            }
         }
         let names: Vec<String> = row.values().map(|(n, _)| n.to_string()).collect();
         match &self.ts.columns {
