@@ -336,6 +336,16 @@ fn unwritable_output_paths_are_clear_errors() {
         "{msg}"
     );
 
+    // The same check without creating anything, for validating a scene before a run.
+    let e = hf::output::check_writable(&missing).unwrap_err();
+    assert!(matches!(e, OutputError::NotWritable { .. }), "{e}");
+    hf::output::check_writable(&dir.path().join("fine.h5")).unwrap();
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "check_writable left a file"
+    );
+
     // /proc refuses new files even for root: a read-only location.
     let e = H5Writer::create(Path::new("/proc/porefrac_out.h5"), &meta()).unwrap_err();
     assert!(matches!(e, OutputError::NotWritable { .. }), "{e}");

@@ -60,6 +60,13 @@ pub(crate) fn probe_tmp(path: &Path) -> Result<PathBuf> {
     Ok(tmp)
 }
 
+/// Checks that `path` could be written (its directory exists and accepts new files) by
+/// creating and removing `path.tmp`; for validating a scene's output path before a run.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let tmp = probe_tmp(path)?;
+    fs::remove_file(&tmp).map_err(ioerr("remove", &tmp))
+}
+
 /// fsyncs a file or directory.
 fn sync(path: &Path) -> Result<()> {
     fs::File::open(path)

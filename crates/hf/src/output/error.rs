@@ -55,7 +55,7 @@ pub enum OutputError {
     /// A 2-D array whose flat length is not a multiple of its column count.
     #[error("field {field:?}: {len} values cannot form rows of {cols} columns")]
     BadShape {
-        /// The field (or "<array>" when not yet named).
+        /// The field, or `(unnamed)` for an array not yet added to a group.
         field: String,
         /// Number of values supplied.
         len: usize,

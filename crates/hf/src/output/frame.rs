@@ -170,7 +170,7 @@ impl Array {
         if let Some(c) = cols {
             if c == 0 || data.len() % c != 0 {
                 return Err(OutputError::BadShape {
-                    field: "<array>".into(),
+                    field: "(unnamed)".into(),
                     len: data.len(),
                     cols: c,
                 });

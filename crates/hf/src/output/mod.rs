@@ -17,7 +17,7 @@ mod layout;
 mod reader;
 mod xdmf;
 
-pub use atomic::tmp_path;
+pub use atomic::{check_writable, tmp_path};
 pub use checkpoint::{
     read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_FORMAT_VERSION,
 };
