@@ -133,3 +133,24 @@ fn info_on_wrong_files_is_a_clear_error() {
     assert!(H5Writer::reopen(&out, 0).is_err());
     eprintln!("{e}");
 }
+
+#[test]
+fn a_renamed_index_still_finds_its_frames() {
+    // The index records its frames directory, so `mv out.h5 run42.h5` keeps it readable.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.h5");
+    let mut w = H5Writer::create(&path, &RunMeta::default()).unwrap();
+    w.write_frame(&frame(0)).unwrap();
+    w.write_frame(&frame(1)).unwrap();
+    drop(w);
+    let renamed = dir.path().join("run42.h5");
+    std::fs::rename(&path, &renamed).unwrap();
+    let fi = info(&renamed).unwrap();
+    assert_eq!(fi.frames.len(), 2);
+    assert_eq!(fi.frames_dir, dir.path().join("out.frames"));
+    assert_eq!(read_frame(&renamed, 1).unwrap(), frame(1));
+    let mut w = H5Writer::reopen(&renamed, u64::MAX).unwrap();
+    w.write_frame(&frame(2)).unwrap();
+    drop(w);
+    assert_eq!(read_frame(&renamed, 2).unwrap(), frame(2));
+}

@@ -17,7 +17,7 @@ use super::error::{h5err, ioerr, OutputError, Result};
 use super::frame::{DiagnosticsRow, Frame, Topology};
 use super::h5io::{write_array, write_attr, write_str_attr, write_str_dataset, write_vec};
 use super::layout::{
-    file_name, frame_file_for, frame_file_name, frames_dir_for, is_frame_file_name, xdmf_path_for,
+    file_name, frame_file_name, frames_dir_for, is_frame_file_name, xdmf_path_for,
 };
 use super::reader::{
     frame_file_summary, read_index, FrameSummary, TimeSeries, FRAME_FORMAT, OUTPUT_FORMAT,
@@ -92,11 +92,11 @@ impl H5Writer {
     /// This holds if the run writes the output of a step before the checkpoint of that step.
     pub fn reopen(path: &Path, keep_through_step: u64) -> Result<Self> {
         let index = read_index(path)?;
-        let frames_dir = frames_dir_for(path);
+        let frames_dir = index.frames_dir.clone();
         let mut frames = Vec::new();
         for &(i, _, step) in &index.frames {
             if step <= keep_through_step {
-                frames.push(frame_file_summary(&frame_file_for(path, i))?);
+                frames.push(frame_file_summary(&frames_dir.join(frame_file_name(i)))?);
             }
         }
         let keep: Vec<String> = frames.iter().map(|f| frame_file_name(f.index)).collect();
@@ -168,7 +168,7 @@ impl H5Writer {
             }
         }
         let index = self.frames.last().map_or(0, |f| f.index + 1);
-        let file = frame_file_for(&self.path, index);
+        let file = self.frames_dir.join(frame_file_name(index));
         write_h5_atomic(&file, |p, f| write_frame_file(p, f, frame, index))?;
         self.frames.push(FrameSummary::of(frame, index));
         if let Err(e) = self.commit_index() {

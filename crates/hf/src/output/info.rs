@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::Result;
 use super::frame::DiagnosticsRow;
-use super::layout::{frame_file_for, frame_file_name, frames_dir_for, is_frame_file_name};
+use super::layout::{frame_file_name, is_frame_file_name};
 use super::reader::{frame_file_summary, read_index, FrameSummary, OUTPUT_FORMAT_VERSION};
 
 /// Summary of one run's output.
@@ -22,6 +22,8 @@ pub struct FileInfo {
     pub seed: u64,
     /// The scene text stored in `/meta/scene`.
     pub scene: String,
+    /// The directory holding the frame files.
+    pub frames_dir: PathBuf,
     /// The frames listed in the index, in order.
     pub frames: Vec<FrameSummary>,
     /// Files in the frames directory that the index does not list (a frame or temporary file
@@ -46,10 +48,10 @@ pub fn info(path: &Path) -> Result<FileInfo> {
     let frames = index
         .frames
         .iter()
-        .map(|&(i, _, _)| frame_file_summary(&frame_file_for(path, i)))
+        .map(|&(i, _, _)| frame_file_summary(&index.frames_dir.join(frame_file_name(i))))
         .collect::<Result<Vec<_>>>()?;
     let listed: Vec<String> = frames.iter().map(|f| frame_file_name(f.index)).collect();
-    let unlisted_frame_files = std::fs::read_dir(frames_dir_for(path))
+    let unlisted_frame_files = std::fs::read_dir(&index.frames_dir)
         .map(|rd| {
             rd.filter_map(|e| e.ok())
                 .map(|e| e.file_name().to_string_lossy().into_owned())
@@ -64,6 +66,7 @@ pub fn info(path: &Path) -> Result<FileInfo> {
         porefrac_version: index.porefrac_version,
         seed: index.seed,
         scene: index.scene,
+        frames_dir: index.frames_dir.clone(),
         frames,
         unlisted_frame_files,
         diagnostics_rows: ts.rows(),
@@ -103,7 +106,7 @@ impl fmt::Display for FileInfo {
             writeln!(
                 f,
                 "last frame {} (t = {:e} s, step {}):",
-                frame_file_for(&self.path, last.index).display(),
+                self.frames_dir.join(frame_file_name(last.index)).display(),
                 last.time_s,
                 last.step
             )?;

@@ -8,7 +8,7 @@ use std::path::Path;
 use super::error::{h5err, ioerr, OutputError, Result};
 use super::frame::{DiagnosticsRow, Dtype, Frame, Group, Topology};
 use super::h5io::{dataset_meta, read_array, read_attr, read_str_attr, read_str_dataset};
-use super::layout::frame_file_for;
+use super::layout::frame_file_name;
 
 /// Value of the root attribute `format` of an output index file.
 pub const OUTPUT_FORMAT: &str = "porefrac-output";
@@ -227,6 +227,9 @@ pub(crate) fn frame_file_summary(path: &Path) -> Result<FrameSummary> {
 /// Everything in an index file.
 pub(crate) struct Index {
     pub porefrac_version: String,
+    /// The frames directory named in the index (`@frames_dir`, relative to the index file), so
+    /// a renamed `out.h5` still finds its frames.
+    pub frames_dir: std::path::PathBuf,
     pub seed: u64,
     pub scene: String,
     /// (index, time_s, step) of the listed frames, in order.
@@ -280,6 +283,7 @@ fn read_vec<T: hdf5::H5Type>(path: &Path, g: &hdf5::Group, name: &str) -> Result
 pub(crate) fn read_index(path: &Path) -> Result<Index> {
     let f = open_h5(path, false)?;
     let porefrac_version = check_format(path, &f, "output", OUTPUT_FORMAT, OUTPUT_FORMAT_VERSION)?;
+    let frames_dir = super::atomic::parent_dir(path).join(read_str_attr(path, &f, "frames_dir")?);
     let meta = f.group("meta").map_err(h5err(path, "/meta"))?;
     let seed = read_attr(path, &meta, "seed")?;
     let scene = read_str_dataset(path, &meta, "scene")?;
@@ -332,6 +336,7 @@ pub(crate) fn read_index(path: &Path) -> Result<Index> {
     }
     Ok(Index {
         porefrac_version,
+        frames_dir,
         seed,
         scene,
         frames,
@@ -341,17 +346,19 @@ pub(crate) fn read_index(path: &Path) -> Result<Index> {
 
 /// Summaries of the frames listed in the output file `path`, in order.
 pub fn frame_summaries(path: &Path) -> Result<Vec<FrameSummary>> {
-    read_index(path)?
+    let index = read_index(path)?;
+    index
         .frames
         .iter()
-        .map(|&(i, _, _)| frame_file_summary(&frame_file_for(path, i)))
+        .map(|&(i, _, _)| frame_file_summary(&index.frames_dir.join(frame_file_name(i))))
         .collect()
 }
 
 /// Reads frame number `index` of the output file `path` back completely (bit-for-bit the
 /// arrays that were written).
 pub fn read_frame(path: &Path, index: u64) -> Result<Frame> {
-    let listed = read_index(path)?.frames.iter().any(|&(i, _, _)| i == index);
+    let idx = read_index(path)?;
+    let listed = idx.frames.iter().any(|&(i, _, _)| i == index);
     if !listed {
         return Err(OutputError::Missing {
             path: path.to_path_buf(),
@@ -359,7 +366,7 @@ pub fn read_frame(path: &Path, index: u64) -> Result<Frame> {
             name: index.to_string(),
         });
     }
-    let fpath = frame_file_for(path, index);
+    let fpath = idx.frames_dir.join(frame_file_name(index));
     let (f, s) = open_frame_file(&fpath)?;
     let mut frame = Frame::new(s.time_s, s.step);
     for gs in &s.groups {
