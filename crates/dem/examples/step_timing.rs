@@ -25,7 +25,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..SpecimenSpec::reference()
         };
         let (mut w, _) = prepare(&spec, &Material::table1())?;
-        confine(&mut w, &Confinement::reference())?;
+        // Large boxes are timed bonded and at rest (every bonded pair is evaluated in full, so
+        // a step costs what a confined one does); their confinement takes ~40 000 steps.
+        if size <= 50.0 {
+            confine(&mut w, &Confinement::reference())?;
+        }
         w.to_packing().write_csv(&path)?;
         w
     };
