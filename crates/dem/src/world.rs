@@ -632,8 +632,12 @@ impl World {
                 expected: n,
             });
         }
-        for (i, &r) in radii.iter().enumerate() {
-            positive(&format!("radii[{i}]"), r)?;
+        // Format the field name only on error: this runs every step under thermal expansion.
+        if let Some(i) = radii.iter().position(|r| !(r.is_finite() && *r > 0.0)) {
+            positive(&format!("radii[{i}]"), radii[i])?;
+        }
+        if radii == self.particles.radius.as_slice() {
+            return Ok(()); // unchanged: keep the cached pair constants
         }
         let mut growth = self.growth;
         for (i, &r) in radii.iter().enumerate() {

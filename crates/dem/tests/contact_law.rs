@@ -367,3 +367,35 @@ fn damping_sign_rule_in_the_integrator() {
     let want = (1.0 - alpha) * 1e-6 / inertia * dt;
     assert!((dw - want).abs() < 1e-9 * want);
 }
+
+/// Thermal expansion through `set_radii`: mass, inertia and Kn follow the new radii (Eq. 3),
+/// U0 is unchanged, so a bonded pair at rest gets compressed by exactly the radius increase.
+/// 1e-9 relative: the force is Kn·ΔR with ΔR ≈ 4e-9 m computed from ~1e-3 m lengths (round-off
+/// ~1e-19 m, i.e. 3e-11 relative).
+#[test]
+fn set_radii_updates_mass_and_stiffness() {
+    let u0 = 60e-6;
+    let mut w = bonded_pair(u0, R1 + R2 - u0);
+    let m = Material::table1();
+    let dr = R1 * 8.3e-6; // α_exp·ΔT for ΔT = 1 K
+    w.set_radii(&[R1 + dr, R2]).unwrap();
+    let p = w.particles();
+    assert!((p.mass()[0] - m.mass(R1 + dr)).abs() <= 1e-15 * m.mass(R1));
+    assert!((p.inertia()[0] - m.inertia(R1 + dr)).abs() <= 1e-15 * m.inertia(R1));
+    w.step().unwrap();
+    let kn_new = m.normal_stiffness(R1 + dr, R2);
+    let (fx, _, _) = w.net_forces();
+    let want = -kn_new * dr;
+    assert!(
+        (fx[0] - want).abs() < 1e-9 * want.abs(),
+        "{} vs {want}",
+        fx[0]
+    );
+    let c = w.contacts()[0];
+    assert!((c.stiffness - kn_new).abs() <= 1e-15 * kn_new);
+    assert_eq!(c.u0, w.bonds()[0].u0);
+    // Setting the same radii again changes nothing.
+    let before = w.particles().radius().to_vec();
+    w.set_radii(&before).unwrap();
+    assert_eq!(w.particles().radius(), before.as_slice());
+}
