@@ -1,0 +1,387 @@
+//! Explicit VP update (Eqs. 24–28) with the per-VP stability limit and automatic sub-cycling.
+//!
+//! # Stability limit
+//! Linearise the mass balance of VP i about the current state. With `V·∂P/∂m_k = K/ρ_k`
+//! (Wood's mixture modulus K, phase density ρ_k; see [`crate::phase_split`]) and the channel mass
+//! flux `M_k = ρ_k,up·C_k·(P_j − P_i)` (C_k the two-layer conductance of phase k),
+//!
+//! `dP_i/dt = Σ_c D_ic·(P_j − P_i)`, with `D_ic = Σ_k (V·∂P/∂m_k)_i·ρ_k,up·C_k / V_i`.
+//!
+//! One forward-Euler step gives `P_i⁺ = (1 − Δt·Σ_c D_ic)·P_i + Δt·Σ_c D_ic·P_j`, a convex
+//! combination of old pressures (a discrete maximum principle: no overshoot, no oscillation) iff
+//! `Δt ≤ 1/Σ_c D_ic`. For a single liquid this is `Δt ≤ V/(K·Σ C)` (spec §3.2); for the
+//! linear system it is also sufficient for stability (Gershgorin: every eigenvalue of the
+//! Euler amplification matrix then lies in [−1, 1]). Fixed-pressure reservoirs add to `Σ D` but
+//! are not unknowns. A second limit keeps masses positive: no phase may lose more than the
+//! safety fraction of its mass in one sub-step, `Δt ≤ θ·m_k/Σ outflow_k`. The sub-step is
+//! `θ·min_i` of both, with the safety factor θ < 1 covering the nonlinearity of the EOS over
+//! one sub-step. The limit is re-evaluated every sub-step.
+//!
+//! # Mass conservation
+//! Each channel flux is computed once per sub-step and added to one VP and subtracted from the
+//! other (gathered per VP in a fixed CSR order), so the total mass changes only by reservoir
+//! inflow, to round-off.
+
+use crate::channel_flow::layer_conductances;
+use crate::eos::Branch;
+use crate::error::FlowError;
+use crate::fluids::Fluids;
+use crate::network::Network;
+use crate::state::{FlowState, ReservoirFluid};
+
+/// Options of the explicit scheme.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExplicitOptions {
+    /// Safety factor θ in (0, 1] applied to the stability limit.
+    pub safety: f64,
+    /// Split a step above the limit into sub-steps (if false such a step is refused).
+    pub subcycle: bool,
+    /// Upper bound on sub-steps per call (a runaway guard).
+    pub max_substeps: usize,
+}
+
+impl Default for ExplicitOptions {
+    fn default() -> Self {
+        Self {
+            safety: 0.9,
+            subcycle: true,
+            max_substeps: 100_000_000,
+        }
+    }
+}
+
+/// What an explicit step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExplicitReport {
+    /// The step asked for [s].
+    pub dt_requested: f64,
+    /// Number of sub-steps taken.
+    pub substeps: usize,
+    /// Smallest sub-step used [s].
+    pub dt_min: f64,
+    /// Largest sub-step used [s].
+    pub dt_max: f64,
+    /// Stability limit (with the safety factor) at the start of the step [s].
+    pub limit_initial: f64,
+    /// The VP that set the initial limit.
+    pub limiting_vp: usize,
+    /// Phase-split iterations summed over all VPs and sub-steps.
+    pub split_iterations: u64,
+}
+
+/// Scratch buffers and the kernels of the explicit scheme (allocate once per network).
+#[derive(Clone, Debug)]
+pub struct ExplicitSolver {
+    wq: Vec<f64>,
+    wp: Vec<f64>,
+    lwq: Vec<f64>,
+    lwp: Vec<f64>,
+    net_q: Vec<f64>,
+    net_p: Vec<f64>,
+    res: Vec<ReservoirFluid>,
+}
+
+impl ExplicitSolver {
+    /// Buffers sized for `net`.
+    pub fn new(net: &Network) -> Self {
+        let n = net.n_vp();
+        Self {
+            wq: vec![0.0; net.n_channels()],
+            wp: vec![0.0; net.n_channels()],
+            lwq: vec![0.0; net.n_links()],
+            lwp: vec![0.0; net.n_links()],
+            net_q: vec![0.0; n],
+            net_p: vec![0.0; n],
+            res: Vec::new(),
+        }
+    }
+
+    fn check(&self, net: &Network, st: &FlowState) -> Result<(), FlowError> {
+        if self.wq.len() != net.n_channels()
+            || self.net_q.len() != net.n_vp()
+            || self.lwq.len() != net.n_links()
+        {
+            return Err(FlowError::LengthMismatch {
+                field: "ExplicitSolver buffers (network changed: build a new solver)",
+                got: self.net_q.len(),
+                expected: net.n_vp(),
+            });
+        }
+        if st.n_vp() != net.n_vp()
+            || st.flux_q.len() != net.n_channels()
+            || st.link_flux_q.len() != net.n_links()
+        {
+            return Err(FlowError::LengthMismatch {
+                field: "FlowState arrays (state and network disagree)",
+                got: st.n_vp(),
+                expected: net.n_vp(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Computes every channel and link flux of the current state (stored in `st.flux_*`).
+    fn fluxes(&mut self, net: &Network, st: &mut FlowState, fl: &Fluids) {
+        let (mu_q, mu_p) = (fl.mu_q, fl.mu_p);
+        let a = net.vp_a();
+        let b = net.vp_b();
+        let h = net.apertures();
+        let tl = net.t_over_l();
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let dp = st.pressure[ia] - st.pressure[ib];
+            let up = if dp >= 0.0 { ia } else { ib };
+            let (cq, cp) = layer_conductances(h[c], st.alpha_q[up], st.alpha_p[up], mu_q, mu_p);
+            let wq = st.rho_q[up] * cq * tl[c];
+            let wp = st.rho_p[up] * cp * tl[c];
+            self.wq[c] = wq;
+            self.wp[c] = wp;
+            st.flux_q[c] = wq * dp;
+            st.flux_p[c] = wp * dp;
+        }
+        let lv = net.link_vp();
+        let lr = net.link_reservoir();
+        let lh = net.link_apertures();
+        let ltl = net.link_t_over_l();
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            let r = &self.res[lr[l] as usize];
+            let dp = r.pressure - st.pressure[i];
+            let (aq, ap, rq, rp) = if dp >= 0.0 {
+                (r.alpha_q, r.alpha_p, r.rho_q, r.rho_p)
+            } else {
+                (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
+            };
+            let (cq, cp) = layer_conductances(lh[l], aq, ap, mu_q, mu_p);
+            self.lwq[l] = rq * cq * ltl[l];
+            self.lwp[l] = rp * cp * ltl[l];
+            st.link_flux_q[l] = self.lwq[l] * dp;
+            st.link_flux_p[l] = self.lwp[l] * dp;
+        }
+    }
+
+    /// Gathers net fluxes per VP and returns the stability limit (with safety) and its VP.
+    fn gather(&mut self, net: &Network, st: &FlowState, fl: &Fluids, safety: f64) -> (f64, usize) {
+        let (ptr, adj) = net.adjacency();
+        let (lptr, lidx) = net.vp_links();
+        let mut best = (f64::INFINITY, 0usize);
+        for i in 0..net.n_vp() {
+            let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                let c = (e >> 1) as usize;
+                let (fq, fp) = if e & 1 == 1 {
+                    (st.flux_q[c], st.flux_p[c])
+                } else {
+                    (-st.flux_q[c], -st.flux_p[c])
+                };
+                nq += fq;
+                np += fp;
+                swq += self.wq[c];
+                swp += self.wp[c];
+                oq += (-fq).max(0.0);
+                op += (-fp).max(0.0);
+            }
+            for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                let l = l as usize;
+                let (fq, fp) = (st.link_flux_q[l], st.link_flux_p[l]);
+                nq += fq;
+                np += fp;
+                swq += self.lwq[l];
+                swp += self.lwp[l];
+                oq += (-fq).max(0.0);
+                op += (-fp).max(0.0);
+            }
+            self.net_q[i] = nq;
+            self.net_p[i] = np;
+            let dq = if swq > 0.0 && st.m_q[i] == 0.0 {
+                absent_dp_dm(fl, st, i, Branch::Liquid)
+            } else {
+                st.dp_dm_q[i]
+            };
+            let dpp = if swp > 0.0 && st.m_p[i] == 0.0 {
+                absent_dp_dm(fl, st, i, Branch::Gas)
+            } else {
+                st.dp_dm_p[i]
+            };
+            let d = (dq * swq + dpp * swp) / st.volume[i];
+            let mut lim = if d > 0.0 { safety / d } else { f64::INFINITY };
+            if oq > 0.0 {
+                lim = lim.min(safety * st.m_q[i] / oq);
+            }
+            if op > 0.0 {
+                lim = lim.min(safety * st.m_p[i] / op);
+            }
+            if lim < best.0 {
+                best = (lim, i);
+            }
+        }
+        best
+    }
+
+    /// Applies one sub-step of length `dt` with the gathered fluxes.
+    fn apply(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+    ) -> Result<u64, FlowError> {
+        let mut iters = 0u64;
+        for i in 0..net.n_vp() {
+            let mq = st.m_q[i] + dt * self.net_q[i];
+            let mp = st.m_p[i] + dt * self.net_p[i];
+            let v = st.volume[i] + st.dvdt[i] * dt;
+            if !(v > 0.0) {
+                return Err(FlowError::BadState {
+                    vp: i,
+                    state: "volume became non-positive (dV/dt too negative for this step)",
+                    m_q: mq,
+                    m_p: mp,
+                    volume: v,
+                    temperature: st.temperature[i],
+                });
+            }
+            // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can give a
+            // negative zero-crossing here, which is round-off of a vanished phase.
+            st.m_q[i] = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
+            st.m_p[i] = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
+            st.volume[i] = v;
+            let s = st.split_vp(fl, i)?;
+            iters += s.iterations as u64;
+            st.store(i, &s);
+        }
+        for c in 0..net.n_channels() {
+            st.transported_q[c] += dt * st.flux_q[c];
+            st.transported_p[c] += dt * st.flux_p[c];
+        }
+        for l in 0..net.n_links() {
+            st.link_transported_q[l] += dt * st.link_flux_q[l];
+            st.link_transported_p[l] += dt * st.link_flux_p[l];
+            st.injected_q += dt * st.link_flux_q[l];
+            st.injected_p += dt * st.link_flux_p[l];
+        }
+        st.transport_time += dt;
+        Ok(iters)
+    }
+
+    fn prepare(&mut self, net: &Network, fl: &Fluids) -> Result<(), FlowError> {
+        self.res.clear();
+        for r in net.reservoirs() {
+            self.res.push(ReservoirFluid::new(fl, r)?);
+        }
+        Ok(())
+    }
+
+    /// The explicit stability limit of the current state [s] (with the safety factor) and the
+    /// VP that sets it. Also leaves the current fluxes in `st.flux_*`.
+    pub fn stability_limit(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        safety: f64,
+    ) -> Result<(f64, usize), FlowError> {
+        self.check(net, st)?;
+        self.prepare(net, fl)?;
+        self.fluxes(net, st, fl);
+        Ok(self.gather(net, st, fl, safety))
+    }
+
+    /// Advances the state by `dt` [s], sub-cycling at the stability limit if needed.
+    pub fn step(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ExplicitOptions,
+    ) -> Result<ExplicitReport, FlowError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(FlowError::InvalidInput {
+                field: "dt".into(),
+                value: dt,
+                reason: "must be finite and > 0",
+            });
+        }
+        if !(opt.safety > 0.0 && opt.safety <= 1.0) {
+            return Err(FlowError::InvalidInput {
+                field: "explicit.safety".into(),
+                value: opt.safety,
+                reason: "must be in (0, 1]",
+            });
+        }
+        self.check(net, st)?;
+        self.prepare(net, fl)?;
+        let t0 = st.time;
+        let mut done = 0.0;
+        let mut rep = ExplicitReport {
+            dt_requested: dt,
+            substeps: 0,
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            limit_initial: 0.0,
+            limiting_vp: 0,
+            split_iterations: 0,
+        };
+        loop {
+            self.fluxes(net, st, fl);
+            let (lim, vp) = self.gather(net, st, fl, opt.safety);
+            let remaining = dt - done;
+            if rep.substeps == 0 {
+                rep.limit_initial = lim;
+                rep.limiting_vp = vp;
+                if !opt.subcycle && dt > lim {
+                    return Err(FlowError::StepAboveLimit {
+                        requested: dt,
+                        limit: lim,
+                        vp,
+                    });
+                }
+            }
+            if rep.substeps >= opt.max_substeps {
+                return Err(FlowError::TooManySubsteps {
+                    requested: dt,
+                    max_substeps: opt.max_substeps,
+                    limit: lim,
+                });
+            }
+            // Take the rest if it fits; avoid a sliver last sub-step by splitting the rest evenly.
+            let h = if remaining <= lim {
+                remaining
+            } else if remaining < 2.0 * lim {
+                0.5 * remaining
+            } else {
+                lim
+            };
+            rep.split_iterations += self.apply(net, st, fl, h)?;
+            rep.substeps += 1;
+            rep.dt_min = rep.dt_min.min(h);
+            rep.dt_max = rep.dt_max.max(h);
+            if h == remaining {
+                break;
+            }
+            done += h;
+        }
+        st.time = t0 + dt;
+        Ok(rep)
+    }
+}
+
+/// `V·∂P/∂m_k` for a phase absent from VP i (its first mass arriving): `K/ρ_k(P, T)`.
+fn absent_dp_dm(fl: &Fluids, st: &FlowState, i: usize, branch: Branch) -> f64 {
+    let p = st.pressure[i];
+    let t = st.temperature[i];
+    let k = st.bulk_modulus[i];
+    let (eos, ideal) = match branch {
+        Branch::Liquid => (&fl.liquid, fl.liquid.at(t).rt / fl.liquid.molar_mass),
+        Branch::Gas => (&fl.gas, fl.gas.at(t).rt / fl.gas.molar_mass),
+    };
+    if !(p > 0.0 && k > 0.0) {
+        return ideal;
+    }
+    match eos.density(p, t, branch) {
+        Ok(rho) if rho > 0.0 => k / rho,
+        // No root on that branch (liquid below its spinodal): the ideal-gas value bounds it.
+        _ => ideal.max(k / eos.max_density()),
+    }
+}

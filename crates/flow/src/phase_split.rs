@@ -1,0 +1,431 @@
+//! The phase split of Eq. 29: both phases share one pressure, find the liquid fraction α_q with
+//! `P_q(m_q/(α_q·V)) = P_p(m_p/((1 − α_q)·V))`, plus the edge-state clamps of spec §3.2.
+//!
+//! The unknown is carried as the pair of phase volumes `(V_q, V_p)` with `V_q + V_p = V`, each
+//! updated by the same increment. This keeps the minority phase's volume to full relative
+//! precision (a 1e-30 kg gas bubble occupies ~1e-22 of the VP, far below the spacing of doubles
+//! near 1), so `1 − α_q` is never formed by cancellation.
+//!
+//! On the bracket `(V_q,min, V_q,max)` the residual `f = P_q − P_p` is strictly decreasing:
+//! `df/dV_q = −ρ_q·P_q'/V_q − ρ_p·P_p'/V_p < 0` as long as both phases are on branches with
+//! `∂P/∂ρ > 0`. The lower end is the liquid covolume (`P_q → +∞`), the upper end the gas covolume
+//! (`P_p → +∞`) or the liquid spinodal, whichever comes first. A safeguarded Newton iteration
+//! (Newton inside the bracket, bisection otherwise) is therefore globally convergent.
+
+use crate::eos::PrAt;
+use crate::fluids::{Fluids, SaturationPoint};
+
+/// Which edge state, if any, a virtual pore is in (spec §3.2). Counted by the state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum EdgeState {
+    /// An ordinary state.
+    #[default]
+    Normal,
+    /// No mass at all: vacuum, P = 0.
+    Empty,
+    /// Liquid-only VP expanded below its saturated-liquid density: clamped to the vapour pressure
+    /// (a vapour cavity of negligible mass forms; phase change is not modelled).
+    Cavitating,
+    /// Two-phase VP whose common pressure is below the liquid's vapour pressure (metastable
+    /// liquid; allowed down to the spinodal, counted).
+    MetastableLiquid,
+    /// Two-phase VP whose liquid would have to expand beyond its spinodal: the liquid is held at
+    /// the spinodal density and the pressure is the gas pressure.
+    SpinodalClamp,
+    /// Liquid above its critical temperature (no saturation curve; PR is single-rooted).
+    Supercritical,
+}
+
+/// Result of the phase split of one virtual pore.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhaseSplit {
+    /// Common pressure [Pa].
+    pub pressure: f64,
+    /// Liquid volume fraction α_q [-].
+    pub alpha_q: f64,
+    /// Gas volume fraction α_p [-] (= 1 − α_q, carried separately for precision).
+    pub alpha_p: f64,
+    /// Liquid density [kg/m³] (0 if no liquid).
+    pub rho_q: f64,
+    /// Gas density [kg/m³] (0 if no gas).
+    pub rho_p: f64,
+    /// Isothermal mixture bulk modulus [Pa]: `1/K = α_q/K_q + α_p/K_p` (Wood).
+    pub bulk_modulus: f64,
+    /// `V·∂P/∂m_q` at fixed V and m_p [Pa·m³/kg]; 0 when the liquid is absent (computed on
+    /// demand from the EOS by the stability limit).
+    pub dp_dm_q: f64,
+    /// `V·∂P/∂m_p` at fixed V and m_q [Pa·m³/kg]; 0 when the gas is absent.
+    pub dp_dm_p: f64,
+    /// Edge state.
+    pub edge: EdgeState,
+    /// Newton/bisection iterations used (0 for single-phase VPs).
+    pub iterations: u32,
+}
+
+/// Why a phase split failed (the caller adds the VP index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SplitFailure {
+    /// The masses do not fit below the covolumes.
+    Overfilled,
+    /// Liquid-only VP in the unstable part of its EOS (near-critical, above the table).
+    UnstableLiquid,
+    /// Gas-only VP in the unstable part of its EOS (subcritical gas inside its dome).
+    UnstableGas,
+    /// Negative or non-finite input.
+    BadInput,
+}
+
+impl SplitFailure {
+    /// Human-readable description.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SplitFailure::Overfilled => {
+                "overfilled: masses exceed the Peng-Robinson covolume limit"
+            }
+            SplitFailure::UnstableLiquid => {
+                "liquid-only state in the unstable (spinodal) region of its EOS"
+            }
+            SplitFailure::UnstableGas => {
+                "gas-only state in the unstable (spinodal) region of its EOS"
+            }
+            SplitFailure::BadInput => "negative or non-finite mass, volume or temperature",
+        }
+    }
+}
+
+/// Relative pressure tolerance of the two-phase solve.
+pub const SPLIT_REL_TOL: f64 = 1e-11;
+/// Absolute pressure tolerance of the two-phase solve [Pa].
+pub const SPLIT_ABS_TOL: f64 = 1e-6;
+/// Iteration cap (bisection alone needs ~1100 halvings to span the full double range; the
+/// safeguarded Newton typically needs 1–4 iterations warm-started).
+const MAX_ITER: u32 = 400;
+
+/// Solves the phase split of one virtual pore.
+///
+/// `m_q`, `m_p` [kg], `volume` [m³], `temperature` [K]; `guess = (α_q, α_p)` from the previous
+/// state (warm start; any values in [0, 1] are accepted).
+pub fn phase_split(
+    fluids: &Fluids,
+    m_q: f64,
+    m_p: f64,
+    volume: f64,
+    temperature: f64,
+    guess: (f64, f64),
+) -> Result<PhaseSplit, SplitFailure> {
+    if !(m_q >= 0.0
+        && m_p >= 0.0
+        && m_q.is_finite()
+        && m_p.is_finite()
+        && volume > 0.0
+        && volume.is_finite()
+        && temperature > 0.0
+        && temperature.is_finite())
+    {
+        return Err(SplitFailure::BadInput);
+    }
+    let eq = fluids.liquid.at(temperature);
+    let eg = fluids.gas.at(temperature);
+    let sat = fluids.liquid_saturation.at(temperature);
+    let supercritical = temperature >= fluids.liquid.critical_temperature;
+    split_with(&eq, &eg, sat, supercritical, m_q, m_p, volume, guess)
+}
+
+/// [`phase_split`] with the per-temperature coefficients already evaluated (hot path).
+#[inline]
+pub fn split_with(
+    eq: &PrAt,
+    eg: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    m_p: f64,
+    volume: f64,
+    guess: (f64, f64),
+) -> Result<PhaseSplit, SplitFailure> {
+    let v = volume;
+    if m_q == 0.0 && m_p == 0.0 {
+        return Ok(PhaseSplit {
+            pressure: 0.0,
+            alpha_q: 0.0,
+            alpha_p: 1.0,
+            rho_q: 0.0,
+            rho_p: 0.0,
+            bulk_modulus: 0.0,
+            // Ideal-gas limits: the first mass to arrive raises P by (RT/W)·m/V.
+            dp_dm_q: eq.rt / eq.w,
+            dp_dm_p: eg.rt / eg.w,
+            edge: EdgeState::Empty,
+            iterations: 0,
+        });
+    }
+    if m_p == 0.0 {
+        let rho = m_q / v;
+        if rho >= eq.max_density() {
+            return Err(SplitFailure::Overfilled);
+        }
+        if let Some(s) = sat {
+            if rho < s.rho_liquid {
+                // Cavity at the vapour pressure; its stiffness is the vapour's (≈ P_sat).
+                let k = s.pressure;
+                return Ok(PhaseSplit {
+                    pressure: s.pressure,
+                    alpha_q: rho / s.rho_liquid,
+                    alpha_p: 1.0 - rho / s.rho_liquid,
+                    rho_q: s.rho_liquid,
+                    rho_p: 0.0,
+                    bulk_modulus: k,
+                    dp_dm_q: k / s.rho_liquid,
+                    dp_dm_p: 0.0,
+                    edge: EdgeState::Cavitating,
+                    iterations: 0,
+                });
+            }
+        }
+        let (p, dp) = eq.pressure_and_dp_drho(rho);
+        if !(dp > 0.0) {
+            return Err(SplitFailure::UnstableLiquid);
+        }
+        return Ok(PhaseSplit {
+            pressure: p,
+            alpha_q: 1.0,
+            alpha_p: 0.0,
+            rho_q: rho,
+            rho_p: 0.0,
+            bulk_modulus: rho * dp,
+            dp_dm_q: dp,
+            dp_dm_p: 0.0,
+            edge: if supercritical {
+                EdgeState::Supercritical
+            } else {
+                EdgeState::Normal
+            },
+            iterations: 0,
+        });
+    }
+    if m_q == 0.0 {
+        let rho = m_p / v;
+        if rho >= eg.max_density() {
+            return Err(SplitFailure::Overfilled);
+        }
+        let (p, dp) = eg.pressure_and_dp_drho(rho);
+        if !(dp > 0.0) {
+            return Err(SplitFailure::UnstableGas);
+        }
+        return Ok(PhaseSplit {
+            pressure: p,
+            alpha_q: 0.0,
+            alpha_p: 1.0,
+            rho_q: 0.0,
+            rho_p: rho,
+            bulk_modulus: rho * dp,
+            dp_dm_q: 0.0,
+            dp_dm_p: dp,
+            edge: EdgeState::Normal,
+            iterations: 0,
+        });
+    }
+    two_phase(eq, eg, sat, supercritical, m_q, m_p, v, guess)
+}
+
+/// Residual f = P_q − P_p and its derivative with respect to V_q at phase volumes (x, y).
+#[inline]
+fn residual(
+    eq: &PrAt,
+    eg: &PrAt,
+    m_q: f64,
+    m_p: f64,
+    x: f64,
+    y: f64,
+) -> (f64, f64, f64, f64, f64, f64) {
+    let rq = m_q / x;
+    let rp = m_p / y;
+    let (pq, dq) = eq.pressure_and_dp_drho(rq);
+    let (pp, dp) = eg.pressure_and_dp_drho(rp);
+    let df = -dq * rq / x - dp * rp / y;
+    (pq - pp, df, pq, pp, dq, dp)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn two_phase(
+    eq: &PrAt,
+    eg: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+    guess: (f64, f64),
+) -> Result<PhaseSplit, SplitFailure> {
+    // Bracket ends as (V_q, V_p) pairs, each built from its own physical definition.
+    // Shrink the covolume ends by a relative 1e-14 so the EOS stays finite there.
+    let x_min = m_q / (eq.max_density() * (1.0 - 1e-14));
+    let y_min = m_p / (eg.max_density() * (1.0 - 1e-14));
+    let mut lo = (x_min, v - x_min);
+    let mut hi = (v - y_min, y_min);
+    let mut top_is_spinodal = false;
+    let mut x_top = f64::INFINITY;
+    if let Some(s) = sat {
+        // Stay a hair on the stable side of the (tabulated) spinodal.
+        let x_sp = m_q / (s.rho_spinodal * (1.0 + 1e-6));
+        if x_sp < hi.0 {
+            hi = (x_sp, v - x_sp);
+            top_is_spinodal = true;
+            x_top = x_sp;
+        }
+    }
+    // Non-empty bracket, tested on sums of positive numbers (no cancellation).
+    let non_empty = if top_is_spinodal {
+        x_min < x_top
+    } else {
+        x_min + y_min < v
+    };
+    if !non_empty {
+        return Err(SplitFailure::Overfilled);
+    }
+    let mut iterations = 0u32;
+    if top_is_spinodal {
+        let (f, _, _, pp, dq, dp) = residual(eq, eg, m_q, m_p, hi.0, hi.1);
+        iterations += 1;
+        if f >= 0.0 {
+            // Gas pressure below the liquid spinodal pressure: clamp the liquid at its spinodal.
+            return Ok(finish(
+                m_q,
+                m_p,
+                v,
+                hi.0,
+                hi.1,
+                pp,
+                dq,
+                dp,
+                EdgeState::SpinodalClamp,
+                iterations,
+            ));
+        }
+    }
+    // Warm start: the minority phase's fraction is the accurate one.
+    let (gq, gp) = guess;
+    let mut cur = if gq.is_finite() && gp.is_finite() && gq >= 0.0 && gp >= 0.0 {
+        if gq <= gp {
+            (gq * v, v - gq * v)
+        } else {
+            (v - gp * v, gp * v)
+        }
+    } else {
+        (f64::NAN, f64::NAN)
+    };
+    if !inside(cur, lo, hi) {
+        cur = midpoint(lo, hi, v);
+    }
+    loop {
+        let (f, df, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, cur.0, cur.1);
+        iterations += 1;
+        let scale = pq.abs().max(pp.abs());
+        if f.abs() <= SPLIT_REL_TOL * scale + SPLIT_ABS_TOL || iterations >= MAX_ITER {
+            let p = pp; // the gas pressure: free of the liquid's cancellation error (~1e-6 Pa)
+            let edge = match sat {
+                Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
+                _ if supercritical => EdgeState::Supercritical,
+                _ => EdgeState::Normal,
+            };
+            return Ok(finish(
+                m_q, m_p, v, cur.0, cur.1, p, dq, dp, edge, iterations,
+            ));
+        }
+        if f > 0.0 {
+            lo = cur;
+        } else {
+            hi = cur;
+        }
+        // Newton step on V_q (V_p moves by the opposite amount).
+        let d = -f / df;
+        let newton = (cur.0 + d, cur.1 - d);
+        let next = if d.is_finite() && inside(newton, lo, hi) {
+            newton
+        } else {
+            midpoint(lo, hi, v)
+        };
+        if next == cur || !inside(next, lo, hi) {
+            // The bracket has collapsed to adjacent doubles: machine precision reached.
+            let p = pp; // the gas pressure: free of the liquid's cancellation error (~1e-6 Pa)
+            let edge = match sat {
+                Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
+                _ => EdgeState::Normal,
+            };
+            return Ok(finish(
+                m_q, m_p, v, cur.0, cur.1, p, dq, dp, edge, iterations,
+            ));
+        }
+        cur = next;
+    }
+}
+
+/// Strictly inside the bracket, judged on the smaller (precisely represented) phase volume.
+#[inline]
+fn inside(p: (f64, f64), lo: (f64, f64), hi: (f64, f64)) -> bool {
+    if !(p.0 > 0.0 && p.1 > 0.0) {
+        return false;
+    }
+    if p.0 <= p.1 {
+        p.0 > lo.0 && p.0 < hi.0
+    } else {
+        p.1 < lo.1 && p.1 > hi.1
+    }
+}
+
+#[inline]
+fn midpoint(lo: (f64, f64), hi: (f64, f64), v: f64) -> (f64, f64) {
+    // For very wide brackets bisect the minority phase's volume geometrically so that tiny
+    // volumes (1e-30 kg of one phase) are reached in tens, not a thousand, of halvings.
+    let xm = if lo.0 > 0.0 && hi.0 > 1e3 * lo.0 {
+        (lo.0 * hi.0).sqrt()
+    } else {
+        0.5 * (lo.0 + hi.0)
+    };
+    let ym = if hi.1 > 0.0 && lo.1 > 1e3 * hi.1 {
+        (lo.1 * hi.1).sqrt()
+    } else {
+        0.5 * (lo.1 + hi.1)
+    };
+    // The smaller volume is the precise one; the larger follows from V.
+    if xm <= ym {
+        (xm, v - xm)
+    } else {
+        (v - ym, ym)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn finish(
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+    x: f64,
+    y: f64,
+    p: f64,
+    dq: f64,
+    dp: f64,
+    edge: EdgeState,
+    iterations: u32,
+) -> PhaseSplit {
+    let rho_q = m_q / x;
+    let rho_p = m_p / y;
+    let alpha_q = x / v;
+    let alpha_p = y / v;
+    let kq = rho_q * dq;
+    let kp = rho_p * dp;
+    let k = 1.0 / (alpha_q / kq + alpha_p / kp);
+    PhaseSplit {
+        pressure: p,
+        alpha_q,
+        alpha_p,
+        rho_q,
+        rho_p,
+        bulk_modulus: k,
+        dp_dm_q: k / rho_q,
+        dp_dm_p: k / rho_p,
+        edge,
+        iterations,
+    }
+}
