@@ -13,9 +13,13 @@
 //! linear system it is also sufficient for stability (Gershgorin: every eigenvalue of the
 //! Euler amplification matrix then lies in [−1, 1]). Fixed-pressure reservoirs add to `Σ D` but
 //! are not unknowns. A second limit keeps masses positive: no phase may lose more than the
-//! safety fraction of its mass in one sub-step, `Δt ≤ θ·m_k/Σ outflow_k`. The sub-step is
-//! `θ·min_i` of both, with the safety factor θ < 1 covering the nonlinearity of the EOS over
-//! one sub-step. The limit is re-evaluated every sub-step.
+//! safety fraction of its mass in one sub-step, `Δt ≤ θ·m_k/Σ outflow_k`. A third keeps the
+//! linearisation valid: the predicted pressure change of a sub-step may change the mixture
+//! modulus by at most η = 20 %, `|ΔP| ≤ η·K/K'` with `K' = dK/dP ≈ 2/α_p` for a gas-bearing VP
+//! (ideal-gas pocket in a stiff liquid: `K ≈ P/α_p`) and ≈ 8 for PR liquid water. Without it the
+//! strongly convex `P(m)` of a gas pocket being filled overshoots the convex-combination bound
+//! and can even overfill the VP. The sub-step is the minimum over VPs of all three, with the
+//! safety factor θ < 1; it is re-evaluated every sub-step.
 //!
 //! # Mass conservation
 //! Each channel flux is computed once per sub-step and added to one VP and subtracted from the
@@ -28,6 +32,9 @@ use crate::error::FlowError;
 use crate::fluids::Fluids;
 use crate::network::Network;
 use crate::state::{FlowState, ReservoirFluid};
+
+/// Largest relative change of the mixture modulus per sub-step (see the module docs).
+pub const LINEARISATION_ETA: f64 = 0.2;
 
 /// Options of the explicit scheme.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -205,6 +212,19 @@ impl ExplicitSolver {
             };
             let d = (dq * swq + dpp * swp) / st.volume[i];
             let mut lim = if d > 0.0 { safety / d } else { f64::INFINITY };
+            // Linearisation bound: the modulus may change by at most a fraction of itself per
+            // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
+            // liquid water), else the convex P(m) of a compressing gas pocket overshoots.
+            let k = st.bulk_modulus[i];
+            let dpdt = ((dq * nq + dpp * np) / st.volume[i] - k * st.dvdt[i] / st.volume[i]).abs();
+            if dpdt > 0.0 && k > 0.0 {
+                let kprime = if st.m_p[i] > 0.0 && st.alpha_p[i] > 0.0 {
+                    2.0 / st.alpha_p[i]
+                } else {
+                    8.0
+                };
+                lim = lim.min(LINEARISATION_ETA * k / (kprime * dpdt));
+            }
             if oq > 0.0 {
                 lim = lim.min(safety * st.m_q[i] / oq);
             }
@@ -368,7 +388,7 @@ impl ExplicitSolver {
 }
 
 /// `V·∂P/∂m_k` for a phase absent from VP i (its first mass arriving): `K/ρ_k(P, T)`.
-fn absent_dp_dm(fl: &Fluids, st: &FlowState, i: usize, branch: Branch) -> f64 {
+pub(crate) fn absent_dp_dm(fl: &Fluids, st: &FlowState, i: usize, branch: Branch) -> f64 {
     let p = st.pressure[i];
     let t = st.temperature[i];
     let k = st.bulk_modulus[i];

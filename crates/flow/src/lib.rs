@@ -25,3 +25,14 @@ pub use explicit::{ExplicitOptions, ExplicitReport, ExplicitSolver};
 pub use network::{Channels, Links, Network, Reservoir};
 pub use phase_split::{phase_split, EdgeState, PhaseSplit, SplitFailure};
 pub use state::{EdgeCounts, FlowState};
+pub mod implicit;
+mod sparse;
+pub mod steady;
+
+pub use implicit::{ImplicitOptions, ImplicitReport, ImplicitSolver};
+pub use steady::{
+    darcy_permeability, permeability_test, steady_single_phase, Permeability, SteadyFlow,
+};
+pub mod diagnostics;
+pub mod synthetic;
+pub use diagnostics::{channel_diagnostics, ChannelDiagnostics};

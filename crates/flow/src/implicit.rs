@@ -1,0 +1,584 @@
+//! Implicit (backward Euler) pressure step with the mixture compressibility linearised, a sparse
+//! SPD solve, exact mass conservation and iteration to EOS consistency.
+//!
+//! Unknown: `P^{n+1}`. Composition (upstream fractions and densities) is frozen at level n
+//! (IMPES-like), pressures are implicit. For VP i, with the volumetric conductance
+//! `W_c = (C_q + C_p)` of the upstream layers and the capacity `c_i = V_i/(K_i·Δt)`:
+//!
+//! 1. Linear backward Euler: `(diag(c) + L_W) δ = Σ_c W_c (P_j − P_i)^n − dV_i/dt`,
+//!    `P¹ = P^n + δ` (L_W the weighted graph Laplacian, reservoir links on the diagonal).
+//! 2. EOS correction: masses `m^{n+1} = m^n + Δt·Σ M(P^k)` from the channel mass fluxes at the
+//!    iterate (each flux once, antisymmetric, so mass is conserved exactly whatever the
+//!    iterate), `P_eos = split(m^{n+1}, V^{n+1}, T)`, residual `r = P_eos − P^k`; stop when
+//!    `|r| ≤ abs_tol + rel_tol·P` everywhere, else `(diag(c) + L_W) δ = c ⊙ r`,
+//!    `P^{k+1} = P^k + δ` — Newton with the linearised Jacobian `I + diag(KΔt/V)·L_W`, whose
+//!    matrix is the one of step 1, so one numeric factorisation serves all iterations.
+//!
+//! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
+//! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
+//! a donor's outgoing flux of a phase if it would remove more than the donor holds (counted).
+//! If the iteration fails (no convergence, an overfilled VP), the step is retried as two half
+//! steps, recursively.
+
+use crate::channel_flow::layer_conductances;
+use crate::eos::Branch;
+use crate::error::FlowError;
+use crate::explicit::absent_dp_dm;
+use crate::fluids::Fluids;
+use crate::network::Network;
+use crate::phase_split::PhaseSplit;
+use crate::sparse::LaplacianPattern;
+use crate::state::{FlowState, ReservoirFluid};
+
+/// Options of the implicit scheme.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImplicitOptions {
+    /// EOS iterations per attempt.
+    pub max_iterations: usize,
+    /// Relative pressure tolerance of the EOS consistency.
+    pub rel_tol: f64,
+    /// Absolute pressure tolerance [Pa].
+    pub abs_tol: f64,
+    /// How many times a failing step may be halved.
+    pub max_halvings: usize,
+}
+
+impl Default for ImplicitOptions {
+    fn default() -> Self {
+        Self {
+            max_iterations: 40,
+            rel_tol: 1e-6,
+            abs_tol: 1.0,
+            max_halvings: 10,
+        }
+    }
+}
+
+/// What an implicit step did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ImplicitReport {
+    /// Step [s].
+    pub dt: f64,
+    /// Sub-steps after halving (1 if none).
+    pub substeps: usize,
+    /// EOS iterations summed over sub-steps (each is one triangular solve pair).
+    pub iterations: usize,
+    /// Numeric factorisations done.
+    pub factorizations: usize,
+    /// Whether the symbolic factorisation was reused (same topology as the previous call).
+    pub symbolic_reused: bool,
+    /// Largest final pressure residual [Pa].
+    pub residual: f64,
+    /// Fluxes scaled by the positivity limiter.
+    pub limited_fluxes: u64,
+}
+
+/// Buffers and the cached symbolic factorisation of the implicit scheme.
+#[derive(Debug, Default)]
+pub struct ImplicitSolver {
+    pattern: Option<LaplacianPattern>,
+    edges: Vec<(u32, u32)>,
+    res: Vec<ReservoirFluid>,
+    cap: Vec<f64>,
+    diag: Vec<f64>,
+    w: Vec<f64>,
+    p: Vec<f64>,
+    rhs: Vec<f64>,
+    v1: Vec<f64>,
+    fq: Vec<f64>,
+    fp: Vec<f64>,
+    lfq: Vec<f64>,
+    lfp: Vec<f64>,
+    out_q: Vec<f64>,
+    out_p: Vec<f64>,
+    lam_q: Vec<f64>,
+    lam_p: Vec<f64>,
+    mq: Vec<f64>,
+    mp: Vec<f64>,
+    net_q: Vec<f64>,
+    net_p: Vec<f64>,
+    swq: Vec<f64>,
+    swp: Vec<f64>,
+    split: Vec<Option<PhaseSplit>>,
+}
+
+impl ImplicitSolver {
+    /// An empty solver; buffers and the symbolic factorisation are built on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn ensure(&mut self, net: &Network) -> Result<bool, FlowError> {
+        self.edges.clear();
+        self.edges
+            .extend(net.vp_a().iter().zip(net.vp_b()).map(|(&a, &b)| (a, b)));
+        let reuse = matches!(&self.pattern, Some(p) if p.matches(net.n_vp(), &self.edges));
+        if !reuse {
+            self.pattern = Some(LaplacianPattern::new(net.n_vp(), &self.edges)?);
+        }
+        let n = net.n_vp();
+        let nc = net.n_channels();
+        let nl = net.n_links();
+        for v in [
+            &mut self.cap,
+            &mut self.diag,
+            &mut self.p,
+            &mut self.rhs,
+            &mut self.v1,
+            &mut self.out_q,
+            &mut self.out_p,
+            &mut self.lam_q,
+            &mut self.lam_p,
+            &mut self.mq,
+            &mut self.mp,
+            &mut self.net_q,
+            &mut self.net_p,
+            &mut self.swq,
+            &mut self.swp,
+        ] {
+            v.resize(n, 0.0);
+        }
+        for v in [&mut self.w, &mut self.fq, &mut self.fp] {
+            v.resize(nc, 0.0);
+        }
+        for v in [&mut self.lfq, &mut self.lfp] {
+            v.resize(nl, 0.0);
+        }
+        self.split.resize(n, None);
+        Ok(reuse)
+    }
+
+    /// Advances the state by `dt` [s] with backward Euler.
+    pub fn step(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ImplicitOptions,
+    ) -> Result<ImplicitReport, FlowError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(FlowError::InvalidInput {
+                field: "dt".into(),
+                value: dt,
+                reason: "must be finite and > 0",
+            });
+        }
+        if st.n_vp() != net.n_vp()
+            || st.flux_q.len() != net.n_channels()
+            || st.link_flux_q.len() != net.n_links()
+        {
+            return Err(FlowError::LengthMismatch {
+                field: "FlowState arrays (state and network disagree)",
+                got: st.n_vp(),
+                expected: net.n_vp(),
+            });
+        }
+        let reused = self.ensure(net)?;
+        self.res.clear();
+        for r in net.reservoirs() {
+            self.res.push(ReservoirFluid::new(fl, r)?);
+        }
+        let mut rep = ImplicitReport {
+            dt,
+            symbolic_reused: reused,
+            ..Default::default()
+        };
+        self.step_rec(net, st, fl, dt, opt, 0, &mut rep)?;
+        Ok(rep)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn step_rec(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ImplicitOptions,
+        depth: usize,
+        rep: &mut ImplicitReport,
+    ) -> Result<(), FlowError> {
+        match self.attempt(net, st, fl, dt, opt, rep) {
+            Ok(()) => {
+                rep.substeps += 1;
+                Ok(())
+            }
+            Err(e) if depth < opt.max_halvings => {
+                let _ = e;
+                self.step_rec(net, st, fl, 0.5 * dt, opt, depth + 1, rep)?;
+                self.step_rec(net, st, fl, 0.5 * dt, opt, depth + 1, rep)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Mass fluxes at pressures `self.p` with upwinding by the iterate and level-n composition,
+    /// then the positivity limiter. Fills `fq, fp, lfq, lfp`.
+    fn mass_fluxes(&mut self, net: &Network, st: &FlowState, fl: &Fluids, dt: f64) -> u64 {
+        let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
+        self.out_q.iter_mut().for_each(|x| *x = 0.0);
+        self.out_p.iter_mut().for_each(|x| *x = 0.0);
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let dp = self.p[ia] - self.p[ib];
+            let up = if dp >= 0.0 { ia } else { ib };
+            let (cq, cp) =
+                layer_conductances(h[c], st.alpha_q[up], st.alpha_p[up], fl.mu_q, fl.mu_p);
+            self.fq[c] = st.rho_q[up] * cq * tl[c] * dp;
+            self.fp[c] = st.rho_p[up] * cp * tl[c] * dp;
+            self.out_q[up] += self.fq[c].abs();
+            self.out_p[up] += self.fp[c].abs();
+        }
+        let (lv, lr, lh, ltl) = (
+            net.link_vp(),
+            net.link_reservoir(),
+            net.link_apertures(),
+            net.link_t_over_l(),
+        );
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            let r = &self.res[lr[l] as usize];
+            let dp = r.pressure - self.p[i];
+            let (aq, ap, rq, rp) = if dp >= 0.0 {
+                (r.alpha_q, r.alpha_p, r.rho_q, r.rho_p)
+            } else {
+                (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
+            };
+            let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
+            self.lfq[l] = rq * cq * ltl[l] * dp;
+            self.lfp[l] = rp * cp * ltl[l] * dp;
+            if dp < 0.0 {
+                self.out_q[i] += self.lfq[l].abs();
+                self.out_p[i] += self.lfp[l].abs();
+            }
+        }
+        // Positivity: a donor may give at most what it holds at level n.
+        let mut limited = 0u64;
+        for i in 0..net.n_vp() {
+            self.lam_q[i] = if dt * self.out_q[i] > st.m_q[i] {
+                st.m_q[i] / (dt * self.out_q[i])
+            } else {
+                1.0
+            };
+            self.lam_p[i] = if dt * self.out_p[i] > st.m_p[i] {
+                st.m_p[i] / (dt * self.out_p[i])
+            } else {
+                1.0
+            };
+        }
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let up = if self.p[ia] - self.p[ib] >= 0.0 {
+                ia
+            } else {
+                ib
+            };
+            if self.lam_q[up] < 1.0 && self.fq[c] != 0.0 {
+                self.fq[c] *= self.lam_q[up];
+                limited += 1;
+            }
+            if self.lam_p[up] < 1.0 && self.fp[c] != 0.0 {
+                self.fp[c] *= self.lam_p[up];
+                limited += 1;
+            }
+        }
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            if self.res[lr[l] as usize].pressure - self.p[i] < 0.0 {
+                if self.lam_q[i] < 1.0 && self.lfq[l] != 0.0 {
+                    self.lfq[l] *= self.lam_q[i];
+                    limited += 1;
+                }
+                if self.lam_p[i] < 1.0 && self.lfp[l] != 0.0 {
+                    self.lfp[l] *= self.lam_p[i];
+                    limited += 1;
+                }
+            }
+        }
+        limited
+    }
+
+    /// `V·∂P/∂m` seen by VP i for inflow with the phase mix of its conductances: the
+    /// conductance-weighted mean of `V·∂P/∂m_k` (absent phases from the EOS).
+    fn dp_dm_eff(
+        fl: &Fluids,
+        st: &FlowState,
+        s: Option<&PhaseSplit>,
+        i: usize,
+        swq: f64,
+        swp: f64,
+    ) -> f64 {
+        let (m_q, m_p, dq0, dp0, k, rho) = match s {
+            Some(s) => (
+                s.rho_q,
+                s.rho_p,
+                s.dp_dm_q,
+                s.dp_dm_p,
+                s.bulk_modulus,
+                s.rho_q * s.alpha_q + s.rho_p * s.alpha_p,
+            ),
+            None => (
+                st.m_q[i],
+                st.m_p[i],
+                st.dp_dm_q[i],
+                st.dp_dm_p[i],
+                st.bulk_modulus[i],
+                (st.m_q[i] + st.m_p[i]) / st.volume[i],
+            ),
+        };
+        let dq = if swq > 0.0 && m_q == 0.0 {
+            absent_dp_dm(fl, st, i, Branch::Liquid)
+        } else {
+            dq0
+        };
+        let dp = if swp > 0.0 && m_p == 0.0 {
+            absent_dp_dm(fl, st, i, Branch::Gas)
+        } else {
+            dp0
+        };
+        let sw = swq + swp;
+        let d = if sw > 0.0 {
+            (dq * swq + dp * swp) / sw
+        } else if rho > 0.0 && k > 0.0 {
+            k / rho
+        } else {
+            fl.gas.at(st.temperature[i]).rt / fl.gas.molar_mass
+        };
+        // Never zero: a vanishing ∂P/∂m (cavitating VP) would make the capacity infinite.
+        d.max(fl.gas.at(st.temperature[i]).rt / fl.gas.molar_mass * 1e-6)
+    }
+
+    /// One backward-Euler attempt; on success the state is advanced.
+    fn attempt(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ImplicitOptions,
+        rep: &mut ImplicitReport,
+    ) -> Result<(), FlowError> {
+        let n = net.n_vp();
+        for i in 0..n {
+            let v = st.volume[i] + st.dvdt[i] * dt;
+            if !(v > 0.0) {
+                return Err(FlowError::BadState {
+                    vp: i,
+                    state: "volume became non-positive (dV/dt too negative for this step)",
+                    m_q: st.m_q[i],
+                    m_p: st.m_p[i],
+                    volume: v,
+                    temperature: st.temperature[i],
+                });
+            }
+            self.v1[i] = v;
+            self.out_q[i] = 0.0; // Σ liquid mass conductance around VP i
+            self.out_p[i] = 0.0; // Σ gas mass conductance
+            self.diag[i] = 0.0;
+            self.rhs[i] = 0.0;
+        }
+        // Frozen mass conductances (upwinding at level n): symmetric per channel, so the
+        // mass-form Jacobian `diag(V/(Δt·∂P/∂m)) + L_M` is SPD and exact for a single phase.
+        let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let dp = st.pressure[ia] - st.pressure[ib];
+            let up = if dp >= 0.0 { ia } else { ib };
+            let (cq, cp) =
+                layer_conductances(h[c], st.alpha_q[up], st.alpha_p[up], fl.mu_q, fl.mu_p);
+            let (wq, wp) = (st.rho_q[up] * cq * tl[c], st.rho_p[up] * cp * tl[c]);
+            let w = wq + wp;
+            self.w[c] = w;
+            self.out_q[ia] += wq;
+            self.out_q[ib] += wq;
+            self.out_p[ia] += wp;
+            self.out_p[ib] += wp;
+            self.rhs[ia] -= w * dp;
+            self.rhs[ib] += w * dp;
+        }
+        let (lv, lr, lh, ltl) = (
+            net.link_vp(),
+            net.link_reservoir(),
+            net.link_apertures(),
+            net.link_t_over_l(),
+        );
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            let r = &self.res[lr[l] as usize];
+            let dp = r.pressure - st.pressure[i];
+            let (aq, ap, rq, rp) = if dp >= 0.0 {
+                (r.alpha_q, r.alpha_p, r.rho_q, r.rho_p)
+            } else {
+                (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
+            };
+            let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
+            let (wq, wp) = (rq * cq * ltl[l], rp * cp * ltl[l]);
+            self.out_q[i] += wq;
+            self.out_p[i] += wp;
+            self.diag[i] += wq + wp;
+            self.rhs[i] += (wq + wp) * dp;
+        }
+        for i in 0..n {
+            let d = Self::dp_dm_eff(fl, st, None, i, self.out_q[i], self.out_p[i]);
+            self.cap[i] = self.v1[i] / (d * dt);
+            self.diag[i] += self.cap[i];
+            // Volume change at fixed mass, in mass-equivalent units: −(K/(V∂P/∂m))·dV/dt.
+            self.rhs[i] -= st.bulk_modulus[i] / d * st.dvdt[i];
+            self.net_q[i] = self.out_q[i];
+            self.net_p[i] = self.out_p[i];
+        }
+        self.swq.clone_from(&self.net_q);
+        self.swp.clone_from(&self.net_p);
+        let pat = self.pattern.as_mut().expect("pattern built in ensure");
+        pat.assemble(&self.diag, &self.w);
+        pat.factorize()?;
+        rep.factorizations += 1;
+        pat.solve(&mut self.rhs);
+        for i in 0..n {
+            self.p[i] = st.pressure[i] + self.rhs[i];
+        }
+        let mut last_res = f64::INFINITY;
+        for _ in 0..opt.max_iterations {
+            rep.iterations += 1;
+            let limited = self.mass_fluxes(net, st, fl, dt);
+            // Masses from the fluxes: each flux added once and subtracted once.
+            for i in 0..n {
+                self.mq[i] = st.m_q[i];
+                self.mp[i] = st.m_p[i];
+            }
+            let net_q = &mut self.net_q;
+            let net_p = &mut self.net_p;
+            let (ptr, adj) = net.adjacency();
+            let (lptr, lidx) = net.vp_links();
+            for i in 0..n {
+                let (mut nq, mut np) = (0.0, 0.0);
+                for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                    let c = (e >> 1) as usize;
+                    if e & 1 == 1 {
+                        nq += self.fq[c];
+                        np += self.fp[c];
+                    } else {
+                        nq -= self.fq[c];
+                        np -= self.fp[c];
+                    }
+                }
+                for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                    nq += self.lfq[l as usize];
+                    np += self.lfp[l as usize];
+                }
+                net_q[i] = nq;
+                net_p[i] = np;
+            }
+            let mut max_res: f64 = 0.0;
+            let mut ok = true;
+            for i in 0..n {
+                let mq = self.mq[i] + dt * net_q[i];
+                let mp = self.mp[i] + dt * net_p[i];
+                // The limiter bounds outflow by the level-n mass, so a negative value here is
+                // round-off of a phase that fully left (|m| ~ 1 ulp of m^n).
+                let mq = mq.max(0.0);
+                let mp = mp.max(0.0);
+                self.mq[i] = mq;
+                self.mp[i] = mp;
+                let s = crate::phase_split::phase_split(
+                    fl,
+                    mq,
+                    mp,
+                    self.v1[i],
+                    st.temperature[i],
+                    (st.alpha_q[i], st.alpha_p[i]),
+                )
+                .map_err(|f| FlowError::BadState {
+                    vp: i,
+                    state: f.describe(),
+                    m_q: mq,
+                    m_p: mp,
+                    volume: self.v1[i],
+                    temperature: st.temperature[i],
+                })?;
+                let r = s.pressure - self.p[i];
+                let tol = opt.abs_tol + opt.rel_tol * s.pressure.abs();
+                max_res = max_res.max(r.abs());
+                if r.abs() > tol {
+                    ok = false;
+                }
+                self.rhs[i] = self.cap[i] * r;
+                self.split[i] = Some(s);
+            }
+            if !max_res.is_finite() {
+                return Err(FlowError::NotConverged {
+                    dt,
+                    iterations: rep.iterations,
+                    residual: max_res,
+                });
+            }
+            if ok {
+                // Accept: masses are exactly m^n + Δt·ΣF; the pressure is the EOS pressure.
+                for i in 0..n {
+                    st.m_q[i] = self.mq[i];
+                    st.m_p[i] = self.mp[i];
+                    st.volume[i] = self.v1[i];
+                    let s = self.split[i].expect("split computed above");
+                    st.store(i, &s);
+                }
+                st.flux_q.copy_from_slice(&self.fq);
+                st.flux_p.copy_from_slice(&self.fp);
+                st.link_flux_q.copy_from_slice(&self.lfq);
+                st.link_flux_p.copy_from_slice(&self.lfp);
+                for c in 0..net.n_channels() {
+                    st.transported_q[c] += dt * self.fq[c];
+                    st.transported_p[c] += dt * self.fp[c];
+                }
+                for l in 0..net.n_links() {
+                    st.link_transported_q[l] += dt * self.lfq[l];
+                    st.link_transported_p[l] += dt * self.lfp[l];
+                    st.injected_q += dt * self.lfq[l];
+                    st.injected_p += dt * self.lfp[l];
+                }
+                st.transport_time += dt;
+                st.time += dt;
+                st.counts.limited_fluxes += limited;
+                rep.limited_fluxes += limited;
+                rep.residual = rep.residual.max(max_res);
+                return Ok(());
+            }
+            // Diverging iterations are abandoned early (the caller halves the step).
+            if max_res > 1e3 * last_res.max(1.0) {
+                break;
+            }
+            let pat = self.pattern.as_mut().expect("pattern built in ensure");
+            if max_res > 0.3 * last_res {
+                // Slow convergence: the modulus changed over the step (a gas pocket being
+                // compressed). Refresh the capacities with the iterate's modulus and refactor.
+                for i in 0..n {
+                    let d = Self::dp_dm_eff(
+                        fl,
+                        st,
+                        self.split[i].as_ref(),
+                        i,
+                        self.swq[i],
+                        self.swp[i],
+                    );
+                    let cap = self.v1[i] / (d * dt);
+                    self.diag[i] += cap - self.cap[i];
+                    self.rhs[i] *= cap / self.cap[i];
+                    self.cap[i] = cap;
+                }
+                pat.assemble(&self.diag, &self.w);
+                pat.factorize()?;
+                rep.factorizations += 1;
+            }
+            last_res = max_res;
+            pat.solve(&mut self.rhs);
+            for i in 0..n {
+                self.p[i] += self.rhs[i];
+            }
+        }
+        Err(FlowError::NotConverged {
+            dt,
+            iterations: rep.iterations,
+            residual: last_res,
+        })
+    }
+}

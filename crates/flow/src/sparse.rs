@@ -1,0 +1,159 @@
+//! The SPD network matrix (a weighted graph Laplacian plus a diagonal) in lower-triangular CSC
+//! form, and its sparse Cholesky factorisation with faer. The symbolic analysis (AMD ordering,
+//! elimination tree, supernodes) depends only on the pattern and is reused while the channel
+//! topology is unchanged; each step refactors numerically only.
+
+use crate::error::FlowError;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, SymbolicCholesky, SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Lower-triangular CSC pattern of `diag + Σ_c w_c·(e_a − e_b)(e_a − e_b)ᵀ` with the slot of
+/// every diagonal entry and of every edge's off-diagonal entry.
+pub(crate) struct LaplacianPattern {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    diag_slot: Vec<usize>,
+    edge_slot: Vec<usize>,
+    /// Edges the pattern was built for (for the reuse check).
+    edges: Vec<(u32, u32)>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+    pub(crate) values: Vec<f64>,
+}
+
+impl std::fmt::Debug for LaplacianPattern {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LaplacianPattern")
+            .field("n", &self.n)
+            .field("nnz", &self.row_idx.len())
+            .field("l_nnz", &self.l_values.len())
+            .finish()
+    }
+}
+
+impl LaplacianPattern {
+    /// Builds the pattern and its symbolic factorisation for `n` unknowns and `edges` (pairs of
+    /// unknowns; duplicates share a slot).
+    pub(crate) fn new(n: usize, edges: &[(u32, u32)]) -> Result<Self, FlowError> {
+        // Column j holds rows i > j; collect, sort, dedup.
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for &(a, b) in edges {
+            let (i, j) = if a > b {
+                (a as usize, b as usize)
+            } else {
+                (b as usize, a as usize)
+            };
+            cols[j].push(i);
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        let mut diag_slot = vec![0; n];
+        col_ptr.push(0);
+        for (j, col) in cols.iter_mut().enumerate() {
+            col.sort_unstable();
+            col.dedup();
+            diag_slot[j] = row_idx.len();
+            row_idx.push(j);
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let mut edge_slot = Vec::with_capacity(edges.len());
+        for &(a, b) in edges {
+            let (i, j) = if a > b {
+                (a as usize, b as usize)
+            } else {
+                (b as usize, a as usize)
+            };
+            let rows = &row_idx[col_ptr[j] + 1..col_ptr[j + 1]];
+            let k = rows
+                .binary_search(&i)
+                .map_err(|_| FlowError::Solver("pattern lookup failed".into()))?;
+            edge_slot.push(col_ptr[j] + 1 + k);
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .map_err(|e| FlowError::Solver(format!("symbolic Cholesky: {e:?}")))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        let req = symbolic
+            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+            .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let mem = MemBuffer::try_new(req).map_err(|_| {
+            FlowError::Solver("out of memory for the factorisation workspace".into())
+        })?;
+        let nnz = row_idx.len();
+        Ok(Self {
+            n,
+            col_ptr,
+            row_idx,
+            diag_slot,
+            edge_slot,
+            edges: edges.to_vec(),
+            symbolic,
+            l_values,
+            mem,
+            values: vec![0.0; nnz],
+        })
+    }
+
+    /// True if the pattern was built for exactly these unknowns and edges.
+    pub(crate) fn matches(&self, n: usize, edges: &[(u32, u32)]) -> bool {
+        self.n == n && self.edges == edges
+    }
+
+    /// Assembles `diag_i + Σ w` on the diagonal and `−w` off it. `extra_diag` adds to each
+    /// diagonal (capacity and reservoir links).
+    pub(crate) fn assemble(&mut self, extra_diag: &[f64], weights: &[f64]) {
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for (i, &d) in extra_diag.iter().enumerate() {
+            self.values[self.diag_slot[i]] += d;
+        }
+        for (e, &(a, b)) in self.edges.iter().enumerate() {
+            let w = weights[e];
+            self.values[self.diag_slot[a as usize]] += w;
+            self.values[self.diag_slot[b as usize]] += w;
+            self.values[self.edge_slot[e]] -= w;
+        }
+    }
+
+    /// Numeric Cholesky of the assembled values (sequential: deterministic, and the cores are
+    /// shared with the other physics).
+    pub(crate) fn factorize(&mut self) -> Result<(), FlowError> {
+        let sym = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        let a = SparseColMatRef::new(sym, &self.values);
+        let stack = MemStack::new(&mut self.mem);
+        self.symbolic
+            .factorize_numeric_llt::<f64>(&mut self.l_values, a, Side::Lower, LltRegularization::default(), Par::Seq, stack, Default::default())
+            .map_err(|e| FlowError::Solver(format!("numeric Cholesky (matrix not positive definite: a network component without storage or reservoir?): {e:?}")))?;
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` in place with the last factorisation.
+    pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
+        let llt = faer::sparse::linalg::cholesky::LltRef::<'_, usize, f64>::new(
+            &self.symbolic,
+            &self.l_values,
+        );
+        let stack = MemStack::new(&mut self.mem);
+        let n = rhs.len();
+        let m = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        llt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack);
+    }
+}
