@@ -239,13 +239,7 @@ impl ExplicitSolver {
     }
 
     /// Applies one sub-step of length `dt` with the gathered fluxes.
-    fn apply(
-        &mut self,
-        net: &Network,
-        st: &mut FlowState,
-        fl: &Fluids,
-        dt: f64,
-    ) -> Result<u64, FlowError> {
+    fn apply(&mut self, net: &Network, st: &mut FlowState, dt: f64) -> Result<u64, FlowError> {
         let mut iters = 0u64;
         for i in 0..net.n_vp() {
             let mq = st.m_q[i] + dt * self.net_q[i];
@@ -266,7 +260,7 @@ impl ExplicitSolver {
             st.m_q[i] = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
             st.m_p[i] = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
             st.volume[i] = v;
-            let s = st.split_vp(fl, i)?;
+            let s = st.split_vp(i)?;
             iters += s.iterations as u64;
             st.store(i, &s);
         }
@@ -332,6 +326,7 @@ impl ExplicitSolver {
         }
         self.check(net, st)?;
         self.prepare(net, fl)?;
+        st.refresh_coefficients(fl);
         let t0 = st.time;
         let mut done = 0.0;
         let mut rep = ExplicitReport {
@@ -373,7 +368,7 @@ impl ExplicitSolver {
             } else {
                 lim
             };
-            rep.split_iterations += self.apply(net, st, fl, h)?;
+            rep.split_iterations += self.apply(net, st, h)?;
             rep.substeps += 1;
             rep.dt_min = rep.dt_min.min(h);
             rep.dt_max = rep.dt_max.max(h);

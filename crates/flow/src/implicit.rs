@@ -2,17 +2,24 @@
 //! SPD solve, exact mass conservation and iteration to EOS consistency.
 //!
 //! Unknown: `P^{n+1}`. Composition (upstream fractions and densities) is frozen at level n
-//! (IMPES-like), pressures are implicit. For VP i, with the volumetric conductance
-//! `W_c = (C_q + C_p)` of the upstream layers and the capacity `c_i = V_i/(K_i·Δt)`:
+//! (IMPES-like), pressures are implicit. Per channel the mass conductance
+//! `W_c = ρ_q,up·C_q + ρ_p,up·C_p` [kg/(s·Pa)] (two-layer conductances, upwinding at level n) is
+//! symmetric, and per VP the capacity is `c_i = V_i/(Δt·s_i)` with `s_i = V·∂P/∂m` the
+//! conductance-weighted mean over the phases (`∂P/∂ρ` for a single phase; `K/ρ_k` for phase k
+//! of a mixture, Wood's modulus K). Writing the mass balance in mass units makes the Jacobian
+//! `diag(c) + L_W` (L_W the weighted graph Laplacian, reservoir links on the diagonal) SPD, and
+//! exact for a single phase whatever the upstream/local density ratio:
 //!
-//! 1. Linear backward Euler: `(diag(c) + L_W) δ = Σ_c W_c (P_j − P_i)^n − dV_i/dt`,
-//!    `P¹ = P^n + δ` (L_W the weighted graph Laplacian, reservoir links on the diagonal).
+//! 1. Linear backward Euler: `(diag(c) + L_W) δ = Σ_c M_c(P^n) − (K_i/s_i)·dV_i/dt`,
+//!    `P¹ = P^n + δ`.
 //! 2. EOS correction: masses `m^{n+1} = m^n + Δt·Σ M(P^k)` from the channel mass fluxes at the
 //!    iterate (each flux once, antisymmetric, so mass is conserved exactly whatever the
 //!    iterate), `P_eos = split(m^{n+1}, V^{n+1}, T)`, residual `r = P_eos − P^k`; stop when
 //!    `|r| ≤ abs_tol + rel_tol·P` everywhere, else `(diag(c) + L_W) δ = c ⊙ r`,
-//!    `P^{k+1} = P^k + δ` — Newton with the linearised Jacobian `I + diag(KΔt/V)·L_W`, whose
-//!    matrix is the one of step 1, so one numeric factorisation serves all iterations.
+//!    `P^{k+1} = P^k + δ` — Newton with the approximate Jacobian `I + diag(Δt·s/V)·L_W`, whose
+//!    matrix is the one of step 1, so one numeric factorisation serves all iterations. If the
+//!    residual falls by less than 0.3 per iteration (a gas pocket whose modulus changes within
+//!    the step), the capacities are refreshed from the iterate and the matrix refactored.
 //!
 //! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
@@ -175,6 +182,7 @@ impl ImplicitSolver {
             });
         }
         let reused = self.ensure(net)?;
+        st.refresh_coefficients(fl);
         self.res.clear();
         for r in net.reservoirs() {
             self.res.push(ReservoirFluid::new(fl, r)?);
@@ -481,22 +489,7 @@ impl ImplicitSolver {
                 let mp = mp.max(0.0);
                 self.mq[i] = mq;
                 self.mp[i] = mp;
-                let s = crate::phase_split::phase_split(
-                    fl,
-                    mq,
-                    mp,
-                    self.v1[i],
-                    st.temperature[i],
-                    (st.alpha_q[i], st.alpha_p[i]),
-                )
-                .map_err(|f| FlowError::BadState {
-                    vp: i,
-                    state: f.describe(),
-                    m_q: mq,
-                    m_p: mp,
-                    volume: self.v1[i],
-                    temperature: st.temperature[i],
-                })?;
+                let s = st.split_at(i, mq, mp, self.v1[i])?;
                 let r = s.pressure - self.p[i];
                 let tol = opt.abs_tol + opt.rel_tol * s.pressure.abs();
                 max_res = max_res.max(r.abs());

@@ -51,6 +51,10 @@ pub struct PhaseSplit {
     pub rho_p: f64,
     /// Isothermal mixture bulk modulus [Pa]: `1/K = α_q/K_q + α_p/K_p` (Wood).
     pub bulk_modulus: f64,
+    /// Liquid bulk modulus `ρ_q·∂P/∂ρ_q` [Pa] (0 if absent).
+    pub bulk_modulus_q: f64,
+    /// Gas bulk modulus `ρ_p·∂P/∂ρ_p` [Pa] (0 if absent).
+    pub bulk_modulus_p: f64,
     /// `V·∂P/∂m_q` at fixed V and m_p [Pa·m³/kg]; 0 when the liquid is absent (computed on
     /// demand from the EOS by the stability limit).
     pub dp_dm_q: f64,
@@ -94,7 +98,7 @@ impl SplitFailure {
 }
 
 /// Relative pressure tolerance of the two-phase solve.
-pub const SPLIT_REL_TOL: f64 = 1e-11;
+pub const SPLIT_REL_TOL: f64 = 1e-9;
 /// Absolute pressure tolerance of the two-phase solve [Pa].
 pub const SPLIT_ABS_TOL: f64 = 1e-6;
 /// Iteration cap (bisection alone needs ~1100 halvings to span the full double range; the
@@ -152,6 +156,8 @@ pub fn split_with(
             rho_q: 0.0,
             rho_p: 0.0,
             bulk_modulus: 0.0,
+            bulk_modulus_q: 0.0,
+            bulk_modulus_p: 0.0,
             // Ideal-gas limits: the first mass to arrive raises P by (RT/W)·m/V.
             dp_dm_q: eq.rt / eq.w,
             dp_dm_p: eg.rt / eg.w,
@@ -175,6 +181,8 @@ pub fn split_with(
                     rho_q: s.rho_liquid,
                     rho_p: 0.0,
                     bulk_modulus: k,
+                    bulk_modulus_q: k,
+                    bulk_modulus_p: 0.0,
                     dp_dm_q: k / s.rho_liquid,
                     dp_dm_p: 0.0,
                     edge: EdgeState::Cavitating,
@@ -193,6 +201,8 @@ pub fn split_with(
             rho_q: rho,
             rho_p: 0.0,
             bulk_modulus: rho * dp,
+            bulk_modulus_q: rho * dp,
+            bulk_modulus_p: 0.0,
             dp_dm_q: dp,
             dp_dm_p: 0.0,
             edge: if supercritical {
@@ -219,16 +229,101 @@ pub fn split_with(
             rho_q: 0.0,
             rho_p: rho,
             bulk_modulus: rho * dp,
+            bulk_modulus_q: 0.0,
+            bulk_modulus_p: rho * dp,
             dp_dm_q: 0.0,
             dp_dm_p: dp,
             edge: EdgeState::Normal,
             iterations: 0,
         });
     }
+    if let Some(s) = two_phase_fast(eq, eg, sat, supercritical, m_q, m_p, v, guess) {
+        return Ok(s);
+    }
     two_phase(eq, eg, sat, supercritical, m_q, m_p, v, guess)
 }
 
-/// Residual f = P_q − P_p and its derivative with respect to V_q at phase volumes (x, y).
+/// The common case without a bracket: the warm start is on both stable branches and one Newton
+/// step from it lands within the tolerance (Taylor remainder `½|f''|δ²`, the step limited to 1 %
+/// of either phase volume so the curvature bound holds). Since `f` is strictly decreasing on the
+/// stable branches, a point within tolerance there is the unique root. Otherwise `None`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn two_phase_fast(
+    eq: &PrAt,
+    eg: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+    guess: (f64, f64),
+) -> Option<PhaseSplit> {
+    let (gq, gp) = guess;
+    let (x, y) = if gq <= gp {
+        (gq * v, v - gq * v)
+    } else {
+        (v - gp * v, gp * v)
+    };
+    if !(x > 0.0 && y > 0.0) {
+        return None;
+    }
+    let rho_floor = sat.map_or(0.0, |s| s.rho_spinodal * (1.0 + 1e-6));
+    let (qmax, pmax) = (
+        eq.max_density() * (1.0 - 1e-14),
+        eg.max_density() * (1.0 - 1e-14),
+    );
+    let ok = |x: f64, y: f64| {
+        x > 0.0 && y > 0.0 && m_q < qmax * x && m_q > rho_floor * x && m_p < pmax * y
+    };
+    if !ok(x, y) {
+        return None;
+    }
+    let (f, df, curv, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, x, y);
+    if !(dq > 0.0 && dp > 0.0 && df < 0.0) {
+        return None;
+    }
+    let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
+    let edge = |p: f64| match sat {
+        Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
+        _ if supercritical => EdgeState::Supercritical,
+        _ => EdgeState::Normal,
+    };
+    if f.abs() <= tol {
+        return Some(finish(m_q, m_p, v, x, y, pp, dq, dp, edge(pp), 1));
+    }
+    let d = -f / df;
+    let (nx, ny) = (x + d, y - d);
+    if d.abs() <= 0.01 * x.min(y) && ok(nx, ny) && 0.5 * curv * d * d <= tol {
+        // Gas pressure moved linearly: P_p(y − δ) = P_p − dP_p/dV_p·δ, dP_p/dV_p = −∂P/∂ρ·ρ/y.
+        let p = pp + dp * (m_p / y) / y * d;
+        return Some(finish(m_q, m_p, v, nx, ny, p, dq, dp, edge(p), 1));
+    }
+    None
+}
+
+/// Pressure, `∂P/∂ρ` and `d²P/dV_k²` of one phase of mass `m` in volume `vk`. The PR molar
+/// volume `v = (W/m)·V_k + s` is linear in V_k, so `dP/dV_k = (W/m)·dP/dv` and
+/// `d²P/dV_k² = (W/m)²·d²P/dv²`; `∂P/∂ρ = −(V_k/ρ)·dP/dV_k`. Three divisions.
+#[inline]
+fn phase_eval(c: &PrAt, m: f64, vk: f64) -> (f64, f64, f64) {
+    let wm = c.w / m;
+    let v = wm * vk + c.s;
+    let d = v * v + 2.0 * c.b * v - c.b * c.b;
+    let inv_vb = 1.0 / (v - c.b);
+    let inv_d = 1.0 / d;
+    let p = c.rt * inv_vb - c.a * inv_d;
+    let two_vb = 2.0 * (v + c.b);
+    let a_d2 = c.a * inv_d * inv_d;
+    let rt_vb2 = c.rt * inv_vb * inv_vb;
+    let dpdv = -rt_vb2 + a_d2 * two_vb;
+    let d2pdv2 = 2.0 * rt_vb2 * inv_vb - 2.0 * a_d2 + 2.0 * a_d2 * two_vb * two_vb * inv_d;
+    // ∂P/∂ρ = −(V_k/ρ)·(W/m)·dP/dv = −(V_k²/m)·(W/m)·dP/dv
+    (p, -dpdv * wm * vk * vk / m, d2pdv2 * wm * wm)
+}
+
+/// Residual f = P_q − P_p at phase volumes (x, y), its derivative with respect to V_q, the
+/// curvature bound `|P_q''| + |P_p''|`, the two pressures and the two `∂P/∂ρ`.
 #[inline]
 fn residual(
     eq: &PrAt,
@@ -237,13 +332,13 @@ fn residual(
     m_p: f64,
     x: f64,
     y: f64,
-) -> (f64, f64, f64, f64, f64, f64) {
+) -> (f64, f64, f64, f64, f64, f64, f64) {
+    let (pq, dq, cq) = phase_eval(eq, m_q, x);
+    let (pp, dp, cp) = phase_eval(eg, m_p, y);
     let rq = m_q / x;
     let rp = m_p / y;
-    let (pq, dq) = eq.pressure_and_dp_drho(rq);
-    let (pp, dp) = eg.pressure_and_dp_drho(rp);
     let df = -dq * rq / x - dp * rp / y;
-    (pq - pp, df, pq, pp, dq, dp)
+    (pq - pp, df, cq.abs() + cp.abs(), pq, pp, dq, dp)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -284,25 +379,6 @@ fn two_phase(
         return Err(SplitFailure::Overfilled);
     }
     let mut iterations = 0u32;
-    if top_is_spinodal {
-        let (f, _, _, pp, dq, dp) = residual(eq, eg, m_q, m_p, hi.0, hi.1);
-        iterations += 1;
-        if f >= 0.0 {
-            // Gas pressure below the liquid spinodal pressure: clamp the liquid at its spinodal.
-            return Ok(finish(
-                m_q,
-                m_p,
-                v,
-                hi.0,
-                hi.1,
-                pp,
-                dq,
-                dp,
-                EdgeState::SpinodalClamp,
-                iterations,
-            ));
-        }
-    }
     // Warm start: the minority phase's fraction is the accurate one.
     let (gq, gp) = guess;
     let mut cur = if gq.is_finite() && gp.is_finite() && gq >= 0.0 && gp >= 0.0 {
@@ -318,7 +394,7 @@ fn two_phase(
         cur = midpoint(lo, hi, v);
     }
     loop {
-        let (f, df, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, cur.0, cur.1);
+        let (f, df, curv, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, cur.0, cur.1);
         iterations += 1;
         let scale = pq.abs().max(pp.abs());
         if f.abs() <= SPLIT_REL_TOL * scale + SPLIT_ABS_TOL || iterations >= MAX_ITER {
@@ -340,13 +416,48 @@ fn two_phase(
         // Newton step on V_q (V_p moves by the opposite amount).
         let d = -f / df;
         let newton = (cur.0 + d, cur.1 - d);
+        if d.is_finite()
+            && inside(newton, lo, hi)
+            && 0.5 * curv * d * d <= SPLIT_REL_TOL * scale + SPLIT_ABS_TOL
+        {
+            // The Newton step lands within tolerance (Taylor remainder ½|f''|δ² bounded by the
+            // curvature): accept it without another EOS evaluation. The gas pressure moves
+            // linearly, `P_p(y − δ) = P_p + ∂P/∂ρ_p·(ρ_p/y)·δ`.
+            let p = pp + dp * (m_p / cur.1) / cur.1 * d;
+            let edge = match sat {
+                Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
+                _ if supercritical => EdgeState::Supercritical,
+                _ => EdgeState::Normal,
+            };
+            return Ok(finish(
+                m_q, m_p, v, newton.0, newton.1, p, dq, dp, edge, iterations,
+            ));
+        }
         let next = if d.is_finite() && inside(newton, lo, hi) {
             newton
         } else {
             midpoint(lo, hi, v)
         };
         if next == cur || !inside(next, lo, hi) {
-            // The bracket has collapsed to adjacent doubles: machine precision reached.
+            // The bracket has collapsed to adjacent doubles: machine precision reached. If the
+            // residual is still positive against the spinodal end, the gas pressure lies below
+            // the liquid spinodal pressure: clamp the liquid at its spinodal (f(hi) was never
+            // negative, so every iterate had f > 0 and the bracket closed onto hi).
+            if top_is_spinodal && f > 0.0 && f > SPLIT_REL_TOL * scale + SPLIT_ABS_TOL {
+                let (_, _, _, _, pp, dq, dp) = residual(eq, eg, m_q, m_p, hi.0, hi.1);
+                return Ok(finish(
+                    m_q,
+                    m_p,
+                    v,
+                    hi.0,
+                    hi.1,
+                    pp,
+                    dq,
+                    dp,
+                    EdgeState::SpinodalClamp,
+                    iterations + 1,
+                ));
+            }
             let p = pp; // the gas pressure: free of the liquid's cancellation error (~1e-6 Pa)
             let edge = match sat {
                 Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
@@ -423,6 +534,8 @@ fn finish(
         rho_q,
         rho_p,
         bulk_modulus: k,
+        bulk_modulus_q: kq,
+        bulk_modulus_p: kp,
         dp_dm_q: k / rho_q,
         dp_dm_p: k / rho_p,
         edge,

@@ -2,11 +2,51 @@
 //! primary variables; pressure, fractions, densities and compressibilities are derived by the
 //! phase split. Also the per-channel mass fluxes the heat solver needs.
 
-use crate::eos::Branch;
+use crate::eos::{Branch, PrAt};
 use crate::error::{non_negative, positive, FlowError};
-use crate::fluids::Fluids;
+use crate::fluids::{Fluids, SaturationPoint};
 use crate::network::{Network, Reservoir};
-use crate::phase_split::{phase_split, EdgeState, PhaseSplit};
+use crate::phase_split::{split_with, EdgeState, PhaseSplit};
+
+/// Temperature-dependent EOS data of one VP, cached so the sub-step kernels do not recompute
+/// `a(T)` (square roots) and the saturation lookup (an exponential) while T is unchanged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct VpCoefficients {
+    pub t: f64,
+    pub eq: PrAt,
+    pub eg: PrAt,
+    pub sat: Option<SaturationPoint>,
+    pub supercritical: bool,
+}
+
+impl VpCoefficients {
+    fn new(fl: &Fluids, t: f64) -> Self {
+        Self {
+            t,
+            eq: fl.liquid.at(t),
+            eg: fl.gas.at(t),
+            sat: fl.liquid_saturation.at(t),
+            supercritical: t >= fl.liquid.critical_temperature,
+        }
+    }
+}
+
+/// A fingerprint of the fluid constants the cache was built with.
+fn fluids_key(fl: &Fluids) -> [f64; 10] {
+    let (q, p) = (&fl.liquid, &fl.gas);
+    [
+        q.molar_mass,
+        q.critical_temperature,
+        q.critical_pressure,
+        q.acentric,
+        q.volume_shift,
+        p.molar_mass,
+        p.critical_temperature,
+        p.critical_pressure,
+        p.acentric,
+        p.volume_shift,
+    ]
+}
 
 /// Counts of edge states met by phase splits (spec §3.2: clamped states are counted).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -68,6 +108,10 @@ pub struct FlowState {
     pub rho_p: Vec<f64>,
     /// Mixture bulk modulus K [Pa] (derived).
     pub bulk_modulus: Vec<f64>,
+    /// Liquid bulk modulus K_q [Pa] (derived; 0 if absent).
+    pub bulk_modulus_q: Vec<f64>,
+    /// Gas bulk modulus K_p [Pa] (derived; 0 if absent).
+    pub bulk_modulus_p: Vec<f64>,
     /// V·∂P/∂m_q [Pa·m³/kg] (derived).
     pub dp_dm_q: Vec<f64>,
     /// V·∂P/∂m_p [Pa·m³/kg] (derived).
@@ -99,6 +143,8 @@ pub struct FlowState {
     pub injected_q: f64,
     /// Cumulative gas mass that entered from reservoirs [kg].
     pub injected_p: f64,
+    coef: Vec<VpCoefficients>,
+    coef_key: [f64; 10],
 }
 
 impl FlowState {
@@ -156,6 +202,8 @@ impl FlowState {
             rho_q: vec![0.0; n],
             rho_p: vec![0.0; n],
             bulk_modulus: vec![0.0; n],
+            bulk_modulus_q: vec![0.0; n],
+            bulk_modulus_p: vec![0.0; n],
             dp_dm_q: vec![0.0; n],
             dp_dm_p: vec![0.0; n],
             edge: vec![EdgeState::Normal; n],
@@ -171,6 +219,8 @@ impl FlowState {
             transport_time: 0.0,
             injected_q: 0.0,
             injected_p: 0.0,
+            coef: Vec::new(),
+            coef_key: [f64::NAN; 10],
         };
         s.update_eos(fluids)?;
         Ok(s)
@@ -243,36 +293,95 @@ impl FlowState {
     /// Recomputes pressure, fractions and densities of every VP from masses, volume and
     /// temperature (after a remesh transfer or a temperature change).
     pub fn update_eos(&mut self, fluids: &Fluids) -> Result<(), FlowError> {
+        self.refresh_coefficients(fluids);
         for i in 0..self.n_vp() {
-            let s = self.split_vp(fluids, i)?;
+            let s = self.split_vp(i)?;
             self.store(i, &s);
         }
         Ok(())
     }
 
-    /// Phase split of VP `i` from its current masses, volume and temperature (warm-started).
-    pub(crate) fn split_vp(&self, fluids: &Fluids, i: usize) -> Result<PhaseSplit, FlowError> {
-        phase_split(
-            fluids,
-            self.m_q[i],
-            self.m_p[i],
-            self.volume[i],
-            self.temperature[i],
-            (self.alpha_q[i], self.alpha_p[i]),
-        )
-        .map_err(|f| self.bad_state(i, f.describe()))
+    /// Makes the per-VP temperature coefficients current (all of them if the fluids changed).
+    pub(crate) fn refresh_coefficients(&mut self, fluids: &Fluids) {
+        let key = fluids_key(fluids);
+        if key != self.coef_key || self.coef.len() != self.n_vp() {
+            self.coef = self
+                .temperature
+                .iter()
+                .map(|&t| VpCoefficients::new(fluids, t))
+                .collect();
+            self.coef_key = key;
+            return;
+        }
+        for i in 0..self.n_vp() {
+            if self.coef[i].t != self.temperature[i] {
+                self.coef[i] = VpCoefficients::new(fluids, self.temperature[i]);
+            }
+        }
     }
 
-    /// The error for VP `i` in `state`.
-    pub(crate) fn bad_state(&self, i: usize, state: &'static str) -> FlowError {
-        FlowError::BadState {
-            vp: i,
-            state,
-            m_q: self.m_q[i],
-            m_p: self.m_p[i],
-            volume: self.volume[i],
-            temperature: self.temperature[i],
+    /// Phase split of VP `i` at the given masses and volume with its cached coefficients,
+    /// warm-started by a first-order prediction from its current (two-phase) state: the
+    /// linearised pressure change `ΔP = (V∂P/∂m_q·Δm_q + V∂P/∂m_p·Δm_p − K·ΔV)/V` and the phase
+    /// volumes `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`. Its error is second order in the change, so one
+    /// Newton step usually lands within the split tolerance.
+    #[inline]
+    pub(crate) fn split_at(
+        &self,
+        i: usize,
+        m_q: f64,
+        m_p: f64,
+        volume: f64,
+    ) -> Result<PhaseSplit, FlowError> {
+        let c = &self.coef[i];
+        let mut guess = (self.alpha_q[i], self.alpha_p[i]);
+        if self.m_q[i] > 0.0
+            && self.m_p[i] > 0.0
+            && m_q > 0.0
+            && m_p > 0.0
+            && self.bulk_modulus_q[i] > 0.0
+            && self.bulk_modulus_p[i] > 0.0
+        {
+            let v0 = self.volume[i];
+            let (dmq, dmp, dv) = (m_q - self.m_q[i], m_p - self.m_p[i], volume - v0);
+            let dpr =
+                (self.dp_dm_q[i] * dmq + self.dp_dm_p[i] * dmp - self.bulk_modulus[i] * dv) / v0;
+            let vq = self.alpha_q[i] * v0;
+            let vp = self.alpha_p[i] * v0;
+            let xq = vq + dmq / self.rho_q[i] - vq * dpr / self.bulk_modulus_q[i];
+            let xp = vp + dmp / self.rho_p[i] - vp * dpr / self.bulk_modulus_p[i];
+            if xq > 0.0 && xp > 0.0 {
+                guess = if xq <= xp {
+                    (xq / volume, 1.0 - xq / volume)
+                } else {
+                    (1.0 - xp / volume, xp / volume)
+                };
+            }
         }
+        split_with(
+            &c.eq,
+            &c.eg,
+            c.sat,
+            c.supercritical,
+            m_q,
+            m_p,
+            volume,
+            guess,
+        )
+        .map_err(|f| FlowError::BadState {
+            vp: i,
+            state: f.describe(),
+            m_q,
+            m_p,
+            volume,
+            temperature: self.temperature[i],
+        })
+    }
+
+    /// Phase split of VP `i` from its current masses, volume and temperature (warm-started).
+    #[inline]
+    pub(crate) fn split_vp(&self, i: usize) -> Result<PhaseSplit, FlowError> {
+        self.split_at(i, self.m_q[i], self.m_p[i], self.volume[i])
     }
 
     /// Stores a phase split into VP `i` and counts its edge state.
@@ -284,6 +393,8 @@ impl FlowState {
         self.rho_q[i] = s.rho_q;
         self.rho_p[i] = s.rho_p;
         self.bulk_modulus[i] = s.bulk_modulus;
+        self.bulk_modulus_q[i] = s.bulk_modulus_q;
+        self.bulk_modulus_p[i] = s.bulk_modulus_p;
         self.dp_dm_q[i] = s.dp_dm_q;
         self.dp_dm_p[i] = s.dp_dm_p;
         self.edge[i] = s.edge;

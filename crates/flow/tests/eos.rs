@@ -119,3 +119,67 @@ fn gas_is_stable_over_range() {
         }
     }
 }
+
+/// Mathias–Copeman with c1 = n, c2 = c3 = 0 is standard PR (identical α below and above Tc);
+/// non-zero c2 changes a(T) only below Tc.
+#[test]
+fn mathias_copeman_reduces_to_standard() {
+    use flow::AlphaFunction;
+    let w = PengRobinson::water();
+    let n = 0.37464 + 1.54226 * 0.344 - 0.26992 * 0.344 * 0.344;
+    let mc = PengRobinson::new(
+        18.01528,
+        647.096,
+        22.064e6,
+        0.344,
+        0.0034,
+        AlphaFunction::MathiasCopeman {
+            c1: n,
+            c2: 0.0,
+            c3: 0.0,
+        },
+    )
+    .unwrap();
+    for t in [280.0, 400.0, 700.0] {
+        let (a1, d1) = w.attraction(t);
+        let (a2, d2) = mc.attraction(t);
+        assert!((a1 - a2).abs() <= 1e-14 * a1 && (d1 - d2).abs() <= 1e-12 * d1.abs());
+    }
+    let mc2 = PengRobinson::new(
+        18.01528,
+        647.096,
+        22.064e6,
+        0.344,
+        0.0034,
+        AlphaFunction::MathiasCopeman {
+            c1: n,
+            c2: 0.3,
+            c3: 0.0,
+        },
+    )
+    .unwrap();
+    assert!(mc2.attraction(400.0).0 > w.attraction(400.0).0);
+    assert_eq!(mc2.attraction(700.0).0, w.attraction(700.0).0);
+}
+
+/// Bad EOS constants are named errors.
+#[test]
+fn bad_eos_input_is_named() {
+    use flow::AlphaFunction;
+    let e = PengRobinson::new(-1.0, 647.0, 22e6, 0.3, 0.0, AlphaFunction::Standard).unwrap_err();
+    assert!(
+        e.to_string().contains("eos.molar_mass") && e.to_string().contains("-1"),
+        "{e}"
+    );
+    let e = PengRobinson::new(18.0, 647.0, 22e6, 0.3, 1.0, AlphaFunction::Standard).unwrap_err();
+    assert!(e.to_string().contains("eos.volume_shift"), "{e}");
+    assert!(
+        Fluids::new(PengRobinson::water(), PengRobinson::air(), 0.0, 1e-5)
+            .unwrap_err()
+            .to_string()
+            .contains("fluids.mu_q")
+    );
+    assert!(PengRobinson::water()
+        .density(-1.0, 300.0, Branch::Liquid)
+        .is_err());
+}

@@ -4,8 +4,8 @@ use flow::{phase_split, Branch, EdgeState, Fluids};
 
 const V: f64 = 1.7e-11; // a typical VP of the reference specimen [m³]
 
-/// Pressure equality after the split: |P_q − P_p| ≤ 1e-10·P + 1e-5 Pa. The solver stops at
-/// 1e-11·P + 1e-6 Pa; the looser check leaves room for recomputing P from the stored densities.
+/// Pressure equality after the split: |P_q − P_p| ≤ 1e-8·P + 1e-5 Pa. The solver stops at
+/// 1e-9·P + 1e-6 Pa; the looser check leaves room for recomputing P from the stored densities.
 fn check_equal_pressures(fl: &Fluids, t: f64, s: &flow::PhaseSplit) {
     if s.rho_q > 0.0
         && s.rho_p > 0.0
@@ -14,7 +14,7 @@ fn check_equal_pressures(fl: &Fluids, t: f64, s: &flow::PhaseSplit) {
         let pq = fl.liquid.pressure(s.rho_q, t);
         let pp = fl.gas.pressure(s.rho_p, t);
         assert!(
-            (pq - pp).abs() <= 1e-10 * pq.abs().max(pp.abs()) + 1e-5,
+            (pq - pp).abs() <= 1e-8 * pq.abs().max(pp.abs()) + 1e-5,
             "P_q {pq} P_p {pp} at T {t}: {s:?}"
         );
     }
@@ -57,14 +57,14 @@ fn grid_of_states_recovers_pressure() {
                     let s = phase_split(&fl, mq, mp, V, t, guess).unwrap();
                     sane(&s);
                     check_equal_pressures(&fl, t, &s);
-                    // Built at pressure p: the split must return it. 1e-9 relative: the density
-                    // solve and the split each converge far below this.
+                    // Built at pressure p: the split must return it. 1e-8 relative: the split
+                    // converges to 1e-9 relative, the density solve far below.
                     if !matches!(s.edge, EdgeState::Cavitating) {
                         assert!(
-                            (s.pressure - p).abs() <= 1e-9 * p,
+                            (s.pressure - p).abs() <= 1e-8 * p,
                             "aq {aq} T {t} p {p}: {s:?}"
                         );
-                        assert!((s.alpha_q - aq).abs() <= 1e-9, "aq {aq} T {t} p {p}: {s:?}");
+                        assert!((s.alpha_q - aq).abs() <= 1e-8, "aq {aq} T {t} p {p}: {s:?}");
                     }
                     n += 1;
                 }
@@ -166,4 +166,56 @@ fn edge_states() {
     let rp = fl.gas.density(0.1e6, 450.0, Branch::Gas).unwrap();
     let s = phase_split(&fl, 0.5 * V * 890.0, 0.5 * V * rp, V, 450.0, (0.5, 0.5)).unwrap();
     assert_eq!(s.edge, EdgeState::MetastableLiquid);
+    // Near-critical (620 K, liquid spinodal pressure > 0): a dilated liquid next to a little
+    // low-pressure gas cannot reach the gas pressure on its stable branch: clamped at the
+    // spinodal, finite, counted.
+    let (rs, ps) = fl.liquid.liquid_spinodal(620.0).unwrap();
+    assert!(ps > 0.0);
+    let s = phase_split(&fl, 0.5 * V * 0.8 * rs, 1e-3 * V, V, 620.0, (0.5, 0.5)).unwrap();
+    sane(&s);
+    assert_eq!(s.edge, EdgeState::SpinodalClamp, "{s:?}");
+    assert!((s.rho_q - rs).abs() < 1e-3 * rs);
+}
+
+/// A state the EOS cannot hold is an error naming the VP and the state, never a NaN.
+#[test]
+fn overfilled_vp_error_names_it() {
+    use flow::{Channels, FlowState, Links, Network};
+    let fl = Fluids::table1();
+    let net = Network::new(
+        3,
+        2.6e-3,
+        Channels {
+            vp_a: vec![0, 1],
+            vp_b: vec![1, 2],
+            length: vec![1e-4; 2],
+            aperture: vec![1e-7; 2],
+        },
+        vec![],
+        Links::default(),
+    )
+    .unwrap();
+    let e = FlowState::from_masses(
+        &net,
+        &fl,
+        vec![V; 3],
+        vec![0.0; 3],
+        vec![1e3 * V, 1e3 * V, 1.3e3 * V],
+        vec![0.0; 3],
+        vec![300.0; 3],
+    )
+    .unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("VP 2") && msg.contains("overfilled"), "{msg}");
+    let e = FlowState::from_masses(
+        &net,
+        &fl,
+        vec![V; 3],
+        vec![0.0; 3],
+        vec![1e3 * V; 3],
+        vec![-1.0, 0.0, 0.0],
+        vec![300.0; 3],
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("m_p[0]"), "{e}");
 }

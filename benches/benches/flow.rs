@@ -1,0 +1,93 @@
+//! Flow benchmarks on a synthetic network of the reference specimen's size:
+//! `flow::synthetic::reference_like(84, 84)` = 7 056 VPs, 10 458 channels (1.48 per VP).
+//! - one explicit sub-step (fluxes, limit, mass update, phase split) with one phase and with
+//!   two phases (α_q = 0.6);
+//! - one implicit step of 1e-7 s (assembly, numeric Cholesky, EOS iterations), one and two phases.
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use flow::synthetic::reference_like;
+use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
+
+fn initial_state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
+    let n = s.network.n_vp();
+    // A pressure field with gradients everywhere (a smooth ramp plus a ripple) so every channel
+    // carries flow, as during injection.
+    let p: Vec<f64> = (0..n)
+        .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
+        .collect();
+    FlowState::from_pressure(
+        &s.network,
+        fl,
+        s.volume.clone(),
+        vec![0.0; n],
+        &p,
+        &vec![aq; n],
+        vec![343.15; n],
+    )
+    .unwrap()
+}
+
+fn bench_explicit(c: &mut Criterion) {
+    let fl = Fluids::table1();
+    let s = reference_like(84, 84, 1);
+    let net = &s.network;
+    println!(
+        "network: {} VPs, {} channels ({:.2} per VP)",
+        net.n_vp(),
+        net.n_channels(),
+        net.n_channels() as f64 / net.n_vp() as f64
+    );
+    for (name, aq) in [
+        ("explicit_substep_one_phase", 1.0),
+        ("explicit_substep_two_phase", 0.6),
+    ] {
+        let mut st = initial_state(&fl, &s, aq);
+        let mut ex = ExplicitSolver::new(net);
+        let opt = ExplicitOptions::default();
+        let (lim, _) = ex.stability_limit(net, &mut st, &fl, opt.safety).unwrap();
+        let dt = 0.5 * lim;
+        let r = ex.step(net, &mut st, &fl, dt, &opt).unwrap();
+        assert_eq!(r.substeps, 1);
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                let r = ex.step(net, &mut st, &fl, dt, &opt).unwrap();
+                assert_eq!(r.substeps, 1, "the limit moved below the benchmark step");
+            })
+        });
+    }
+}
+
+fn bench_implicit(c: &mut Criterion) {
+    let fl = Fluids::table1();
+    let s = reference_like(84, 84, 1);
+    let net = &s.network;
+    for (name, aq) in [
+        ("implicit_step_1e-7_one_phase", 1.0),
+        ("implicit_step_1e-7_two_phase", 0.6),
+    ] {
+        let st0 = initial_state(&fl, &s, aq);
+        let mut im = ImplicitSolver::new();
+        let opt = ImplicitOptions::default();
+        // First call builds the symbolic factorisation (reused afterwards, as between remeshes).
+        let mut warm = st0.clone();
+        im.step(net, &mut warm, &fl, 1e-7, &opt).unwrap();
+        c.bench_function(name, |b| {
+            b.iter_batched(
+                || st0.clone(),
+                |mut st| {
+                    let r = im.step(net, &mut st, &fl, 1e-7, &opt).unwrap();
+                    assert!(r.symbolic_reused);
+                    st
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
+    targets = bench_explicit, bench_implicit
+}
+criterion_main!(benches);
