@@ -2,7 +2,9 @@
 //! `flow::synthetic::reference_like(84, 84)` = 7 056 VPs, 10 458 channels (1.48 per VP).
 //! - one explicit sub-step (fluxes, limit, mass update, phase split) with one phase and with
 //!   two phases (α_q = 0.6);
-//! - one implicit step of 1e-7 s (assembly, numeric Cholesky, EOS iterations), one and two phases.
+//! - one implicit step of 1e-7 s (assembly, numeric Cholesky, EOS iterations) from the same
+//!   transient state each time: refactoring every step, and with the default Jacobian reuse
+//!   (one factorisation per 10 steps of equal Δt).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use flow::synthetic::reference_like;

@@ -48,15 +48,23 @@ pub struct ImplicitOptions {
     pub abs_tol: f64,
     /// How many times a failing step may be halved.
     pub max_halvings: usize,
+    /// Steps (of the same Δt, same topology) one numeric factorisation may serve as the
+    /// approximate Jacobian. The converged answer does not depend on it (the residual is always
+    /// the exact EOS one); a stale factor only costs iterations, and a slow or failed iteration
+    /// triggers a fresh one. 1 refactors every step.
+    pub jacobian_reuse: usize,
 }
 
 impl Default for ImplicitOptions {
     fn default() -> Self {
         Self {
             max_iterations: 40,
-            rel_tol: 1e-6,
-            abs_tol: 1.0,
+            // 1e-5 relative: the flux/EOS inconsistency it leaves is two orders below the
+            // backward-Euler time error at 1e-8–1e-7 s (docs/flow.md); mass is exact anyway.
+            rel_tol: 1e-5,
+            abs_tol: 10.0,
             max_halvings: 10,
+            jacobian_reuse: 10,
         }
     }
 }
@@ -106,6 +114,12 @@ pub struct ImplicitSolver {
     net_p: Vec<f64>,
     swq: Vec<f64>,
     swp: Vec<f64>,
+    cap_f: Vec<f64>,
+    factor_dt: f64,
+    factor_age: usize,
+    factor_valid: bool,
+    stale_used: bool,
+    force_fresh: bool,
     split: Vec<Option<PhaseSplit>>,
 }
 
@@ -122,6 +136,7 @@ impl ImplicitSolver {
         let reuse = matches!(&self.pattern, Some(p) if p.matches(net.n_vp(), &self.edges));
         if !reuse {
             self.pattern = Some(LaplacianPattern::new(net.n_vp(), &self.edges)?);
+            self.factor_valid = false;
         }
         let n = net.n_vp();
         let nc = net.n_channels();
@@ -211,6 +226,13 @@ impl ImplicitSolver {
             Ok(()) => {
                 rep.substeps += 1;
                 Ok(())
+            }
+            Err(_) if self.stale_used && !self.force_fresh => {
+                // A reused factorisation may be too stale for this step: retry with a fresh one.
+                self.force_fresh = true;
+                let r = self.step_rec(net, st, fl, dt, opt, depth, rep);
+                self.force_fresh = false;
+                r
             }
             Err(e) if depth < opt.max_halvings => {
                 let _ = e;
@@ -439,9 +461,23 @@ impl ImplicitSolver {
         self.swq.clone_from(&self.net_q);
         self.swp.clone_from(&self.net_p);
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
-        pat.assemble(&self.diag, &self.w);
-        pat.factorize()?;
-        rep.factorizations += 1;
+        let reuse = self.factor_valid
+            && self.factor_dt == dt
+            && self.factor_age < opt.jacobian_reuse
+            && !self.force_fresh;
+        if reuse {
+            self.factor_age += 1;
+            self.stale_used = true;
+        } else {
+            pat.assemble(&self.diag, &self.w);
+            pat.factorize()?;
+            rep.factorizations += 1;
+            self.cap_f.clone_from(&self.cap);
+            self.factor_dt = dt;
+            self.factor_age = 1;
+            self.factor_valid = true;
+            self.stale_used = false;
+        }
         pat.solve(&mut self.rhs);
         for i in 0..n {
             self.p[i] = st.pressure[i] + self.rhs[i];
@@ -496,7 +532,7 @@ impl ImplicitSolver {
                 if r.abs() > tol {
                     ok = false;
                 }
-                self.rhs[i] = self.cap[i] * r;
+                self.rhs[i] = self.cap_f[i] * r;
                 self.split[i] = Some(s);
             }
             if !max_res.is_finite() {
@@ -555,12 +591,17 @@ impl ImplicitSolver {
                     );
                     let cap = self.v1[i] / (d * dt);
                     self.diag[i] += cap - self.cap[i];
-                    self.rhs[i] *= cap / self.cap[i];
+                    self.rhs[i] *= cap / self.cap_f[i];
                     self.cap[i] = cap;
                 }
                 pat.assemble(&self.diag, &self.w);
                 pat.factorize()?;
                 rep.factorizations += 1;
+                self.cap_f.clone_from(&self.cap);
+                self.factor_dt = dt;
+                self.factor_age = 1;
+                self.factor_valid = true;
+                self.stale_used = false;
             }
             last_res = max_res;
             pat.solve(&mut self.rhs);
