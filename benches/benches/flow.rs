@@ -50,11 +50,18 @@ fn bench_explicit(c: &mut Criterion) {
         let dt = 0.5 * lim;
         let r = ex.step(net, &mut st, &fl, dt, &opt).unwrap();
         assert_eq!(r.substeps, 1);
+        // Each iteration starts from the same state, so the step stays one sub-step.
+        let st0 = st.clone();
         c.bench_function(name, |b| {
-            b.iter(|| {
-                let r = ex.step(net, &mut st, &fl, dt, &opt).unwrap();
-                assert_eq!(r.substeps, 1, "the limit moved below the benchmark step");
-            })
+            b.iter_batched(
+                || st0.clone(),
+                |mut st| {
+                    let r = ex.step(net, &mut st, &fl, dt, &opt).unwrap();
+                    assert_eq!(r.substeps, 1, "the limit moved below the benchmark step");
+                    st
+                },
+                BatchSize::LargeInput,
+            )
         });
     }
 }
@@ -63,13 +70,17 @@ fn bench_implicit(c: &mut Criterion) {
     let fl = Fluids::table1();
     let s = reference_like(84, 84, 1);
     let net = &s.network;
-    for (name, aq) in [
-        ("implicit_step_1e-7_one_phase", 1.0),
-        ("implicit_step_1e-7_two_phase", 0.6),
+    for (name, aq, reuse) in [
+        ("implicit_step_1e-7_one_phase_refactor", 1.0, 1),
+        ("implicit_step_1e-7_one_phase_reuse10", 1.0, 10),
+        ("implicit_step_1e-7_two_phase_reuse10", 0.6, 10),
     ] {
         let st0 = initial_state(&fl, &s, aq);
         let mut im = ImplicitSolver::new();
-        let opt = ImplicitOptions::default();
+        let opt = ImplicitOptions {
+            jacobian_reuse: reuse,
+            ..Default::default()
+        };
         // First call builds the symbolic factorisation (reused afterwards, as between remeshes).
         let mut warm = st0.clone();
         im.step(net, &mut warm, &fl, 1e-7, &opt).unwrap();
