@@ -243,8 +243,8 @@ pub fn split_with(
     two_phase(eq, eg, sat, supercritical, m_q, m_p, v, guess)
 }
 
-/// The common case without a bracket: the warm start is on both stable branches and one Newton
-/// step from it lands within the tolerance (Taylor remainder `½|f''|δ²`, the step limited to 1 %
+/// The common case without a bracket: the warm start is on both stable branches and up to four
+/// Newton steps from it land within the tolerance (Taylor remainder `½|f''|δ²`, the step limited to 1 %
 /// of either phase volume so the curvature bound holds). Since `f` is strictly decreasing on the
 /// stable branches, a point within tolerance there is the unique root. Otherwise `None`.
 #[allow(clippy::too_many_arguments)]
@@ -279,25 +279,35 @@ fn two_phase_fast(
     if !ok(x, y) {
         return None;
     }
-    let (f, df, curv, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, x, y);
-    if !(dq > 0.0 && dp > 0.0 && df < 0.0) {
-        return None;
-    }
-    let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
     let edge = |p: f64| match sat {
         Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
         _ if supercritical => EdgeState::Supercritical,
         _ => EdgeState::Normal,
     };
-    if f.abs() <= tol {
-        return Some(finish(m_q, m_p, v, x, y, pp, dq, dp, edge(pp), 1));
-    }
-    let d = -f / df;
-    let (nx, ny) = (x + d, y - d);
-    if d.abs() <= 0.01 * x.min(y) && ok(nx, ny) && 0.5 * curv * d * d <= tol {
-        // Gas pressure moved linearly: P_p(y − δ) = P_p − dP_p/dV_p·δ, dP_p/dV_p = −∂P/∂ρ·ρ/y.
-        let p = pp + dp * (m_p / y) / y * d;
-        return Some(finish(m_q, m_p, v, nx, ny, p, dq, dp, edge(p), 1));
+    let (mut x, mut y) = (x, y);
+    // A few unbracketed Newton steps (quadratic from the predictor); any step leaving the
+    // stable region or moving more than 1 % of a phase volume hands over to the bracketed solver.
+    for it in 1..=4u32 {
+        let (f, df, curv, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, x, y);
+        if !(dq > 0.0 && dp > 0.0 && df < 0.0) {
+            return None;
+        }
+        let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
+        if f.abs() <= tol {
+            return Some(finish(m_q, m_p, v, x, y, pp, dq, dp, edge(pp), it));
+        }
+        let d = -f / df;
+        let (nx, ny) = (x + d, y - d);
+        if !(d.abs() <= 0.01 * x.min(y) && ok(nx, ny)) {
+            return None;
+        }
+        if 0.5 * curv * d * d <= tol {
+            // Gas pressure moved linearly: P_p(y − δ) = P_p − dP_p/dV_p·δ, dP_p/dV_p = −∂P/∂ρ·ρ/y.
+            let p = pp + dp * (m_p / y) / y * d;
+            return Some(finish(m_q, m_p, v, nx, ny, p, dq, dp, edge(p), it));
+        }
+        x = nx;
+        y = ny;
     }
     None
 }
