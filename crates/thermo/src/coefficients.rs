@@ -6,7 +6,9 @@ use crate::capacity::{fluid_cp, solid_capacity};
 use crate::error::ThermoError;
 use crate::fluxes::FluidFluxes;
 use crate::graph::{CellSide, ThermalGraph};
+use crate::limits::{self, InverseMax, LimitAccumulator, StabilityLimits};
 use crate::properties::PropertyHooks;
+use crate::rates::{channel_advection, reservoir_advection, Rates};
 use crate::state::ThermalState;
 
 /// Lagged coefficients of one heat step. All rates in W/K or kg/s, capacities in J/K.
@@ -48,6 +50,13 @@ pub(crate) struct Coefficients {
     /// topology identity, the channel factors the full identity (S2S widths change each step).
     pub cached_topology: Option<u64>,
     pub cached_channels: Option<u64>,
+    /// Graph identity and liquid fractions the fluid-side conductances (`λ_eff`, `g_channel`,
+    /// `g_exchange`, `g_dirichlet`, `gsum_*`) and `solid_limit` were computed for (constant
+    /// properties only).
+    pub cached_conductances: Option<u64>,
+    pub cached_alpha: Vec<f64>,
+    /// The solid cells' part of the stability limits (depends on the conductances only).
+    pub solid_limit: InverseMax,
     /// Face conductances [W/K].
     pub g_channel: Vec<f64>,
     pub g_solid_face: Vec<f64>,
@@ -72,11 +81,27 @@ fn refill(v: &mut Vec<f64>, n: usize) {
     v.fill(0.0);
 }
 
+/// What the fused pass of [`Coefficients::prepare`] also computes: the rates of the step's first
+/// sub-step at the state's temperatures (which are the first sub-step's), so the explicit step
+/// needs no second sweep over the faces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FirstRates {
+    /// Coefficients and limits only.
+    None,
+    /// Also the advection rates (the implicit scheme solves conduction itself).
+    Advection,
+    /// Also advection and all conduction rates (the explicit scheme).
+    All,
+}
+
 impl Coefficients {
-    /// Evaluate everything for a step of length `dt`. The graph is valid and the state and
-    /// fluxes have been checked against it. With constant properties the solid capacities,
-    /// conductivities and solid–solid conductances depend on the geometry only and are reused
-    /// while the graph keeps its identities `(graph_id, topology_id)`.
+    /// Evaluate everything for a step of length `dt` and return the explicit limits. The graph is
+    /// valid and the state and fluxes have been checked against it. With constant properties the
+    /// solid capacities, conductivities and solid–solid conductances depend on the geometry only
+    /// and are reused while the graph keeps its topology identity; the fluid-side conductances
+    /// (which follow `λ_eff(α_q)`) while the graph keeps its identity and the liquid fractions are
+    /// bit-identical to the previous call's. `first` selects the rates of the first sub-step
+    /// computed into `rates` in the same sweep (`rates` is untouched with [`FirstRates::None`]).
     pub fn prepare<P: PropertyHooks + ?Sized>(
         &mut self,
         graph: &ThermalGraph,
@@ -85,40 +110,30 @@ impl Coefficients {
         state: &ThermalState,
         fluxes: &FluidFluxes<'_>,
         dt: f64,
-    ) -> Result<(), ThermoError> {
+        first: FirstRates,
+        rates: &mut Rates,
+    ) -> Result<StabilityLimits, ThermoError> {
         let nf = graph.n_fluid;
+        let ns = graph.n_solid();
         let t = graph.thickness;
+        let tr = graph.t_ref;
         let mat = &graph.fluid_material;
         let constant = props.is_constant();
 
-        // Fluid cells: c_p per phase and λ_eff (Eq. 34).
+        // Fluid cells: c_p per phase.
         self.cp_liquid.resize(nf, 0.0);
         self.cp_gas.resize(nf, 0.0);
-        self.lambda_fluid.resize(nf, 0.0);
-        self.inv_lambda_fluid.resize(nf, 0.0);
         if constant {
             self.cp_liquid.fill(mat.cp_liquid);
             self.cp_gas.fill(mat.cp_gas);
-            let (lq, lp) = (mat.conductivity_liquid, mat.conductivity_gas);
-            for (l, &a) in self.lambda_fluid.iter_mut().zip(fluxes.liquid_fraction) {
-                *l = a * lq + (1.0 - a) * lp;
-            }
         } else {
             for i in 0..nf {
-                let ti = state.fluid_temperature[i];
-                let (cq, cp) = fluid_cp(graph, props, ti);
+                let (cq, cp) = fluid_cp(graph, props, state.fluid_temperature[i]);
                 self.cp_liquid[i] = cq;
                 self.cp_gas[i] = cp;
-                let a = fluxes.liquid_fraction[i];
-                self.lambda_fluid[i] = a * props.conductivity_liquid(mat.conductivity_liquid, ti)
-                    + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
             }
-            check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
             crate::graph::check_positive("liquid c_p (hook)", &self.cp_liquid, false)?;
             crate::graph::check_positive("gas c_p (hook)", &self.cp_gas, false)?;
-        }
-        for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
-            *inv = 1.0 / l;
         }
         if !(constant && self.cached_topology == Some(graph_id.1)) {
             self.prepare_solid(graph, props, state, constant)?;
@@ -127,40 +142,73 @@ impl Coefficients {
         if !(constant && self.cached_channels == Some(graph_id.0)) {
             self.prepare_channels(graph);
         }
-        self.gsum_solid.clear();
-        self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
+        // Fluid-side conductances: λ_eff (Eq. 34) and every conductance and sum that depends on
+        // it. Reused when nothing they depend on changed (a stagnant or slowly drained specimen
+        // between two flow updates of α_q, a benchmark); recomputed otherwise.
+        let reuse_g = constant
+            && self.cached_conductances == Some(graph_id.0)
+            && self.cached_alpha.as_slice() == fluxes.liquid_fraction;
+        if !reuse_g {
+            self.cached_conductances = None;
+            self.lambda_fluid.resize(nf, 0.0);
+            self.inv_lambda_fluid.resize(nf, 0.0);
+            if constant {
+                let (lq, lp) = (mat.conductivity_liquid, mat.conductivity_gas);
+                for (l, &a) in self.lambda_fluid.iter_mut().zip(fluxes.liquid_fraction) {
+                    *l = a * lq + (1.0 - a) * lp;
+                }
+            } else {
+                for i in 0..nf {
+                    let ti = state.fluid_temperature[i];
+                    let a = fluxes.liquid_fraction[i];
+                    self.lambda_fluid[i] = a * props
+                        .conductivity_liquid(mat.conductivity_liquid, ti)
+                        + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
+                }
+                check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
+            }
+            for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
+                *inv = 1.0 / l;
+            }
+            self.gsum_solid.clear();
+            self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
+            refill(&mut self.gsum_fluid, nf);
+            self.g_channel.resize(graph.n_channels(), 0.0);
+            self.g_exchange.resize(graph.exchange.solid.len(), 0.0);
+            self.g_dirichlet.resize(graph.dirichlet.cell.len(), 0.0);
+        }
 
-        refill(&mut self.gsum_fluid, nf);
         refill(&mut self.dm_liquid, nf);
         refill(&mut self.dm_gas, nf);
         refill(&mut self.out_rate, nf);
         refill(&mut self.in_rate, nf);
+        if first != FirstRates::None {
+            rates.reset(nf, ns);
+        }
+        let (tf, ts) = (&state.fluid_temperature, &state.solid_temperature);
 
-        // Fluid–fluid channels: G = λ_face·width·t/L; heat-capacity rates |ṁ|c_p upwind.
-        let ch = &graph.channels;
-        let nc = ch.a.len();
-        self.g_channel.resize(nc, 0.0);
-        for k in 0..nc {
-            let (a, b) = (ch.a[k] as usize, ch.b[k] as usize);
-            // Harmonic mean of the two cells' λ_eff: two equal halves L/2 in series.
-            let g = self.geo_channel[k] / (self.inv_lambda_fluid[a] + self.inv_lambda_fluid[b]);
-            self.g_channel[k] = g;
-            self.gsum_fluid[a] += g;
-            self.gsum_fluid[b] += g;
-            let (fq, fp) = (fluxes.channel_liquid[k], fluxes.channel_gas[k]);
-            self.dm_liquid[a] -= fq;
-            self.dm_liquid[b] += fq;
-            self.dm_gas[a] -= fp;
-            self.dm_gas[b] += fp;
-            // Branch-free upwind selection: flux signs in channel order are unpredictable.
-            let (up, down) = upwind(fq, a, b);
-            let w = fq.abs() * self.cp_liquid[up];
-            self.out_rate[up] += w;
-            self.in_rate[down] += w;
-            let (up, down) = upwind(fp, a, b);
-            let w = fp.abs() * self.cp_gas[up];
-            self.out_rate[up] += w;
-            self.in_rate[down] += w;
+        // One sweep over the channels: conductance, mass divergence, heat-capacity rates, and the
+        // first sub-step's advection and conduction. Monomorphised per case so the hot loop
+        // carries no flags.
+        match (reuse_g, first) {
+            (false, FirstRates::None) => {
+                self.channel_pass::<true, false, false>(graph, fluxes, tf, rates)
+            }
+            (false, FirstRates::Advection) => {
+                self.channel_pass::<true, true, false>(graph, fluxes, tf, rates)
+            }
+            (false, FirstRates::All) => {
+                self.channel_pass::<true, true, true>(graph, fluxes, tf, rates)
+            }
+            (true, FirstRates::None) => {
+                self.channel_pass::<false, false, false>(graph, fluxes, tf, rates)
+            }
+            (true, FirstRates::Advection) => {
+                self.channel_pass::<false, true, false>(graph, fluxes, tf, rates)
+            }
+            (true, FirstRates::All) => {
+                self.channel_pass::<false, true, true>(graph, fluxes, tf, rates)
+            }
         }
         // Reservoir links.
         let res = &graph.reservoirs;
@@ -190,43 +238,56 @@ impl Coefficients {
                     self.out_rate[v] -= f * c_vp;
                 }
             }
+            if first != FirstRates::None {
+                let tres = res.temperature[r];
+                let wq = reservoir_advection(fq, cq, tres, self.cp_liquid[v], tf[v], tr);
+                let wp = reservoir_advection(fp, cp, tres, self.cp_gas[v], tf[v], tr);
+                let w = wq + wp;
+                rates.adv_fluid[v] += w;
+                rates.reservoir += w;
+            }
         }
         // Fluid–solid exchange: two half-cell resistances in series, λ_eff on the fluid side.
-        let ex = &graph.exchange;
-        let ne = ex.solid.len();
-        self.g_exchange.resize(ne, 0.0);
-        for k in 0..ne {
-            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
-            let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
-            self.g_exchange[k] = g;
-            self.gsum_solid[s] += g;
-            self.gsum_fluid[f] += g;
+        match (reuse_g, first == FirstRates::All) {
+            (false, false) => self.exchange_pass::<true, false>(graph, tf, ts, rates),
+            (false, true) => self.exchange_pass::<true, true>(graph, tf, ts, rates),
+            (true, false) => {}
+            (true, true) => self.exchange_pass::<false, true>(graph, tf, ts, rates),
+        }
+        if first == FirstRates::All {
+            rates.add_solid_conduction(graph, self, ts);
         }
         // Dirichlet faces: one half-cell resistance.
-        let d = &graph.dirichlet;
-        let nd = d.cell.len();
-        self.g_dirichlet.resize(nd, 0.0);
-        for k in 0..nd {
-            let c = d.cell[k] as usize;
-            let g = match d.side[k] {
-                CellSide::Fluid => {
-                    let g = d.length[k] * t * self.lambda_fluid[c] / d.dist[k];
-                    self.gsum_fluid[c] += g;
-                    g
-                }
-                CellSide::Solid => {
-                    let g = d.length[k] * t * self.lambda_solid[c] / d.dist[k];
-                    self.gsum_solid[c] += g;
-                    g
-                }
-            };
-            self.g_dirichlet[k] = g;
+        if !reuse_g {
+            let d = &graph.dirichlet;
+            for k in 0..d.cell.len() {
+                let c = d.cell[k] as usize;
+                let g = match d.side[k] {
+                    CellSide::Fluid => {
+                        let g = d.length[k] * t * self.lambda_fluid[c] / d.dist[k];
+                        self.gsum_fluid[c] += g;
+                        g
+                    }
+                    CellSide::Solid => {
+                        let g = d.length[k] * t * self.lambda_solid[c] / d.dist[k];
+                        self.gsum_solid[c] += g;
+                        g
+                    }
+                };
+                self.g_dirichlet[k] = g;
+            }
+            self.solid_limit = limits::solid_part(&self.cap_solid, &self.gsum_solid);
+        }
+        if first == FirstRates::All {
+            rates.add_dirichlet_conduction(graph, self, tf, ts);
         }
 
-        // VP heat capacities at both ends of the step, and mass positivity.
+        // VP heat capacities at both ends of the step, mass positivity and the limits, in one
+        // sweep over the VPs.
         self.cap_fluid_start.resize(nf, 0.0);
         self.cap_fluid_end.resize(nf, 0.0);
         let mut any_negative = false;
+        let mut lim = LimitAccumulator::default();
         for i in 0..nf {
             let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
             let mq_end = mq + dt * self.dm_liquid[i];
@@ -234,8 +295,18 @@ impl Coefficients {
             // Round-off allowance: a flow step that drains a VP exactly leaves |m_end| ≲ 1e-15 m.
             any_negative |= (mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp);
             let (cq, cp) = (self.cp_liquid[i], self.cp_gas[i]);
-            self.cap_fluid_start[i] = mq * cq + mp * cp;
-            self.cap_fluid_end[i] = (mq_end * cq + mp_end * cp).max(0.0);
+            let c0 = mq * cq + mp * cp;
+            let c1 = (mq_end * cq + mp_end * cp).max(0.0);
+            self.cap_fluid_start[i] = c0;
+            self.cap_fluid_end[i] = c1;
+            lim.offer_fluid(
+                c0,
+                c1,
+                self.out_rate[i],
+                self.in_rate[i],
+                self.gsum_fluid[i],
+                i,
+            );
         }
         // Slow path only on failure: find the first offending VP for the message.
         let negative = || {
@@ -261,7 +332,100 @@ impl Coefficients {
                 dt,
             });
         }
-        Ok(())
+        // Solid cells come after the VPs (first cell wins ties, as in a single ordered sweep).
+        lim.diffusion.merge(&self.solid_limit);
+        lim.combined.merge(&self.solid_limit);
+        if constant {
+            self.cached_conductances = Some(graph_id.0);
+            if !reuse_g {
+                self.cached_alpha.clear();
+                self.cached_alpha.extend_from_slice(fluxes.liquid_fraction);
+            }
+        }
+        Ok(lim.finish())
+    }
+
+    /// The channel sweep of [`Coefficients::prepare`]: `G` computes the conductances (else they
+    /// are cached), `ADV` and `COND` add the first sub-step's rates.
+    fn channel_pass<const G: bool, const ADV: bool, const COND: bool>(
+        &mut self,
+        graph: &ThermalGraph,
+        fluxes: &FluidFluxes<'_>,
+        tf: &[f64],
+        rates: &mut Rates,
+    ) {
+        let tr = graph.t_ref;
+        let ch = &graph.channels;
+        let nc = ch.a.len();
+        let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
+        for k in 0..nc {
+            let (a, b) = (ch.a[k] as usize, ch.b[k] as usize);
+            let g = if G {
+                // Harmonic mean of the two cells' λ_eff: two equal halves L/2 in series.
+                let g = self.geo_channel[k] / (self.inv_lambda_fluid[a] + self.inv_lambda_fluid[b]);
+                self.g_channel[k] = g;
+                self.gsum_fluid[a] += g;
+                self.gsum_fluid[b] += g;
+                g
+            } else {
+                self.g_channel[k]
+            };
+            let (fq, fp) = (fql[k], fgl[k]);
+            self.dm_liquid[a] -= fq;
+            self.dm_liquid[b] += fq;
+            self.dm_gas[a] -= fp;
+            self.dm_gas[b] += fp;
+            // Branch-free upwind selection: flux signs in channel order are unpredictable.
+            let (uq, dq) = upwind(fq, a, b);
+            let cq = self.cp_liquid[uq];
+            let w = fq.abs() * cq;
+            self.out_rate[uq] += w;
+            self.in_rate[dq] += w;
+            let (up, dp) = upwind(fp, a, b);
+            let cp = self.cp_gas[up];
+            let w = fp.abs() * cp;
+            self.out_rate[up] += w;
+            self.in_rate[dp] += w;
+            if ADV {
+                let w = channel_advection(fq, cq, tf[uq], fp, cp, tf[up], tr);
+                rates.adv_fluid[a] -= w;
+                rates.adv_fluid[b] += w;
+            }
+            if COND {
+                let q = g * (tf[a] - tf[b]);
+                rates.cond_fluid[a] -= q;
+                rates.cond_fluid[b] += q;
+            }
+        }
+    }
+
+    /// The exchange-face sweep of [`Coefficients::prepare`]: `G` computes the conductances,
+    /// `COND` adds the first sub-step's exchange rates.
+    fn exchange_pass<const G: bool, const COND: bool>(
+        &mut self,
+        graph: &ThermalGraph,
+        tf: &[f64],
+        ts: &[f64],
+        rates: &mut Rates,
+    ) {
+        let ex = &graph.exchange;
+        for k in 0..ex.solid.len() {
+            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
+            let g = if G {
+                let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
+                self.g_exchange[k] = g;
+                self.gsum_solid[s] += g;
+                self.gsum_fluid[f] += g;
+                g
+            } else {
+                self.g_exchange[k]
+            };
+            if COND {
+                let q = g * (ts[s] - tf[f]);
+                rates.exch_solid[s] -= q;
+                rates.exch_fluid[f] += q;
+            }
+        }
     }
 
     /// Solid capacities, conductivities and solid–solid conductances.

@@ -8,7 +8,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::coefficients::Coefficients;
 use crate::error::{CellId, LimitKind};
 
 /// The three explicit limits [s] and the cells that set them (`None`: no constraint, limit ∞).
@@ -39,49 +38,101 @@ impl StabilityLimits {
     }
 }
 
-/// Keep the largest inverse limit `rate/C` and its cell; `f64::max` semantics: a NaN
-/// (`0·∞`, a cell with neither capacity nor rates) is never selected.
-#[inline]
-fn keep_max(best: &mut (f64, Option<CellId>), value: f64, cell: CellId) {
-    if value > best.0 {
-        *best = (value, Some(cell));
+/// The largest inverse limit `rate/C` offered so far and its cell, tracked as the fraction
+/// `(rate, C)` so that comparing costs two multiplications instead of a division per cell
+/// (`r₁/C₁ > r₀/C₀ ⇔ r₁·C₀ > r₀·C₁` for `r, C ≥ 0`). Edge cases keep the semantics of the
+/// division: `C = 0` with `r > 0` is an infinite inverse limit (limit 0), and `r = C = 0` (a cell
+/// with neither capacity nor rates, `0/0`) is never selected. The first cell wins ties, so the
+/// reported cell is deterministic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct InverseMax {
+    rate: f64,
+    cap: f64,
+    cell: Option<CellId>,
+}
+
+impl Default for InverseMax {
+    fn default() -> Self {
+        // Inverse limit 0: no constraint (limit ∞).
+        Self {
+            rate: 0.0,
+            cap: 1.0,
+            cell: None,
+        }
     }
 }
 
-fn limit(best: (f64, Option<CellId>)) -> (f64, Option<CellId>) {
-    (1.0 / best.0, best.1)
+impl InverseMax {
+    /// Offer the inverse limit `rate/cap` of `cell`.
+    #[inline]
+    pub fn offer(&mut self, rate: f64, cap: f64, cell: CellId) {
+        if rate * self.cap > self.rate * cap {
+            *self = Self {
+                rate,
+                cap,
+                cell: Some(cell),
+            };
+        }
+    }
+
+    /// Offer another maximum (taken over later cells: it wins only if strictly larger).
+    #[inline]
+    pub fn merge(&mut self, other: &Self) {
+        if let Some(cell) = other.cell {
+            self.offer(other.rate, other.cap, cell);
+        }
+    }
+
+    /// The limit `C/rate` [s] and its cell (`∞` and `None` when nothing constrains).
+    pub fn limit(&self) -> (f64, Option<CellId>) {
+        (self.cap / self.rate, self.cell)
+    }
 }
 
-/// Compute the limits from prepared coefficients (first extremum in index order wins ties, so
-/// the reported cell is deterministic). Works with inverse limits `rate/C` so that each cell
-/// costs two divisions, not six.
-pub(crate) fn compute(c: &Coefficients) -> StabilityLimits {
-    let mut dif = (0.0, None);
-    let mut adv = (0.0, None);
-    let mut com = (0.0, None);
-    for i in 0..c.cap_fluid_start.len() {
-        let (i0, i1) = (1.0 / c.cap_fluid_start[i], 1.0 / c.cap_fluid_end[i]);
-        let (out, inn, g) = (c.out_rate[i], c.in_rate[i], c.gsum_fluid[i]);
+/// Running maxima of the three inverse limits over the cells.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct LimitAccumulator {
+    pub diffusion: InverseMax,
+    pub advection: InverseMax,
+    pub combined: InverseMax,
+}
+
+impl LimitAccumulator {
+    /// A VP with capacity `c0` at the step start and `c1` at its end, heat-capacity rates `out`
+    /// leaving and `inn` entering, and conductance sum `g`.
+    #[inline]
+    pub fn offer_fluid(&mut self, c0: f64, c1: f64, out: f64, inn: f64, g: f64, i: usize) {
         let cell = CellId::Fluid(i);
-        keep_max(&mut dif, g * i0.max(i1), cell);
-        keep_max(&mut adv, (out * i0).max(inn * i1), cell);
-        keep_max(&mut com, ((out + g) * i0).max((inn + g) * i1), cell);
+        // max(g/C⁰, g/C¹) = g/min(C⁰, C¹) (also for C = 0: an infinite inverse limit).
+        self.diffusion.offer(g, c0.min(c1), cell);
+        self.advection.offer(out, c0, cell);
+        self.advection.offer(inn, c1, cell);
+        self.combined.offer(out + g, c0, cell);
+        self.combined.offer(inn + g, c1, cell);
     }
-    for j in 0..c.inv_cap_solid.len() {
-        let v = c.gsum_solid[j] * c.inv_cap_solid[j];
-        let cell = CellId::Solid(j);
-        keep_max(&mut dif, v, cell);
-        keep_max(&mut com, v, cell);
+
+    /// The limits.
+    pub fn finish(&self) -> StabilityLimits {
+        let (diffusion, diffusion_cell) = self.diffusion.limit();
+        let (advection, advection_cell) = self.advection.limit();
+        let (combined, combined_cell) = self.combined.limit();
+        StabilityLimits {
+            diffusion,
+            diffusion_cell,
+            advection,
+            advection_cell,
+            combined,
+            combined_cell,
+        }
     }
-    let (diffusion, diffusion_cell) = limit(dif);
-    let (advection, advection_cell) = limit(adv);
-    let (combined, combined_cell) = limit(com);
-    StabilityLimits {
-        diffusion,
-        diffusion_cell,
-        advection,
-        advection_cell,
-        combined,
-        combined_cell,
+}
+
+/// Solid cells' part of the limits (`Δt ≤ C/ΣG`, conduction only): it depends on the cached
+/// conductances alone, so the solver keeps it while they are valid.
+pub(crate) fn solid_part(cap_solid: &[f64], gsum_solid: &[f64]) -> InverseMax {
+    let mut m = InverseMax::default();
+    for (j, (&c, &g)) in cap_solid.iter().zip(gsum_solid).enumerate() {
+        m.offer(g, c, CellId::Solid(j));
     }
+    m
 }

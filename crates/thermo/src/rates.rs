@@ -32,6 +32,46 @@ fn zero(v: &mut Vec<f64>, n: usize) {
     v.fill(0.0);
 }
 
+/// Energy flux a → b [W] of a channel carrying liquid `fq` and gas `fp` [kg/s]:
+/// `Σ_k ṁ_k·c_p,k(up)·(T_up − T_ref)`, each phase from its upstream VP. Shared by the fused first
+/// sub-step ([`Coefficients::prepare`]) and [`Rates::add_advection`], so both give the same bits.
+#[inline]
+pub(crate) fn channel_advection(
+    fq: f64,
+    cq_up: f64,
+    tq_up: f64,
+    fp: f64,
+    cp_up: f64,
+    tp_up: f64,
+    tr: f64,
+) -> f64 {
+    fq * cq_up * (tq_up - tr) + fp * cp_up * (tp_up - tr)
+}
+
+/// Enthalpy rate [W] into a VP through a reservoir link carrying `f` [kg/s] (positive in):
+/// inflow at the reservoir temperature, outflow at the VP's.
+#[inline]
+pub(crate) fn reservoir_advection(
+    f: f64,
+    c_res: f64,
+    t_res: f64,
+    c_vp: f64,
+    t_vp: f64,
+    tr: f64,
+) -> f64 {
+    if f >= 0.0 {
+        f * c_res * (t_res - tr)
+    } else {
+        f * c_vp * (t_vp - tr)
+    }
+}
+
+/// Heat [W] into a cell at `t_cell` through a Dirichlet face of conductance `g` [W/K].
+#[inline]
+pub(crate) fn dirichlet_flux(g: f64, t_boundary: f64, t_cell: f64) -> f64 {
+    g * (t_boundary - t_cell)
+}
+
 impl Rates {
     pub fn reset(&mut self, nf: usize, ns: usize) {
         zero(&mut self.adv_fluid, nf);
@@ -53,45 +93,45 @@ impl Rates {
     ) {
         let tr = graph.t_ref;
         let ch = &graph.channels;
+        let (cpl, cpg) = (&c.cp_liquid, &c.cp_gas);
         for k in 0..ch.a.len() {
             let (a, b) = (ch.a[k] as usize, ch.b[k] as usize);
-            let mut w = 0.0;
-            // Energy flux a → b of each phase: ṁ·c_p,up·(T_up − T_ref).
-            for (f, cp) in [
-                (fluxes.channel_liquid[k], &c.cp_liquid),
-                (fluxes.channel_gas[k], &c.cp_gas),
-            ] {
-                let up = upwind(f, a, b).0;
-                w += f * cp[up] * (tf[up] - tr);
-            }
+            let (fq, fp) = (fluxes.channel_liquid[k], fluxes.channel_gas[k]);
+            let uq = upwind(fq, a, b).0;
+            let up = upwind(fp, a, b).0;
+            let w = channel_advection(fq, cpl[uq], tf[uq], fp, cpg[up], tf[up], tr);
             self.adv_fluid[a] -= w;
             self.adv_fluid[b] += w;
         }
         let res = &graph.reservoirs;
         for r in 0..res.vp.len() {
             let v = res.vp[r] as usize;
-            let mut w = 0.0;
-            for (f, c_res, c_vp) in [
-                (
-                    fluxes.reservoir_liquid[r],
-                    c.cp_res_liquid[r],
-                    c.cp_liquid[v],
-                ),
-                (fluxes.reservoir_gas[r], c.cp_res_gas[r], c.cp_gas[v]),
-            ] {
-                // Inflow at the reservoir temperature, outflow at the VP's.
-                w += if f >= 0.0 {
-                    f * c_res * (res.temperature[r] - tr)
-                } else {
-                    f * c_vp * (tf[v] - tr)
-                };
-            }
+            let tres = res.temperature[r];
+            let wq = reservoir_advection(
+                fluxes.reservoir_liquid[r],
+                c.cp_res_liquid[r],
+                tres,
+                cpl[v],
+                tf[v],
+                tr,
+            );
+            let wp = reservoir_advection(
+                fluxes.reservoir_gas[r],
+                c.cp_res_gas[r],
+                tres,
+                cpg[v],
+                tf[v],
+                tr,
+            );
+            let w = wq + wp;
             self.adv_fluid[v] += w;
             self.reservoir += w;
         }
     }
 
-    /// Conduction rates from temperatures `tf` (VPs) and `ts` (solid) [K].
+    /// Conduction rates from temperatures `tf` (VPs) and `ts` (solid) [K]: channels, solid
+    /// faces, exchange faces, Dirichlet faces (each cell array receives its faces in this order,
+    /// the same as the fused first sub-step of [`Coefficients::prepare`]).
     pub fn add_conduction(
         &mut self,
         graph: &ThermalGraph,
@@ -106,13 +146,7 @@ impl Rates {
             self.cond_fluid[a] -= q;
             self.cond_fluid[b] += q;
         }
-        let sf = &graph.solid_faces;
-        for k in 0..sf.a.len() {
-            let (a, b) = (sf.a[k] as usize, sf.b[k] as usize);
-            let q = c.g_solid_face[k] * (ts[a] - ts[b]);
-            self.cond_solid[a] -= q;
-            self.cond_solid[b] += q;
-        }
+        self.add_solid_conduction(graph, c, ts);
         let ex = &graph.exchange;
         for k in 0..ex.solid.len() {
             let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
@@ -120,17 +154,39 @@ impl Rates {
             self.exch_solid[s] -= q;
             self.exch_fluid[f] += q;
         }
+        self.add_dirichlet_conduction(graph, c, tf, ts);
+    }
+
+    /// Conduction across solid–solid faces (same grain and contacts).
+    pub fn add_solid_conduction(&mut self, graph: &ThermalGraph, c: &Coefficients, ts: &[f64]) {
+        let sf = &graph.solid_faces;
+        for k in 0..sf.a.len() {
+            let (a, b) = (sf.a[k] as usize, sf.b[k] as usize);
+            let q = c.g_solid_face[k] * (ts[a] - ts[b]);
+            self.cond_solid[a] -= q;
+            self.cond_solid[b] += q;
+        }
+    }
+
+    /// Conduction through Dirichlet faces, summed into `boundary` in face order.
+    pub fn add_dirichlet_conduction(
+        &mut self,
+        graph: &ThermalGraph,
+        c: &Coefficients,
+        tf: &[f64],
+        ts: &[f64],
+    ) {
         let d = &graph.dirichlet;
         for k in 0..d.cell.len() {
             let i = d.cell[k] as usize;
             let q = match d.side[k] {
                 CellSide::Fluid => {
-                    let q = c.g_dirichlet[k] * (d.temperature[k] - tf[i]);
+                    let q = dirichlet_flux(c.g_dirichlet[k], d.temperature[k], tf[i]);
                     self.cond_fluid[i] += q;
                     q
                 }
                 CellSide::Solid => {
-                    let q = c.g_dirichlet[k] * (d.temperature[k] - ts[i]);
+                    let q = dirichlet_flux(c.g_dirichlet[k], d.temperature[k], ts[i]);
                     self.cond_solid[i] += q;
                     q
                 }

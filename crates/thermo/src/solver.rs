@@ -4,12 +4,12 @@
 use serde::{Deserialize, Serialize};
 
 use crate::capacity::{fluid_capacity, solid_capacity, temperature_from_energy};
-use crate::coefficients::Coefficients;
+use crate::coefficients::{Coefficients, FirstRates};
 use crate::error::{CellId, LimitKind, ThermoError};
 use crate::fluxes::FluidFluxes;
 use crate::graph::ThermalGraph;
 use crate::implicit::ImplicitSystem;
-use crate::limits::{self, StabilityLimits};
+use crate::limits::StabilityLimits;
 use crate::options::{HeatOptions, Scheme};
 use crate::properties::PropertyHooks;
 use crate::rates::Rates;
@@ -134,12 +134,27 @@ impl HeatSolver {
         dt: f64,
     ) -> Result<StabilityLimits, ThermoError> {
         self.check_inputs(graph, state, fluxes, dt)?;
+        self.prepare(graph, props, state, fluxes, dt, FirstRates::None)
+    }
+
+    /// Coefficients and limits, plus the first sub-step's rates selected by `first`.
+    fn prepare<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ValidGraph,
+        props: &P,
+        state: &ThermalState,
+        fluxes: &FluidFluxes<'_>,
+        dt: f64,
+        first: FirstRates,
+    ) -> Result<StabilityLimits, ThermoError> {
         let ids = (graph.id(), graph.topology_id());
-        self.coef.prepare(graph, ids, props, state, fluxes, dt)?;
+        let limits =
+            self.coef
+                .prepare(graph, ids, props, state, fluxes, dt, first, &mut self.rates)?;
         if props.is_constant() {
             self.coef.mark_cached(ids);
         }
-        Ok(limits::compute(&self.coef))
+        Ok(limits)
     }
 
     fn check_inputs(
@@ -172,12 +187,15 @@ impl HeatSolver {
         fluxes: &FluidFluxes<'_>,
         dt: f64,
     ) -> Result<StepReport, ThermoError> {
-        let limits = self.limits(graph, props, state, fluxes, dt)?;
-        let graph: &ThermalGraph = graph;
-        let governing = match self.options.scheme {
-            Scheme::Explicit => LimitKind::Combined,
-            Scheme::ImplicitConduction => LimitKind::Advection,
+        self.check_inputs(graph, state, fluxes, dt)?;
+        // The fused coefficient sweep also computes the first sub-step's rates: the explicit
+        // scheme needs advection and conduction, the implicit one advection only.
+        let (governing, first) = match self.options.scheme {
+            Scheme::Explicit => (LimitKind::Combined, FirstRates::All),
+            Scheme::ImplicitConduction => (LimitKind::Advection, FirstRates::Advection),
         };
+        let limits = self.prepare(graph, props, state, fluxes, dt, first)?;
+        let graph: &ThermalGraph = graph;
         let (limit, cell) = limits.get(governing);
         let allowed = self.options.safety * limit;
         let substeps = if dt <= allowed {
@@ -220,26 +238,33 @@ impl HeatSolver {
         }
         let mut cg_iterations = 0;
         let (mut reservoir_energy, mut boundary_energy) = (0.0, 0.0);
-        for _ in 0..substeps {
-            self.rates.reset(nf, ns);
-            self.rates
-                .add_advection(graph, &self.coef, fluxes, &work.fluid_temperature);
+        let mut finite = true;
+        for sub in 0..substeps {
+            if sub > 0 {
+                // The first sub-step's rates came with the coefficients; later ones start from
+                // the advanced temperatures.
+                self.rates.reset(nf, ns);
+                self.rates
+                    .add_advection(graph, &self.coef, fluxes, &work.fluid_temperature);
+            }
             match self.options.scheme {
                 Scheme::Explicit => {
-                    self.rates.add_conduction(
-                        graph,
-                        &self.coef,
-                        &work.fluid_temperature,
-                        &work.solid_temperature,
-                    );
-                    self.advance_masses(work, dt_sub);
+                    if sub > 0 {
+                        self.rates.add_conduction(
+                            graph,
+                            &self.coef,
+                            &work.fluid_temperature,
+                            &work.solid_temperature,
+                        );
+                    }
+                    finite &= self.apply_explicit(graph, work, dt, dt_sub);
                 }
                 Scheme::ImplicitConduction => {
                     self.advance_masses(work, dt_sub);
                     cg_iterations += self.implicit_conduction(graph, work, dt_sub)?;
+                    self.apply_rates(graph, work, dt, dt_sub);
                 }
             }
-            self.apply_rates(graph, work, dt, dt_sub);
             reservoir_energy += dt_sub * self.rates.reservoir;
             boundary_energy += dt_sub * self.rates.boundary;
             let (r, p) = (&mut self.rates, &mut self.powers);
@@ -280,8 +305,12 @@ impl HeatSolver {
         if !props.is_constant() {
             recover_temperatures(graph, props, work)?;
         }
-        check_finite(&work.fluid_temperature, CellId::Fluid)?;
-        check_finite(&work.solid_temperature, CellId::Solid)?;
+        // The explicit sweeps fold a finiteness flag; the implicit path and the property
+        // recovery are checked here.
+        if !(finite && props.is_constant() && self.options.scheme == Scheme::Explicit) {
+            check_finite(&work.fluid_temperature, CellId::Fluid)?;
+            check_finite(&work.solid_temperature, CellId::Solid)?;
+        }
         work.ledger.reservoir += reservoir_energy;
         work.ledger.boundary += boundary_energy;
         work.time += dt;
@@ -302,6 +331,52 @@ impl HeatSolver {
             work.liquid_mass[i] += dt_sub * self.coef.dm_liquid[i];
             work.gas_mass[i] += dt_sub * self.coef.dm_gas[i];
         }
+    }
+
+    /// One explicit sub-step in one sweep per cell list: advance the VP masses by `dt_sub·Σṁ`,
+    /// the energies by `dt_sub × rates`, and recover the temperatures with the lagged `c_p`
+    /// (the same operations as [`HeatSolver::advance_masses`] followed by
+    /// [`HeatSolver::apply_rates`]). Returns whether every new temperature is finite.
+    fn apply_explicit(
+        &self,
+        graph: &ThermalGraph,
+        work: &mut ThermalState,
+        dt: f64,
+        dt_sub: f64,
+    ) -> bool {
+        let (c, r) = (&self.coef, &self.rates);
+        let tr = graph.t_ref;
+        let nf = work.fluid_energy.len();
+        let mut finite = true;
+        let (mq, mp) = (&mut work.liquid_mass[..nf], &mut work.gas_mass[..nf]);
+        let (e, tf) = (
+            &mut work.fluid_energy[..nf],
+            &mut work.fluid_temperature[..nf],
+        );
+        for i in 0..nf {
+            mq[i] += dt_sub * c.dm_liquid[i];
+            mp[i] += dt_sub * c.dm_gas[i];
+            e[i] += dt_sub * (r.adv_fluid[i] + r.cond_fluid[i] + r.exch_fluid[i]);
+            let cap = mq[i] * c.cp_liquid[i] + mp[i] * c.cp_gas[i];
+            // A VP drained to round-off has no meaningful temperature: keep the old one (its
+            // residual energy is round-off of the throughput and stays in the balance).
+            let scale = c.cap_fluid_start[i] + dt * (c.in_rate[i] + c.out_rate[i]);
+            if cap > 1e-12 * scale {
+                tf[i] = tr + e[i] / cap;
+            }
+            finite &= tf[i].is_finite();
+        }
+        let ns = work.solid_energy.len();
+        let (e, ts) = (
+            &mut work.solid_energy[..ns],
+            &mut work.solid_temperature[..ns],
+        );
+        for j in 0..ns {
+            e[j] += dt_sub * (r.cond_solid[j] + r.exch_solid[j]);
+            ts[j] = tr + e[j] * c.inv_cap_solid[j];
+            finite &= ts[j].is_finite();
+        }
+        finite
     }
 
     /// Add `dt_sub × rates` to the energies and recover temperatures with the lagged capacities.

@@ -269,3 +269,68 @@ fn changing_the_graph_refreshes_cached_conductances() {
     assert!(err.to_string().contains("solid.area[3]"), "{err}");
     assert!(g.solid.area[3].is_finite());
 }
+
+#[test]
+fn changing_liquid_fraction_refreshes_cached_conductances() {
+    // The solver keeps the fluid-side conductances (λ_eff of Eq. 34) while the graph and the
+    // liquid fractions are unchanged. A reused solver must give exactly (bit for bit) what a fresh
+    // solver gives, whether α_q stayed the same or changed, and a changed α_q must change the
+    // result (otherwise this test could not see a stale cache).
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 30,
+        grains_per_side: 10,
+        side: 0.01,
+        ..SpecimenSpec::reference()
+    });
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
+    let (mq, mp) = masses(&sp, 0.6);
+    let tf = (0..g.n_fluid)
+        .map(|i| T_INJ + 60.0 * hash_unit(i as u64))
+        .collect();
+    let ts = vec![T_ROCK; g.n_solid()];
+    let st0 = ThermalState::new(g, &ConstantProperties, mq, mp, tf, ts).unwrap();
+    let mut fl = random_fluxes(&sp, 1e-8);
+    let dt = 1e-4;
+    for scheme in [Scheme::Explicit, Scheme::ImplicitConduction] {
+        let opts = HeatOptions {
+            scheme,
+            ..HeatOptions::default()
+        };
+        let mut reused = HeatSolver::new(opts).unwrap();
+        let mut st = st0.clone();
+        fl.liquid_fraction.fill(0.6);
+        reused
+            .step(g, &ConstantProperties, &mut st, &fl.view(), dt)
+            .unwrap();
+        let st1 = st.clone();
+        for alpha in [0.6, 0.2, 0.2, 0.9] {
+            fl.liquid_fraction.fill(alpha);
+            let before = st.clone();
+            let rep = reused
+                .step(g, &ConstantProperties, &mut st, &fl.view(), dt)
+                .unwrap();
+            let mut fresh_state = before.clone();
+            let mut fresh = HeatSolver::new(opts).unwrap();
+            let rep_fresh = fresh
+                .step(g, &ConstantProperties, &mut fresh_state, &fl.view(), dt)
+                .unwrap();
+            assert_eq!(st, fresh_state, "{scheme:?}, α_q = {alpha}");
+            assert_eq!(rep, rep_fresh, "{scheme:?}, α_q = {alpha}");
+            assert_eq!(reused.powers(), fresh.powers(), "{scheme:?}, α_q = {alpha}");
+        }
+        // λ_eff matters: from the same state, α_q = 0.2 and 0.6 give different temperatures.
+        let mut a = st1.clone();
+        let mut b = st1.clone();
+        fl.liquid_fraction.fill(0.2);
+        HeatSolver::new(opts)
+            .unwrap()
+            .step(g, &ConstantProperties, &mut a, &fl.view(), dt)
+            .unwrap();
+        fl.liquid_fraction.fill(0.6);
+        HeatSolver::new(opts)
+            .unwrap()
+            .step(g, &ConstantProperties, &mut b, &fl.view(), dt)
+            .unwrap();
+        assert_ne!(a.fluid_temperature, b.fluid_temperature);
+    }
+}
