@@ -57,6 +57,8 @@ pub(crate) struct Coefficients {
     pub cached_alpha: Vec<f64>,
     /// The solid cells' part of the stability limits (depends on the conductances only).
     pub solid_limit: InverseMax,
+    /// Per-VP accumulators of the fused channel sweep.
+    pub acc: Vec<VpAccumulator>,
     /// Face conductances [W/K].
     pub g_channel: Vec<f64>,
     pub g_solid_face: Vec<f64>,
@@ -65,6 +67,17 @@ pub(crate) struct Coefficients {
     /// Reservoir `c_p` at the reservoir temperature, per link.
     pub cp_res_liquid: Vec<f64>,
     pub cp_res_gas: Vec<f64>,
+}
+
+/// Per-VP sums of the channel sweep [kg/s, W/K, W].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct VpAccumulator {
+    pub dm_liquid: f64,
+    pub dm_gas: f64,
+    pub out: f64,
+    pub inn: f64,
+    pub adv: f64,
+    pub cond: f64,
 }
 
 /// `(upstream, downstream)` cells of a channel `a → b` carrying mass flux `f`, without a branch.
@@ -178,37 +191,31 @@ impl Coefficients {
             self.g_dirichlet.resize(graph.dirichlet.cell.len(), 0.0);
         }
 
-        refill(&mut self.dm_liquid, nf);
-        refill(&mut self.dm_gas, nf);
-        refill(&mut self.out_rate, nf);
-        refill(&mut self.in_rate, nf);
+        // Per-VP accumulators of the channel sweep, interleaved (one cache line and one bounds
+        // check per channel end instead of six); unpacked into the SoA arrays in the VP sweep.
+        self.acc.clear();
+        self.acc.resize(nf, VpAccumulator::default());
         if first != FirstRates::None {
-            rates.reset(nf, ns);
+            rates.reset_fused(nf, ns);
         }
-        let (tf, ts) = (&state.fluid_temperature, &state.solid_temperature);
+        let (tf, ts) = (
+            &state.fluid_temperature[..nf],
+            &state.solid_temperature[..ns],
+        );
 
         // One sweep over the channels: conductance, mass divergence, heat-capacity rates, and the
         // first sub-step's advection and conduction. Monomorphised per case so the hot loop
-        // carries no flags.
-        match (reuse_g, first) {
-            (false, FirstRates::None) => {
-                self.channel_pass::<true, false, false>(graph, fluxes, tf, rates)
-            }
-            (false, FirstRates::Advection) => {
-                self.channel_pass::<true, true, false>(graph, fluxes, tf, rates)
-            }
-            (false, FirstRates::All) => {
-                self.channel_pass::<true, true, true>(graph, fluxes, tf, rates)
-            }
-            (true, FirstRates::None) => {
-                self.channel_pass::<false, false, false>(graph, fluxes, tf, rates)
-            }
-            (true, FirstRates::Advection) => {
-                self.channel_pass::<false, true, false>(graph, fluxes, tf, rates)
-            }
-            (true, FirstRates::All) => {
-                self.channel_pass::<false, true, true>(graph, fluxes, tf, rates)
-            }
+        // carries no flags (`CP`: constant c_p, read as a scalar instead of per VP).
+        let all = first == FirstRates::All;
+        match (!reuse_g, constant, all) {
+            (true, true, true) => self.channel_pass::<true, true, true>(graph, fluxes, tf),
+            (true, true, false) => self.channel_pass::<true, true, false>(graph, fluxes, tf),
+            (true, false, true) => self.channel_pass::<true, false, true>(graph, fluxes, tf),
+            (true, false, false) => self.channel_pass::<true, false, false>(graph, fluxes, tf),
+            (false, true, true) => self.channel_pass::<false, true, true>(graph, fluxes, tf),
+            (false, true, false) => self.channel_pass::<false, true, false>(graph, fluxes, tf),
+            (false, false, true) => self.channel_pass::<false, false, true>(graph, fluxes, tf),
+            (false, false, false) => self.channel_pass::<false, false, false>(graph, fluxes, tf),
         }
         // Reservoir links.
         let res = &graph.reservoirs;
@@ -229,13 +236,14 @@ impl Coefficients {
             self.cp_res_liquid[r] = cq;
             self.cp_res_gas[r] = cp;
             let (fq, fp) = (fluxes.reservoir_liquid[r], fluxes.reservoir_gas[r]);
-            self.dm_liquid[v] += fq;
-            self.dm_gas[v] += fp;
+            let acc = &mut self.acc[v];
+            acc.dm_liquid += fq;
+            acc.dm_gas += fp;
             for (f, c_res, c_vp) in [(fq, cq, self.cp_liquid[v]), (fp, cp, self.cp_gas[v])] {
                 if f >= 0.0 {
-                    self.in_rate[v] += f * c_res;
+                    acc.inn += f * c_res;
                 } else {
-                    self.out_rate[v] -= f * c_vp;
+                    acc.out -= f * c_vp;
                 }
             }
             if first != FirstRates::None {
@@ -243,7 +251,7 @@ impl Coefficients {
                 let wq = reservoir_advection(fq, cq, tres, self.cp_liquid[v], tf[v], tr);
                 let wp = reservoir_advection(fp, cp, tres, self.cp_gas[v], tf[v], tr);
                 let w = wq + wp;
-                rates.adv_fluid[v] += w;
+                acc.adv += w;
                 rates.reservoir += w;
             }
         }
@@ -278,35 +286,65 @@ impl Coefficients {
             }
             self.solid_limit = limits::solid_part(&self.cap_solid, &self.gsum_solid);
         }
-        if first == FirstRates::All {
-            rates.add_dirichlet_conduction(graph, self, tf, ts);
-        }
 
         // VP heat capacities at both ends of the step, mass positivity and the limits, in one
-        // sweep over the VPs.
-        self.cap_fluid_start.resize(nf, 0.0);
-        self.cap_fluid_end.resize(nf, 0.0);
+        // sweep over the VPs, which also unpacks the accumulators.
+        for v in [
+            &mut self.dm_liquid,
+            &mut self.dm_gas,
+            &mut self.out_rate,
+            &mut self.in_rate,
+            &mut self.cap_fluid_start,
+            &mut self.cap_fluid_end,
+        ] {
+            v.resize(nf, 0.0);
+        }
         let mut any_negative = false;
         let mut lim = LimitAccumulator::default();
-        for i in 0..nf {
-            let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
-            let mq_end = mq + dt * self.dm_liquid[i];
-            let mp_end = mp + dt * self.dm_gas[i];
-            // Round-off allowance: a flow step that drains a VP exactly leaves |m_end| ≲ 1e-15 m.
-            any_negative |= (mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp);
-            let (cq, cp) = (self.cp_liquid[i], self.cp_gas[i]);
-            let c0 = mq * cq + mp * cp;
-            let c1 = (mq_end * cq + mp_end * cp).max(0.0);
-            self.cap_fluid_start[i] = c0;
-            self.cap_fluid_end[i] = c1;
-            lim.offer_fluid(
-                c0,
-                c1,
-                self.out_rate[i],
-                self.in_rate[i],
-                self.gsum_fluid[i],
-                i,
+        {
+            let acc = &self.acc[..nf];
+            let (mq0, mp0) = (&state.liquid_mass[..nf], &state.gas_mass[..nf]);
+            let (cpl, cpg, gsum) = (
+                &self.cp_liquid[..nf],
+                &self.cp_gas[..nf],
+                &self.gsum_fluid[..nf],
             );
+            let (dml, dmg) = (&mut self.dm_liquid[..nf], &mut self.dm_gas[..nf]);
+            let (outr, inr) = (&mut self.out_rate[..nf], &mut self.in_rate[..nf]);
+            let (cs, ce) = (
+                &mut self.cap_fluid_start[..nf],
+                &mut self.cap_fluid_end[..nf],
+            );
+            for i in 0..nf {
+                let a = acc[i];
+                let (mq, mp) = (mq0[i], mp0[i]);
+                let mq_end = mq + dt * a.dm_liquid;
+                let mp_end = mp + dt * a.dm_gas;
+                // Round-off allowance: a flow step that drains a VP exactly leaves
+                // |m_end| ≲ 1e-15 m.
+                any_negative |= (mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp);
+                let (cq, cp) = (cpl[i], cpg[i]);
+                let c0 = mq * cq + mp * cp;
+                let c1 = (mq_end * cq + mp_end * cp).max(0.0);
+                cs[i] = c0;
+                ce[i] = c1;
+                dml[i] = a.dm_liquid;
+                dmg[i] = a.dm_gas;
+                outr[i] = a.out;
+                inr[i] = a.inn;
+                lim.offer_fluid(c0, c1, a.out, a.inn, gsum[i], i);
+            }
+            if first != FirstRates::None {
+                let (adv, cond) = (&mut rates.adv_fluid[..nf], &mut rates.cond_fluid[..nf]);
+                for i in 0..nf {
+                    adv[i] = acc[i].adv;
+                    cond[i] = acc[i].cond;
+                }
+            }
+        }
+        if first == FirstRates::All {
+            // After the channels' conduction, as in the sub-step kernels' face order.
+            rates.add_dirichlet_conduction(graph, self, tf, ts);
         }
         // Slow path only on failure: find the first offending VP for the message.
         let negative = || {
@@ -345,57 +383,67 @@ impl Coefficients {
         Ok(lim.finish())
     }
 
-    /// The channel sweep of [`Coefficients::prepare`]: `G` computes the conductances (else they
-    /// are cached), `ADV` and `COND` add the first sub-step's rates.
-    fn channel_pass<const G: bool, const ADV: bool, const COND: bool>(
+    /// The channel sweep of [`Coefficients::prepare`] into the per-VP accumulators: `G`
+    /// computes the conductances (else they are cached), `CP` reads constant `c_p` as scalars,
+    /// `ALL` adds the first sub-step's conduction (advection is always accumulated: it is needed
+    /// by both schemes and harmless for the limits).
+    fn channel_pass<const G: bool, const CP: bool, const ALL: bool>(
         &mut self,
         graph: &ThermalGraph,
         fluxes: &FluidFluxes<'_>,
         tf: &[f64],
-        rates: &mut Rates,
     ) {
         let tr = graph.t_ref;
         let ch = &graph.channels;
         let nc = ch.a.len();
+        let nf = graph.n_fluid;
+        let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
         let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
+        let (geo, gch) = (&self.geo_channel[..nc], &mut self.g_channel[..nc]);
+        let (inv, gsum) = (&self.inv_lambda_fluid[..], &mut self.gsum_fluid[..]);
+        let (cpl, cpg) = (&self.cp_liquid[..nf], &self.cp_gas[..nf]);
+        let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
+        let acc = &mut self.acc[..nf];
         for k in 0..nc {
-            let (a, b) = (ch.a[k] as usize, ch.b[k] as usize);
+            let (a, b) = (ca[k] as usize, cb[k] as usize);
             let g = if G {
                 // Harmonic mean of the two cells' λ_eff: two equal halves L/2 in series.
-                let g = self.geo_channel[k] / (self.inv_lambda_fluid[a] + self.inv_lambda_fluid[b]);
-                self.g_channel[k] = g;
-                self.gsum_fluid[a] += g;
-                self.gsum_fluid[b] += g;
+                let g = geo[k] / (inv[a] + inv[b]);
+                gch[k] = g;
+                gsum[a] += g;
+                gsum[b] += g;
                 g
             } else {
-                self.g_channel[k]
+                gch[k]
             };
             let (fq, fp) = (fql[k], fgl[k]);
-            self.dm_liquid[a] -= fq;
-            self.dm_liquid[b] += fq;
-            self.dm_gas[a] -= fp;
-            self.dm_gas[b] += fp;
             // Branch-free upwind selection: flux signs in channel order are unpredictable.
             let (uq, dq) = upwind(fq, a, b);
-            let cq = self.cp_liquid[uq];
-            let w = fq.abs() * cq;
-            self.out_rate[uq] += w;
-            self.in_rate[dq] += w;
             let (up, dp) = upwind(fp, a, b);
-            let cp = self.cp_gas[up];
-            let w = fp.abs() * cp;
-            self.out_rate[up] += w;
-            self.in_rate[dp] += w;
-            if ADV {
-                let w = channel_advection(fq, cq, tf[uq], fp, cp, tf[up], tr);
-                rates.adv_fluid[a] -= w;
-                rates.adv_fluid[b] += w;
+            // With constant properties the arrays hold exactly these values.
+            let cq = if CP { cq_const } else { cpl[uq] };
+            let cp = if CP { cp_const } else { cpg[up] };
+            let (wq, wp) = (fq.abs() * cq, fp.abs() * cp);
+            let w = channel_advection(fq, cq, tf[uq], fp, cp, tf[up], tr);
+            let q = if ALL { g * (tf[a] - tf[b]) } else { 0.0 };
+            let ea = &mut acc[a];
+            ea.dm_liquid -= fq;
+            ea.dm_gas -= fp;
+            ea.adv -= w;
+            if ALL {
+                ea.cond -= q;
             }
-            if COND {
-                let q = g * (tf[a] - tf[b]);
-                rates.cond_fluid[a] -= q;
-                rates.cond_fluid[b] += q;
+            let eb = &mut acc[b];
+            eb.dm_liquid += fq;
+            eb.dm_gas += fp;
+            eb.adv += w;
+            if ALL {
+                eb.cond += q;
             }
+            acc[uq].out += wq;
+            acc[dq].inn += wq;
+            acc[up].out += wp;
+            acc[dp].inn += wp;
         }
     }
 

@@ -73,6 +73,19 @@ pub(crate) fn dirichlet_flux(g: f64, t_boundary: f64, t_cell: f64) -> f64 {
 }
 
 impl Rates {
+    /// Size the buffers for the fused first sub-step: the VP advection and conduction rates are
+    /// written whole (not accumulated), the others zeroed.
+    pub fn reset_fused(&mut self, nf: usize, ns: usize) {
+        self.adv_fluid.resize(nf, 0.0);
+        self.cond_fluid.resize(nf, 0.0);
+        zero(&mut self.exch_fluid, nf);
+        zero(&mut self.cond_solid, ns);
+        zero(&mut self.exch_solid, ns);
+        self.reservoir = 0.0;
+        self.boundary = 0.0;
+    }
+
+    /// Size and zero the buffers, for the scatter kernels below.
     pub fn reset(&mut self, nf: usize, ns: usize) {
         zero(&mut self.adv_fluid, nf);
         zero(&mut self.cond_fluid, nf);
