@@ -417,19 +417,29 @@ impl Coefficients {
                 gch[k]
             };
             let (fq, fp) = (fql[k], fgl[k]);
-            // Branch-free upwind selection: flux signs in channel order are unpredictable.
-            let (uq, dq) = upwind(fq, a, b);
-            let (up, dp) = upwind(fp, a, b);
-            // With constant properties the arrays hold exactly these values.
-            let cq = if CP { cq_const } else { cpl[uq] };
-            let cp = if CP { cp_const } else { cpg[up] };
+            let (ta, tb) = (tf[a], tf[b]);
+            // Upwind selection (`f ≥ 0 → a`) by selects on loaded values: flux signs in channel
+            // order are unpredictable, so branches would mispredict.
+            let (qa, pa) = (fq >= 0.0, fp >= 0.0);
+            let (cq, cp) = if CP {
+                (cq_const, cp_const)
+            } else {
+                (cpl[upwind(fq, a, b).0], cpg[upwind(fp, a, b).0])
+            };
+            let tq = if qa { ta } else { tb };
+            let tp = if pa { ta } else { tb };
             let (wq, wp) = (fq.abs() * cq, fp.abs() * cp);
-            let w = channel_advection(fq, cq, tf[uq], fp, cp, tf[up], tr);
-            let q = if ALL { g * (tf[a] - tf[b]) } else { 0.0 };
+            let w = channel_advection(fq, cq, tq, fp, cp, tp, tr);
+            // Heat-capacity rates leaving a (entering b) and leaving b (entering a).
+            let from_a = if qa { wq } else { 0.0 } + if pa { wp } else { 0.0 };
+            let from_b = if qa { 0.0 } else { wq } + if pa { 0.0 } else { wp };
+            let q = if ALL { g * (ta - tb) } else { 0.0 };
             let ea = &mut acc[a];
             ea.dm_liquid -= fq;
             ea.dm_gas -= fp;
             ea.adv -= w;
+            ea.out += from_a;
+            ea.inn += from_b;
             if ALL {
                 ea.cond -= q;
             }
@@ -437,13 +447,11 @@ impl Coefficients {
             eb.dm_liquid += fq;
             eb.dm_gas += fp;
             eb.adv += w;
+            eb.out += from_b;
+            eb.inn += from_a;
             if ALL {
                 eb.cond += q;
             }
-            acc[uq].out += wq;
-            acc[dq].inn += wq;
-            acc[up].out += wp;
-            acc[dp].inn += wp;
         }
     }
 

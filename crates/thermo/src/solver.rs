@@ -348,19 +348,28 @@ impl HeatSolver {
         let tr = graph.t_ref;
         let nf = work.fluid_energy.len();
         let mut finite = true;
+        // Exact-length slices: no bounds checks and no pointer reloads in the loops.
         let (mq, mp) = (&mut work.liquid_mass[..nf], &mut work.gas_mass[..nf]);
         let (e, tf) = (
             &mut work.fluid_energy[..nf],
             &mut work.fluid_temperature[..nf],
         );
+        let (dml, dmg) = (&c.dm_liquid[..nf], &c.dm_gas[..nf]);
+        let (cpl, cpg) = (&c.cp_liquid[..nf], &c.cp_gas[..nf]);
+        let (c0, inr, outr) = (
+            &c.cap_fluid_start[..nf],
+            &c.in_rate[..nf],
+            &c.out_rate[..nf],
+        );
+        let (adv, cond, exch) = (&r.adv_fluid[..nf], &r.cond_fluid[..nf], &r.exch_fluid[..nf]);
         for i in 0..nf {
-            mq[i] += dt_sub * c.dm_liquid[i];
-            mp[i] += dt_sub * c.dm_gas[i];
-            e[i] += dt_sub * (r.adv_fluid[i] + r.cond_fluid[i] + r.exch_fluid[i]);
-            let cap = mq[i] * c.cp_liquid[i] + mp[i] * c.cp_gas[i];
+            mq[i] += dt_sub * dml[i];
+            mp[i] += dt_sub * dmg[i];
+            e[i] += dt_sub * (adv[i] + cond[i] + exch[i]);
+            let cap = mq[i] * cpl[i] + mp[i] * cpg[i];
             // A VP drained to round-off has no meaningful temperature: keep the old one (its
             // residual energy is round-off of the throughput and stays in the balance).
-            let scale = c.cap_fluid_start[i] + dt * (c.in_rate[i] + c.out_rate[i]);
+            let scale = c0[i] + dt * (inr[i] + outr[i]);
             if cap > 1e-12 * scale {
                 tf[i] = tr + e[i] / cap;
             }
@@ -371,9 +380,11 @@ impl HeatSolver {
             &mut work.solid_energy[..ns],
             &mut work.solid_temperature[..ns],
         );
+        let (cond, exch) = (&r.cond_solid[..ns], &r.exch_solid[..ns]);
+        let inv_cap = &c.inv_cap_solid[..ns];
         for j in 0..ns {
-            e[j] += dt_sub * (r.cond_solid[j] + r.exch_solid[j]);
-            ts[j] = tr + e[j] * c.inv_cap_solid[j];
+            e[j] += dt_sub * (cond[j] + exch[j]);
+            ts[j] = tr + e[j] * inv_cap[j];
             finite &= ts[j].is_finite();
         }
         finite
