@@ -32,7 +32,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 impl ImplicitSystem {
-    /// Size the vectors for `n` unknowns and zero the diagonal and right-hand side.
+    /// Size the vectors for `n` unknowns. No zeroing: the caller writes every entry of `diag`,
+    /// `weight`, `rhs` and `x` before [`ImplicitSystem::add_conduction`] adds to them, and
+    /// [`ImplicitSystem::solve`] writes `r`, `z`, `p`, `ap` before reading them.
     pub fn reset(&mut self, n: usize) {
         for v in [
             &mut self.diag,
@@ -45,7 +47,6 @@ impl ImplicitSystem {
             &mut self.ap,
         ] {
             v.resize(n, 0.0);
-            v.fill(0.0);
         }
     }
 
