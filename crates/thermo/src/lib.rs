@@ -13,6 +13,7 @@
 //!
 //! See `docs/thermo.md` for the model choices and `docs/verification.md` for the validation.
 
+pub mod averaging;
 mod capacity;
 mod coefficients;
 pub mod error;
@@ -30,6 +31,7 @@ pub mod state;
 pub mod synthetic;
 pub mod valid;
 
+pub use averaging::FluxAverager;
 pub use error::{CellId, LimitKind, ThermoError};
 pub use fluxes::{FluidFluxes, OwnedFluxes};
 pub use grain::{grain_mean_temperature, grain_mean_temperature_into};

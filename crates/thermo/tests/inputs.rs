@@ -229,3 +229,45 @@ fn mass_sync_is_ledgered() {
         .iter()
         .all(|&t| (t - 300.0).abs() < 1e-12));
 }
+
+#[test]
+fn flux_averager_errors_and_weights() {
+    let (g, _, mut fl) = chain();
+    let mut avg = FluxAverager::new(&g);
+    let mut out = OwnedFluxes::default();
+    // Nothing accumulated: no heat step length to average over.
+    let err = avg.average_into(&mut out).unwrap_err().to_string();
+    assert!(err.contains("dt = 0"), "{err}");
+    let err = avg.add(&g, &fl.view(), 0.0).unwrap_err().to_string();
+    assert!(err.contains("dt = 0"), "{err}");
+    fl.channel_liquid[1] = f64::NAN;
+    let err = avg.add(&g, &fl.view(), 1e-8).unwrap_err().to_string();
+    assert!(err.contains("fluxes.channel_liquid[1]"), "{err}");
+    // Weighted by the step lengths: 1 kg/s for 1 s and 4 kg/s for 3 s average to 13/4 exactly
+    // (binary fractions), and α_q likewise.
+    fl.channel_liquid.fill(1.0);
+    fl.liquid_fraction.fill(0.5);
+    avg.add(&g, &fl.view(), 1.0).unwrap();
+    fl.channel_liquid.fill(4.0);
+    fl.liquid_fraction.fill(1.0);
+    avg.add(&g, &fl.view(), 3.0).unwrap();
+    avg.average_into(&mut out).unwrap();
+    assert_eq!(avg.time(), 4.0);
+    assert!(out.channel_liquid.iter().all(|&x| x == 3.25));
+    assert!(out.liquid_fraction.iter().all(|&a| a == 0.875));
+    // An averager of another graph (e.g. kept across a remesh) is refused, naming the list.
+    let longer = channel_chain(
+        6,
+        1e-4,
+        1e-4,
+        2.6e-3,
+        273.15,
+        277.15,
+        FluidMaterial::table1(),
+    );
+    let fl6 = OwnedFluxes::stagnant(&longer, 1.0);
+    let err = avg.add(&longer, &fl6.view(), 1.0).unwrap_err().to_string();
+    assert!(err.contains("FluxAverager"), "{err}");
+    avg.clear();
+    assert_eq!(avg.time(), 0.0);
+}

@@ -334,3 +334,102 @@ fn changing_liquid_fraction_refreshes_cached_conductances() {
         assert_ne!(a.fluid_temperature, b.fluid_temperature);
     }
 }
+
+#[test]
+fn heat_every_k_dem_steps_with_averaged_fluxes_matches_k_single_steps() {
+    // The coupling may take one heat step per k mechanical steps with the fluxes averaged over
+    // them (FluxAverager). Compared with k heat steps of the DEM step each: masses agree to
+    // round-off (they are linear in the fluxes), both runs conserve energy to round-off, and the
+    // temperatures differ only by the first-order time error of the longer step.
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 30,
+        grains_per_side: 10,
+        side: 0.01,
+        ..SpecimenSpec::reference()
+    });
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
+    let (mq, mp) = masses(&sp, 0.6);
+    let tf = (0..g.n_fluid)
+        .map(|i| T_INJ + 60.0 * hash_unit(i as u64))
+        .collect();
+    let ts = vec![T_ROCK; g.n_solid()];
+    let st0 = ThermalState::new(g, &ConstantProperties, mq, mp, tf, ts).unwrap();
+    let base = random_fluxes(&sp, 1e-8);
+    let mut solver = HeatSolver::new(HeatOptions::default()).unwrap();
+    let lim = solver
+        .limits(g, &ConstantProperties, &st0, &base.view(), 1e-6)
+        .unwrap()
+        .combined;
+    let k = 50;
+    let interval = 0.05 * lim;
+    let dt = interval / k as f64;
+    // Fluxes and liquid fraction varying from one DEM step to the next (±50 %).
+    let field = |i: usize| {
+        let s = 1.0 + 0.5 * (0.7 * i as f64).sin();
+        let mut f = base.clone();
+        f.channel_liquid.iter_mut().for_each(|x| *x *= s);
+        f.channel_gas.iter_mut().for_each(|x| *x *= 2.0 - s);
+        f.liquid_fraction.fill(0.5 + 0.1 * s);
+        f
+    };
+    let mut small = st0.clone();
+    let mut avg = FluxAverager::new(g);
+    for i in 0..k {
+        let f = field(i);
+        solver
+            .step(g, &ConstantProperties, &mut small, &f.view(), dt)
+            .unwrap();
+        avg.add(g, &f.view(), dt).unwrap();
+    }
+    let mut fl = OwnedFluxes::default();
+    avg.average_into(&mut fl).unwrap();
+    // Σ of k equal steps: a few ulps of the interval.
+    assert!((avg.time() / interval - 1.0).abs() < 1e-13);
+    let mut big = st0.clone();
+    let rep = HeatSolver::new(HeatOptions::default())
+        .unwrap()
+        .step(g, &ConstantProperties, &mut big, &fl.view(), avg.time())
+        .unwrap();
+    assert_eq!(rep.substeps, 1, "one heat step, not sub-cycled");
+    // Masses: m + Σ ṁ_i dt vs m + k·dt·avg(ṁ), the same sum in another order (relative 1e-12:
+    // k = 50 additions of terms ≲ 1 % of the mass, each rounded to 1e-16).
+    for (a, b) in [
+        (&big.liquid_mass, &small.liquid_mass),
+        (&big.gas_mass, &small.gas_mass),
+    ] {
+        for (x, y) in a.iter().zip(b.iter()) {
+            assert!((x - y).abs() <= 1e-12 * y.abs(), "{x} vs {y}");
+        }
+    }
+    // Closed system (no reservoir flux, adiabatic walls): both conserve energy to round-off.
+    for st in [&big, &small] {
+        let rel = st.energy_balance_error().abs() / st.total_energy().abs();
+        assert!(rel < 1e-12, "energy balance {rel:e}");
+    }
+    // Temperatures: explicit Euler's global error over the interval with step h is ≈ (h/2)·|T''|
+    // per unit time, and |T''| ≲ |T'|/τ with τ ≥ the combined limit, so the long step differs
+    // from the k short ones by ≈ (interval / 2·lim) × the temperature change; bound with a
+    // factor 4 margin (the flux variation inside the interval adds an error of the same order).
+    let max_abs = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let change = max_abs(&small.fluid_temperature, &st0.fluid_temperature)
+        .max(max_abs(&small.solid_temperature, &st0.solid_temperature));
+    let diff = max_abs(&big.fluid_temperature, &small.fluid_temperature)
+        .max(max_abs(&big.solid_temperature, &small.solid_temperature));
+    assert!(
+        change > 1e-3,
+        "the interval must change temperatures: {change} K"
+    );
+    let bound = 2.0 * (interval / lim) * change;
+    assert!(
+        diff <= bound,
+        "difference {diff} K > bound {bound} K (change {change} K)"
+    );
+    eprintln!(
+        "k = {k}: change {change:.3e} K, long-step difference {diff:.3e} K, bound {bound:.3e} K"
+    );
+}
