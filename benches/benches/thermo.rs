@@ -65,6 +65,49 @@ fn bench(c: &mut Criterion) {
             )
         });
     }
+    // As in a coupled run: the liquid fraction changes every step, so the fluid-side conductances
+    // (λ_eff, Eq. 34) are recomputed; two flux sets differing only in α_q, alternated.
+    let mut fl2 = fl.clone();
+    fl2.liquid_fraction.fill(0.6 + 1e-6);
+    let mut solver = HeatSolver::new(HeatOptions::default()).unwrap();
+    let mut flip = false;
+    group.bench_function("explicit_step_new_alpha", |b| {
+        b.iter_batched_ref(
+            || state.clone(),
+            |st| {
+                flip = !flip;
+                let f = if flip { &fl2 } else { &fl };
+                solver
+                    .step(black_box(g), &ConstantProperties, st, &f.view(), dt)
+                    .unwrap()
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    // One heat step per k = 100 DEM steps (fluxes averaged over them): same cost per heat step
+    // while no sub-cycling is needed, i.e. 1/100 of it per DEM step.
+    let k = 100.0;
+    let rep = solver
+        .step(
+            g,
+            &ConstantProperties,
+            &mut state.clone(),
+            &fl.view(),
+            k * dt,
+        )
+        .unwrap();
+    assert_eq!(rep.substeps, 1);
+    group.bench_function("explicit_step_k100", |b| {
+        b.iter_batched_ref(
+            || state.clone(),
+            |st| {
+                solver
+                    .step(black_box(g), &ConstantProperties, st, &fl.view(), k * dt)
+                    .unwrap()
+            },
+            BatchSize::LargeInput,
+        )
+    });
     let mut solver = HeatSolver::new(HeatOptions::default()).unwrap();
     group.bench_function("validate_graph", |b| {
         b.iter(|| black_box(g).validate().unwrap())

@@ -1,6 +1,11 @@
 //! Runs `N` (first argument, default 200) explicit heat steps on the synthetic reference-size
 //! graph; for instruction-count profiling (`valgrind --tool=callgrind`), which is repeatable on a
 //! shared machine where wall-clock benchmarks are not.
+//!
+//! `profile_step N [explicit|implicit] [grid] [fixed|vary] [dt]`: `vary` changes the liquid
+//! fraction every step (as in a coupled run: the fluid-side conductances are then recomputed),
+//! `dt` is the heat step [s] (default 1e-8, one DEM step; k·1e-8 for one heat step per k DEM
+//! steps).
 
 use thermo::synthetic::hash_unit;
 use thermo::synthetic::specimen::{synthetic_specimen, SpecimenSpec};
@@ -19,6 +24,11 @@ fn main() {
         .nth(3)
         .and_then(|s| s.parse().ok())
         .unwrap_or(95);
+    let vary = std::env::args().nth(4).is_some_and(|s| s == "vary");
+    let dt: f64 = std::env::args()
+        .nth(5)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1e-8);
     let spec = SpecimenSpec::reference();
     let spec = SpecimenSpec {
         grid,
@@ -48,16 +58,23 @@ fn main() {
     })
     .unwrap();
     let start = std::time::Instant::now();
-    for _ in 0..n {
-        solver
-            .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-8)
-            .unwrap();
+    let mut substeps = 0;
+    for i in 0..n {
+        if vary {
+            // A different (but physically negligible) liquid fraction every step.
+            fl.liquid_fraction.fill(0.6 + 1e-6 * (i % 2) as f64);
+        }
+        substeps += solver
+            .step(g, &ConstantProperties, &mut st, &fl.view(), dt)
+            .unwrap()
+            .substeps;
     }
     let el = start.elapsed().as_secs_f64();
     let cells = g.n_fluid + g.n_solid();
     let us = el / n as f64 * 1e6;
     println!(
-        "{n} steps, {cells} cells: {us:.1} µs/step wall ({:.1} ns/cell), E = {:.6e} J",
+        "{n} steps ({substeps} sub-steps) of {dt:e} s, {cells} cells: {us:.1} µs/step wall \
+         ({:.1} ns/cell), E = {:.6e} J",
         us * 1e3 / cells as f64,
         st.total_energy()
     );
