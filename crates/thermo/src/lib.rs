@@ -8,6 +8,7 @@
 //!   with them, so a uniform temperature stays uniform and energy is conserved to round-off.
 //! - [`HeatSolver::step`]: explicit (Eqs. 39, 49) or backward-Euler conduction, with exact
 //!   monotonicity limits ([`StabilityLimits`]) and automatic sub-cycling.
+//! - [`FluxAverager`]: one heat step per k flow (DEM) steps with the time-averaged fluxes.
 //! - Outputs: per-grain mean temperature ([`grain_mean_temperature`]) and per-cell powers
 //!   ([`CellPowers`]); the [`EnergyLedger`] makes `E_now − E_0 − Σ inflow` checkable.
 //!
