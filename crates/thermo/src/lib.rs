@@ -8,11 +8,13 @@
 //!   with them, so a uniform temperature stays uniform and energy is conserved to round-off.
 //! - [`HeatSolver::step`]: explicit (Eqs. 39, 49) or backward-Euler conduction, with exact
 //!   monotonicity limits ([`StabilityLimits`]) and automatic sub-cycling.
+//! - [`FluxAverager`]: one heat step per k flow (DEM) steps with the time-averaged fluxes.
 //! - Outputs: per-grain mean temperature ([`grain_mean_temperature`]) and per-cell powers
 //!   ([`CellPowers`]); the [`EnergyLedger`] makes `E_now − E_0 − Σ inflow` checkable.
 //!
 //! See `docs/thermo.md` for the model choices and `docs/verification.md` for the validation.
 
+pub mod averaging;
 mod capacity;
 mod coefficients;
 pub mod error;
@@ -30,6 +32,7 @@ pub mod state;
 pub mod synthetic;
 pub mod valid;
 
+pub use averaging::FluxAverager;
 pub use error::{CellId, LimitKind, ThermoError};
 pub use fluxes::{FluidFluxes, OwnedFluxes};
 pub use grain::{grain_mean_temperature, grain_mean_temperature_into};
