@@ -2,13 +2,17 @@
 //! `flow::synthetic::reference_like(84, 84)` = 7 056 VPs, 10 458 channels (1.48 per VP).
 //! - one explicit sub-step (fluxes, limit, mass update, phase split) with one phase and with
 //!   two phases (α_q = 0.6);
-//! - one implicit step of 1e-7 s (assembly, numeric Cholesky, EOS iterations) from the same
-//!   transient state each time: refactoring every step, and with the default Jacobian reuse
-//!   (one factorisation per 10 steps of equal Δt).
+//! - one implicit step of 1e-7 s (assembly, linear solves, EOS iterations) from the same
+//!   transient state each time: with the default PCG + IC(0) solver, and with the sparse
+//!   Cholesky refactoring every step or reusing the factor (one factorisation per 10 steps of
+//!   equal Δt).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use flow::synthetic::reference_like;
-use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
+use flow::{
+    ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver,
+    LinearSolver,
+};
 
 fn initial_state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
     let n = s.network.n_vp();
@@ -70,14 +74,42 @@ fn bench_implicit(c: &mut Criterion) {
     let fl = Fluids::table1();
     let s = reference_like(84, 84, 1);
     let net = &s.network;
-    for (name, aq, reuse) in [
-        ("implicit_step_1e-7_one_phase_refactor", 1.0, 1),
-        ("implicit_step_1e-7_one_phase_reuse10", 1.0, 10),
-        ("implicit_step_1e-7_two_phase_reuse10", 0.6, 10),
+    for (name, aq, solver, reuse) in [
+        (
+            "implicit_step_1e-7_one_phase_pcg",
+            1.0,
+            LinearSolver::Pcg,
+            1,
+        ),
+        (
+            "implicit_step_1e-7_two_phase_pcg",
+            0.6,
+            LinearSolver::Pcg,
+            1,
+        ),
+        (
+            "implicit_step_1e-7_one_phase_refactor",
+            1.0,
+            LinearSolver::Cholesky,
+            1,
+        ),
+        (
+            "implicit_step_1e-7_one_phase_reuse10",
+            1.0,
+            LinearSolver::Cholesky,
+            10,
+        ),
+        (
+            "implicit_step_1e-7_two_phase_reuse10",
+            0.6,
+            LinearSolver::Cholesky,
+            10,
+        ),
     ] {
         let st0 = initial_state(&fl, &s, aq);
         let mut im = ImplicitSolver::new();
         let opt = ImplicitOptions {
+            linear_solver: solver,
             jacobian_reuse: reuse,
             ..Default::default()
         };

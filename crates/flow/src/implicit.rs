@@ -33,8 +33,23 @@ use crate::error::FlowError;
 use crate::explicit::absent_dp_dm;
 use crate::fluids::Fluids;
 use crate::network::Network;
+use crate::pcg::{Pcg, Preconditioner};
 use crate::phase_split::PhaseSplit;
 use crate::sparse::LaplacianPattern;
+
+/// Linear solver of the implicit pressure system `(diag(c) + L_W) δ = rhs`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LinearSolver {
+    /// Sparse Cholesky (faer, AMD ordering, symbolic analysis reused per topology); the numeric
+    /// factor may serve several steps as approximate Jacobian (`jacobian_reuse`).
+    Cholesky,
+    /// Preconditioned conjugate gradients ([`ImplicitOptions::preconditioner`]) from a zero
+    /// increment (warm start at the previous pressure / iterate). The matrix is re-assembled
+    /// with the iterate's capacities at every EOS iteration (Newton on the diagonal), which a
+    /// factorisation could not afford.
+    #[default]
+    Pcg,
+}
 use crate::state::{FlowState, ReservoirFluid};
 
 /// Options of the implicit scheme.
@@ -53,6 +68,17 @@ pub struct ImplicitOptions {
     /// the exact EOS one); a stale factor only costs iterations, and a slow or failed iteration
     /// triggers a fresh one. 1 refactors every step.
     pub jacobian_reuse: usize,
+    /// Linear solver (default PCG with IC(0)).
+    pub linear_solver: LinearSolver,
+    /// Preconditioner of [`LinearSolver::Pcg`].
+    pub preconditioner: Preconditioner,
+    /// PCG stopping tolerance relative to the right-hand side, in the Jacobi-scaled maximum
+    /// norm `max_i |r_i|/A_ii` (a pressure). The EOS residual is always exact, so a looser
+    /// linear solve costs EOS iterations, never accuracy.
+    pub pcg_rel_tol: f64,
+    /// PCG iteration cap per solve (an unconverged solve is still used as the Newton
+    /// correction; the EOS residual decides acceptance).
+    pub pcg_max_iterations: usize,
 }
 
 impl Default for ImplicitOptions {
@@ -65,6 +91,12 @@ impl Default for ImplicitOptions {
             abs_tol: 10.0,
             max_halvings: 10,
             jacobian_reuse: 10,
+            linear_solver: LinearSolver::Pcg,
+            preconditioner: Preconditioner::Ic0,
+            // 1e-4: the EOS iteration then contracts by ~1e-4 per iteration from the linear
+            // solve, below the Jacobian's own error; tighter only costs CG iterations.
+            pcg_rel_tol: 1e-4,
+            pcg_max_iterations: 2000,
         }
     }
 }
@@ -86,6 +118,10 @@ pub struct ImplicitReport {
     pub residual: f64,
     /// Fluxes scaled by the positivity limiter.
     pub limited_fluxes: u64,
+    /// PCG iterations summed over all linear solves (0 with Cholesky).
+    pub linear_iterations: usize,
+    /// PCG solves that stopped at the iteration cap before reaching their tolerance.
+    pub linear_unconverged: usize,
 }
 
 /// Buffers and the cached symbolic factorisation of the implicit scheme.
@@ -121,6 +157,8 @@ pub struct ImplicitSolver {
     stale_used: bool,
     force_fresh: bool,
     split: Vec<Option<PhaseSplit>>,
+    pcg: Pcg,
+    x: Vec<f64>,
 }
 
 impl ImplicitSolver {
@@ -157,6 +195,7 @@ impl ImplicitSolver {
             &mut self.net_p,
             &mut self.swq,
             &mut self.swp,
+            &mut self.x,
         ] {
             v.resize(n, 0.0);
         }
@@ -194,6 +233,13 @@ impl ImplicitSolver {
                 field: "FlowState arrays (state and network disagree)",
                 got: st.n_vp(),
                 expected: net.n_vp(),
+            });
+        }
+        if !(opt.pcg_rel_tol > 0.0 && opt.pcg_rel_tol < 1.0) {
+            return Err(FlowError::InvalidInput {
+                field: "implicit.pcg_rel_tol".into(),
+                value: opt.pcg_rel_tol,
+                reason: "must be in (0, 1)",
             });
         }
         let reused = self.ensure(net)?;
@@ -379,6 +425,31 @@ impl ImplicitSolver {
         d.max(fl.gas.at(st.temperature[i]).rt / fl.gas.molar_mass * 1e-6)
     }
 
+    /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
+    fn linear_solve(&mut self, opt: &ImplicitOptions, rep: &mut ImplicitReport) {
+        let pat = self.pattern.as_mut().expect("pattern built in ensure");
+        match opt.linear_solver {
+            LinearSolver::Cholesky => pat.solve(&mut self.rhs),
+            LinearSolver::Pcg => {
+                self.x.iter_mut().for_each(|v| *v = 0.0);
+                // Absolute floor 1 % of the EOS tolerance: solving further is wasted.
+                let o = self.pcg.solve(
+                    pat.lower(),
+                    &self.rhs,
+                    &mut self.x,
+                    opt.pcg_rel_tol,
+                    0.01 * opt.abs_tol,
+                    opt.pcg_max_iterations,
+                );
+                rep.linear_iterations += o.iterations;
+                if !o.converged {
+                    rep.linear_unconverged += 1;
+                }
+                self.rhs.copy_from_slice(&self.x);
+            }
+        }
+    }
+
     /// One backward-Euler attempt; on success the state is advanced.
     fn attempt(
         &mut self,
@@ -460,8 +531,10 @@ impl ImplicitSolver {
         }
         self.swq.clone_from(&self.net_q);
         self.swp.clone_from(&self.net_p);
+        let pcg = opt.linear_solver == LinearSolver::Pcg;
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
-        let reuse = self.factor_valid
+        let reuse = !pcg
+            && self.factor_valid
             && self.factor_dt == dt
             && self.factor_age < opt.jacobian_reuse
             && !self.force_fresh;
@@ -470,15 +543,19 @@ impl ImplicitSolver {
             self.stale_used = true;
         } else {
             pat.assemble(&self.diag, &self.w);
-            pat.factorize()?;
-            rep.factorizations += 1;
+            if pcg {
+                self.pcg.prepare(pat.lower(), opt.preconditioner)?;
+            } else {
+                pat.factorize()?;
+                rep.factorizations += 1;
+            }
             self.cap_f.clone_from(&self.cap);
             self.factor_dt = dt;
             self.factor_age = 1;
-            self.factor_valid = true;
+            self.factor_valid = !pcg;
             self.stale_used = false;
         }
-        pat.solve(&mut self.rhs);
+        self.linear_solve(opt, rep);
         for i in 0..n {
             self.p[i] = st.pressure[i] + self.rhs[i];
         }
@@ -576,10 +653,11 @@ impl ImplicitSolver {
             if max_res > 1e3 * last_res.max(1.0) {
                 break;
             }
-            let pat = self.pattern.as_mut().expect("pattern built in ensure");
-            if max_res > 0.3 * last_res {
+            if pcg || max_res > 0.3 * last_res {
                 // Slow convergence: the modulus changed over the step (a gas pocket being
                 // compressed). Refresh the capacities with the iterate's modulus and refactor.
+                // With PCG this is done at every iteration (assembly and IC(0) are one pass
+                // over the pattern): Newton with the current diagonal converges faster.
                 for i in 0..n {
                     let d = Self::dp_dm_eff(
                         fl,
@@ -594,17 +672,22 @@ impl ImplicitSolver {
                     self.rhs[i] *= cap / self.cap_f[i];
                     self.cap[i] = cap;
                 }
+                let pat = self.pattern.as_mut().expect("pattern built in ensure");
                 pat.assemble(&self.diag, &self.w);
-                pat.factorize()?;
-                rep.factorizations += 1;
+                if pcg {
+                    self.pcg.prepare(pat.lower(), opt.preconditioner)?;
+                } else {
+                    pat.factorize()?;
+                    rep.factorizations += 1;
+                }
                 self.cap_f.clone_from(&self.cap);
                 self.factor_dt = dt;
                 self.factor_age = 1;
-                self.factor_valid = true;
+                self.factor_valid = !pcg;
                 self.stale_used = false;
             }
             last_res = max_res;
-            pat.solve(&mut self.rhs);
+            self.linear_solve(opt, rep);
             for i in 0..n {
                 self.p[i] += self.rhs[i];
             }

@@ -29,7 +29,9 @@ pub mod implicit;
 mod sparse;
 pub mod steady;
 
-pub use implicit::{ImplicitOptions, ImplicitReport, ImplicitSolver};
+pub use implicit::{ImplicitOptions, ImplicitReport, ImplicitSolver, LinearSolver};
+pub mod pcg;
+pub use pcg::Preconditioner;
 pub use steady::{
     darcy_permeability, permeability_test, steady_single_phase, Permeability, SteadyFlow,
 };

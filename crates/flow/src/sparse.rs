@@ -4,6 +4,7 @@
 //! topology is unchanged; each step refactors numerically only.
 
 use crate::error::FlowError;
+use crate::pcg::LowerCsc;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -22,10 +23,16 @@ pub(crate) struct LaplacianPattern {
     edge_slot: Vec<usize>,
     /// Edges the pattern was built for (for the reuse check).
     edges: Vec<(u32, u32)>,
+    /// Symbolic factorisation, its numeric values and workspace: built on the first Cholesky
+    /// request (a PCG-only solver never pays for it).
+    chol: Option<CholeskyParts>,
+    pub(crate) values: Vec<f64>,
+}
+
+struct CholeskyParts {
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
     mem: MemBuffer,
-    pub(crate) values: Vec<f64>,
 }
 
 impl std::fmt::Debug for LaplacianPattern {
@@ -33,14 +40,14 @@ impl std::fmt::Debug for LaplacianPattern {
         f.debug_struct("LaplacianPattern")
             .field("n", &self.n)
             .field("nnz", &self.row_idx.len())
-            .field("l_nnz", &self.l_values.len())
+            .field("l_nnz", &self.chol.as_ref().map(|c| c.l_values.len()))
             .finish()
     }
 }
 
 impl LaplacianPattern {
-    /// Builds the pattern and its symbolic factorisation for `n` unknowns and `edges` (pairs of
-    /// unknowns; duplicates share a slot).
+    /// Builds the pattern for `n` unknowns and `edges` (pairs of unknowns; duplicates share a
+    /// slot). The symbolic Cholesky factorisation is built on first use.
     pub(crate) fn new(n: usize, edges: &[(u32, u32)]) -> Result<Self, FlowError> {
         // Column j holds rows i > j; collect, sort, dedup.
         let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -77,21 +84,6 @@ impl LaplacianPattern {
                 .map_err(|_| FlowError::Solver("pattern lookup failed".into()))?;
             edge_slot.push(col_ptr[j] + 1 + k);
         }
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .map_err(|e| FlowError::Solver(format!("symbolic Cholesky: {e:?}")))?;
-        let l_values = vec![0.0; symbolic.len_val()];
-        let req = symbolic
-            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-            .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
-        let mem = MemBuffer::try_new(req).map_err(|_| {
-            FlowError::Solver("out of memory for the factorisation workspace".into())
-        })?;
         let nnz = row_idx.len();
         Ok(Self {
             n,
@@ -100,11 +92,18 @@ impl LaplacianPattern {
             diag_slot,
             edge_slot,
             edges: edges.to_vec(),
-            symbolic,
-            l_values,
-            mem,
+            chol: None,
             values: vec![0.0; nnz],
         })
+    }
+
+    /// The assembled matrix as a lower-triangular CSC view (for PCG).
+    pub(crate) fn lower(&self) -> LowerCsc<'_> {
+        LowerCsc {
+            col_ptr: &self.col_ptr,
+            row_idx: &self.row_idx,
+            values: &self.values,
+        }
     }
 
     /// True if the pattern was built for exactly these unknowns and edges.
@@ -137,21 +136,45 @@ impl LaplacianPattern {
             None,
             &self.row_idx,
         );
+        if self.chol.is_none() {
+            let symbolic = factorize_symbolic_cholesky(
+                sym,
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                Default::default(),
+            )
+            .map_err(|e| FlowError::Solver(format!("symbolic Cholesky: {e:?}")))?;
+            let l_values = vec![0.0; symbolic.len_val()];
+            let req = symbolic
+                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+                .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+            let mem = MemBuffer::try_new(req).map_err(|_| {
+                FlowError::Solver("out of memory for the factorisation workspace".into())
+            })?;
+            self.chol = Some(CholeskyParts {
+                symbolic,
+                l_values,
+                mem,
+            });
+        }
+        let c = self.chol.as_mut().expect("built above");
         let a = SparseColMatRef::new(sym, &self.values);
-        let stack = MemStack::new(&mut self.mem);
-        self.symbolic
-            .factorize_numeric_llt::<f64>(&mut self.l_values, a, Side::Lower, LltRegularization::default(), Par::Seq, stack, Default::default())
+        let stack = MemStack::new(&mut c.mem);
+        c.symbolic
+            .factorize_numeric_llt::<f64>(&mut c.l_values, a, Side::Lower, LltRegularization::default(), Par::Seq, stack, Default::default())
             .map_err(|e| FlowError::Solver(format!("numeric Cholesky (matrix not positive definite: a network component without storage or reservoir?): {e:?}")))?;
         Ok(())
     }
 
     /// Solves `A x = rhs` in place with the last factorisation.
     pub(crate) fn solve(&mut self, rhs: &mut [f64]) {
-        let llt = faer::sparse::linalg::cholesky::LltRef::<'_, usize, f64>::new(
-            &self.symbolic,
-            &self.l_values,
-        );
-        let stack = MemStack::new(&mut self.mem);
+        let c = self
+            .chol
+            .as_mut()
+            .expect("solve is only called after factorize");
+        let llt =
+            faer::sparse::linalg::cholesky::LltRef::<'_, usize, f64>::new(&c.symbolic, &c.l_values);
+        let stack = MemStack::new(&mut c.mem);
         let n = rhs.len();
         let m = MatMut::from_column_major_slice_mut(rhs, n, 1);
         llt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack);

@@ -1,0 +1,125 @@
+//! The implicit step's linear solvers (sparse Cholesky, PCG with Jacobi or IC(0)) give the same
+//! EOS-consistent state: the converged answer is decided by the exact EOS residual, so the
+//! solvers may differ only within the EOS tolerance.
+
+use flow::synthetic::reference_like;
+use flow::{
+    FlowError, FlowState, Fluids, ImplicitOptions, ImplicitSolver, LinearSolver, Preconditioner,
+};
+
+fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
+    let n = s.network.n_vp();
+    let p: Vec<f64> = (0..n)
+        .map(|i| 15e6 + 0.5e6 * ((i as f64) * 0.7).sin())
+        .collect();
+    FlowState::from_pressure(
+        &s.network,
+        fl,
+        s.volume.clone(),
+        vec![0.0; n],
+        &p,
+        &vec![aq; n],
+        vec![343.15; n],
+    )
+    .unwrap()
+}
+
+fn run(
+    fl: &Fluids,
+    s: &flow::synthetic::SyntheticNetwork,
+    aq: f64,
+    opt: &ImplicitOptions,
+) -> FlowState {
+    let mut st = state(fl, s, aq);
+    let mut im = ImplicitSolver::new();
+    for _ in 0..5 {
+        im.step(&s.network, &mut st, fl, 1e-7, opt).unwrap();
+    }
+    st
+}
+
+/// Five 1e-7 s steps on a 400-VP network with injection: PCG (both preconditioners) and
+/// Cholesky agree in pressure to twice the EOS tolerance `abs_tol + rel_tol·P` (each accepted
+/// state is within one tolerance of the exact backward-Euler solution of its own iteration),
+/// and every run conserves mass to round-off (1e-12 relative).
+#[test]
+fn pcg_and_cholesky_agree_within_the_eos_tolerance() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    for aq in [1.0, 0.6] {
+        let chol = ImplicitOptions {
+            linear_solver: LinearSolver::Cholesky,
+            ..Default::default()
+        };
+        let reference = run(&fl, &s, aq, &chol);
+        for pc in [Preconditioner::Jacobi, Preconditioner::Ic0] {
+            let opt = ImplicitOptions {
+                linear_solver: LinearSolver::Pcg,
+                preconditioner: pc,
+                ..Default::default()
+            };
+            let st = run(&fl, &s, aq, &opt);
+            for i in 0..st.n_vp() {
+                // Tolerances accumulate over 5 steps through the masses: allow 5 × 2 tolerances.
+                let tol = 10.0 * (opt.abs_tol + opt.rel_tol * reference.pressure[i]);
+                assert!(
+                    (st.pressure[i] - reference.pressure[i]).abs() <= tol,
+                    "aq {aq} {pc:?} VP {i}: {} vs {}",
+                    st.pressure[i],
+                    reference.pressure[i]
+                );
+            }
+            let (mq0, mp0) = state(&fl, &s, aq).total_mass();
+            let (mq, mp) = st.total_mass();
+            assert!((mq - mq0 - st.injected_q).abs() <= 1e-12 * mq);
+            assert!((mp - mp0 - st.injected_p).abs() <= 1e-12 * mp0.max(1e-30));
+        }
+    }
+}
+
+/// PCG needs no numeric factorisation and reports its iterations.
+#[test]
+fn pcg_reports_iterations_and_no_factorisation() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    let mut st = state(&fl, &s, 1.0);
+    let r = ImplicitSolver::new()
+        .step(&s.network, &mut st, &fl, 1e-7, &ImplicitOptions::default())
+        .unwrap();
+    assert_eq!(r.factorizations, 0);
+    assert!(r.linear_iterations > 0);
+    assert_eq!(r.linear_unconverged, 0);
+}
+
+/// Same input → bit-identical result (all PCG loops run in a fixed order).
+#[test]
+fn pcg_is_deterministic() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    let opt = ImplicitOptions::default();
+    assert_eq!(run(&fl, &s, 0.6, &opt), run(&fl, &s, 0.6, &opt));
+}
+
+/// A PCG tolerance outside (0, 1) is an error naming the field.
+#[test]
+fn bad_pcg_tolerance_is_an_error() {
+    let fl = Fluids::table1();
+    let s = reference_like(4, 4, 3);
+    for bad in [0.0, 1.0, f64::NAN, -1e-3] {
+        let mut st = state(&fl, &s, 1.0);
+        let e = ImplicitSolver::new()
+            .step(
+                &s.network,
+                &mut st,
+                &fl,
+                1e-7,
+                &ImplicitOptions {
+                    pcg_rel_tol: bad,
+                    ..Default::default()
+                },
+            )
+            .unwrap_err();
+        assert!(matches!(e, FlowError::InvalidInput { .. }), "{e}");
+        assert!(e.to_string().contains("pcg_rel_tol"), "{e}");
+    }
+}
