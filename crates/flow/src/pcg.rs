@@ -36,46 +36,114 @@ pub(crate) struct PcgOutcome {
 /// PCG workspace and the preconditioner of the last assembled matrix.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Pcg {
-    /// IC(0) factor values (same pattern as the matrix) or, for Jacobi, unused.
+    /// IC(0) factor values in the matrix's CSC slots (strictly lower part used).
     l: Vec<f64>,
+    /// IC(0) strictly lower values in row-wise order (`LowerCsc::t_*`).
+    lt: Vec<f64>,
+    /// Inverse IC(0) diagonal.
+    inv_l: Vec<f64>,
+    /// Matrix strictly lower values in row-wise order (for the gather-only matvec).
+    at: Vec<f64>,
     /// Inverse diagonal of the matrix.
     inv_diag: Vec<f64>,
     kind: Option<Preconditioner>,
+    /// ELL values: matrix lower/upper off-diagonals and diagonal, IC(0) lower/upper.
+    e_alo: Vec<f64>,
+    e_aup: Vec<f64>,
+    e_diag: Vec<f64>,
+    e_llo: Vec<f64>,
+    e_lup: Vec<f64>,
     r: Vec<f64>,
     z: Vec<f64>,
     d: Vec<f64>,
     q: Vec<f64>,
 }
 
+/// Padded row-wise (ELLPACK) index of the off-diagonal entries: every row has exactly `k`
+/// lower (`j < i`) and `k` upper (`j > i`) slots, padding pointing at the row itself with a
+/// zero value. VPs of a triangulation have at most 3 channels, so `k` is 2–4 and the kernels
+/// run fixed-length, unrolled inner loops instead of per-row loop set-up (which dominated the
+/// CSR kernels at ~1.5 entries per row).
+#[derive(Clone, Debug)]
+pub(crate) struct EllIndex {
+    k: usize,
+    lo_col: Vec<usize>,
+    lo_slot: Vec<usize>,
+    up_col: Vec<usize>,
+    up_slot: Vec<usize>,
+}
+
+/// Largest padded width handled by the ELL kernels (wider rows use the CSR kernels).
+const ELL_MAX: usize = 8;
+
+impl EllIndex {
+    /// Builds the index, or `None` if a row has more than [`ELL_MAX`] lower or upper entries.
+    pub(crate) fn new(
+        n: usize,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        t_ptr: &[usize],
+        t_col: &[usize],
+        t_slot: &[usize],
+    ) -> Option<Self> {
+        let kmax = (0..n)
+            .map(|i| (t_ptr[i + 1] - t_ptr[i]).max(col_ptr[i + 1] - col_ptr[i] - 1))
+            .max()
+            .unwrap_or(0);
+        let k = match kmax {
+            0..=2 => 2,
+            3..=4 => 4,
+            5..=ELL_MAX => ELL_MAX,
+            _ => return None,
+        };
+        let pad = usize::MAX;
+        let mut e = Self {
+            k,
+            lo_col: (0..n * k).map(|x| x / k).collect(),
+            lo_slot: vec![pad; n * k],
+            up_col: (0..n * k).map(|x| x / k).collect(),
+            up_slot: vec![pad; n * k],
+        };
+        for i in 0..n {
+            for (m, p) in (t_ptr[i]..t_ptr[i + 1]).enumerate() {
+                e.lo_col[i * k + m] = t_col[p];
+                e.lo_slot[i * k + m] = t_slot[p];
+            }
+            for (m, p) in (col_ptr[i] + 1..col_ptr[i + 1]).enumerate() {
+                e.up_col[i * k + m] = row_idx[p];
+                e.up_slot[i * k + m] = p;
+            }
+        }
+        Some(e)
+    }
+}
+
+/// Values of a CSC-slotted array gathered into ELL order (0 for padding).
+fn gather_ell(out: &mut Vec<f64>, slots: &[usize], values: &[f64]) {
+    out.clear();
+    out.extend(
+        slots
+            .iter()
+            .map(|&p| if p == usize::MAX { 0.0 } else { values[p] }),
+    );
+}
+
 /// Lower-triangular CSC of a symmetric matrix: column j holds row j first (the diagonal), then
-/// rows i > j in increasing order.
+/// rows i > j in increasing order; plus a row-wise index of the strictly lower part.
 #[derive(Clone, Copy)]
 pub(crate) struct LowerCsc<'a> {
     pub col_ptr: &'a [usize],
     pub row_idx: &'a [usize],
+    pub t_ptr: &'a [usize],
+    pub t_col: &'a [usize],
+    pub t_slot: &'a [usize],
+    pub ell: Option<&'a EllIndex>,
     pub values: &'a [f64],
 }
 
 impl LowerCsc<'_> {
     fn n(&self) -> usize {
         self.col_ptr.len() - 1
-    }
-
-    /// `y = A x` (both triangles from the stored lower one; fixed order).
-    fn matvec(&self, x: &[f64], y: &mut [f64]) {
-        y.iter_mut().for_each(|v| *v = 0.0);
-        for j in 0..self.n() {
-            let (s, e) = (self.col_ptr[j], self.col_ptr[j + 1]);
-            let xj = x[j];
-            let mut acc = self.values[s] * xj;
-            for p in s + 1..e {
-                let i = self.row_idx[p];
-                let a = self.values[p];
-                acc += a * x[i];
-                y[i] += a * xj;
-            }
-            y[j] += acc;
-        }
     }
 }
 
@@ -100,11 +168,20 @@ impl Pcg {
         for v in [&mut self.r, &mut self.z, &mut self.d, &mut self.q] {
             v.resize(n, 0.0);
         }
+        self.at.clear();
+        self.at.extend(a.t_slot.iter().map(|&p| a.values[p]));
         self.kind = Some(kind);
+        if let Some(e) = a.ell {
+            gather_ell(&mut self.e_alo, &e.lo_slot, a.values);
+            gather_ell(&mut self.e_aup, &e.up_slot, a.values);
+            self.e_diag.clear();
+            self.e_diag
+                .extend(a.col_ptr[..n].iter().map(|&s| a.values[s]));
+        }
         if kind == Preconditioner::Jacobi {
             return Ok(());
         }
-        // Right-looking IC(0): entries outside the pattern are dropped.
+        // Right-looking IC(0): updates outside the pattern are dropped.
         self.l.clear();
         self.l.extend_from_slice(a.values);
         let l = &mut self.l;
@@ -134,33 +211,119 @@ impl Pcg {
                 }
             }
         }
+        self.inv_l.clear();
+        self.inv_l
+            .extend(a.col_ptr[..n].iter().map(|&s| 1.0 / self.l[s]));
+        self.lt.clear();
+        self.lt.extend(a.t_slot.iter().map(|&p| self.l[p]));
+        if let Some(e) = a.ell {
+            gather_ell(&mut self.e_llo, &e.lo_slot, &self.l);
+            gather_ell(&mut self.e_lup, &e.up_slot, &self.l);
+        }
         Ok(())
+    }
+
+    /// `y = A x`, row by row (gathers only; fixed order).
+    fn matvec(&self, a: LowerCsc<'_>, x: &[f64], y: &mut [f64]) {
+        match a.ell.map(|e| e.k) {
+            Some(2) => return self.matvec_ell::<2>(a.ell.unwrap(), x, y),
+            Some(4) => return self.matvec_ell::<4>(a.ell.unwrap(), x, y),
+            Some(ELL_MAX) => return self.matvec_ell::<ELL_MAX>(a.ell.unwrap(), x, y),
+            _ => {}
+        }
+        for (i, yi) in y.iter_mut().enumerate() {
+            let (s, e) = (a.col_ptr[i], a.col_ptr[i + 1]);
+            let mut acc = a.values[s] * x[i];
+            for (&r, &v) in a.row_idx[s + 1..e].iter().zip(&a.values[s + 1..e]) {
+                acc += v * x[r];
+            }
+            let (ts, te) = (a.t_ptr[i], a.t_ptr[i + 1]);
+            for (&c, &v) in a.t_col[ts..te].iter().zip(&self.at[ts..te]) {
+                acc += v * x[c];
+            }
+            *yi = acc;
+        }
+    }
+
+    /// `y = A x` with the ELL index of width `K` (same sums as the CSR kernel, other order).
+    fn matvec_ell<const K: usize>(&self, e: &EllIndex, x: &[f64], y: &mut [f64]) {
+        let rows = y
+            .iter_mut()
+            .zip(x)
+            .zip(&self.e_diag)
+            .zip(e.lo_col.chunks_exact(K).zip(self.e_alo.chunks_exact(K)))
+            .zip(e.up_col.chunks_exact(K).zip(self.e_aup.chunks_exact(K)));
+        for ((((yi, &xi), &d), (lc, lv)), (uc, uv)) in rows {
+            let mut acc = d * xi;
+            for k in 0..K {
+                acc += lv[k] * x[lc[k]];
+            }
+            for k in 0..K {
+                acc += uv[k] * x[uc[k]];
+            }
+            *yi = acc;
+        }
+    }
+
+    /// IC(0) solve `z = (L Lᵀ)⁻¹ r` with the ELL index of width `K`.
+    fn ic0_ell<const K: usize>(&self, e: &EllIndex, r: &[f64], z: &mut [f64]) {
+        let n = r.len();
+        for i in 0..n {
+            let (lc, lv) = (
+                &e.lo_col[i * K..(i + 1) * K],
+                &self.e_llo[i * K..(i + 1) * K],
+            );
+            let mut acc = r[i];
+            for k in 0..K {
+                // Padding points at row i itself with value 0 (z[i] is finite: the previous
+                // solve's result or zero).
+                acc -= lv[k] * z[lc[k]];
+            }
+            z[i] = acc * self.inv_l[i];
+        }
+        for j in (0..n).rev() {
+            let (uc, uv) = (
+                &e.up_col[j * K..(j + 1) * K],
+                &self.e_lup[j * K..(j + 1) * K],
+            );
+            let mut acc = z[j];
+            for k in 0..K {
+                acc -= uv[k] * z[uc[k]];
+            }
+            z[j] = acc * self.inv_l[j];
+        }
     }
 
     /// `z = M⁻¹ r`.
     fn apply(&self, a: LowerCsc<'_>, r: &[f64], z: &mut [f64]) {
         match self.kind {
-            Some(Preconditioner::Ic0) => {
-                let l = &self.l;
-                z.copy_from_slice(r);
-                let n = a.n();
-                // Forward L y = r (column-oriented).
-                for j in 0..n {
-                    let (s, e) = (a.col_ptr[j], a.col_ptr[j + 1]);
-                    let yj = z[j] / l[s];
-                    z[j] = yj;
-                    for p in s + 1..e {
-                        z[a.row_idx[p]] -= l[p] * yj;
-                    }
+            Some(Preconditioner::Ic0) if a.ell.is_some() => {
+                let e = a.ell.unwrap();
+                match e.k {
+                    2 => self.ic0_ell::<2>(e, r, z),
+                    4 => self.ic0_ell::<4>(e, r, z),
+                    _ => self.ic0_ell::<ELL_MAX>(e, r, z),
                 }
-                // Backward Lᵀ z = y (row-oriented over the columns of L).
+            }
+            Some(Preconditioner::Ic0) => {
+                let n = a.n();
+                // Forward L y = r, row-wise (gathers over the row index).
+                for i in 0..n {
+                    let (ts, te) = (a.t_ptr[i], a.t_ptr[i + 1]);
+                    let mut acc = r[i];
+                    for (&c, &v) in a.t_col[ts..te].iter().zip(&self.lt[ts..te]) {
+                        acc -= v * z[c];
+                    }
+                    z[i] = acc * self.inv_l[i];
+                }
+                // Backward Lᵀ z = y: row j of Lᵀ is column j of L.
                 for j in (0..n).rev() {
                     let (s, e) = (a.col_ptr[j], a.col_ptr[j + 1]);
                     let mut acc = z[j];
-                    for p in s + 1..e {
-                        acc -= l[p] * z[a.row_idx[p]];
+                    for (&r, &v) in a.row_idx[s + 1..e].iter().zip(&self.l[s + 1..e]) {
+                        acc -= v * z[r];
                     }
-                    z[j] = acc / l[s];
+                    z[j] = acc * self.inv_l[j];
                 }
             }
             _ => {
@@ -195,9 +358,9 @@ impl Pcg {
         let mut z = std::mem::take(&mut self.z);
         let mut d = std::mem::take(&mut self.d);
         let mut q = std::mem::take(&mut self.q);
-        a.matvec(x, &mut q);
-        for i in 0..r.len() {
-            r[i] = b[i] - q[i];
+        self.matvec(a, x, &mut q);
+        for ((r, b), q) in r.iter_mut().zip(b).zip(&q) {
+            *r = b - q;
         }
         let tol = (rel_tol * self.scaled_max(b)).max(abs_tol);
         let mut res = self.scaled_max(&r);
@@ -205,29 +368,36 @@ impl Pcg {
         if res > tol {
             self.apply(a, &r, &mut z);
             d.copy_from_slice(&z);
-            let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+            let mut rz = dot(&r, &z);
             while it < max_iterations {
                 it += 1;
-                a.matvec(&d, &mut q);
-                let dq: f64 = d.iter().zip(&q).map(|(a, b)| a * b).sum();
+                self.matvec(a, &d, &mut q);
+                let dq = dot(&d, &q);
                 if !(dq > 0.0) {
                     break;
                 }
                 let alpha = rz / dq;
-                for i in 0..x.len() {
-                    x[i] += alpha * d[i];
-                    r[i] -= alpha * q[i];
+                res = 0.0;
+                for ((((x, r), d), q), w) in x
+                    .iter_mut()
+                    .zip(r.iter_mut())
+                    .zip(&d)
+                    .zip(&q)
+                    .zip(&self.inv_diag)
+                {
+                    *x += alpha * d;
+                    *r -= alpha * q;
+                    res = res.max((*r * w).abs());
                 }
-                res = self.scaled_max(&r);
                 if res <= tol {
                     break;
                 }
                 self.apply(a, &r, &mut z);
-                let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+                let rz_new = dot(&r, &z);
                 let beta = rz_new / rz;
                 rz = rz_new;
-                for i in 0..d.len() {
-                    d[i] = z[i] + beta * d[i];
+                for (d, z) in d.iter_mut().zip(&z) {
+                    *d = z + beta * *d;
                 }
             }
         }
@@ -243,24 +413,41 @@ impl Pcg {
     }
 }
 
+/// Dot product in index order (deterministic).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sparse::LaplacianPattern;
 
     /// A 300-unknown SPD Laplacian-plus-diagonal with weights spanning 6 decades (as the VP
-    /// capacities do): PCG with either preconditioner reproduces the Cholesky solution to the
-    /// requested relative tolerance (checked at 1e-10, with margin 10 for the norm estimate).
+    /// capacities do): PCG with either preconditioner reproduces the Cholesky solution (PCG
+    /// asked for 1e-12 in its scaled residual; solution checked to 1e-9 of its largest entry,
+    /// leaving a factor 1000 for the condition number). Two graphs: a banded one (rows of
+    /// degree ≤ 4, the ELL kernels) and one with hubs of degree 30 (the CSR kernels).
     #[test]
     fn pcg_matches_cholesky() {
         let n = 300;
-        let mut edges = Vec::new();
-        for i in 0..n as u32 - 1 {
-            edges.push((i, i + 1));
-            if i + 17 < n as u32 {
-                edges.push((i, i + 17));
+        for hubs in [false, true] {
+            let mut edges = Vec::new();
+            for i in 0..n as u32 - 1 {
+                edges.push((i, i + 1));
+                if i + 17 < n as u32 {
+                    edges.push((i, i + 17));
+                }
+                if hubs && i % 30 != 0 {
+                    edges.push((i - i % 30, i));
+                }
             }
+            check(n, &edges, hubs);
         }
+    }
+
+    fn check(n: usize, edges: &[(u32, u32)], hubs: bool) {
+        let edges = edges.to_vec();
         let mut seed = 12345u64;
         let mut rnd = || {
             seed = seed
@@ -275,6 +462,7 @@ mod tests {
             .collect();
         let b: Vec<f64> = (0..n).map(|_| rnd() - 0.5).collect();
         let mut pat = LaplacianPattern::new(n, &edges).unwrap();
+        assert_eq!(pat.lower().ell.is_none(), hubs, "kernel choice");
         pat.assemble(&diag, &w);
         pat.factorize().unwrap();
         let mut exact = b.clone();

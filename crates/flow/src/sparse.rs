@@ -4,7 +4,7 @@
 //! topology is unchanged; each step refactors numerically only.
 
 use crate::error::FlowError;
-use crate::pcg::LowerCsc;
+use crate::pcg::{EllIndex, LowerCsc};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -19,6 +19,14 @@ pub(crate) struct LaplacianPattern {
     n: usize,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
+    /// Transposed index of the strictly lower part (row-wise): row i's entries are
+    /// `t_col[t_ptr[i]..t_ptr[i+1]]` (columns j < i, increasing) at value slots `t_slot`.
+    t_ptr: Vec<usize>,
+    t_col: Vec<usize>,
+    t_slot: Vec<usize>,
+    /// Padded (ELLPACK) index of the off-diagonal entries for the PCG kernels, if the largest
+    /// degree is small (see [`EllIndex`]).
+    ell: Option<EllIndex>,
     diag_slot: Vec<usize>,
     edge_slot: Vec<usize>,
     /// Edges the pattern was built for (for the reuse check).
@@ -84,11 +92,38 @@ impl LaplacianPattern {
                 .map_err(|_| FlowError::Solver("pattern lookup failed".into()))?;
             edge_slot.push(col_ptr[j] + 1 + k);
         }
+        // Row-wise index of the strictly lower part (counting sort by row; columns come out in
+        // increasing order because the columns are visited in order).
+        let mut t_ptr = vec![0usize; n + 1];
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j] + 1..col_ptr[j + 1]] {
+                t_ptr[i + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            t_ptr[i + 1] += t_ptr[i];
+        }
+        let m = t_ptr[n];
+        let (mut t_col, mut t_slot) = (vec![0usize; m], vec![0usize; m]);
+        let mut next = t_ptr.clone();
+        for j in 0..n {
+            for p in col_ptr[j] + 1..col_ptr[j + 1] {
+                let i = row_idx[p];
+                t_col[next[i]] = j;
+                t_slot[next[i]] = p;
+                next[i] += 1;
+            }
+        }
+        let ell = EllIndex::new(n, &col_ptr, &row_idx, &t_ptr, &t_col, &t_slot);
         let nnz = row_idx.len();
         Ok(Self {
             n,
             col_ptr,
             row_idx,
+            t_ptr,
+            t_col,
+            t_slot,
+            ell,
             diag_slot,
             edge_slot,
             edges: edges.to_vec(),
@@ -102,6 +137,10 @@ impl LaplacianPattern {
         LowerCsc {
             col_ptr: &self.col_ptr,
             row_idx: &self.row_idx,
+            t_ptr: &self.t_ptr,
+            t_col: &self.t_col,
+            t_slot: &self.t_slot,
+            ell: self.ell.as_ref(),
             values: &self.values,
         }
     }
