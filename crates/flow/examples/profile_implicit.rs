@@ -56,6 +56,10 @@ fn main() {
                 linear_solver: ls,
                 preconditioner: pc,
                 jacobian_reuse: reuse,
+                pcg_rel_tol: std::env::var("PCG_TOL")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(ImplicitOptions::default().pcg_rel_tol),
                 ..Default::default()
             };
             let mut im = ImplicitSolver::new();

@@ -59,6 +59,13 @@ fn pcg_and_cholesky_agree_within_the_eos_tolerance() {
                 ..Default::default()
             };
             let st = run(&fl, &s, aq, &opt);
+            let dmax = st
+                .pressure
+                .iter()
+                .zip(&reference.pressure)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            println!("aq {aq} {pc:?}: max |P_pcg - P_cholesky| = {dmax:.3e} Pa after 5 steps");
             for i in 0..st.n_vp() {
                 // Tolerances accumulate over 5 steps through the masses: allow 5 × 2 tolerances.
                 let tol = 10.0 * (opt.abs_tol + opt.rel_tol * reference.pressure[i]);
