@@ -331,17 +331,24 @@ impl ImplicitSolver {
         }
         // Positivity: a donor may give at most what it holds at level n.
         let mut limited = 0u64;
+        let mut any = false;
         for i in 0..net.n_vp() {
             self.lam_q[i] = if dt * self.out_q[i] > st.m_q[i] {
+                any = true;
                 st.m_q[i] / (dt * self.out_q[i])
             } else {
                 1.0
             };
             self.lam_p[i] = if dt * self.out_p[i] > st.m_p[i] {
+                any = true;
                 st.m_p[i] / (dt * self.out_p[i])
             } else {
                 1.0
             };
+        }
+        if !any {
+            // No donor is limited (the common case): skip the scaling passes.
+            return 0;
         }
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
@@ -563,15 +570,12 @@ impl ImplicitSolver {
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
             let limited = self.mass_fluxes(net, st, fl, dt);
-            // Masses from the fluxes: each flux added once and subtracted once.
-            for i in 0..n {
-                self.mq[i] = st.m_q[i];
-                self.mp[i] = st.m_p[i];
-            }
-            let net_q = &mut self.net_q;
-            let net_p = &mut self.net_p;
+            // Masses from the fluxes: each flux added once and subtracted once (gathered per
+            // VP in CSR order), then the phase split, in one pass over the VPs.
             let (ptr, adj) = net.adjacency();
             let (lptr, lidx) = net.vp_links();
+            let mut max_res: f64 = 0.0;
+            let mut ok = true;
             for i in 0..n {
                 let (mut nq, mut np) = (0.0, 0.0);
                 for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
@@ -588,14 +592,10 @@ impl ImplicitSolver {
                     nq += self.lfq[l as usize];
                     np += self.lfp[l as usize];
                 }
-                net_q[i] = nq;
-                net_p[i] = np;
-            }
-            let mut max_res: f64 = 0.0;
-            let mut ok = true;
-            for i in 0..n {
-                let mq = self.mq[i] + dt * net_q[i];
-                let mp = self.mp[i] + dt * net_p[i];
+                self.net_q[i] = nq;
+                self.net_p[i] = np;
+                let mq = st.m_q[i] + dt * nq;
+                let mp = st.m_p[i] + dt * np;
                 // The limiter bounds outflow by the level-n mass, so a negative value here is
                 // round-off of a phase that fully left (|m| ~ 1 ulp of m^n).
                 let mq = mq.max(0.0);

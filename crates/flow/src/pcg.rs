@@ -61,7 +61,7 @@ pub(crate) struct Pcg {
 
 /// Padded row-wise (ELLPACK) index of the off-diagonal entries: every row has exactly `k`
 /// lower (`j < i`) and `k` upper (`j > i`) slots, padding pointing at the row itself with a
-/// zero value. VPs of a triangulation have at most 3 channels, so `k` is 2–4 and the kernels
+/// zero value. VPs of a triangulation have at most 3 channels, so `k` is 2–3 and the kernels
 /// run fixed-length, unrolled inner loops instead of per-row loop set-up (which dominated the
 /// CSR kernels at ~1.5 entries per row).
 #[derive(Clone, Debug)]
@@ -92,7 +92,8 @@ impl EllIndex {
             .unwrap_or(0);
         let k = match kmax {
             0..=2 => 2,
-            3..=4 => 4,
+            3 => 3,
+            4 => 4,
             5..=ELL_MAX => ELL_MAX,
             _ => return None,
         };
@@ -168,9 +169,11 @@ impl Pcg {
         for v in [&mut self.r, &mut self.z, &mut self.d, &mut self.q] {
             v.resize(n, 0.0);
         }
-        self.at.clear();
-        self.at.extend(a.t_slot.iter().map(|&p| a.values[p]));
         self.kind = Some(kind);
+        if a.ell.is_none() {
+            self.at.clear();
+            self.at.extend(a.t_slot.iter().map(|&p| a.values[p]));
+        }
         if let Some(e) = a.ell {
             gather_ell(&mut self.e_alo, &e.lo_slot, a.values);
             gather_ell(&mut self.e_aup, &e.up_slot, a.values);
@@ -214,11 +217,12 @@ impl Pcg {
         self.inv_l.clear();
         self.inv_l
             .extend(a.col_ptr[..n].iter().map(|&s| 1.0 / self.l[s]));
-        self.lt.clear();
-        self.lt.extend(a.t_slot.iter().map(|&p| self.l[p]));
         if let Some(e) = a.ell {
             gather_ell(&mut self.e_llo, &e.lo_slot, &self.l);
             gather_ell(&mut self.e_lup, &e.up_slot, &self.l);
+        } else {
+            self.lt.clear();
+            self.lt.extend(a.t_slot.iter().map(|&p| self.l[p]));
         }
         Ok(())
     }
@@ -227,6 +231,7 @@ impl Pcg {
     fn matvec(&self, a: LowerCsc<'_>, x: &[f64], y: &mut [f64]) {
         match a.ell.map(|e| e.k) {
             Some(2) => return self.matvec_ell::<2>(a.ell.unwrap(), x, y),
+            Some(3) => return self.matvec_ell::<3>(a.ell.unwrap(), x, y),
             Some(4) => return self.matvec_ell::<4>(a.ell.unwrap(), x, y),
             Some(ELL_MAX) => return self.matvec_ell::<ELL_MAX>(a.ell.unwrap(), x, y),
             _ => {}
@@ -301,6 +306,7 @@ impl Pcg {
                 let e = a.ell.unwrap();
                 match e.k {
                     2 => self.ic0_ell::<2>(e, r, z),
+                    3 => self.ic0_ell::<3>(e, r, z),
                     4 => self.ic0_ell::<4>(e, r, z),
                     _ => self.ic0_ell::<ELL_MAX>(e, r, z),
                 }
