@@ -1,5 +1,14 @@
 //! The coupling crate: scenes, the stage pipeline that composes mechanics, pore mesh, flow and
 //! heat (spec §5, paper Fig. 5), diagnostics, output, and the `porefrac` binary.
+//!
+//! Entry points: [`Scene`] (parse and validate a TOML scene) and [`Simulation`] (prepare the
+//! specimen a scene describes and drive it step by step).
+
+pub mod error;
+pub mod scene;
+
+pub use error::HfError;
+pub use scene::Scene;
 
 /// Version of the porefrac workspace (from Cargo).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,141 @@
+//! Scene files: TOML, parsed strictly (unknown keys are errors naming the key and its table),
+//! then validated (bad values are errors naming the field and the value).
+//!
+//! A scene is one table per concern. Present now: `[specimen]`, `[material]`, `[walls]`,
+//! `[run]` and, for calibration tests, `[loading]`. The coupled model (issue 6) adds sibling
+//! sections — `fluid`, `gas`, `network`, `heat`, `injection`, `initial`, `time`, `output`,
+//! `checkpoint`, `physics` — as new optional fields of [`Scene`]; until they exist such a table
+//! is rejected as an unknown key rather than silently ignored.
+
+mod loading;
+mod material;
+mod run;
+mod specimen;
+mod walls;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use loading::{LoadingKind, LoadingSection};
+pub use material::MaterialSection;
+pub use run::RunSection;
+pub use specimen::{Shape, SpecimenSection};
+pub use walls::{WallMode, WallsSection};
+
+use crate::error::HfError;
+
+/// The reference scene (spec §6), embedded in the binary so `porefrac run` works anywhere.
+pub const REFERENCE_SCENE: &str = include_str!("../../../../examples/reference.toml");
+
+/// A parsed and validated scene.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Free-text title, shown in summaries.
+    #[serde(default)]
+    pub title: Option<String>,
+    /// `[specimen]`.
+    pub specimen: SpecimenSection,
+    /// `[material]` (defaults: Table 1).
+    #[serde(default)]
+    pub material: MaterialSection,
+    /// `[walls]` (defaults: bottom fixed, the others servo; no confinement).
+    #[serde(default)]
+    pub walls: WallsSection,
+    /// `[run]`.
+    #[serde(default)]
+    pub run: RunSection,
+    /// `[loading]`, only in calibration scenes.
+    #[serde(default)]
+    pub loading: Option<LoadingSection>,
+    /// Directory that relative paths in the scene are resolved against (the scene file's
+    /// directory; the current directory for the embedded reference). Not a TOML key.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+impl Scene {
+    /// Read, parse and validate a scene file.
+    pub fn from_file(path: &Path) -> Result<Scene, HfError> {
+        let text = std::fs::read_to_string(path).map_err(|source| HfError::SceneRead {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let base = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        let base = if base.as_os_str().is_empty() {
+            PathBuf::from(".")
+        } else {
+            base
+        };
+        Scene::from_toml(&text, &path.display().to_string(), &base)
+    }
+
+    /// The embedded reference scene (spec §6).
+    pub fn reference() -> Result<Scene, HfError> {
+        Scene::from_toml(REFERENCE_SCENE, "<embedded reference.toml>", Path::new("."))
+    }
+
+    /// Parse and validate scene text. `origin` names the source in error messages; `base_dir`
+    /// resolves relative paths.
+    pub fn from_toml(text: &str, origin: &str, base_dir: &Path) -> Result<Scene, HfError> {
+        let syntax = |field: String, e: toml::de::Error| HfError::SceneSyntax {
+            origin: origin.to_string(),
+            field,
+            message: e.message().to_string(),
+            line: e.span().map(|s| line_of(text, s.start)),
+        };
+        let de = toml::Deserializer::parse(text).map_err(|e| syntax(".".to_string(), e))?;
+        let mut scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            let field = e.path().to_string();
+            syntax(field, e.into_inner())
+        })?;
+        scene.base_dir = base_dir.to_path_buf();
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Check every section and the rules that span sections.
+    pub fn validate(&self) -> Result<(), HfError> {
+        self.specimen.validate(&self.base_dir)?;
+        self.material.validate()?;
+        self.walls.validate(self.loading.is_some())?;
+        self.run.validate()?;
+        if let Some(l) = &self.loading {
+            l.validate()?;
+            let want = match l.kind {
+                LoadingKind::Uniaxial => Shape::Box,
+                LoadingKind::Brazilian => Shape::Disc,
+            };
+            if self.specimen.shape != want {
+                return Err(HfError::invalid(
+                    "loading.kind",
+                    format!("{:?}", l.kind).to_lowercase(),
+                    format!(
+                        "needs specimen.shape = \"{}\"",
+                        format!("{want:?}").to_lowercase()
+                    ),
+                ));
+            }
+        } else if self.specimen.shape == Shape::Disc {
+            return Err(HfError::invalid(
+                "specimen.shape",
+                "\"disc\"",
+                "a disc has no walls to confine it: it needs a [loading] section with kind = \"brazilian\"",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// 1-based line number of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}

@@ -1,0 +1,174 @@
+//! Every kind of bad scene is an error that names the field (full TOML path) and the value —
+//! never a panic. Each test changes one thing in a valid scene.
+
+use std::path::Path;
+
+use hf::{HfError, Scene};
+
+/// A valid small scene; tests replace one line of it.
+const GOOD: &str = r#"
+[specimen]
+shape = "box"
+width = 0.010
+height = 0.010
+d_min = 0.7e-3
+d_max = 1.3e-3
+porosity = 0.05
+seed = 3
+
+[material]
+ec = 3.36e9
+
+[walls]
+p1 = 20e6
+p2 = 20e6
+"#;
+
+fn parse(text: &str) -> Result<Scene, HfError> {
+    Scene::from_toml(text, "test.toml", Path::new("."))
+}
+
+/// Parse `GOOD` with `from` replaced by `to`; it must fail. Returns the message.
+fn bad(from: &str, to: &str) -> String {
+    assert!(GOOD.contains(from), "test bug: {from:?} not in the scene");
+    let text = GOOD.replacen(from, to, 1);
+    match parse(&text) {
+        Ok(_) => panic!("scene with {to:?} was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn assert_names(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "message {msg:?} does not contain {p:?}");
+    }
+}
+
+#[test]
+fn good_scene_parses_with_table1_defaults() {
+    let s = parse(GOOD).unwrap();
+    assert_eq!(s.material.cohesion, 170e6);
+    assert_eq!(s.material.tensile_strength, 34e6);
+    assert_eq!(s.material.friction_angle_deg, 18.0);
+    assert_eq!(s.walls.bottom, hf::scene::WallMode::Fixed);
+}
+
+#[test]
+fn reference_scene_is_valid() {
+    let s = Scene::reference().unwrap();
+    assert_eq!(s.specimen.width, Some(0.030));
+    assert_eq!(s.walls.p1, 20e6);
+}
+
+#[test]
+fn unknown_key_names_key_and_table() {
+    let m = bad("seed = 3", "seed = 3\nporosityy = 0.05");
+    assert_names(&m, &["specimen.porosityy", "unknown field `porosityy`"]);
+}
+
+#[test]
+fn unknown_table_is_rejected() {
+    let m = bad("[material]", "[fluidd]\nx = 1\n[material]");
+    assert_names(&m, &["fluidd", "unknown field"]);
+}
+
+#[test]
+fn wrong_type_names_field() {
+    let m = bad("porosity = 0.05", "porosity = \"five\"");
+    assert_names(&m, &["specimen.porosity", "\"five\""]);
+}
+
+#[test]
+fn zero_diameter() {
+    let m = bad("d_min = 0.7e-3", "d_min = 0.0");
+    assert_names(&m, &["specimen.d_min = 0", "positive"]);
+}
+
+#[test]
+fn negative_diameter() {
+    let m = bad("d_max = 1.3e-3", "d_max = -1.3e-3");
+    assert_names(&m, &["specimen.d_max = -0.0013", "positive"]);
+}
+
+#[test]
+fn d_min_above_d_max() {
+    let m = bad("d_min = 0.7e-3", "d_min = 2e-3");
+    assert_names(&m, &["specimen.d_min = 0.002", "specimen.d_max = 0.0013"]);
+}
+
+#[test]
+fn porosity_outside_unit_interval() {
+    let m = bad("porosity = 0.05", "porosity = -0.1");
+    assert_names(&m, &["specimen.porosity = -0.1", "between 0 and 1"]);
+    let m = bad("porosity = 0.05", "porosity = 1.0");
+    assert_names(&m, &["specimen.porosity = 1"]);
+}
+
+#[test]
+fn porosity_as_percentage_suggests_fraction() {
+    let m = bad("porosity = 0.05", "porosity = 5");
+    assert_names(&m, &["specimen.porosity = 5", "percentage", "0.05"]);
+}
+
+#[test]
+fn box_too_small_for_one_grain() {
+    let m = bad("width = 0.010", "width = 1e-3");
+    assert_names(&m, &["specimen.width = 0.001", "too small", "0.0013"]);
+}
+
+#[test]
+fn negative_modulus() {
+    let m = bad("ec = 3.36e9", "ec = -3.36e9");
+    assert_names(&m, &["material.ec = -3360000000", "modulus"]);
+}
+
+#[test]
+fn missing_packing_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = GOOD.replacen("seed = 3", "seed = 3\npacking = \"nope.csv\"", 1);
+    let e = Scene::from_toml(&text, "test.toml", dir.path()).unwrap_err();
+    let m = e.to_string();
+    assert_names(&m, &["specimen.packing = \"nope.csv\"", "nope.csv"]);
+}
+
+#[test]
+fn missing_width() {
+    let m = bad("width = 0.010\n", "");
+    assert_names(&m, &["specimen.width", "missing", "box"]);
+}
+
+#[test]
+fn negative_confinement() {
+    let m = bad("p1 = 20e6", "p1 = -20e6");
+    assert_names(&m, &["walls.p1 = -20000000"]);
+}
+
+#[test]
+fn servo_wall_without_stress() {
+    let m = bad("p2 = 20e6", "p2 = 0.0");
+    assert_names(&m, &["walls.top = \"servo\"", "walls.p2 = 0"]);
+}
+
+#[test]
+fn unknown_wall_mode() {
+    let m = bad("p2 = 20e6", "p2 = 20e6\ntop = \"sliding\"");
+    assert_names(&m, &["walls.top", "unknown variant `sliding`"]);
+}
+
+#[test]
+fn friction_angle_in_radians_range_checked() {
+    let m = bad("ec = 3.36e9", "ec = 3.36e9\nfriction_angle_deg = 95.0");
+    assert_names(&m, &["material.friction_angle_deg = 95"]);
+}
+
+#[test]
+fn negative_time_step() {
+    let m = bad("p2 = 20e6", "p2 = 20e6\n[run]\ndt = -1e-8");
+    assert_names(&m, &["run.dt = -0.00000001"]);
+}
+
+#[test]
+fn syntax_error_reports_line() {
+    let m = bad("porosity = 0.05", "porosity = = 0.05");
+    assert_names(&m, &["test.toml", "line 8"]);
+}
