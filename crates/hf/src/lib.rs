@@ -4,11 +4,17 @@
 //! Entry points: [`Scene`] (parse and validate a TOML scene) and [`Simulation`] (prepare the
 //! specimen a scene describes and drive it step by step).
 
+pub mod cli;
 pub mod error;
 pub mod scene;
+pub mod simulation;
+pub mod stress_strain;
+pub mod summary;
 
 pub use error::HfError;
 pub use scene::Scene;
+pub use simulation::{Simulation, StageKind, Stop, StopReason};
+pub use summary::Summary;
 
 /// Version of the porefrac workspace (from Cargo).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

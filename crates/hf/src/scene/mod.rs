@@ -120,7 +120,22 @@ impl Scene {
                     ),
                 ));
             }
-        } else if self.specimen.shape == Shape::Disc {
+        }
+        if self.specimen.shape == Shape::Disc {
+            for (f, m) in [
+                ("walls.left", self.walls.left),
+                ("walls.right", self.walls.right),
+            ] {
+                if m != WallMode::Free {
+                    return Err(HfError::invalid(
+                        f,
+                        format!("\"{}\"", format!("{m:?}").to_lowercase()),
+                        "a disc has no side walls: write \"free\"",
+                    ));
+                }
+            }
+        }
+        if self.loading.is_none() && self.specimen.shape == Shape::Disc {
             return Err(HfError::invalid(
                 "specimen.shape",
                 "\"disc\"",

@@ -10,7 +10,8 @@ use crate::error::HfError;
 pub struct RunSection {
     /// DEM time step, s. Default: `dt_safety` × the DEM critical step `sqrt(m_min/Kn_max)`.
     pub dt: Option<f64>,
-    /// Fraction of the critical step used when `dt` is not given (default 0.5).
+    /// Fraction of the critical step used when `dt` is not given (default
+    /// `dem::TIME_STEP_SAFETY` = 0.2, see its derivation there).
     #[serde(default = "d_safety")]
     pub dt_safety: f64,
     /// Most mechanical steps of the run stage (after preparation); `--steps` overrides it.
@@ -24,10 +25,17 @@ pub struct RunSection {
     /// Relative tolerance on the servo walls' stress at equilibrium (default 0.01).
     #[serde(default = "d_stress_tol")]
     pub stress_tolerance: f64,
+    /// Cundall damping used during the confinement stage only (default 0.7): a numerical
+    /// device to reach the static equilibrium sooner; the material's `α_d` applies afterwards.
+    #[serde(default = "d_confine_damping")]
+    pub confinement_damping: f64,
 }
 
 fn d_safety() -> f64 {
-    0.5
+    dem::TIME_STEP_SAFETY
+}
+fn d_confine_damping() -> f64 {
+    0.7
 }
 fn d_steps() -> u64 {
     2_000_000
@@ -47,6 +55,7 @@ impl Default for RunSection {
             steps: d_steps(),
             unbalanced_force_ratio: d_ufr(),
             stress_tolerance: d_stress_tol(),
+            confinement_damping: d_confine_damping(),
         }
     }
 }
@@ -88,6 +97,14 @@ impl RunSection {
                 "run.stress_tolerance",
                 t,
                 "must be in (0, 1)",
+            ));
+        }
+        let d = self.confinement_damping;
+        if !d.is_finite() || !(0.0..1.0).contains(&d) {
+            return Err(HfError::invalid(
+                "run.confinement_damping",
+                d,
+                "must be in [0, 1)",
             ));
         }
         Ok(())

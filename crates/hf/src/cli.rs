@@ -1,0 +1,135 @@
+//! The `porefrac` command line (clap derive). `main.rs` only parses and reports; the commands
+//! live here so they can be tested and reused.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::HfError;
+use crate::scene::Scene;
+use crate::simulation::{Simulation, Stop};
+
+/// Pore-scale thermo-hydro-mechanical simulation of hydraulic fracturing.
+#[derive(Debug, Parser)]
+#[command(name = "porefrac", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Prepare the specimen a scene describes and export it as a packing CSV.
+    Pack {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output packing CSV (`x,y,radius` per grain, then the bond list).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Prepare and run a scene; without a scene, the reference scene embedded in the binary.
+    Run {
+        /// Scene file (TOML); omit it (or pass --reference) for the embedded reference scene.
+        scene: Option<PathBuf>,
+        /// Run the embedded reference scene (examples/reference.toml).
+        #[arg(long, conflicts_with = "scene")]
+        reference: bool,
+        /// Most mechanical steps of the run stage (overrides run.steps).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Print the summary as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write particles.csv, bonds.csv and (calibration scenes) stress_strain.csv here.
+        #[arg(long, value_name = "DIR")]
+        export: Option<PathBuf>,
+    },
+}
+
+/// Run a parsed command line. Human messages go to stderr, `--json` output to stdout.
+pub fn execute(cli: Cli) -> Result<(), HfError> {
+    match cli.command {
+        Command::Pack { scene, output } => pack(&scene, &output),
+        Command::Run {
+            scene,
+            reference: _,
+            steps,
+            json,
+            export,
+        } => run(scene.as_deref(), steps, json, export.as_deref()),
+    }
+}
+
+/// `porefrac pack SCENE -o OUT`.
+pub fn pack(scene: &Path, output: &Path) -> Result<(), HfError> {
+    let start = Instant::now();
+    let scene = Scene::from_file(scene)?;
+    let sim = Simulation::from_scene(&scene)?;
+    sim.write_packing(output)?;
+    let p = sim.preparation();
+    eprintln!(
+        "porefrac pack: {} grains, porosity {}, {} bonds -> {} ({:.2} s)",
+        p.grains,
+        p.porosity
+            .map(|p| format!("{p:.4}"))
+            .unwrap_or_else(|| "n/a".into()),
+        p.bonds,
+        output.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `porefrac run [SCENE] [--steps N] [--json] [--export DIR]`.
+pub fn run(
+    scene: Option<&Path>,
+    steps: Option<u64>,
+    json: bool,
+    export: Option<&Path>,
+) -> Result<(), HfError> {
+    let start = Instant::now();
+    let scene = match scene {
+        Some(p) => Scene::from_file(p)?,
+        None => Scene::reference()?,
+    };
+    if let Some(t) = &scene.title {
+        eprintln!("porefrac run: {t}");
+    }
+    let mut sim = Simulation::from_scene(&scene)?;
+    let p = sim.preparation();
+    eprintln!(
+        "  {} {} grains, porosity {}, {} bonds in {:.2} s; dt = {:.3e} s; stages {:?}",
+        p.source,
+        p.grains,
+        p.porosity
+            .map(|p| format!("{p:.4}"))
+            .unwrap_or_else(|| "n/a".into()),
+        p.bonds,
+        p.wall_time_s,
+        sim.dt(),
+        sim.stages()
+    );
+    let max_steps = steps.unwrap_or(scene.run.steps);
+    sim.run_until(Stop::StagesDone { max_steps })?;
+    let mut summary = sim.summary();
+    summary.wall_time_s = start.elapsed().as_secs_f64();
+    if let Some(dir) = export {
+        sim.export(dir)?;
+        eprintln!("  exported to {}", dir.display());
+    }
+    eprint!("{}", summary.human());
+    if json {
+        let text =
+            serde_json::to_string(&summary).expect("summary serialises: plain numbers and strings");
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "{text}").map_err(|source| HfError::Write {
+            path: PathBuf::from("<stdout>"),
+            source,
+        })?;
+    }
+    Ok(())
+}

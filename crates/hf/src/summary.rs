@@ -1,0 +1,95 @@
+//! The run summary: what `--json` prints on stdout and what the human report shows on stderr.
+
+use serde::Serialize;
+
+/// Summary of a run. Optional fields are omitted from the JSON when they do not apply (the peak
+/// only exists for calibration scenes).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scene title, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub title: Option<String>,
+    /// The stages composed from the scene, in order.
+    pub stages: Vec<crate::simulation::StageKind>,
+    /// Mechanical steps taken by the run (after preparation).
+    pub steps: u64,
+    /// Wall-clock time of the whole command (preparation included), s.
+    pub wall_time_s: f64,
+    /// Wall-clock time of the preparation alone, s.
+    pub prepare_wall_time_s: f64,
+    /// Simulated time of the run, s.
+    pub sim_time_s: f64,
+    /// DEM time step in use, s.
+    pub dt_s: f64,
+    /// DEM critical time step `sqrt(m_min/Kn_max)`, s.
+    pub critical_dt_s: f64,
+    /// Number of grains.
+    pub grains: usize,
+    /// Porosity measured at bonding (union of discs over the box); `null` for a disc loaded
+    /// from a packing file, which has no box to measure it in.
+    pub porosity: Option<f64>,
+    /// Bonds created at preparation.
+    pub bonds: usize,
+    /// Bonds broken so far.
+    pub broken_bonds: usize,
+    /// Out-of-plane thickness `t = 2·R_max`, m.
+    pub thickness_m: f64,
+    /// Mean normal stress on the left/right walls at the end, Pa (compressive positive).
+    pub stress_horizontal_pa: f64,
+    /// Mean normal stress on the top/bottom walls at the end, Pa (compressive positive).
+    pub stress_vertical_pa: f64,
+    /// Unbalanced-force ratio at the end.
+    pub unbalanced_force_ratio: f64,
+    /// Why the run stopped.
+    pub stop_reason: String,
+    /// Calibration scenes: peak stress, Pa.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_stress_pa: Option<f64>,
+    /// Calibration scenes: nominal strain at the peak.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strain_at_peak: Option<f64>,
+    /// Calibration scenes: platen approach at the peak, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub displacement_at_peak_m: Option<f64>,
+}
+
+impl Summary {
+    /// A few lines for a person, on stderr.
+    pub fn human(&self) -> String {
+        let mut s = String::new();
+        if let Some(t) = &self.title {
+            s.push_str(&format!("{t}\n"));
+        }
+        s.push_str(&format!(
+            "  grains {}   porosity {}   bonds {}   broken {}\n",
+            self.grains,
+            self.porosity
+                .map(|p| format!("{p:.4}"))
+                .unwrap_or_else(|| "n/a".into()),
+            self.bonds,
+            self.broken_bonds
+        ));
+        s.push_str(&format!(
+            "  wall stress: horizontal {:.3} MPa, vertical {:.3} MPa   unbalanced force ratio {:.2e}\n",
+            self.stress_horizontal_pa / 1e6,
+            self.stress_vertical_pa / 1e6,
+            self.unbalanced_force_ratio
+        ));
+        s.push_str(&format!(
+            "  {} steps of dt = {:.3e} s (critical {:.3e} s), simulated {:.4e} s\n",
+            self.steps, self.dt_s, self.critical_dt_s, self.sim_time_s
+        ));
+        if let (Some(p), Some(e)) = (self.peak_stress_pa, self.strain_at_peak) {
+            s.push_str(&format!(
+                "  peak stress {:.3} MPa at strain {:.4} %\n",
+                p / 1e6,
+                e * 100.0
+            ));
+        }
+        s.push_str(&format!(
+            "  stopped: {}   wall time {:.2} s (preparation {:.2} s)\n",
+            self.stop_reason, self.wall_time_s, self.prepare_wall_time_s
+        ));
+        s
+    }
+}
