@@ -19,9 +19,11 @@ else
   PY=.venv/bin/python
 fi
 cargo build --release -q -p porefrac-hf --bin porefrac
-BIN=target/release/porefrac
 OUT=target/calibration
 mkdir -p "$OUT"
+# A private copy, so rebuilding while the long runs go on does not change the binary under them.
+cp target/release/porefrac "$OUT/porefrac"
+BIN=$OUT/porefrac
 
 rates=()
 run() { # name scene

@@ -1,0 +1,205 @@
+//! Small end-to-end runs of scenes through the library and the binary: confinement reaches its
+//! stresses, a small uniaxial test has a peak and a brittle drop, packings round-trip.
+
+use std::path::Path;
+use std::process::Command;
+
+use hf::{Scene, Simulation, StageKind, Stop, StopReason};
+
+/// 8 × 8 mm (~80 grains) confined to 5 MPa: small enough for a test, big enough for a packing.
+const CONFINED: &str = r#"
+[specimen]
+width = 0.008
+height = 0.008
+seed = 7
+
+[walls]
+p1 = 5e6
+p2 = 5e6
+"#;
+
+/// 12 × 12 mm unconfined compression. The rate is 4/s, twice the calibration scenes', to keep
+/// the test short; it only checks the shape of the response, not the calibrated numbers.
+const UNIAXIAL: &str = r#"
+[specimen]
+width = 0.012
+height = 0.012
+seed = 2
+
+[walls]
+left = "free"
+right = "free"
+top = "moving"
+bottom = "moving"
+
+[loading]
+kind = "uniaxial"
+strain_rate = 4.0
+max_strain = 0.06
+stop_below_peak_fraction = 0.6
+sample_every = 50
+"#;
+
+fn scene(text: &str) -> Scene {
+    Scene::from_toml(text, "test.toml", Path::new(".")).unwrap()
+}
+
+#[test]
+fn confinement_reaches_target_stresses() {
+    let s = scene(CONFINED);
+    let mut sim = Simulation::from_scene(&s).unwrap();
+    assert_eq!(sim.stages(), &[StageKind::Confine]);
+    let r = sim
+        .run_until(Stop::StagesDone { max_steps: 200_000 })
+        .unwrap();
+    assert_eq!(r, StopReason::Completed);
+    let sum = sim.summary();
+    // The stage's own criterion is 1 % (run.stress_tolerance) on each servo wall; the
+    // horizontal mean is of two servo walls, so it is within 1 % too.
+    assert!(
+        (sum.stress_horizontal_pa / 5e6 - 1.0).abs() <= 0.01,
+        "{sum:?}"
+    );
+    assert!(sum.unbalanced_force_ratio < s.run.unbalanced_force_ratio);
+    // 5 MPa is far below the bonds' strength: nothing breaks while confining.
+    assert_eq!(sum.broken_bonds, 0);
+    // Porosity is measured at bonding, to dem's preparation tolerance of 2e-4.
+    assert!((sum.porosity.unwrap() - 0.05).abs() <= 2e-4);
+    // Out-of-plane thickness is 2·R_max (spec), R_max ≤ d_max/2 (radius scale within 1 %).
+    let rmax = sim.world().particles().max_radius();
+    assert_eq!(sum.thickness_m, 2.0 * rmax);
+}
+
+#[test]
+fn uniaxial_has_a_peak_and_a_brittle_drop() {
+    let s = scene(UNIAXIAL);
+    let mut sim = Simulation::from_scene(&s).unwrap();
+    assert_eq!(sim.stages(), &[StageKind::Load]);
+    let r = sim
+        .run_until(Stop::StagesDone {
+            max_steps: 2_000_000,
+        })
+        .unwrap();
+    assert_eq!(r, StopReason::Completed);
+    let c = sim.curve().unwrap();
+    let peak = c.peak().unwrap();
+    let last = *c.samples.last().unwrap();
+    // The test ended by the post-peak criterion, not by reaching max_strain.
+    assert!(last.strain < 0.06, "no drop before max_strain: {last:?}");
+    assert!(last.stress < 0.6 * peak.stress);
+    assert!(peak.stress > 0.0 && peak.strain > 0.0);
+    // The peak is a real maximum: samples exist on both sides of it.
+    assert!(peak.step > c.samples[0].step && peak.step < last.step);
+    // Bonds break, and more of them after the peak than before (localised failure).
+    assert!(last.broken_bonds > peak.broken_bonds);
+    assert!(sim.summary().broken_bonds > 0);
+    // Before any bond breaks the response is linear elastic: stress/strain of the first sample
+    // and of the last sample with no broken bond agree within 10 % (allows the small
+    // stiffening as contacts seat against the platens).
+    let elastic: Vec<_> = c.samples.iter().filter(|s| s.broken_bonds == 0).collect();
+    assert!(elastic.len() >= 4);
+    let m0 = elastic[1].stress / elastic[1].strain;
+    let m1 = elastic[elastic.len() - 1].stress / elastic[elastic.len() - 1].strain;
+    assert!((m1 / m0 - 1.0).abs() < 0.1, "secant moduli {m0} and {m1}");
+}
+
+#[test]
+fn same_scene_twice_is_bit_identical() {
+    let s = scene(CONFINED);
+    let run = || {
+        let mut sim = Simulation::from_scene(&s).unwrap();
+        sim.run_until(Stop::Steps(300)).unwrap();
+        let p = sim.world().particles();
+        (
+            p.x().to_vec(),
+            p.y().to_vec(),
+            sim.summary().stress_vertical_pa,
+        )
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn pack_then_run_from_packing_matches_prepared() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("scene.toml");
+    std::fs::write(&scene_path, CONFINED).unwrap();
+    let csv = dir.path().join("packing.csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_porefrac"))
+        .arg("pack")
+        .arg(&scene_path)
+        .arg("-o")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A scene that starts from the packing, written relative to the scene file.
+    let from_file = CONFINED.replace("seed = 7", "seed = 7\npacking = \"packing.csv\"");
+    let path2 = dir.path().join("from_packing.toml");
+    std::fs::write(&path2, &from_file).unwrap();
+    let a = Scene::from_file(&scene_path).unwrap();
+    let b = Scene::from_file(&path2).unwrap();
+    let mut sa = Simulation::from_scene(&a).unwrap();
+    let mut sb = Simulation::from_scene(&b).unwrap();
+    assert_eq!(sa.preparation().grains, sb.preparation().grains);
+    assert_eq!(sa.preparation().bonds, sb.preparation().bonds);
+    assert_eq!(sa.dt(), sb.dt());
+    sa.run_until(Stop::Steps(500)).unwrap();
+    sb.run_until(Stop::Steps(500)).unwrap();
+    // The CSV holds full f64 precision (Debug formatting), bonds with U0 and wall seats, so the
+    // run from the file follows the prepared one to round-off: 1e-12 relative on the wall
+    // stress, which after 500 steps is of order MPa.
+    let (fa, fb) = (
+        sa.summary().stress_vertical_pa,
+        sb.summary().stress_vertical_pa,
+    );
+    assert!((fa - fb).abs() <= 1e-12 * fa.abs(), "{fa} vs {fb}");
+}
+
+#[test]
+fn run_json_through_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("scene.toml");
+    std::fs::write(&scene_path, CONFINED).unwrap();
+    let export = dir.path().join("export");
+    let out = Command::new(env!("CARGO_BIN_EXE_porefrac"))
+        .arg("run")
+        .arg(&scene_path)
+        .args(["--steps", "200", "--json", "--export"])
+        .arg(&export)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "steps",
+        "wall_time_s",
+        "sim_time_s",
+        "broken_bonds",
+        "grains",
+        "bonds",
+    ] {
+        assert!(v.get(key).is_some(), "JSON lacks {key}: {v}");
+    }
+    assert_eq!(v["steps"], 200);
+    assert_eq!(v["stop_reason"], "step limit");
+    // A non-calibration scene has no peak.
+    assert!(v.get("peak_stress_pa").is_none());
+    let sim_time = v["sim_time_s"].as_f64().unwrap();
+    let dt = v["dt_s"].as_f64().unwrap();
+    assert!((sim_time / (200.0 * dt) - 1.0).abs() < 1e-12);
+    for f in ["particles.csv", "bonds.csv", "walls.csv"] {
+        assert!(export.join(f).exists(), "{f} not exported");
+    }
+    let grains = v["grains"].as_u64().unwrap() as usize;
+    let particles = std::fs::read_to_string(export.join("particles.csv")).unwrap();
+    assert_eq!(particles.lines().count(), grains + 1);
+}
