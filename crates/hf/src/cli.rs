@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 
 use crate::error::HfError;
 use crate::scene::Scene;
-use crate::simulation::{Simulation, Stop};
+use crate::simulation::{Simulation, StageKind, Stop, StopReason};
 
 /// Pore-scale thermo-hydro-mechanical simulation of hydraulic fracturing.
 #[derive(Debug, Parser)]
@@ -84,6 +84,50 @@ pub fn pack(scene: &Path, output: &Path) -> Result<(), HfError> {
     Ok(())
 }
 
+/// Steps per chunk between two looks at the wall clock (cheap next to one DEM step).
+const PROGRESS_CHUNK: u64 = 1000;
+/// Seconds between two progress lines on stderr.
+const PROGRESS_EVERY_S: f64 = 10.0;
+
+/// Run the stages to completion or `max_steps`, with a plain progress line on stderr every
+/// [`PROGRESS_EVERY_S`] seconds (long calibration runs take minutes). Issue 6 replaces it with
+/// an indicatif bar on terminals.
+fn run_with_progress(sim: &mut Simulation, max_steps: u64) -> Result<StopReason, HfError> {
+    let start = Instant::now();
+    let mut last = 0.0;
+    let mut taken = 0;
+    loop {
+        let chunk = PROGRESS_CHUNK.min(max_steps - taken);
+        let before = sim.steps();
+        let r = sim.run_until(Stop::StagesDone { max_steps: chunk })?;
+        taken += sim.steps() - before;
+        if r == StopReason::Completed || taken >= max_steps {
+            // A zero-step call records the final reason (completed or step limit) in `sim`.
+            return sim.run_until(Stop::StagesDone { max_steps: 0 });
+        }
+        let t = start.elapsed().as_secs_f64();
+        if t - last >= PROGRESS_EVERY_S {
+            last = t;
+            let mut line = format!(
+                "  [{:.0} s] step {} ({:?}), t = {:.4e} s, broken bonds {}",
+                t,
+                sim.steps(),
+                sim.current_stage().unwrap_or(StageKind::Hold),
+                sim.time(),
+                sim.world().broken_bond_count()
+            );
+            if let Some(s) = sim.curve().and_then(|c| c.samples.last().copied()) {
+                line.push_str(&format!(
+                    ", strain {:.4} %, stress {:.3} MPa",
+                    s.strain * 100.0,
+                    s.stress / 1e6
+                ));
+            }
+            eprintln!("{line}");
+        }
+    }
+}
+
 /// `porefrac run [SCENE] [--steps N] [--json] [--export DIR]`.
 pub fn run(
     scene: Option<&Path>,
@@ -114,7 +158,7 @@ pub fn run(
         sim.stages()
     );
     let max_steps = steps.unwrap_or(scene.run.steps);
-    sim.run_until(Stop::StagesDone { max_steps })?;
+    run_with_progress(&mut sim, max_steps)?;
     let mut summary = sim.summary();
     summary.wall_time_s = start.elapsed().as_secs_f64();
     if let Some(dir) = export {

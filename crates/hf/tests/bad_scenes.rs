@@ -172,3 +172,28 @@ fn syntax_error_reports_line() {
     let m = bad("porosity = 0.05", "porosity = = 0.05");
     assert_names(&m, &["test.toml", "line 8"]);
 }
+
+#[test]
+fn malformed_packing_csv_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("p.csv"),
+        "x,y,radius\n0.002,0.002,0.0005\n0.004;0.004\n",
+    )
+    .unwrap();
+    let text = GOOD.replacen("seed = 3", "seed = 3\npacking = \"p.csv\"", 1);
+    // The file exists, so the scene parses; the bad line is found when the packing is read.
+    let scene = Scene::from_toml(&text, "test.toml", dir.path()).unwrap();
+    let e = hf::Simulation::from_scene(&scene).unwrap_err();
+    let m = e.to_string();
+    assert!(matches!(e, HfError::PackingFormat { line: 3, .. }), "{e:?}");
+    assert_names(&m, &["p.csv", "line 3", "0.004;0.004"]);
+}
+
+#[test]
+fn dt_above_critical_step() {
+    let text = GOOD.replacen("p2 = 20e6", "p2 = 20e6\n[run]\ndt = 1e-5", 1);
+    let scene = parse(&text).unwrap();
+    let e = hf::Simulation::from_scene(&scene).unwrap_err().to_string();
+    assert_names(&e, &["run.dt = 0.00001", "critical time step"]);
+}
