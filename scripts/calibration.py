@@ -174,7 +174,7 @@ def main():
         s = runs[name]["summary"]
         pk, e, u = peak(runs[name])
         test = name.split("_")[0]
-        rate = RATES.get(name, float("nan"))
+        rate = scene_rate(run_dir, name)
         paper = "47 MPa near 1 %" if test == "uniaxial" else "8 MPa at u = 0.5 mm"
         w(
             f"| {name} | {s['grains']} | {s['bonds']} | {s['thickness_m'] * 1e3:.3f} | {s['dt_s']:.3g} "
@@ -216,11 +216,19 @@ def main():
         f.write("\n".join(lines) + "\n")
 
 
-RATES = {}
+def scene_rate(run_dir, name):
+    """`loading.strain_rate` of the scene copy the run used."""
+    path = os.path.join(run_dir, name + ".scene.toml")
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11: the rate only labels the table
+        return float("nan")
+    try:
+        with open(path, "rb") as f:
+            return float(tomllib.load(f)["loading"]["strain_rate"])
+    except (OSError, KeyError):
+        return float("nan")
+
 
 if __name__ == "__main__":
-    for kv in os.environ.get("CALIBRATION_RATES", "").split(","):
-        if "=" in kv:
-            k, v = kv.split("=")
-            RATES[k] = float(v)
     main()

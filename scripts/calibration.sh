@@ -4,11 +4,13 @@
 # splitting of a D = 100 mm disc, each at the scene's loading rate and at half of it (to show the
 # runs are quasi-static) — then plots and docs/calibration.md.
 # Takes tens of minutes on two cores. Run artefacts go to target/calibration/.
-# Usage: bash scripts/calibration.sh [--no-half]
+# Usage: bash scripts/calibration.sh [RUN...]   RUN in uniaxial, uniaxial_half, brazilian,
+# brazilian_half (default: all four). The report uses every run found in target/calibration/,
+# so runs can be redone one at a time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-half=1
-[ "${1:-}" = "--no-half" ] && half=0
+names=("$@")
+[ ${#names[@]} -eq 0 ] && names=(uniaxial uniaxial_half brazilian brazilian_half)
 
 if [ -n "${PYTHON:-}" ]; then
   PY=$PYTHON
@@ -22,15 +24,16 @@ cargo build --release -q -p porefrac-hf --bin porefrac
 OUT=target/calibration
 mkdir -p "$OUT"
 # A private copy, so rebuilding while the long runs go on does not change the binary under them.
-cp target/release/porefrac "$OUT/porefrac"
-BIN=$OUT/porefrac
+BIN=$OUT/porefrac.$$
+cp target/release/porefrac "$BIN"
+trap 'rm -f "$BIN"' EXIT
 
-rates=()
 run() { # name scene
   local name=$1 scene=$2
   echo "calibration: $name ($scene)" >&2
-  "$BIN" run "$scene" --json --export "$OUT/$name" > "$OUT/$name.json"
-  rates+=("$name=$(sed -n 's/^strain_rate *= *\([0-9.eE+-]*\).*/\1/p' "$scene")")
+  cp "$scene" "$OUT/$name.scene.toml"
+  "$BIN" run "$scene" --json --export "$OUT/$name" > "$OUT/$name.json.part"
+  mv "$OUT/$name.json.part" "$OUT/$name.json"
 }
 halve() { # scene -> copy with half the strain rate
   local scene=$1 out=$2
@@ -38,13 +41,17 @@ halve() { # scene -> copy with half the strain rate
     "$scene" > "$out"
 }
 
-for test in uniaxial brazilian; do
-  run "$test" "examples/calibration/$test.toml"
-  if [ "$half" = 1 ]; then
-    halve "examples/calibration/$test.toml" "$OUT/${test}_half.toml"
-    run "${test}_half" "$OUT/${test}_half.toml"
-  fi
+for name in "${names[@]}"; do
+  case $name in
+    uniaxial | brazilian) run "$name" "examples/calibration/$name.toml" ;;
+    uniaxial_half | brazilian_half)
+      test=${name%_half}
+      halve "examples/calibration/$test.toml" "$OUT/$name.toml"
+      run "$name" "$OUT/$name.toml"
+      ;;
+    *) echo "calibration: unknown run $name" >&2; exit 2 ;;
+  esac
 done
 
-CALIBRATION_RATES=$(IFS=,; echo "${rates[*]}") "$PY" scripts/calibration.py "$OUT" docs
+"$PY" scripts/calibration.py "$OUT" docs
 echo "calibration: wrote docs/calibration.md" >&2

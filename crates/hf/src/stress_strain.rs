@@ -55,11 +55,16 @@ impl StressStrainCurve {
         best
     }
 
-    /// Whether the stress has dropped below `fraction` × peak after the peak.
+    /// Whether the stress has dropped below `fraction` × peak after the peak, with bonds
+    /// broken since the peak: a failure, not an elastic rebound while the platens seat (a disc
+    /// touches each platen at a single grain at first, and that force can dip).
     pub fn dropped_below(&self, fraction: f64) -> bool {
         match (self.peak(), self.samples.last()) {
             (Some(p), Some(last)) => {
-                p.stress > 0.0 && last.step > p.step && last.stress < fraction * p.stress
+                p.stress > 0.0
+                    && last.step > p.step
+                    && last.stress < fraction * p.stress
+                    && last.broken_bonds > p.broken_bonds
             }
             _ => false,
         }
@@ -93,19 +98,26 @@ mod tests {
     #[test]
     fn peak_and_drop() {
         let mut c = StressStrainCurve::default();
-        for (i, s) in [1.0, 3.0, 5.0, 4.0, 2.0].iter().enumerate() {
+        let mut push = |c: &mut StressStrainCurve, i: u64, stress: f64, broken: usize| {
             c.push(Sample {
-                step: i as u64,
+                step: i,
                 strain: i as f64 * 1e-3,
                 displacement: 0.0,
-                stress: *s,
-                broken_bonds: 0,
-            });
+                stress,
+                broken_bonds: broken,
+            })
+        };
+        for (i, s) in [1.0, 3.0, 5.0, 4.0].iter().enumerate() {
+            push(&mut c, i as u64, *s, 0);
         }
+        // An elastic dip with no new broken bond is not a failure.
+        push(&mut c, 4, 2.0, 0);
+        assert!(!c.dropped_below(0.5));
+        push(&mut c, 5, 2.0, 3);
         let p = c.peak().unwrap();
         assert_eq!(p.stress, 5.0);
         assert_eq!(p.step, 2);
-        assert!(c.dropped_below(0.5)); // 2 < 0.5·5
+        assert!(c.dropped_below(0.5)); // 2 < 0.5·5, with bonds broken after the peak
         assert!(!c.dropped_below(0.3)); // 2 > 0.3·5
     }
 }
