@@ -98,7 +98,7 @@ mod tests {
     #[test]
     fn peak_and_drop() {
         let mut c = StressStrainCurve::default();
-        let mut push = |c: &mut StressStrainCurve, i: u64, stress: f64, broken: usize| {
+        let push = |c: &mut StressStrainCurve, i: u64, stress: f64, broken: usize| {
             c.push(Sample {
                 step: i,
                 strain: i as f64 * 1e-3,
