@@ -535,12 +535,14 @@ fn prepare(scene: &Scene, material: Material) -> Result<(World, Preparation), Hf
         },
     };
     let (world, report) = dem::prepare(&spec, &material).map_err(dem_error)?;
+    // Counted on the specimen as it is: a disc keeps only the bonds inside its circle.
+    let bonds = world.bond_count();
     Ok((
         world,
         Preparation {
             grains: report.grains,
             porosity: Some(report.porosity),
-            bonds: report.bonds,
+            bonds,
             source: "prepared".into(),
             wall_time_s: 0.0,
         },
