@@ -10,7 +10,6 @@ discussion in scripts/calibration_notes.md) and PNGs under DOCS_DIR/calibration/
 
 import json
 import os
-import subprocess
 import sys
 
 import matplotlib
@@ -154,10 +153,14 @@ def main():
         if test in runs:
             plot_curves(runs, test, os.path.join(pics, f"{test}_stress_strain.png"))
             plot_bonds(runs[test], test, os.path.join(pics, f"{test}_broken_bonds.png"))
-    try:
-        commit = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True).strip()
-    except Exception:  # noqa: BLE001 - the report still makes sense without it
-        commit = "unknown"
+    commits = set()
+    for name in runs:
+        try:
+            with open(os.path.join(run_dir, name + ".commit")) as f:
+                commits.add(f.read().strip())
+        except OSError:
+            commits.add("unknown")
+    commit = ", ".join(sorted(commits))
     lines = []
     w = lines.append
     w("# DEM calibration (paper Section 4.1)")

@@ -27,11 +27,14 @@ mkdir -p "$OUT"
 BIN=$OUT/porefrac.$$
 cp target/release/porefrac "$BIN"
 trap 'rm -f "$BIN"' EXIT
+commit=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
+git diff --quiet HEAD -- crates 2>/dev/null || commit="$commit+uncommitted"
 
 run() { # name scene
   local name=$1 scene=$2
   echo "calibration: $name ($scene)" >&2
   cp "$scene" "$OUT/$name.scene.toml"
+  echo "$commit" > "$OUT/$name.commit"
   "$BIN" run "$scene" --json --export "$OUT/$name" > "$OUT/$name.json.part"
   mv "$OUT/$name.json.part" "$OUT/$name.json"
 }
