@@ -129,14 +129,15 @@ const TUNING: Tuning = Tuning {
 };
 
 /// Nominal area fraction `Σπr²/A` expected at porosity `φ` (overlaps counted twice): 1 − φ
-/// above jamming (~16 % for this polydispersity), rising to ~1.09 at 5 % (from trials); only the
-/// first guess of the grain count, corrected after one compaction.
+/// at and above jamming (~16 % for this polydispersity), ≈ 1.00 at 5 % (trials: 0.994 in a
+/// 30 mm box, 1.010 in a 100 mm box — walls loosen the packing next to them). Only the first
+/// guess of the grain count; it is corrected if the final radius scale is off by more than 1 %.
 fn nominal_fraction(phi: f64) -> f64 {
     let jam = 0.16;
     if phi >= jam {
         1.0 - phi
     } else {
-        (1.0 - jam) + (jam - phi) * (1.09 - (1.0 - jam)) / (jam - 0.05)
+        (1.0 - jam) + (jam - phi) * (1.0 - (1.0 - jam)) / (jam - 0.05)
     }
 }
 
@@ -146,8 +147,11 @@ fn nominal_fraction(phi: f64) -> f64 {
 /// and of every grain–wall overlap. The grain count is corrected (same seed stream) until the
 /// final radius scale is within 1 % of 1.
 ///
-/// During compaction the wall stiffness is halved (`Ec·R`, a mirrored grain) so that grains
-/// overlap the walls about as much as each other (spec §2); afterwards it is Eq. 3's `Ec·2R`.
+/// During compaction the wall stiffness is `0.75·Ec·2R`, chosen so that grains overlap the walls
+/// about as much as each other (spec §2: mean wall overlap 0.20·R_min against 0.19·R_min
+/// between grains for the reference specimen; with the full `Ec·2R` wall grains overlap about
+/// half as much). After bonding it is Eq. 3's `Ec·2R`, and the wall overlaps become the wall
+/// contacts' `U0`, so the specimen is force-free at bonding.
 /// The returned world has `material`, four fixed walls (box) or two platens (disc), zero
 /// velocities and its clock at zero.
 pub fn prepare(
@@ -222,7 +226,7 @@ fn compact(
     let particles = Particles::new(x, y, radii, &prep_mat)?;
     let bounds = [0.0, 0.0, spec.width, spec.height];
     let mut world = World::new(particles, prep_mat, Wall::box_walls(bounds))?;
-    world.wall_stiffness_factor = 0.5;
+    world.wall_stiffness_factor = 0.75;
     // Time step for the final (largest) radii: mass ∝ R³ and Kn ∝ R, so dt ∝ R; fix it now.
     let dt_final = world.stable_time_step() / s;
     world.set_time_step(world.stable_time_step())?;
@@ -236,11 +240,15 @@ fn compact(
     let max_steps = 400_000u64;
     let mut steps = 0u64;
     let mut radii = vec![0.0; n];
-    // Growth phase: continuous radius growth, slowing down near the target.
+    // Growth phase: continuous radius growth, fast while the packing is loose, slowing down
+    // near the target. Porosity is measured when the growth since the last measurement could
+    // have closed half the gap (dφ ≈ −2(1 − φ)·ds/s), at least every 50 steps.
     while phi > target + TUNING.tolerance {
         let gap = phi - target;
-        let rate = TUNING.growth_rate * (gap / 0.02).clamp(0.02, 1.0);
-        for _ in 0..check_every {
+        let rate = TUNING.growth_rate * (gap / 0.02).clamp(0.02, 4.0);
+        let predicted = (0.5 * gap / (2.0 * (1.0 - phi) * rate)) as u64;
+        let chunk = predicted.clamp(check_every, 40 * check_every);
+        for _ in 0..chunk {
             s *= 1.0 + rate;
             for i in 0..n {
                 radii[i] = r0[i] * s;
@@ -277,7 +285,8 @@ fn compact(
         }
         steps += relax;
         phi = phi_of(&world);
-        if (phi - target).abs() <= TUNING.tolerance {
+        // Aim at a quarter of the tolerance: relaxation moves porosity a little afterwards.
+        if (phi - target).abs() <= 0.25 * TUNING.tolerance {
             break;
         }
         // dφ/ds: from two relaxed states if available, else the estimate −2(1 − φ)/s.
@@ -334,6 +343,11 @@ fn finish(
     }
     world.set_material(*material)?;
     world.wall_stiffness_factor = 1.0;
+    // The world was built with the initial (shrunk) radii: thickness t = 2·R_max and the
+    // Verlet margin 0.1·d_min must follow the final ones.
+    let rmax = world.particles().max_radius();
+    world.set_thickness(2.0 * rmax)?;
+    world.set_verlet_margin(0.2 * rmin)?;
     let dt = world.stable_time_step();
     world.set_time_step(dt)?;
     if spec.shape == SpecimenShape::Disc {
