@@ -140,6 +140,47 @@ def post_peak_drop(run):
     return 1 - c["stress_pa"][-1] / c["stress_pa"][k], c["strain"][-1]
 
 
+def measured_modulus(run):
+    """Slope of stress against strain between 0.1 % and 0.5 % strain (before any bond breaks)."""
+    c = run["curve"]
+    m = (c["strain"] >= 1e-3) & (c["strain"] <= 5e-3)
+    if m.sum() < 3:
+        return float("nan")
+    return np.polyfit(c["strain"][m], c["stress_pa"][m], 1)[0]
+
+
+def voigt_modulus(run, area, ec, nu_c):
+    """Uniform-strain (Voigt) estimate of the vertical Young's modulus of the bonded packing,
+    laterally free: C_ijkl = 1/(A t) sum_bonds l^2 [kn n_i n_j n_k n_l + ks t_i n_j t_k n_l]
+    with the bonds' own branch lengths, orientations and Kn = Ec 2RaRb/(Ra+Rb), Ks = nu_c Kn
+    (Eq. 3); E_y = 1 / S_yyyy. Uses the final positions of pairs still overlapping, which in
+    the specimen's body differ from the initial ones by the ~2 % strain only."""
+    p, b = run["particles"], run["bonds"]
+    t = run["summary"]["thickness_m"]
+    i, j = b["i"].astype(int), b["j"].astype(int)
+    ri, rj = p["radius"][i], p["radius"][j]
+    d = np.column_stack([p["x"][j] - p["x"][i], p["y"][j] - p["y"][i]])
+    ln = np.hypot(d[:, 0], d[:, 1])
+    keep = ln < ri + rj
+    d, ln, ri, rj = d[keep], ln[keep], ri[keep], rj[keep]
+    n = d / ln[:, None]
+    tv = np.column_stack([-n[:, 1], n[:, 0]])
+    kn = ec * 2 * ri * rj / (ri + rj)
+    ks = nu_c * kn
+    # Voigt 3x3 stiffness on (e_xx, e_yy, gamma_xy): stress from each unit strain.
+    strains = [np.array([[1, 0], [0, 0]]), np.array([[0, 0], [0, 1]]), np.array([[0, 0.5], [0.5, 0]])]
+    cmat = np.zeros((3, 3))
+    for k, e in enumerate(strains):
+        delta = ln[:, None] * (n @ e.T)  # relative displacement l * (eps . n)
+        fn = kn * np.sum(delta * n, axis=1)
+        fs = ks * np.sum(delta * tv, axis=1)
+        f = fn[:, None] * n + fs[:, None] * tv
+        sig = np.einsum("ci,cj->ij", f, ln[:, None] * n) / (area * t)
+        sig = 0.5 * (sig + sig.T)
+        cmat[:, k] = [sig[0, 0], sig[1, 1], sig[0, 1]]
+    return 1.0 / np.linalg.inv(cmat)[1, 1], int(keep.sum())
+
+
 def main():
     run_dir, docs = sys.argv[1], sys.argv[2]
     pics = os.path.join(docs, "calibration")
@@ -180,7 +221,7 @@ def main():
         rate = scene_rate(run_dir, name)
         paper = "47 MPa near 1 %" if test == "uniaxial" else "8 MPa at u = 0.5 mm"
         w(
-            f"| {name} | {s['grains']} | {s['bonds']} | {s['thickness_m'] * 1e3:.3f} | {s['dt_s']:.3g} "
+            f"| {name} | {s['grains']} | {len(runs[name]['bonds'])} | {s['thickness_m'] * 1e3:.3f} | {s['dt_s']:.3g} "
             f"| {rate:g} | {pk / 1e6:.2f} | {e * 100:.3f} | {u * 1e3:.3f} | {paper} | {s['broken_bonds']} "
             f"| {s['wall_time_s']:.0f} |"
         )
@@ -205,6 +246,14 @@ def main():
         drop, e_end = post_peak_drop(runs[test])
         w(f"- Post-peak: the stress fell by {drop * 100:.0f} % of the peak by strain {e_end * 100:.3f} % "
           f"(runs stop below `loading.stop_below_peak_fraction` of the peak).")
+        if test == "uniaxial":
+            s = runs[test]["summary"]
+            em = measured_modulus(runs[test])
+            ev, nb = voigt_modulus(runs[test], 0.1 * 0.1, 3.36e9, 0.35)
+            w(f"- Initial modulus (slope over 0.1–0.5 % strain) {em / 1e9:.2f} GPa; the paper's "
+              f"47 MPa at 1 % implies a secant modulus of at least 4.7 GPa. The uniform-strain (Voigt) "
+              f"estimate from our {nb} bonds (their branch lengths and orientations, Eq. 3 stiffnesses, "
+              f"t = {s['thickness_m'] * 1e3:.2f} mm) is {ev / 1e9:.2f} GPa.")
         half = runs.get(test + "_half")
         if half is not None:
             hp, he, _ = peak(half)
