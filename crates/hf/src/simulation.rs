@@ -128,10 +128,6 @@ impl Simulation {
             wall_time_s: start.elapsed().as_secs_f64(),
             ..preparation
         };
-        // Spec: t = 2·R_max of the specimen as prepared. dem fixes t when a World is built,
-        // which during preparation is before the radii have grown to their final size.
-        let t = 2.0 * world.particles().max_radius();
-        world.set_thickness(t).map_err(dem_error)?;
         let dt = match scene.run.dt {
             Some(dt) => dt,
             None => scene.run.dt_safety * world.critical_time_step(),
