@@ -203,3 +203,25 @@ fn run_json_through_binary() {
     let particles = std::fs::read_to_string(export.join("particles.csv")).unwrap();
     assert_eq!(particles.lines().count(), grains + 1);
 }
+
+#[test]
+fn embedded_reference_scene_runs_without_a_file() {
+    let out = Command::new(env!("CARGO_BIN_EXE_porefrac"))
+        .args(["run", "--steps", "5", "--json"])
+        .current_dir(std::env::temp_dir())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // Spec §6: a 30 × 30 mm box at 5 % porosity holds about 1100–1500 grains.
+    let grains = v["grains"].as_u64().unwrap();
+    assert!((1100..=1500).contains(&grains), "{grains} grains");
+    assert_eq!(v["stages"][0], "confine");
+    // The human summary goes to stderr, never to stdout (stdout is the JSON alone).
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("grains") && err.contains("porosity"));
+}
