@@ -193,6 +193,12 @@ impl Simulation {
         &self.world
     }
 
+    /// The mechanical state for the coupling stages (external loads, radii). Changing walls or
+    /// the time step here bypasses the scene's stages.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
     /// What preparation produced.
     pub fn preparation(&self) -> &Preparation {
         &self.preparation

@@ -225,3 +225,18 @@ fn embedded_reference_scene_runs_without_a_file() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("grains") && err.contains("porosity"));
 }
+
+#[test]
+fn run_until_time_stops_at_the_first_step_past_it() {
+    let s = scene(CONFINED);
+    let mut sim = Simulation::from_scene(&s).unwrap();
+    let dt = sim.dt();
+    let target = 10.5 * dt;
+    assert_eq!(
+        sim.run_until(Stop::Time(target)).unwrap(),
+        StopReason::TimeLimit
+    );
+    // 11 steps reach 11·dt ≥ 10.5·dt; 10 would not.
+    assert_eq!(sim.steps(), 11);
+    assert!(sim.time() >= target && sim.time() - dt < target);
+}
