@@ -240,3 +240,62 @@ fn run_until_time_stops_at_the_first_step_past_it() {
     assert_eq!(sim.steps(), 11);
     assert!(sim.time() >= target && sim.time() - dt < target);
 }
+
+/// A small disc between platens, for the Brazilian path.
+const DISC: &str = r#"
+[specimen]
+shape = "disc"
+diameter = 0.008
+seed = 4
+
+[walls]
+left = "free"
+right = "free"
+top = "moving"
+bottom = "moving"
+
+[loading]
+kind = "brazilian"
+strain_rate = 4.0
+"#;
+
+#[test]
+fn disc_packing_round_trip_and_platens() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = Scene::from_toml(DISC, "disc.toml", dir.path()).unwrap();
+    let sa = Simulation::from_scene(&a).unwrap();
+    // A disc has exactly two walls, the platens, touching its lowest and highest grains.
+    let w = sa.world();
+    assert_eq!(w.walls().len(), 2);
+    let p = w.particles();
+    let (lo, hi) = (0..p.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), i| {
+        (
+            lo.min(p.y()[i] - p.radius()[i]),
+            hi.max(p.y()[i] + p.radius()[i]),
+        )
+    });
+    let bottom = w.wall(dem::WallSide::Bottom).unwrap().position();
+    let top = w.wall(dem::WallSide::Top).unwrap().position();
+    assert_eq!((bottom, top), (lo, hi));
+    // Every grain lies wholly inside the circle of diameter 8 mm centred in its square.
+    for i in 0..p.len() {
+        let r = ((p.x()[i] - 0.004).powi(2) + (p.y()[i] - 0.004).powi(2)).sqrt() + p.radius()[i];
+        assert!(r <= 0.004, "grain {i} reaches {r} m");
+    }
+    let csv = dir.path().join("disc.csv");
+    sa.write_packing(&csv).unwrap();
+    let b = Scene::from_toml(
+        &DISC.replace("seed = 4", "seed = 4\npacking = \"disc.csv\""),
+        "disc2.toml",
+        dir.path(),
+    )
+    .unwrap();
+    let sb = Simulation::from_scene(&b).unwrap();
+    assert_eq!(sb.preparation().grains, sa.preparation().grains);
+    assert_eq!(sb.preparation().bonds, sa.preparation().bonds);
+    // The file has no box for a disc, so no porosity can be measured from it.
+    assert_eq!(sb.preparation().porosity, None);
+    let wb = sb.world();
+    assert_eq!(wb.wall(dem::WallSide::Bottom).unwrap().position(), bottom);
+    assert_eq!(wb.wall(dem::WallSide::Top).unwrap().position(), top);
+}
