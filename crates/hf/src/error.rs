@@ -70,7 +70,7 @@ pub enum HfError {
     },
     /// The mechanics crate refused an input or failed during a run.
     #[error("mechanics: {0}")]
-    Dem(String),
+    Dem(#[from] dem::DemError),
 }
 
 impl HfError {

@@ -142,7 +142,7 @@ impl Simulation {
                     scene.run.dt_safety * world.critical_time_step()
                 ),
             ),
-            other => dem_error(other),
+            other => HfError::Dem(other),
         })?;
         set_walls(&mut world, scene)?;
         let mut stages = Vec::new();
@@ -241,7 +241,7 @@ impl Simulation {
         let Some(stage) = self.current_stage() else {
             return Ok(None);
         };
-        self.world.step().map_err(dem_error)?;
+        self.world.step()?;
         self.steps += 1;
         self.stage_steps += 1;
         self.time += self.world.time_step();
@@ -398,7 +398,7 @@ impl Simulation {
             StageKind::Confine => {
                 let mut m = material_of(&self.scene);
                 m.damping = self.scene.run.confinement_damping;
-                self.world.set_material(m).map_err(dem_error)?;
+                self.world.set_material(m)?;
             }
             StageKind::Load => {
                 let loading = self
@@ -415,9 +415,7 @@ impl Simulation {
 
     fn leave_stage(&mut self) -> Result<(), HfError> {
         if self.current_stage() == Some(StageKind::Confine) {
-            self.world
-                .set_material(material_of(&self.scene))
-                .map_err(dem_error)?;
+            self.world.set_material(material_of(&self.scene))?;
         }
         self.current += 1;
         self.enter_stage()
@@ -451,8 +449,7 @@ impl Simulation {
         let v = 0.5 * loading.strain_rate * length0;
         for side in [WallSide::Bottom, WallSide::Top] {
             self.world
-                .set_wall_control(side, WallControl::Velocity(v))
-                .map_err(dem_error)?;
+                .set_wall_control(side, WallControl::Velocity(v))?;
         }
         let l = self
             .load
@@ -517,10 +514,6 @@ pub fn material_of(scene: &Scene) -> Material {
     }
 }
 
-fn dem_error(e: dem::DemError) -> HfError {
-    HfError::Dem(e.to_string())
-}
-
 fn prepare(scene: &Scene, material: Material) -> Result<(World, Preparation), HfError> {
     let s = &scene.specimen;
     let (width, height) = s.extent();
@@ -536,7 +529,7 @@ fn prepare(scene: &Scene, material: Material) -> Result<(World, Preparation), Hf
             Shape::Disc => SpecimenShape::Disc,
         },
     };
-    let (world, report) = dem::prepare(&spec, &material).map_err(dem_error)?;
+    let (world, report) = dem::prepare(&spec, &material)?;
     // Counted on the specimen as it is: a disc keeps only the bonds inside its circle.
     let bonds = world.bond_count();
     Ok((
@@ -654,14 +647,10 @@ fn set_walls(world: &mut World, scene: &Scene) -> Result<(), HfError> {
                 world.remove_wall(side);
             }
             WallMode::Fixed | WallMode::Moving => {
-                world
-                    .set_wall_control(side, WallControl::Fixed)
-                    .map_err(dem_error)?;
+                world.set_wall_control(side, WallControl::Fixed)?;
             }
             WallMode::Servo => {
-                world
-                    .set_wall_control(side, WallControl::Servo { target_stress: p })
-                    .map_err(dem_error)?;
+                world.set_wall_control(side, WallControl::Servo { target_stress: p })?;
             }
         }
     }
@@ -672,8 +661,10 @@ fn set_walls(world: &mut World, scene: &Scene) -> Result<(), HfError> {
 fn platens(world: &World) -> Result<(f64, f64), HfError> {
     match (world.wall(WallSide::Bottom), world.wall(WallSide::Top)) {
         (Some(b), Some(t)) => Ok((b.position(), t.position())),
-        _ => Err(HfError::Dem(
-            "a calibration test needs a bottom and a top platen".into(),
+        _ => Err(HfError::invalid(
+            "walls",
+            "(bottom or top missing)",
+            "a calibration test needs a bottom and a top platen",
         )),
     }
 }
