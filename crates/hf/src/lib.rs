@@ -1,5 +1,20 @@
 //! The coupling crate: scenes, the stage pipeline that composes mechanics, pore mesh, flow and
 //! heat (spec §5, paper Fig. 5), diagnostics, output, and the `porefrac` binary.
+//!
+//! Entry points: [`Scene`] (parse and validate a TOML scene) and [`Simulation`] (prepare the
+//! specimen a scene describes and drive it step by step).
+
+pub mod cli;
+pub mod error;
+pub mod scene;
+pub mod simulation;
+pub mod stress_strain;
+pub mod summary;
+
+pub use error::HfError;
+pub use scene::Scene;
+pub use simulation::{Simulation, StageKind, Stop, StopReason};
+pub use summary::Summary;
 
 pub mod output;
 
