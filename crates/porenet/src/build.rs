@@ -705,7 +705,15 @@ fn assemble(
         .filter(|&s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE)
         .count();
 
-    let motion = VertexMotion::new(vb.key.clone(), vx, vy, input.x, input.y, input.radius);
+    let motion = VertexMotion::new(
+        vb.key.clone(),
+        contacts.len(),
+        vx,
+        vy,
+        input.x,
+        input.y,
+        input.radius,
+    );
     let _ = lines;
     let grain_exact_area = per_grain.iter().map(|p| p.1).collect();
     let stats = BuildStats {
@@ -755,8 +763,6 @@ fn assemble(
             d_min,
         },
         lost_contact: false,
-        scratch_rot: Vec::new(),
-        scratch_lines: Vec::new(),
         vx: vb.x,
         vy: vb.y,
         vp_tri,

@@ -148,20 +148,22 @@ impl RemeshCounters {
 }
 
 /// Motion rule of the vertices, kept from the build, grouped by kind so the per-step update runs
-/// tight branch-free loops.
+/// tight loops: arc vertices per grain (one rotation per grain, then a contiguous SoA loop),
+/// chord ends per contact (one circle–circle intersection per contact writes both ends).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct VertexMotion {
     pub key: Vec<VKey>,
-    /// Arc vertices: vertex, grain, and the vertex offset at build time divided by the build
-    /// radius (rotated and scaled by the current radius when moving).
+    /// Arc vertices of grain `g` are entries `arc_start[g]..arc_start[g + 1]`.
+    pub arc_start: Vec<u32>,
+    /// Arc vertices: vertex, and the vertex offset at build time divided by the build radius
+    /// (rotated and scaled by the current radius when moving).
     pub arc_v: Vec<u32>,
-    pub arc_g: Vec<u32>,
     pub arc_ux: Vec<f64>,
     pub arc_uy: Vec<f64>,
     /// Grain centres: vertex, grain.
     pub centre: Vec<(u32, u32)>,
-    /// Chord ends: vertex, contact, side.
-    pub chord: Vec<(u32, u32, u8)>,
+    /// Chord end vertices of each contact (side 0, side 1), [`NONE`] where absent.
+    pub chord_v: Vec<[u32; 2]>,
     /// Everything else (triple points, corners, slot ends): vertex.
     pub other: Vec<u32>,
 }
@@ -169,24 +171,44 @@ pub(crate) struct VertexMotion {
 impl VertexMotion {
     pub(crate) fn new(
         key: Vec<VKey>,
+        n_contacts: usize,
         vx: &[f64],
         vy: &[f64],
         gx: &[f64],
         gy: &[f64],
         gr: &[f64],
     ) -> Self {
-        let mut m = VertexMotion::default();
+        let n = gx.len();
+        let mut m = VertexMotion {
+            arc_start: vec![0; n + 1],
+            chord_v: vec![[NONE; 2]; n_contacts],
+            ..Default::default()
+        };
+        for k in &key {
+            if let VKey::Arc(g, _) | VKey::ArcMid(g, _) = *k {
+                m.arc_start[g as usize + 1] += 1;
+            }
+        }
+        for g in 0..n {
+            m.arc_start[g + 1] += m.arc_start[g];
+        }
+        let na = m.arc_start[n] as usize;
+        m.arc_v = vec![0; na];
+        m.arc_ux = vec![0.0; na];
+        m.arc_uy = vec![0.0; na];
+        let mut fill = m.arc_start.clone();
         for (v, &k) in key.iter().enumerate() {
             match k {
                 VKey::Arc(g, _) | VKey::ArcMid(g, _) => {
                     let g = g as usize;
-                    m.arc_v.push(v as u32);
-                    m.arc_g.push(g as u32);
-                    m.arc_ux.push((vx[v] - gx[g]) / gr[g]);
-                    m.arc_uy.push((vy[v] - gy[g]) / gr[g]);
+                    let i = fill[g] as usize;
+                    fill[g] += 1;
+                    m.arc_v[i] = v as u32;
+                    m.arc_ux[i] = (vx[v] - gx[g]) / gr[g];
+                    m.arc_uy[i] = (vy[v] - gy[g]) / gr[g];
                 }
                 VKey::Centre(g) => m.centre.push((v as u32, g)),
-                VKey::Chord(c, s) => m.chord.push((v as u32, c, s)),
+                VKey::Chord(c, s) => m.chord_v[c as usize][s as usize] = v as u32,
                 _ => m.other.push(v as u32),
             }
         }
@@ -274,8 +296,6 @@ pub struct Mesh {
     pub(crate) build: BuildState,
     /// Set by the last move if a contact chord vanished.
     pub(crate) lost_contact: bool,
-    pub(crate) scratch_rot: Vec<[f64; 2]>,
-    pub(crate) scratch_lines: Vec<crate::solid_region::ContactLine>,
 }
 
 impl Mesh {

@@ -84,47 +84,55 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
 pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result<(), MeshError> {
     check_len(mesh, input)?;
     let n = mesh.n_grains;
-    // Per grain: rotation since the build, scaled by the current radius.
-    let mut rot = std::mem::take(&mut mesh.scratch_rot);
-    rot.clear();
-    rot.extend((0..n).map(|g| {
-        let (s, c) = small_sin_cos(input.theta[g] - mesh.build.theta[g]);
-        let r = input.radius[g];
-        [r * c, r * s]
-    }));
-    let nc = mesh.contacts.len();
-    let mut lines = std::mem::take(&mut mesh.scratch_lines);
-    lines.clear();
-    let mut lost = false;
-    for c in 0..nc {
-        let l = contact_line(input, mesh.contacts.a[c], mesh.contacts.partner[c]);
-        lost |= !l.ok;
-        lines.push(l);
-    }
-    mesh.lost_contact = lost;
-    let (slo, shi) = mesh.params.slot.extent();
     let mo = &mesh.motion;
     let (vx, vy) = (&mut mesh.vx, &mut mesh.vy);
-    for k in 0..mo.arc_v.len() {
-        let g = mo.arc_g[k] as usize;
-        let v = mo.arc_v[k] as usize;
-        let (u0, u1) = (mo.arc_ux[k], mo.arc_uy[k]);
-        let [rc, rs] = rot[g];
-        vx[v] = input.x[g] + rc * u0 - rs * u1;
-        vy[v] = input.y[g] + rs * u0 + rc * u1;
+    // Arc vertices, grain by grain: one rotation (since the build, scaled by the current radius)
+    // per grain, then a contiguous loop over its vertices.
+    let th0 = &mesh.build.theta[..n];
+    let (gx, gy, gr, gt) = (
+        &input.x[..n],
+        &input.y[..n],
+        &input.radius[..n],
+        &input.theta[..n],
+    );
+    for g in 0..n {
+        let (s, c) = small_sin_cos(gt[g] - th0[g]);
+        let r = gr[g];
+        let (rc, rs) = (r * c, r * s);
+        let (x0, y0) = (gx[g], gy[g]);
+        let (lo, hi) = (mo.arc_start[g] as usize, mo.arc_start[g + 1] as usize);
+        for ((&v, &u0), &u1) in mo.arc_v[lo..hi]
+            .iter()
+            .zip(&mo.arc_ux[lo..hi])
+            .zip(&mo.arc_uy[lo..hi])
+        {
+            vx[v as usize] = x0 + rc * u0 - rs * u1;
+            vy[v as usize] = y0 + rs * u0 + rc * u1;
+        }
     }
     for &(v, g) in &mo.centre {
         vx[v as usize] = input.x[g as usize];
         vy[v as usize] = input.y[g as usize];
     }
-    for &(v, c, s) in &mo.chord {
-        let l = &lines[c as usize];
-        if l.ok {
-            let p = l.end(s);
-            vx[v as usize] = p[0];
-            vy[v as usize] = p[1];
+    // Chord ends: one circle–circle (or circle–wall) intersection per contact gives both.
+    let mut lost = false;
+    let cs = &mesh.contacts;
+    for ((&a, &partner), ends) in cs.a.iter().zip(&cs.partner).zip(&mo.chord_v) {
+        let l = contact_line(input, a, partner);
+        if !l.ok {
+            lost = true;
+            continue;
+        }
+        for (side, &v) in ends.iter().enumerate() {
+            if v != crate::mesh::NONE {
+                let p = l.end(side as u8);
+                vx[v as usize] = p[0];
+                vy[v as usize] = p[1];
+            }
         }
     }
+    mesh.lost_contact = lost;
+    let (slo, shi) = mesh.params.slot.extent();
     for &v in &mo.other {
         let v = v as usize;
         let p = match mo.key[v] {
@@ -136,8 +144,6 @@ pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result
         vx[v] = p[0];
         vy[v] = p[1];
     }
-    mesh.scratch_rot = rot;
-    mesh.scratch_lines = lines;
     Ok(())
 }
 
@@ -155,12 +161,19 @@ pub fn move_mesh(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) -> Result<(), 
     update_positions(mesh, input)?;
     let t = mesh.params.thickness;
     let inv_dt = 1.0 / dt;
-    for i in 0..mesh.vp_tri.len() {
-        let a = tri_area(&mesh.vx, &mesh.vy, mesh.vp_tri[i]);
+    let (vx, vy) = (&mesh.vx, &mesh.vy);
+    for (((&tv, dvdt), vol), area) in mesh
+        .vp_tri
+        .iter()
+        .zip(mesh.vp_dvdt.iter_mut())
+        .zip(mesh.vp_volume.iter_mut())
+        .zip(mesh.vp_area.iter_mut())
+    {
+        let a = tri_area(vx, vy, tv);
         let v = a * t;
-        mesh.vp_dvdt[i] = (v - mesh.vp_volume[i]) * inv_dt;
-        mesh.vp_volume[i] = v;
-        mesh.vp_area[i] = a;
+        *dvdt = (v - *vol) * inv_dt;
+        *vol = v;
+        *area = a;
     }
     Ok(())
 }

@@ -1,0 +1,60 @@
+//! Runs one operation on the reference specimen for instruction counting:
+//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh> [n_seg] [reps]`
+//! (one rayon thread is set by `RAYON_NUM_THREADS=1`). Deterministic nudge as in the benches.
+
+use porenet::packing::read_packing_csv;
+use porenet::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let what = args.get(1).map(String::as_str).unwrap_or("build");
+    let n_seg: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(16);
+    let reps: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/data/packing_reference_5pct.csv"
+    );
+    let p = read_packing_csv(std::path::Path::new(path), None).expect("reference packing");
+    let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
+    prm.n_seg = n_seg;
+    let mut q = p.clone();
+    for g in 0..q.len() {
+        let s = (g as f64 * 0.618).fract() - 0.5;
+        q.x[g] += 4e-6 * s;
+        q.y[g] -= 3e-6 * s;
+        q.theta[g] += 4e-3 * s;
+    }
+    let t0 = std::time::Instant::now();
+    match what {
+        "build" => {
+            for _ in 0..reps {
+                let m = build_mesh(&p.input(), &prm).unwrap();
+                std::hint::black_box(&m);
+            }
+        }
+        "move" => {
+            let mut m = build_mesh(&p.input(), &prm).unwrap();
+            let t1 = std::time::Instant::now();
+            for k in 0..reps {
+                let inp = if k % 2 == 0 { q.input() } else { p.input() };
+                move_mesh(&mut m, &inp, 1e-8).unwrap();
+            }
+            eprintln!("move only: {:?}/rep", t1.elapsed() / reps as u32);
+        }
+        "remesh" => {
+            let base = build_mesh(&p.input(), &prm).unwrap();
+            let t1 = std::time::Instant::now();
+            for _ in 0..reps {
+                let mut m = base.clone();
+                move_mesh(&mut m, &q.input(), 1e-8).unwrap();
+                let mut vp = vec![m.vp_volume.clone(), m.vp_volume.clone(), m.vp_area.clone()];
+                let mut solid = vec![m.solid_area.clone()];
+                remesh_and_transfer(&mut m, &q.input(), None, &mut vp, &mut solid).unwrap();
+                std::hint::black_box(&m);
+            }
+            eprintln!("remesh only: {:?}/rep", t1.elapsed() / reps as u32);
+        }
+        _ => panic!("unknown operation {what}"),
+    }
+    eprintln!("total {:?}/rep", t0.elapsed() / reps as u32);
+}
