@@ -52,6 +52,10 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
 
     // Exact regions and polygons, one grain per task (independent, so thread-count invariant).
     let slot = params.slot.extent();
+    let step = std::f64::consts::TAU / params.n_seg as f64;
+    let grid: Vec<(f64, f64)> = (0..params.n_seg)
+        .map(|k| (k as f64 * step).sin_cos())
+        .collect();
     let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
         .with_min_len(256)
@@ -67,6 +71,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
                 g as u32,
                 params.n_seg,
                 slot,
+                &grid,
                 &mut poly,
             );
             (region, area, poly)

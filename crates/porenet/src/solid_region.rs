@@ -56,6 +56,9 @@ pub(crate) struct Region {
     pub full: bool,
     /// Counter-clockwise vertices (empty if `full`, or if the region vanished).
     pub verts: Vec<RVert>,
+    /// Polar angle of each vertex about the grain centre [rad], computed once by
+    /// [`clip_grain`] (`atan2` was the costliest call of the polygoniser and the exact area).
+    pub ang: Vec<f64>,
 }
 
 /// Per-contact canonical line data, computed once from the first grain's point of view.
@@ -190,6 +193,15 @@ fn angle_from(c: [f64; 2], p: [f64; 2]) -> f64 {
     (p[1] - c[1]).atan2(p[0] - c[0])
 }
 
+/// Polar angle of region vertex `k` about `c`: the one [`clip_grain`] stored, else `atan2`.
+#[inline]
+fn vert_angle(region: &Region, k: usize, c: [f64; 2]) -> f64 {
+    match region.ang.get(k) {
+        Some(&a) if region.ang.len() == region.verts.len() => a,
+        _ => angle_from(c, region.verts[k].p),
+    }
+}
+
 /// Angular tolerance [rad] below which two points on a circle count as the same point: a
 /// crossing that close to an arc end is the arc end (round-off twins of degenerate triple
 /// points must not open a spurious full-circle arc).
@@ -233,7 +245,7 @@ pub(crate) fn arc_span(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     let m = region.verts.len();
     let a = region.verts[k].p;
     let b = region.verts[(k + 1) % m].p;
-    let span = (angle_from(c, b) - angle_from(c, a)).rem_euclid(TAU);
+    let span = (vert_angle(region, (k + 1) % m, c) - vert_angle(region, k, c)).rem_euclid(TAU);
     if span > ANG_TOL && span < TAU - ANG_TOL {
         return span;
     }
@@ -261,6 +273,7 @@ pub(crate) fn clip_grain(
     let mut region = Region {
         full: true,
         verts: Vec::new(),
+        ang: Vec::new(),
     };
     let mut out: Vec<RVert> = Vec::with_capacity(16);
     let mut s: Vec<f64> = Vec::with_capacity(16);
@@ -382,6 +395,7 @@ pub(crate) fn clip_grain(
         }
     }
     let _ = r;
+    region.ang = region.verts.iter().map(|v| angle_from(c, v.p)).collect();
     region
 }
 
@@ -434,7 +448,8 @@ pub(crate) type PVert = (VKey, [f64; 2]);
 
 /// Polygonises a region: arcs get the body-fixed grid vertices `θ + k·2π/n_seg` that lie more
 /// than `0.3·2π/n_seg` from the arc ends (so unchanged arcs are reproduced by every remesh),
-/// the bottom wall edge gets the slot ends that fall on it. Appends to `out`, CCW.
+/// the bottom wall edge gets the slot ends that fall on it. `grid[k] = sin_cos(k·2π/n_seg)`.
+/// Appends to `out`, CCW.
 pub(crate) fn polygonise(
     input: &MeshInput<'_>,
     contacts: &ContactList,
@@ -442,6 +457,7 @@ pub(crate) fn polygonise(
     g: u32,
     n_seg: usize,
     slot: (f64, f64),
+    grid: &[(f64, f64)],
     out: &mut Vec<PVert>,
 ) {
     let gi = g as usize;
@@ -449,10 +465,13 @@ pub(crate) fn polygonise(
     let r = input.radius[gi];
     let th = input.theta[gi];
     let step = TAU / n_seg as f64;
+    // Grid directions θ + k·step by rotating the shared table `grid[k] = sin_cos(k·step)` by θ:
+    // one `sin_cos` per grain instead of one per arc vertex.
+    let (s_th, c_th) = th.sin_cos();
     let arc_point = |k: i64| -> PVert {
-        let psi = th + k as f64 * step;
-        let (sn, cs) = psi.sin_cos();
         let kk = k.rem_euclid(n_seg as i64) as u32;
+        let (sk, ck) = grid[kk as usize];
+        let (sn, cs) = (s_th * ck + c_th * sk, c_th * ck - s_th * sk);
         let rr = r * arc_radius_factor(kk);
         (VKey::Arc(g, kk), [c[0] + rr * cs, c[1] + rr * sn])
     };
@@ -474,7 +493,7 @@ pub(crate) fn polygonise(
         out.push((a.key, a.p));
         match a.edge {
             EdgeKind::Arc => {
-                let alpha = angle_from(c, a.p);
+                let alpha = vert_angle(region, k, c);
                 let span = arc_span(region, k, c);
                 let rel = (alpha - th).rem_euclid(TAU);
                 let k_lo = ((rel + delta) / step).floor() as i64 + 1;
@@ -506,7 +525,7 @@ pub(crate) fn polygonise(
             }
             extra.push((a.key, a.p));
             if a.edge == EdgeKind::Arc && arc_span(region, k, c) > 0.0 {
-                let alpha = angle_from(c, a.p);
+                let alpha = vert_angle(region, k, c);
                 let span = arc_span(region, k, c);
                 let psi = alpha + 0.5 * span;
                 let (sn, cs) = psi.sin_cos();
