@@ -244,7 +244,7 @@ pub(crate) struct VertexBuilder {
 }
 
 impl VertexBuilder {
-    fn new(n_contacts: usize) -> Self {
+    pub(crate) fn new(n_contacts: usize) -> Self {
         VertexBuilder {
             x: Vec::new(),
             y: Vec::new(),
@@ -266,6 +266,12 @@ impl VertexBuilder {
         self.walls.push(walls);
         self.owners.push([NONE; 3]);
         id
+    }
+
+    /// Adds a plain vertex (unit tests of the triangulators).
+    #[cfg(test)]
+    pub(crate) fn push_test(&mut self, p: [f64; 2]) -> u32 {
+        self.push(VKey::Centre(self.x.len() as u32), p, 0)
     }
 
     fn get_or_add(&mut self, key: VKey, p: [f64; 2], contacts: &ContactList) -> u32 {

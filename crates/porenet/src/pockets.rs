@@ -191,6 +191,17 @@ fn pocket_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
             return Some(t);
         }
     }
+    if m <= SMALL_POCKET {
+        if let Some(t) = small_cdt(vb, lp) {
+            return Some(t);
+        }
+    }
+    spade_cdt(vb, lp)
+}
+
+/// CDT of one pocket by spade (bulk-loaded), keeping the faces inside the pocket.
+fn spade_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+    let m = lp.len();
     let pts: Vec<Point2<f64>> = lp
         .iter()
         .map(|&v| Point2::new(vb.x[v as usize], vb.y[v as usize]))
@@ -255,6 +266,128 @@ fn quad(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
     }
 }
 
+/// Largest pocket triangulated by [`small_cdt`] (its ear search is O(m³)); larger ones go to
+/// spade.
+const SMALL_POCKET: usize = 32;
+
+/// Orientation of `(a, b, c)`: > 0 if counter-clockwise.
+#[inline]
+fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
+}
+
+/// `> 0` if `d` lies inside the circumcircle of the counter-clockwise triangle `(a, b, c)`
+/// (coordinates relative to `d` keep the digits of far-from-origin points).
+#[inline]
+fn in_circle(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
+    let (ax, ay) = (a[0] - d[0], a[1] - d[1]);
+    let (bx, by) = (b[0] - d[0], b[1] - d[1]);
+    let (cx, cy) = (c[0] - d[0], c[1] - d[1]);
+    (ax * ax + ay * ay) * (bx * cy - cx * by) - (bx * bx + by * by) * (ax * cy - cx * ay)
+        + (cx * cx + cy * cy) * (ax * by - bx * ay)
+}
+
+/// Constrained Delaunay triangulation of a small simple CCW pocket without spade: ear clipping
+/// gives a triangulation of the polygon, Lawson flips of its diagonals make every diagonal
+/// locally Delaunay, which makes it the CDT of the polygon (the polygon edges are the
+/// constraints). Most pockets of a dense specimen have 5–12 vertices, and a spade bulk load per
+/// pocket was a fifth of the build (mostly allocation and set-up). Fixed-size stack arrays, no
+/// allocation but the result. `None` (→ spade) when floating-point orientation cannot find an
+/// ear or the flips do not settle (round-off on nearly cocircular points).
+fn small_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+    let m = lp.len();
+    debug_assert!((3..=SMALL_POCKET).contains(&m));
+    let mut p = [[0.0f64; 2]; SMALL_POCKET];
+    for (k, &v) in lp.iter().enumerate() {
+        p[k] = [vb.x[v as usize], vb.y[v as usize]];
+    }
+    // Ear clipping over the remaining vertices (local indices).
+    let mut rem = [0u8; SMALL_POCKET];
+    for (k, r) in rem.iter_mut().enumerate().take(m) {
+        *r = k as u8;
+    }
+    let mut nr = m;
+    let mut tri = [[0u8; 3]; SMALL_POCKET];
+    let mut nt = 0;
+    while nr > 3 {
+        let ear = (0..nr).find(|&i| {
+            let (a, b, c) = (
+                rem[(i + nr - 1) % nr] as usize,
+                rem[i] as usize,
+                rem[(i + 1) % nr] as usize,
+            );
+            orient(p[a], p[b], p[c]) > 0.0
+                && rem[..nr].iter().all(|&q| {
+                    let q = q as usize;
+                    q == a
+                        || q == b
+                        || q == c
+                        || !(orient(p[a], p[b], p[q]) >= 0.0
+                            && orient(p[b], p[c], p[q]) >= 0.0
+                            && orient(p[c], p[a], p[q]) >= 0.0)
+                })
+        })?;
+        tri[nt] = [rem[(ear + nr - 1) % nr], rem[ear], rem[(ear + 1) % nr]];
+        nt += 1;
+        rem.copy_within(ear + 1..nr, ear);
+        nr -= 1;
+    }
+    if orient(p[rem[0] as usize], p[rem[1] as usize], p[rem[2] as usize]) <= 0.0 {
+        return None;
+    }
+    tri[nt] = [rem[0], rem[1], rem[2]];
+    nt += 1;
+    // Lawson flips: a diagonal (not a polygon edge) whose opposite vertex lies inside the
+    // circumcircle is flipped while the quadrilateral is strictly convex.
+    let boundary = |a: u8, b: u8| {
+        let (a, b) = (a as usize, b as usize);
+        (a + 1) % m == b || (b + 1) % m == a
+    };
+    let mut flips = 0usize;
+    let max_flips = 4 * m * m;
+    loop {
+        let mut changed = false;
+        for t in 0..nt {
+            for e in 0..3 {
+                let (a, b, c) = (tri[t][e], tri[t][(e + 1) % 3], tri[t][(e + 2) % 3]);
+                if boundary(a, b) {
+                    continue;
+                }
+                // The triangle on the other side holds the edge as b → a.
+                let (u, f) = (0..nt).find_map(|u| {
+                    (0..3)
+                        .find(|&f| tri[u][f] == b && tri[u][(f + 1) % 3] == a)
+                        .map(|f| (u, f))
+                })?;
+                let d = tri[u][(f + 2) % 3];
+                let (pa, pb, pc, pd) = (p[a as usize], p[b as usize], p[c as usize], p[d as usize]);
+                if in_circle(pa, pb, pc, pd) > 0.0
+                    && orient(pa, pd, pc) > 0.0
+                    && orient(pd, pb, pc) > 0.0
+                {
+                    tri[t] = [a, d, c];
+                    tri[u] = [d, b, c];
+                    changed = true;
+                    flips += 1;
+                    if flips > max_flips {
+                        return None;
+                    }
+                    break;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    Some(
+        tri[..nt]
+            .iter()
+            .map(|t| t.map(|i| lp[i as usize]))
+            .collect(),
+    )
+}
+
 /// Crossing-number point-in-polygon test.
 fn inside(vb: &VertexBuilder, lp: &[u32], p: [f64; 2]) -> bool {
     let m = lp.len();
@@ -270,4 +403,60 @@ fn inside(vb: &VertexBuilder, lp: &[u32], p: [f64; 2]) -> bool {
         }
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Canonical form of a triangle set: each triangle rotated to start at its smallest vertex.
+    fn canon(mut t: Vec<[u32; 3]>) -> Vec<[u32; 3]> {
+        for x in t.iter_mut() {
+            let k = (0..3).min_by_key(|&k| x[k]).unwrap();
+            *x = [x[k], x[(k + 1) % 3], x[(k + 2) % 3]];
+        }
+        t.sort_unstable();
+        t
+    }
+
+    /// The hand-written pocket CDT must be spade's: random star-shaped (hence simple, and
+    /// often non-convex) pockets of 3..=32 vertices in general position, where the CDT is
+    /// unique, give the identical triangle set.
+    #[test]
+    fn small_cdt_matches_spade_on_random_pockets() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut handled = 0;
+        for case in 0..400 {
+            let m = 3 + case % (SMALL_POCKET - 2);
+            let mut ang: Vec<f64> = (0..m)
+                .map(|_| rng.random::<f64>() * std::f64::consts::TAU)
+                .collect();
+            ang.sort_by(f64::total_cmp);
+            // Every angular gap below π: the pocket is star-shaped about the centre, hence
+            // simple and counter-clockwise (as the traced pockets are).
+            let max_gap = (0..m)
+                .map(|k| (ang[(k + 1) % m] - ang[k]).rem_euclid(std::f64::consts::TAU))
+                .fold(0.0, f64::max);
+            if max_gap >= 0.95 * std::f64::consts::PI {
+                continue;
+            }
+            let mut vb = VertexBuilder::new(0);
+            for &a in &ang {
+                // Millimetre scale, far from the origin, as in a specimen.
+                let r = 1e-3 * (0.3 + rng.random::<f64>());
+                vb.push_test([0.01 + r * a.cos(), 0.02 + r * a.sin()]);
+            }
+            let lp: Vec<u32> = (0..m as u32).collect();
+            let Some(reference) = spade_cdt(&vb, &lp) else {
+                continue;
+            };
+            let mine = small_cdt(&vb, &lp).expect("ear clipping of a simple pocket");
+            assert_eq!(mine.len(), m - 2);
+            assert_eq!(canon(mine), canon(reference), "case {case}, m = {m}");
+            handled += 1;
+        }
+        // Small pockets often have a gap ≥ π and are skipped; the rest must all be compared.
+        assert!(handled > 300, "only {handled} cases compared");
+    }
 }
