@@ -54,6 +54,31 @@ fn main() {
             }
             eprintln!("remesh only: {:?}/rep", t1.elapsed() / reps as u32);
         }
+        "large" => {
+            let w = Walls {
+                x_min: 0.0,
+                x_max: 0.115,
+                y_min: 0.0,
+                y_max: 0.115,
+            };
+            let p = porenet::packing::grown_overlapping(15, w, 0.7e-3, 1.3e-3, 0.05, 0.35, 400)
+                .expect("large packing");
+            let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
+            prm.n_seg = n_seg;
+            let t1 = std::time::Instant::now();
+            for _ in 0..reps {
+                let m = build_mesh(&p.input(), &prm).unwrap();
+                let box_area = (w.x_max - w.x_min) * (w.y_max - w.y_min);
+                eprintln!(
+                    "pocket path: {}, stats {:?}, (Σ solid + Σ VP − box)/box = {:e}, VPs {}",
+                    m.stats.pocket_triangulation,
+                    m.stats,
+                    (m.total_solid_area() + m.total_vp_area() - box_area) / box_area,
+                    m.n_vp()
+                );
+            }
+            eprintln!("large build: {:?}/rep", t1.elapsed() / reps as u32);
+        }
         _ => panic!("unknown operation {what}"),
     }
     eprintln!("total {:?}/rep", t0.elapsed() / reps as u32);

@@ -80,8 +80,11 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
 
     // Global vertices: one per key.
     let mut vb = VertexBuilder::new(contacts.len());
+    // Reserve up front: growing these by doubling was ~4 % of the build in realloc + memcpy.
+    let total: usize = per_grain.iter().map(|p| p.2.len()).sum();
+    vb.reserve(total + n + 8);
     let mut poly_start = vec![0u32; n + 1];
-    let mut poly_ids: Vec<u32> = Vec::new();
+    let mut poly_ids: Vec<u32> = Vec::with_capacity(total);
     let mut centre_id = vec![NONE; n];
     for g in 0..n {
         let poly = &per_grain[g].2;
@@ -256,6 +259,14 @@ impl VertexBuilder {
             merged: 0,
             conflicts: 0,
         }
+    }
+
+    fn reserve(&mut self, n: usize) {
+        self.x.reserve(n);
+        self.y.reserve(n);
+        self.key.reserve(n);
+        self.walls.reserve(n);
+        self.owners.reserve(n);
     }
 
     fn push(&mut self, key: VKey, p: [f64; 2], walls: u8) -> u32 {
@@ -521,7 +532,7 @@ fn assemble(
     }
     // Index maps: VPs in triangle order, solids grouped by grain.
     let mut cell = vec![0u32; nt];
-    let mut vp_tri = Vec::new();
+    let mut vp_tri = Vec::with_capacity(nt);
     let mut grain_solid_start = vec![0u32; n + 1];
     for k in 0..nt {
         if owner[k] == NONE {
@@ -564,6 +575,22 @@ fn assemble(
     let mut vp_wall = WallSegments::default();
     let mut solid_wall = WallSegments::default();
     let mut solid_faces = SolidFaces::default();
+    // Capacities: a VP has at most three T2T or grain edges; a solid cell at most 1.5 faces.
+    let n_face = 3 * n_solid / 2 + 1;
+    solid_faces.a.reserve(n_face);
+    solid_faces.b.reserve(n_face);
+    solid_faces.v0.reserve(n_face);
+    solid_faces.v1.reserve(n_face);
+    solid_faces.contact.reserve(n_face);
+    for v in [
+        &mut grain_seg.vp,
+        &mut grain_seg.grain,
+        &mut grain_seg.solid,
+    ] {
+        v.reserve(n_vp);
+    }
+    grain_seg.v0.reserve(n_vp);
+    grain_seg.v1.reserve(n_vp);
     let (slo, shi) = params.slot.extent();
     let wall_of = |a: u32, b: u32| -> Option<Wall> {
         let m = vb.walls[a as usize] & vb.walls[b as usize];

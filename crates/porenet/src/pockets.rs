@@ -29,8 +29,9 @@ pub(crate) fn triangulate_pockets(
     chains: &[Vec<u32>; 4],
 ) -> Option<(Triangles, Vec<u32>)> {
     let nv = vb.x.len();
-    let mut tv: Vec<[u32; 3]> = Vec::new();
-    let mut owner: Vec<u32> = Vec::new();
+    // About two triangles per vertex (Euler); reserved to avoid regrowth.
+    let mut tv: Vec<[u32; 3]> = Vec::with_capacity(2 * nv + 8);
+    let mut owner: Vec<u32> = Vec::with_capacity(2 * nv + 8);
     // Solid cells: fans of the convex polygons, from the centre if it is a vertex, else from a
     // vertex off the walls (the bottom wall edge may hold collinear slot ends).
     for (g, ids) in polys.iter().enumerate() {
