@@ -745,7 +745,7 @@ fn assemble(
 
     let motion = VertexMotion::new(
         vb.key.clone(),
-        contacts.len(),
+        &contacts,
         vx,
         vy,
         input.x,

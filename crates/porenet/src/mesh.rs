@@ -162,8 +162,11 @@ pub(crate) struct VertexMotion {
     pub arc_uy: Vec<f64>,
     /// Grain centres: vertex, grain.
     pub centre: Vec<(u32, u32)>,
-    /// Chord end vertices of each contact (side 0, side 1), [`NONE`] where absent.
-    pub chord_v: Vec<[u32; 2]>,
+    /// Grain–grain contacts `[a, b, v0, v1]`: grains and the chord end vertices (side 0,
+    /// side 1, [`NONE`] where absent), so the per-step loop needs no `Partner` match.
+    pub pair: Vec<[u32; 4]>,
+    /// Grain–wall contacts: grain, wall, chord end vertices.
+    pub wall: Vec<(u32, Wall, [u32; 2])>,
     /// Everything else (triple points, corners, slot ends): vertex.
     pub other: Vec<u32>,
 }
@@ -171,7 +174,7 @@ pub(crate) struct VertexMotion {
 impl VertexMotion {
     pub(crate) fn new(
         key: Vec<VKey>,
-        n_contacts: usize,
+        contacts: &ContactList,
         vx: &[f64],
         vy: &[f64],
         gx: &[f64],
@@ -181,7 +184,6 @@ impl VertexMotion {
         let n = gx.len();
         let mut m = VertexMotion {
             arc_start: vec![0; n + 1],
-            chord_v: vec![[NONE; 2]; n_contacts],
             ..Default::default()
         };
         for k in &key {
@@ -192,6 +194,7 @@ impl VertexMotion {
         for g in 0..n {
             m.arc_start[g + 1] += m.arc_start[g];
         }
+        let mut chord_v = vec![[NONE; 2]; contacts.len()];
         let na = m.arc_start[n] as usize;
         m.arc_v = vec![0; na];
         m.arc_ux = vec![0.0; na];
@@ -208,8 +211,15 @@ impl VertexMotion {
                     m.arc_uy[i] = (vy[v] - gy[g]) / gr[g];
                 }
                 VKey::Centre(g) => m.centre.push((v as u32, g)),
-                VKey::Chord(c, s) => m.chord_v[c as usize][s as usize] = v as u32,
+                VKey::Chord(c, s) => chord_v[c as usize][s as usize] = v as u32,
                 _ => m.other.push(v as u32),
+            }
+        }
+        for (c, ends) in chord_v.iter().enumerate() {
+            let a = contacts.a[c];
+            match contacts.partner[c] {
+                crate::contact::Partner::Grain(b) => m.pair.push([a, b, ends[0], ends[1]]),
+                crate::contact::Partner::Wall(w) => m.wall.push((a, w, *ends)),
             }
         }
         m.key = key;
@@ -355,7 +365,7 @@ pub fn len2(x: f64, y: f64) -> f64 {
 
 /// Signed area of a triangle (positive if counter-clockwise) [m²], from differences to the first
 /// vertex so that far-from-origin coordinates lose no digits.
-#[inline]
+#[inline(always)]
 pub fn tri_area(vx: &[f64], vy: &[f64], t: [u32; 3]) -> f64 {
     let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
     let (x0, y0) = (vx[a], vy[a]);

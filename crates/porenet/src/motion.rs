@@ -6,8 +6,10 @@
 //! wall vertices with their walls. The topology is frozen until [`needs_remesh`] says otherwise.
 
 use crate::contact::Partner;
+use crate::contact::{pair_chord, wall_chord};
 use crate::error::MeshError;
 use crate::input::{MeshInput, Wall};
+use crate::mesh::NONE;
 use crate::mesh::{tri_area, Mesh};
 use crate::solid_region::{contact_line, corner_position, triple_position, VKey};
 use serde::{Deserialize, Serialize};
@@ -70,10 +72,19 @@ fn check_len(mesh: &Mesh, input: &MeshInput<'_>) -> Result<(), MeshError> {
 fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() < 0.1 {
         let x2 = x * x;
-        let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+        // Reciprocal constants: multiplications instead of nine divisions (the relative
+        // round-off of 1/6 etc. is 1e-16, far below the series' truncation error).
+        const R6: f64 = 1.0 / 6.0;
+        const R20: f64 = 1.0 / 20.0;
+        const R42: f64 = 1.0 / 42.0;
+        const R72: f64 = 1.0 / 72.0;
+        const R12: f64 = 1.0 / 12.0;
+        const R30: f64 = 1.0 / 30.0;
+        const R56: f64 = 1.0 / 56.0;
+        const R90: f64 = 1.0 / 90.0;
+        let s = x * (1.0 - x2 * R6 * (1.0 - x2 * R20 * (1.0 - x2 * R42 * (1.0 - x2 * R72))));
         let c = 1.0
-            - x2 / 2.0
-                * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+            - x2 * 0.5 * (1.0 - x2 * R12 * (1.0 - x2 * R30 * (1.0 - x2 * R56 * (1.0 - x2 * R90))));
         (s, c)
     } else {
         x.sin_cos()
@@ -114,21 +125,34 @@ pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result
         vx[v as usize] = input.x[g as usize];
         vy[v as usize] = input.y[g as usize];
     }
-    // Chord ends: one circle–circle (or circle–wall) intersection per contact gives both.
+    // Chord ends: one circle–circle (or circle–wall) intersection per contact gives both, by
+    // the build's formulas (`pair_chord`, `wall_chord`, `ContactLine::end`), so a vertex shared
+    // with a rebuild is bit-identical.
     let mut lost = false;
-    let cs = &mesh.contacts;
-    for ((&a, &partner), ends) in cs.a.iter().zip(&cs.partner).zip(&mo.chord_v) {
-        let l = contact_line(input, a, partner);
-        if !l.ok {
-            lost = true;
-            continue;
+    let mut put = |v: u32, p: [f64; 2]| {
+        if v != NONE {
+            vx[v as usize] = p[0];
+            vy[v as usize] = p[1];
         }
-        for (side, &v) in ends.iter().enumerate() {
-            if v != crate::mesh::NONE {
-                let p = l.end(side as u8);
-                vx[v as usize] = p[0];
-                vy[v as usize] = p[1];
+    };
+    for &[a, b, v0, v1] in &mo.pair {
+        let (a, b) = (a as usize, b as usize);
+        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, nn, h)) => {
+                put(v0, [f[0] + h * nn[1], f[1] - h * nn[0]]);
+                put(v1, [f[0] - h * nn[1], f[1] + h * nn[0]]);
             }
+            None => lost = true,
+        }
+    }
+    for &(a, w, [v0, v1]) in &mo.wall {
+        let a = a as usize;
+        match wall_chord(gx[a], gy[a], gr[a], w, input.walls.position(w)) {
+            Some((f, nn, h)) => {
+                put(v0, [f[0] + h * nn[1], f[1] - h * nn[0]]);
+                put(v1, [f[0] - h * nn[1], f[1] + h * nn[0]]);
+            }
+            None => lost = true,
         }
     }
     mesh.lost_contact = lost;

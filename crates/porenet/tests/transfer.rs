@@ -321,3 +321,46 @@ fn bad_field_length_is_an_error() {
         "{e}"
     );
 }
+
+/// The moved mesh is the mesh a rebuild would give: after small random moves, rotations and
+/// radius changes (no trigger fires, so the topology is the same), every vertex of the moved
+/// mesh is where a fresh build of the new geometry puts it, and the VP areas agree. Guards the
+/// per-grain / per-contact grouping of the motion rules.
+#[test]
+fn moved_vertices_match_a_rebuild() {
+    for (seed, p0) in [(1u64, dense(410, 8e-3)), (2, medium(411, 8e-3))] {
+        let prm = params(&p0, 16);
+        let mut m = build_mesh(&p0.input(), &prm).unwrap();
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let mut p = p0.clone();
+        for g in 0..p.len() {
+            p.x[g] += 1e-8 * rng.random_range(-1.0..1.0);
+            p.y[g] += 1e-8 * rng.random_range(-1.0..1.0);
+            p.theta[g] += 1e-5 * rng.random_range(-1.0..1.0);
+            p.radius[g] *= 1.0 + 1e-7 * rng.random_range(-1.0..1.0);
+        }
+        move_mesh(&mut m, &p.input(), 1e-6).unwrap();
+        assert!(needs_remesh(&m, &p.input()).unwrap().is_none());
+        let fresh = build_mesh(&p.input(), &prm).unwrap();
+        assert_eq!(m.vp_tri, fresh.vp_tri, "seed {seed}: topology changed");
+        assert_eq!(
+            m.solid_tri, fresh.solid_tri,
+            "seed {seed}: topology changed"
+        );
+        for v in 0..m.vx.len() {
+            // Arc vertices: the build's offsets rotated by a Taylor series vs the grid angle
+            // evaluated directly, both on ~1e-2 m coordinates (ulp 2e-18 m); 1e-15 m allows a few
+            // hundred ulps and is 1e-12 of the grain size. Other vertices use the build's own
+            // formulas.
+            let d = (m.vx[v] - fresh.vx[v])
+                .abs()
+                .max((m.vy[v] - fresh.vy[v]).abs());
+            assert!(d < 1e-15, "seed {seed}: vertex {v} off by {d:e} m");
+        }
+        for i in 0..m.n_vp() {
+            // Areas of ~1e-9 m² from vertices agreeing to 1e-15 m on ~1e-4 m edges.
+            let rel = (m.vp_area[i] - fresh.vp_area[i]).abs() / fresh.vp_area[i];
+            assert!(rel < 1e-9, "seed {seed}: VP {i} area differs by {rel:e}");
+        }
+    }
+}
