@@ -79,6 +79,32 @@ fn main() {
             }
             eprintln!("large build: {:?}/rep", t1.elapsed() / reps as u32);
         }
+        "large_remesh" => {
+            let w = Walls {
+                x_min: 0.0,
+                x_max: 0.115,
+                y_min: 0.0,
+                y_max: 0.115,
+            };
+            let p = porenet::packing::grown_overlapping(15, w, 0.7e-3, 1.3e-3, 0.05, 0.35, 400)
+                .expect("large packing");
+            let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
+            prm.n_seg = n_seg;
+            let mut q = p.clone();
+            for g in 0..q.len() {
+                let s = (g as f64 * 0.618).fract() - 0.5;
+                q.x[g] += 4e-6 * s;
+                q.y[g] -= 3e-6 * s;
+                q.theta[g] += 4e-3 * s;
+            }
+            let mut m = build_mesh(&p.input(), &prm).unwrap();
+            move_mesh(&mut m, &q.input(), 1e-8).unwrap();
+            let mut vp = vec![m.vp_volume.clone(), m.vp_volume.clone(), m.vp_area.clone()];
+            let mut solid = vec![m.solid_area.clone()];
+            let t1 = std::time::Instant::now();
+            let rep = remesh_and_transfer(&mut m, &q.input(), None, &mut vp, &mut solid).unwrap();
+            eprintln!("large remesh: {:?}, {rep:?}", t1.elapsed());
+        }
         _ => panic!("unknown operation {what}"),
     }
     eprintln!("total {:?}/rep", t0.elapsed() / reps as u32);

@@ -89,14 +89,57 @@ fn global_key(mesh: &Mesh, k: VKey) -> u128 {
     }
 }
 
-fn tri_key(keys: &[u128], t: [u32; 3]) -> [u128; 3] {
-    let mut k = [
-        keys[t[0] as usize],
-        keys[t[1] as usize],
-        keys[t[2] as usize],
-    ];
-    k.sort_unstable();
-    k
+/// Triangles of the new mesh by their three (sorted) vertex indices packed in a `u64`, in a
+/// hash map. Old triangles are looked up through the old → new vertex
+/// map (same mesh-independent key). (An `FxHashMap<[u128; 3], u32>` of key triples was used
+/// first: Fx's weak mixing of these structured keys made long probe chains, and the lookups
+/// cost as much as the whole build on the 15 000-grain specimen.)
+struct TriIndex {
+    map: FxHashMap<u64, u32>,
+}
+
+/// Sorted vertex triple packed in 21 bits each (meshes have far fewer than 2²¹ vertices; a
+/// larger index never matches, see [`TriIndex::get`]).
+fn pack_tri(t: [u32; 3]) -> Option<u64> {
+    let mut t = t;
+    t.sort_unstable();
+    (t[2] < 1 << 21).then(|| ((t[0] as u64) << 42) | ((t[1] as u64) << 21) | t[2] as u64)
+}
+
+impl TriIndex {
+    fn new(tris: &[[u32; 3]]) -> Self {
+        // A triangle is fixed by its three vertices, so keys are unique and every lookup is
+        // determined (no iteration over the map, so its order does not matter).
+        let mut map = FxHashMap::default();
+        map.reserve(tris.len());
+        for (j, &t) in tris.iter().enumerate() {
+            if let Some(k) = pack_tri(t) {
+                map.insert(k, j as u32);
+            }
+        }
+        TriIndex { map }
+    }
+
+    /// The new triangle whose vertices are `t` (new indices; `NONE` never matches).
+    fn get(&self, t: [u32; 3]) -> Option<u32> {
+        if t.contains(&crate::mesh::NONE) {
+            return None;
+        }
+        self.map.get(&pack_tri(t)?).copied()
+    }
+}
+
+/// Old vertex → new vertex with the same mesh-independent key, [`crate::mesh::NONE`] if none.
+fn vertex_map(okeys: &[u128], nkeys: &[u128]) -> Vec<u32> {
+    let mut by_key: FxHashMap<u128, u32> = FxHashMap::default();
+    by_key.reserve(nkeys.len());
+    for (j, &k) in nkeys.iter().enumerate() {
+        by_key.insert(k, j as u32);
+    }
+    okeys
+        .iter()
+        .map(|k| by_key.get(k).copied().unwrap_or(crate::mesh::NONE))
+        .collect()
 }
 
 fn tri_pts(m: &Mesh, t: [u32; 3]) -> [[f64; 2]; 3] {
@@ -218,16 +261,14 @@ pub fn transfer_map(old: &Mesh, new: &Mesh) -> TransferMap {
     let mut rep = TransferReport::default();
 
     // ---- VPs ----
-    let mut new_vp_by_key: FxHashMap<[u128; 3], u32> = FxHashMap::default();
-    new_vp_by_key.reserve(new.n_vp());
-    for (j, &t) in new.vp_tri.iter().enumerate() {
-        new_vp_by_key.insert(tri_key(&nkeys, t), j as u32);
-    }
+    let o2n = vertex_map(&okeys, &nkeys);
+    let to_new = |t: [u32; 3]| t.map(|v| o2n[v as usize]);
+    let new_vp_by_key = TriIndex::new(&new.vp_tri);
     let n_old = old.n_vp();
     let mut matched_old = vec![u32::MAX; n_old];
     let mut new_taken = vec![false; new.n_vp()];
     for i in 0..n_old {
-        if let Some(&j) = new_vp_by_key.get(&tri_key(&okeys, old.vp_tri[i])) {
+        if let Some(j) = new_vp_by_key.get(to_new(old.vp_tri[i])) {
             let (ao, an) = (old.vp_area[i], new.vp_area[j as usize]);
             if !new_taken[j as usize] && (ao - an).abs() <= SAME_AREA_REL * ao.abs().max(an.abs()) {
                 matched_old[i] = j;
@@ -328,15 +369,11 @@ pub fn transfer_map(old: &Mesh, new: &Mesh) -> TransferMap {
     }
 
     // ---- solid cells, grain by grain ----
-    let mut new_solid_by_key: FxHashMap<[u128; 3], u32> = FxHashMap::default();
-    new_solid_by_key.reserve(new.n_solid());
-    for (j, &t) in new.solid_tri.iter().enumerate() {
-        new_solid_by_key.insert(tri_key(&nkeys, t), j as u32);
-    }
+    let new_solid_by_key = TriIndex::new(&new.solid_tri);
     let mut taken = vec![false; new.n_solid()];
     let mut smatch = vec![u32::MAX; old.n_solid()];
     for i in 0..old.n_solid() {
-        if let Some(&j) = new_solid_by_key.get(&tri_key(&okeys, old.solid_tri[i])) {
+        if let Some(j) = new_solid_by_key.get(to_new(old.solid_tri[i])) {
             let (ao, an) = (old.solid_area[i], new.solid_area[j as usize]);
             if !taken[j as usize]
                 && new.solid_grain[j as usize] == old.solid_grain[i]
