@@ -52,6 +52,10 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
 
     // Exact regions and polygons, one grain per task (independent, so thread-count invariant).
     let slot = params.slot.extent();
+    let step = std::f64::consts::TAU / params.n_seg as f64;
+    let grid: Vec<(f64, f64)> = (0..params.n_seg)
+        .map(|k| (k as f64 * step).sin_cos())
+        .collect();
     let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
         .with_min_len(256)
@@ -67,6 +71,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
                 g as u32,
                 params.n_seg,
                 slot,
+                &grid,
                 &mut poly,
             );
             (region, area, poly)
@@ -75,8 +80,11 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
 
     // Global vertices: one per key.
     let mut vb = VertexBuilder::new(contacts.len());
+    // Reserve up front: growing these by doubling was ~4 % of the build in realloc + memcpy.
+    let total: usize = per_grain.iter().map(|p| p.2.len()).sum();
+    vb.reserve(total + n + 8);
     let mut poly_start = vec![0u32; n + 1];
-    let mut poly_ids: Vec<u32> = Vec::new();
+    let mut poly_ids: Vec<u32> = Vec::with_capacity(total);
     let mut centre_id = vec![NONE; n];
     for g in 0..n {
         let poly = &per_grain[g].2;
@@ -239,7 +247,7 @@ pub(crate) struct VertexBuilder {
 }
 
 impl VertexBuilder {
-    fn new(n_contacts: usize) -> Self {
+    pub(crate) fn new(n_contacts: usize) -> Self {
         VertexBuilder {
             x: Vec::new(),
             y: Vec::new(),
@@ -253,6 +261,14 @@ impl VertexBuilder {
         }
     }
 
+    fn reserve(&mut self, n: usize) {
+        self.x.reserve(n);
+        self.y.reserve(n);
+        self.key.reserve(n);
+        self.walls.reserve(n);
+        self.owners.reserve(n);
+    }
+
     fn push(&mut self, key: VKey, p: [f64; 2], walls: u8) -> u32 {
         let id = self.x.len() as u32;
         self.x.push(p[0]);
@@ -261,6 +277,12 @@ impl VertexBuilder {
         self.walls.push(walls);
         self.owners.push([NONE; 3]);
         id
+    }
+
+    /// Adds a plain vertex (unit tests of the triangulators).
+    #[cfg(test)]
+    pub(crate) fn push_test(&mut self, p: [f64; 2]) -> u32 {
+        self.push(VKey::Centre(self.x.len() as u32), p, 0)
     }
 
     fn get_or_add(&mut self, key: VKey, p: [f64; 2], contacts: &ContactList) -> u32 {
@@ -510,7 +532,7 @@ fn assemble(
     }
     // Index maps: VPs in triangle order, solids grouped by grain.
     let mut cell = vec![0u32; nt];
-    let mut vp_tri = Vec::new();
+    let mut vp_tri = Vec::with_capacity(nt);
     let mut grain_solid_start = vec![0u32; n + 1];
     for k in 0..nt {
         if owner[k] == NONE {
@@ -553,6 +575,22 @@ fn assemble(
     let mut vp_wall = WallSegments::default();
     let mut solid_wall = WallSegments::default();
     let mut solid_faces = SolidFaces::default();
+    // Capacities: a VP has at most three T2T or grain edges; a solid cell at most 1.5 faces.
+    let n_face = 3 * n_solid / 2 + 1;
+    solid_faces.a.reserve(n_face);
+    solid_faces.b.reserve(n_face);
+    solid_faces.v0.reserve(n_face);
+    solid_faces.v1.reserve(n_face);
+    solid_faces.contact.reserve(n_face);
+    for v in [
+        &mut grain_seg.vp,
+        &mut grain_seg.grain,
+        &mut grain_seg.solid,
+    ] {
+        v.reserve(n_vp);
+    }
+    grain_seg.v0.reserve(n_vp);
+    grain_seg.v1.reserve(n_vp);
     let (slo, shi) = params.slot.extent();
     let wall_of = |a: u32, b: u32| -> Option<Wall> {
         let m = vb.walls[a as usize] & vb.walls[b as usize];
@@ -705,7 +743,15 @@ fn assemble(
         .filter(|&s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE)
         .count();
 
-    let motion = VertexMotion::new(vb.key.clone(), vx, vy, input.x, input.y, input.radius);
+    let motion = VertexMotion::new(
+        vb.key.clone(),
+        &contacts,
+        vx,
+        vy,
+        input.x,
+        input.y,
+        input.radius,
+    );
     let _ = lines;
     let grain_exact_area = per_grain.iter().map(|p| p.1).collect();
     let stats = BuildStats {
@@ -755,8 +801,6 @@ fn assemble(
             d_min,
         },
         lost_contact: false,
-        scratch_rot: Vec::new(),
-        scratch_lines: Vec::new(),
         vx: vb.x,
         vy: vb.y,
         vp_tri,
