@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod error;
+pub mod heat_graph;
 pub mod scene;
 pub mod simulation;
 pub mod stress_strain;
