@@ -415,13 +415,18 @@ fn dry_strip_conduction_matches_the_1d_solution() {
     let rho_cp_eff = vg.solid.area.iter().sum::<f64>() * vg.solid.rho_cp[0] / (w * h);
     let d_eff = lambda_eff / rho_cp_eff;
     let tg = grain_mean_temperature(&vg, &st).unwrap();
-    let dev_steady = (0..mesh.n_grains)
+    // Grain-scale heterogeneity of the conductance network: how far the steady grain
+    // temperatures sit from the homogenised linear profile, per unit of the (uniform) gradient.
+    let steady_dev: Vec<f64> = (0..mesh.n_grains)
         .filter(|&g| connected[g])
         .map(|g| {
             let x = (p.x[g] - p.walls.x_min) / w;
-            ((tg[g] - (t1 - (t1 - t0) * x)) / (t1 - t0)).abs()
+            (tg[g] - (t1 - (t1 - t0) * x)) / (t1 - t0)
         })
-        .fold(0.0, f64::max);
+        .collect();
+    let dev_steady = steady_dev.iter().map(|e| e.abs()).fold(0.0, f64::max);
+    let rms_steady =
+        (steady_dev.iter().map(|e| e * e).sum::<f64>() / steady_dev.len() as f64).sqrt();
 
     // 2. Transient: initially t0, left wall t1, right wall adiabatic, to the time when
     // 2√(D t) = W/2; backward Euler with 400 steps (first-order time error ~ dt/t_end).
@@ -453,7 +458,7 @@ fn dry_strip_conduction_matches_the_1d_solution() {
     }
     eprintln!(
         "λ_eff = {lambda_eff:.4} W/(m·K), (ρc)_eff = {rho_cp_eff:.4e} J/(m³·K), \
-         D_eff = {d_eff:.4e} m²/s, steady max |ΔT_grain − linear|/ΔT = {dev_steady:.4}, \
+         D_eff = {d_eff:.4e} m²/s, steady |T_grain − linear|/ΔT max {dev_steady:.4} rms {rms_steady:.4}, \
          {} of {} grains connected",
         connected.iter().filter(|&&c| c).count(),
         mesh.n_grains
@@ -461,7 +466,22 @@ fn dry_strip_conduction_matches_the_1d_solution() {
     for (t, max, rms) in &report {
         eprintln!("t = {t:.3} s: max |error|/ΔT = {max:.4}, rms = {rms:.4}");
     }
+    // Bound, fit-free: the homogenised model misses the grain-scale heterogeneity, whose error
+    // is proportional to the local gradient. The steady run measures it per unit gradient
+    // ΔT/W (dev_steady, rms_steady); the transient's steepest gradient is ΔT/√(πDt) at the hot
+    // wall, W/√(πDt) times the steady one. Plus 0.005·ΔT for backward Euler's first-order time
+    // error (≥ 100 steps at each check, error ~ dt/(4t) of ΔT).
     for (t, max, rms) in &report {
-        assert!(*max < 0.1 && *rms < 0.05, "t = {t}: max {max}, rms {rms}");
+        let gain = w / (std::f64::consts::PI * d_eff * t).sqrt();
+        let (max_bound, rms_bound) = (dev_steady * gain + 0.005, rms_steady * gain + 0.005);
+        eprintln!("t = {t:.3} s: bounds max {max_bound:.4}, rms {rms_bound:.4}");
+        assert!(
+            *max < max_bound && *rms < rms_bound,
+            "t = {t}: max {max} (bound {max_bound}), rms {rms} (bound {rms_bound})"
+        );
     }
+    // D_eff must be a plausible fraction of the rock's 3.5/(2600·960) = 1.40e-6 m²/s: the
+    // contact constrictions and the 5 % pores lower it, but not by more than half.
+    let d_rock = 3.5 / (2600.0 * 960.0);
+    assert!(d_eff < d_rock && d_eff > 0.5 * d_rock, "D_eff = {d_eff}");
 }
