@@ -5,7 +5,9 @@
 //! with an effective diffusivity measured on the same mesh (docs/verification.md, "Heat on the
 //! real pore mesh").
 
-use hf::heat_graph::{build_heat_graph, network_s2s, FixedWall, HeatGraphParams};
+use hf::heat_graph::{
+    build_heat_graph, heat_channel_widths, network_s2s, FixedWall, HeatGraphParams,
+};
 use porenet::packing::{read_packing_csv, Packing};
 use porenet::{build_mesh, Mesh, MeshParams, Wall};
 use thermo::{
@@ -108,6 +110,33 @@ fn graph_follows_mesh_order_and_partitions_the_box() {
         );
         assert_eq!(g.channels.width[nt + i], H_S2S);
     }
+    // The per-step aperture update gives the same widths in the same order.
+    let widths = heat_channel_widths(&mesh, &s2s, &vec![H_S2S; mesh.s2s.vp_a.len()]).unwrap();
+    assert_eq!(widths, g.channels.width);
+    let mut vg = ValidGraph::new(g.clone()).unwrap();
+    vg.set_channel_widths(&widths).unwrap();
+    // A fixed wall gives one Dirichlet face per wall segment of a solid cell or a VP.
+    let gl = graph(
+        &mesh,
+        vec![FixedWall {
+            wall: Wall::Left,
+            temperature: 310.0,
+        }],
+    );
+    let n_left = |w: &porenet::WallSegments| w.wall.iter().filter(|&&x| x == Wall::Left).count();
+    assert_eq!(
+        gl.dirichlet.cell.len(),
+        n_left(&mesh.solid_wall) + n_left(&mesh.vp_wall)
+    );
+    // The wall segments tile the wall: their lengths sum to its height (round-off of ~100
+    // segment lengths; 1e-9 relative).
+    let h_box = p.walls.y_max - p.walls.y_min;
+    let l_left: f64 = gl.dirichlet.length.iter().sum();
+    assert!(
+        ((l_left - h_box) / h_box).abs() < 1e-9,
+        "{l_left} vs {h_box}"
+    );
+    assert!(g.dirichlet.cell.is_empty());
     assert_eq!(g.reservoirs.vp, mesh.slot_vps);
     assert!(!mesh.slot_vps.is_empty());
     assert_eq!(g.exchange.solid.len(), mesh.grain_seg.vp.len());
