@@ -514,3 +514,34 @@ fn dry_strip_conduction_matches_the_1d_solution() {
     let d_rock = 3.5 / (2600.0 * 960.0);
     assert!(d_eff < d_rock && d_eff > 0.5 * d_rock, "D_eff = {d_eff}");
 }
+
+#[test]
+fn s2s_without_two_pore_ends_are_left_out() {
+    // A dense synthetic packing with triple overlaps has contact lines ending at triple points
+    // (no VP at that end): they must not become channels (thermo would reject an index NONE),
+    // and every other S2S keeps its mesh order.
+    let walls = porenet::Walls {
+        x_min: 0.0,
+        x_max: 6e-3,
+        y_min: 0.0,
+        y_max: 6e-3,
+    };
+    let p = porenet::packing::grown_overlapping(7, walls, 7e-4, 1.3e-3, 0.02, 0.3, 400).unwrap();
+    let mesh = build_mesh(&p.input(), &MeshParams::new(&p.walls, 2.0 * p.r_max())).unwrap();
+    let s = &mesh.s2s;
+    let dropped = (0..s.vp_a.len())
+        .filter(|&k| {
+            s.vp_a[k] == porenet::NONE || s.vp_b[k] == porenet::NONE || s.vp_a[k] == s.vp_b[k]
+        })
+        .count();
+    let net = network_s2s(&mesh);
+    eprintln!("{} S2S, {} dropped", s.vp_a.len(), dropped);
+    assert!(
+        dropped > 0,
+        "the packing was meant to have S2S without two pore ends"
+    );
+    assert_eq!(net.len() + dropped, s.vp_a.len());
+    assert!(net.windows(2).all(|w| w[0] < w[1]));
+    let g = closed_graph(&mesh);
+    assert_eq!(g.n_channels(), mesh.t2t.vp_a.len() + net.len());
+}
