@@ -71,6 +71,12 @@ pub enum HfError {
     /// The mechanics crate refused an input or failed during a run.
     #[error("mechanics: {0}")]
     Dem(#[from] dem::DemError),
+    /// The pore-mesh crate refused an input or failed to build or move the mesh.
+    #[error("pore mesh: {0}")]
+    Mesh(#[from] porenet::MeshError),
+    /// The flow crate refused an input or failed during a step.
+    #[error("flow: {0}")]
+    Flow(#[from] flow::FlowError),
 }
 
 impl HfError {

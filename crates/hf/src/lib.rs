@@ -6,8 +6,11 @@
 
 pub mod cli;
 pub mod error;
+pub mod flow_network;
+pub mod permeability;
 pub mod scene;
 pub mod simulation;
+pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
 

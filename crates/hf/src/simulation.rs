@@ -12,6 +12,7 @@ use std::time::Instant;
 use dem::{Material, Packing, SpecimenShape, SpecimenSpec, Wall, WallControl, WallSide, World};
 
 use crate::error::HfError;
+use crate::permeability::{permeability_test, PermeabilityResult};
 use crate::scene::{LoadingKind, LoadingSection, Scene, Shape, WallMode};
 use crate::stress_strain::{brazilian_stress, uniaxial_stress, Sample, StressStrainCurve};
 use crate::summary::Summary;
@@ -30,6 +31,9 @@ pub enum StageKind {
     Load,
     /// Plain mechanical steps (no stopping criterion but the step limit).
     Hold,
+    /// The rigid permeability test (Eq. 55) on the frozen specimen: one steady solve, no
+    /// mechanical step.
+    Permeability,
 }
 
 /// Why a run stopped.
@@ -110,6 +114,7 @@ pub struct Simulation {
     steps: u64,
     time: f64,
     load: Option<LoadTest>,
+    permeability: Option<PermeabilityResult>,
     last_stop: Option<StopReason>,
 }
 
@@ -157,6 +162,9 @@ impl Simulation {
         if scene.loading.is_some() {
             stages.push(StageKind::Load);
         }
+        if scene.permeability.is_some() {
+            stages.push(StageKind::Permeability);
+        }
         if stages.is_empty() {
             stages.push(StageKind::Hold);
         }
@@ -177,6 +185,7 @@ impl Simulation {
             steps: 0,
             time: 0.0,
             load,
+            permeability: None,
             last_stop: None,
         };
         sim.enter_stage()?;
@@ -229,6 +238,11 @@ impl Simulation {
         self.time
     }
 
+    /// The result of the permeability test, once its stage has run.
+    pub fn permeability(&self) -> Option<&PermeabilityResult> {
+        self.permeability.as_ref()
+    }
+
     /// The stress–strain record of a calibration scene.
     pub fn curve(&self) -> Option<&StressStrainCurve> {
         self.load.as_ref().map(|l| &l.curve)
@@ -241,6 +255,12 @@ impl Simulation {
         let Some(stage) = self.current_stage() else {
             return Ok(None);
         };
+        if stage == StageKind::Permeability {
+            // The specimen is frozen: no mechanical step, one steady solve.
+            self.permeability = Some(permeability_test(&self.world, &self.scene)?);
+            self.leave_stage()?;
+            return Ok(Some(stage));
+        }
         self.world.step()?;
         self.steps += 1;
         self.stage_steps += 1;
@@ -249,6 +269,7 @@ impl Simulation {
             StageKind::Confine => self.stage_steps % CONFINE_CHECK_EVERY == 0 && self.confined(),
             StageKind::Load => self.sample_load(),
             StageKind::Hold => false,
+            StageKind::Permeability => unreachable!("handled above without a step"),
         };
         if done {
             self.leave_stage()?;
@@ -315,6 +336,8 @@ impl Simulation {
             peak_stress_pa: peak.map(|p| p.stress),
             strain_at_peak: peak.map(|p| p.strain),
             displacement_at_peak_m: peak.map(|p| p.displacement),
+            permeability_m2: self.permeability.as_ref().map(|p| p.permeability_m2),
+            permeability: self.permeability.clone(),
         }
     }
 
@@ -408,7 +431,7 @@ impl Simulation {
                     .expect("Load stage only with [loading]");
                 self.start_load(&loading)?;
             }
-            StageKind::Hold => {}
+            StageKind::Hold | StageKind::Permeability => {}
         }
         Ok(())
     }

@@ -51,6 +51,12 @@ pub struct Summary {
     /// Calibration scenes: platen approach at the peak, m.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub displacement_at_peak_m: Option<f64>,
+    /// Permeability tests: Darcy permeability `κ`, m² (Eq. 55).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub permeability_m2: Option<f64>,
+    /// Permeability tests: the details (flow rate, imbalance, network size).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub permeability: Option<crate::permeability::PermeabilityResult>,
 }
 
 impl Summary {
@@ -84,6 +90,12 @@ impl Summary {
                 "  peak stress {:.3} MPa at strain {:.4} %\n",
                 p / 1e6,
                 e * 100.0
+            ));
+        }
+        if let Some(p) = &self.permeability {
+            s.push_str(&format!(
+                "  permeability {:.4e} m^2 (Q = {:.4e} m^3/s, imbalance {:.1e}, {} of {} VPs connected)\n",
+                p.permeability_m2, p.flow_rate_m3_s, p.imbalance, p.connected_vps, p.vps
             ));
         }
         s.push_str(&format!(

@@ -7,8 +7,11 @@
 //! `checkpoint`, `physics` — as new optional fields of [`Scene`]; until they exist such a table
 //! is rejected as an unknown key rather than silently ignored.
 
+mod fluid;
 mod loading;
 mod material;
+mod network;
+mod permeability;
 mod run;
 mod specimen;
 mod walls;
@@ -17,8 +20,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use fluid::FluidSection;
 pub use loading::{LoadingKind, LoadingSection};
 pub use material::MaterialSection;
+pub use network::NetworkSection;
+pub use permeability::PermeabilitySection;
 pub use run::RunSection;
 pub use specimen::{Shape, SpecimenSection};
 pub use walls::{WallMode, WallsSection};
@@ -49,6 +55,15 @@ pub struct Scene {
     /// `[loading]`, only in calibration scenes.
     #[serde(default)]
     pub loading: Option<LoadingSection>,
+    /// `[fluid]` (defaults: Table 1 viscosities).
+    #[serde(default)]
+    pub fluid: FluidSection,
+    /// `[network]` (defaults: Table 1 aperture laws, `n_seg = 16`).
+    #[serde(default)]
+    pub network: NetworkSection,
+    /// `[permeability]`, only in a rigid permeability test (Eq. 55).
+    #[serde(default)]
+    pub permeability: Option<PermeabilitySection>,
     /// Directory that relative paths in the scene are resolved against (the scene file's
     /// directory; the current directory for the embedded reference). Not a TOML key.
     #[serde(skip)]
@@ -104,6 +119,34 @@ impl Scene {
         self.material.validate()?;
         self.walls.validate(self.loading.is_some())?;
         self.run.validate()?;
+        self.fluid.validate()?;
+        self.network.validate()?;
+        if let Some(p) = &self.permeability {
+            p.validate()?;
+            if self.loading.is_some() {
+                return Err(HfError::invalid(
+                    "permeability",
+                    "(section present)",
+                    "a permeability test and a [loading] test cannot share a scene",
+                ));
+            }
+            if self.specimen.shape != Shape::Box {
+                return Err(HfError::invalid(
+                    "specimen.shape",
+                    "\"disc\"",
+                    "a permeability test needs shape = \"box\" (flow between top and bottom walls)",
+                ));
+            }
+            for (f, m) in self.walls.modes() {
+                if m == WallMode::Free {
+                    return Err(HfError::invalid(
+                        f,
+                        "\"free\"",
+                        "a permeability test needs all four walls (sides zero-flux, top and bottom reservoirs)",
+                    ));
+                }
+            }
+        }
         if let Some(l) = &self.loading {
             l.validate()?;
             let want = match l.kind {

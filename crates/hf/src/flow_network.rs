@@ -1,0 +1,250 @@
+//! The adapter from a pore mesh (porenet) and the DEM contact forces (dem) to a flow network
+//! (flow): channels, apertures and reservoir links (spec §2–§3).
+//!
+//! - T2T channels keep porenet's length and aperture `h = γ·e·sin ω` (Eq. 9).
+//! - S2S channels join the VPs at the two ends of a contact line, length = contact-line length,
+//!   aperture from Eq. 8 with `σn = Fn / (chord length · t)`, `Fn` the DEM normal force of the
+//!   same pair (compressive positive). A mesh contact the DEM does not list carries no force
+//!   (`σn = 0`). An S2S channel with a missing end (triple point, wall corner) joins nothing and
+//!   is left out.
+//! - A reservoir on a wall feeds every VP with a segment on that wall through a half channel: the
+//!   T2T law applied to the wall segment as the shared edge and the VP centroid's distance to the
+//!   wall as the length (`ω = 90°`, `h = γ·e`, `L = d`). The injection slot feeds the VP
+//!   segments inside it the same way, and the S2S channels of bottom-wall contacts that cover it
+//!   (porenet's `slot_s2s`) through half their length, with their Eq. 8 aperture.
+//!
+//! Every aperture is linear in `γ` or `β`, so doubling both doubles every aperture exactly (a
+//! test relies on it).
+
+use dem::{Contact, ContactPartner, WallSide};
+use flow::{ApertureLaw, Channels, Links, Network, Reservoir};
+use porenet::{Mesh, Partner, Wall, Walls, NONE};
+
+use crate::error::HfError;
+
+/// Where a reservoir is connected to the pore space.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReservoirSite {
+    /// The whole of one wall (a permeability test's top or bottom).
+    Wall(Wall),
+    /// The injection slot on the bottom wall (its segment, and the wall contacts covering it).
+    Slot,
+}
+
+/// A fixed-pressure reservoir and where it connects.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SiteReservoir {
+    /// Pressure, temperature and liquid fraction it delivers.
+    pub reservoir: Reservoir,
+    /// Where it feeds the pore space.
+    pub site: ReservoirSite,
+}
+
+/// Where a link's aperture comes from, so it can be refreshed with the contact stresses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LinkSource {
+    /// A VP–wall segment: `h = γ·e`, fixed between remeshes.
+    Segment,
+    /// Half of an S2S channel of a slot contact: Eq. 8 of that contact.
+    S2s(u32),
+}
+
+/// A flow network built from a mesh, with the maps back to the mesh.
+#[derive(Debug, Clone)]
+pub struct PoreNetwork {
+    /// The flow network (channels: T2T first, then the S2S channels kept).
+    pub network: Network,
+    /// Number of T2T channels (network channels `0..n_t2t`).
+    pub n_t2t: usize,
+    /// Mesh S2S channel of network channel `n_t2t + k`.
+    pub s2s_of_channel: Vec<u32>,
+    /// Normal stress `σn` of each mesh contact, Pa (compressive positive), at the last update.
+    pub contact_stress: Vec<f64>,
+    link_source: Vec<LinkSource>,
+}
+
+/// The mesh contact matching a DEM contact's pair, if the mesh has it.
+fn mesh_contact(mesh: &Mesh, c: &Contact) -> Option<usize> {
+    let partner = match c.b {
+        ContactPartner::Particle(j) => Partner::Grain(j as u32),
+        ContactPartner::Wall(side) => Partner::Wall(match side {
+            WallSide::Left => Wall::Left,
+            WallSide::Right => Wall::Right,
+            WallSide::Bottom => Wall::Bottom,
+            WallSide::Top => Wall::Top,
+        }),
+    };
+    mesh.contacts.find(c.a as u32, partner)
+}
+
+/// Normal stress of every mesh contact, Pa: `σn = Fn / (chord length · t)` of the DEM contact of
+/// the same pair (spec §2), 0 where the DEM lists none or the chord has no length.
+pub fn contact_normal_stress(mesh: &Mesh, contacts: &[Contact], thickness: f64) -> Vec<f64> {
+    let mut sigma = vec![0.0; mesh.contacts.len()];
+    for c in contacts {
+        if let Some(k) = mesh_contact(mesh, c) {
+            let l = c.chord_length();
+            if l > 0.0 {
+                sigma[k] = c.normal_force / (l * thickness);
+            }
+        }
+    }
+    sigma
+}
+
+/// Distance of point `p` to wall `w` of `walls`, m.
+fn wall_distance(walls: &Walls, w: Wall, p: [f64; 2]) -> f64 {
+    match w {
+        Wall::Left => p[0] - walls.x_min,
+        Wall::Right => walls.x_max - p[0],
+        Wall::Bottom => p[1] - walls.y_min,
+        Wall::Top => walls.y_max - p[1],
+    }
+}
+
+impl PoreNetwork {
+    /// Builds the network of `mesh` (whose T2T apertures were made with `law.gamma`) with the
+    /// S2S apertures from the DEM `contacts`, thickness `t` [m], and the `reservoirs`.
+    pub fn build(
+        mesh: &Mesh,
+        walls: &Walls,
+        contacts: &[Contact],
+        law: &ApertureLaw,
+        thickness: f64,
+        reservoirs: &[SiteReservoir],
+    ) -> Result<PoreNetwork, HfError> {
+        law.validate()?;
+        let sigma = contact_normal_stress(mesh, contacts, thickness);
+        let t2t = &mesh.t2t;
+        let n_t2t = t2t.vp_a.len();
+        let mut ch = Channels {
+            vp_a: t2t.vp_a.clone(),
+            vp_b: t2t.vp_b.clone(),
+            length: t2t.length.clone(),
+            aperture: t2t.aperture.clone(),
+        };
+        let s2s = &mesh.s2s;
+        let mut s2s_of_channel = Vec::new();
+        for k in 0..s2s.vp_a.len() {
+            let (a, b) = (s2s.vp_a[k], s2s.vp_b[k]);
+            if a == NONE || b == NONE || a == b {
+                continue;
+            }
+            s2s_of_channel.push(k as u32);
+            ch.vp_a.push(a);
+            ch.vp_b.push(b);
+            ch.length.push(s2s.length[k]);
+            ch.aperture.push(law.s2s(sigma[s2s.contact[k] as usize]));
+        }
+        let mut links = Links::default();
+        let mut link_source = Vec::new();
+        for (r, sr) in reservoirs.iter().enumerate() {
+            let seg = &mesh.vp_wall;
+            for s in 0..seg.cell.len() {
+                let on_site = match sr.site {
+                    ReservoirSite::Wall(w) => seg.wall[s] == w,
+                    ReservoirSite::Slot => seg.in_slot[s],
+                };
+                if !on_site {
+                    continue;
+                }
+                let vp = seg.cell[s];
+                let e = mesh.seg_length(seg.v0[s], seg.v1[s]);
+                let d = wall_distance(walls, seg.wall[s], mesh.vp_centroid(vp as usize));
+                if e <= 0.0 || d <= 0.0 {
+                    continue;
+                }
+                links.vp.push(vp);
+                links.reservoir.push(r as u32);
+                links.length.push(d);
+                links.aperture.push(law.gamma * e);
+                link_source.push(LinkSource::Segment);
+            }
+            if sr.site == ReservoirSite::Slot {
+                for &k in &mesh.slot_s2s {
+                    let ku = k as usize;
+                    let h = law.s2s(sigma[s2s.contact[ku] as usize]);
+                    for vp in [s2s.vp_a[ku], s2s.vp_b[ku]] {
+                        if vp == NONE || s2s.length[ku] <= 0.0 {
+                            continue;
+                        }
+                        links.vp.push(vp);
+                        links.reservoir.push(r as u32);
+                        links.length.push(0.5 * s2s.length[ku]);
+                        links.aperture.push(h);
+                        link_source.push(LinkSource::S2s(k));
+                    }
+                }
+            }
+        }
+        let network = Network::new(
+            mesh.n_vp(),
+            thickness,
+            ch,
+            reservoirs.iter().map(|r| r.reservoir).collect(),
+            links,
+        )?;
+        Ok(PoreNetwork {
+            network,
+            n_t2t,
+            s2s_of_channel,
+            contact_stress: sigma,
+            link_source,
+        })
+    }
+
+    /// Refreshes the S2S apertures (channels and slot links) from new DEM contact forces on the
+    /// same mesh (step 4 of Fig. 5). T2T apertures are geometric and were set by the mesh.
+    pub fn update_apertures(
+        &mut self,
+        mesh: &Mesh,
+        contacts: &[Contact],
+        law: &ApertureLaw,
+    ) -> Result<(), HfError> {
+        let t = self.network.thickness();
+        self.contact_stress = contact_normal_stress(mesh, contacts, t);
+        let mut h = self.network.apertures().to_vec();
+        h[..self.n_t2t].copy_from_slice(&mesh.t2t.aperture);
+        for (i, &k) in self.s2s_of_channel.iter().enumerate() {
+            let c = mesh.s2s.contact[k as usize] as usize;
+            h[self.n_t2t + i] = law.s2s(self.contact_stress[c]);
+        }
+        self.network.set_apertures(&h)?;
+        let old = self.network.link_apertures();
+        let mut changed = false;
+        let mut lh = old.to_vec();
+        for (l, src) in self.link_source.iter().enumerate() {
+            if let LinkSource::S2s(k) = *src {
+                let c = mesh.s2s.contact[k as usize] as usize;
+                let v = law.s2s(self.contact_stress[c]);
+                if v != lh[l] {
+                    lh[l] = v;
+                    changed = true;
+                }
+            }
+        }
+        if changed {
+            // The flow crate updates channel apertures in place but not link apertures: rebuild
+            // with the same topology (the implicit solver's symbolic factorisation still fits).
+            let net = &self.network;
+            self.network = Network::new(
+                net.n_vp(),
+                t,
+                Channels {
+                    vp_a: net.vp_a().to_vec(),
+                    vp_b: net.vp_b().to_vec(),
+                    length: net.lengths().to_vec(),
+                    aperture: net.apertures().to_vec(),
+                },
+                net.reservoirs().to_vec(),
+                Links {
+                    vp: net.link_vp().to_vec(),
+                    reservoir: net.link_reservoir().to_vec(),
+                    length: net.link_lengths().to_vec(),
+                    aperture: lh,
+                },
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,99 @@
+//! `[network]`: the aperture laws of the pore network (Eqs. 8 and 9, Table 1) and the mesh
+//! resolution.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::HfError;
+
+/// `[network]` section; every key defaults to Table 1 (and porenet's `n_seg = 16`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSection {
+    /// S2S aperture at infinite normal stress `h_inf`, m (Eq. 8; Table 1: 2.5e-8).
+    #[serde(default = "d_h_inf")]
+    pub h_inf: f64,
+    /// S2S aperture at zero normal stress `h0`, m (Eq. 8; Table 1: 3.25e-7).
+    #[serde(default = "d_h0")]
+    pub h0: f64,
+    /// S2S aperture factor `β` of Eq. 8 (Table 1: 0.22).
+    #[serde(default = "d_beta")]
+    pub beta: f64,
+    /// T2T aperture factor `γ` of Eq. 9, `h = γ·e·sin ω` (Table 1: 0.008).
+    #[serde(default = "d_gamma")]
+    pub gamma: f64,
+    /// Arc segments per grain circle of the pore mesh (spec §2; default 16, 3..=4096).
+    #[serde(default = "d_n_seg")]
+    pub n_seg: usize,
+}
+
+fn d_h_inf() -> f64 {
+    2.5e-8
+}
+fn d_h0() -> f64 {
+    3.25e-7
+}
+fn d_beta() -> f64 {
+    0.22
+}
+fn d_gamma() -> f64 {
+    0.008
+}
+fn d_n_seg() -> usize {
+    16
+}
+
+impl Default for NetworkSection {
+    fn default() -> Self {
+        NetworkSection {
+            h_inf: d_h_inf(),
+            h0: d_h0(),
+            beta: d_beta(),
+            gamma: d_gamma(),
+            n_seg: d_n_seg(),
+        }
+    }
+}
+
+impl NetworkSection {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), HfError> {
+        for (f, v, what) in [
+            ("network.h_inf", self.h_inf, "an aperture in m, > 0"),
+            ("network.h0", self.h0, "an aperture in m, > 0"),
+            ("network.beta", self.beta, "a factor, > 0"),
+            ("network.gamma", self.gamma, "a factor, > 0"),
+        ] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(HfError::invalid(f, v, format!("must be {what}")));
+            }
+        }
+        if self.h0 < self.h_inf {
+            return Err(HfError::invalid(
+                "network.h0",
+                self.h0,
+                format!(
+                    "must be >= network.h_inf = {} (the aperture closes as stress grows)",
+                    self.h_inf
+                ),
+            ));
+        }
+        if !(3..=4096).contains(&self.n_seg) {
+            return Err(HfError::invalid(
+                "network.n_seg",
+                self.n_seg,
+                "must be in 3..=4096",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The flow crate's aperture laws with these constants.
+    pub fn aperture_law(&self) -> flow::ApertureLaw {
+        flow::ApertureLaw {
+            h_inf: self.h_inf,
+            h0: self.h0,
+            beta: self.beta,
+            gamma: self.gamma,
+        }
+    }
+}
