@@ -5,8 +5,10 @@
 //! specimen a scene describes and drive it step by step).
 
 pub mod cli;
+pub mod coupled;
 pub mod error;
 pub mod flow_network;
+pub mod fracture;
 pub mod permeability;
 pub mod scene;
 pub mod simulation;

@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use dem::{Material, Packing, SpecimenShape, SpecimenSpec, Wall, WallControl, WallSide, World};
 
+use crate::coupled::Coupled;
 use crate::error::HfError;
 use crate::permeability::{permeability_test, PermeabilityResult};
 use crate::scene::{LoadingKind, LoadingSection, Scene, Shape, WallMode};
@@ -34,6 +35,8 @@ pub enum StageKind {
     /// The rigid permeability test (Eq. 55) on the frozen specimen: one steady solve, no
     /// mechanical step.
     Permeability,
+    /// Hydraulic fracturing: the coupled step of spec §5 until breakthrough (or the step limit).
+    Inject,
 }
 
 /// Why a run stopped.
@@ -115,6 +118,7 @@ pub struct Simulation {
     time: f64,
     load: Option<LoadTest>,
     permeability: Option<PermeabilityResult>,
+    coupled: Option<Box<Coupled>>,
     last_stop: Option<StopReason>,
 }
 
@@ -165,6 +169,9 @@ impl Simulation {
         if scene.permeability.is_some() {
             stages.push(StageKind::Permeability);
         }
+        if scene.injection.is_some() {
+            stages.push(StageKind::Inject);
+        }
         if stages.is_empty() {
             stages.push(StageKind::Hold);
         }
@@ -186,6 +193,7 @@ impl Simulation {
             time: 0.0,
             load,
             permeability: None,
+            coupled: None,
             last_stop: None,
         };
         sim.enter_stage()?;
@@ -238,6 +246,11 @@ impl Simulation {
         self.time
     }
 
+    /// The coupled state (pore mesh, flow), once the Inject stage has started.
+    pub fn coupled(&self) -> Option<&Coupled> {
+        self.coupled.as_deref()
+    }
+
     /// The result of the permeability test, once its stage has run.
     pub fn permeability(&self) -> Option<&PermeabilityResult> {
         self.permeability.as_ref()
@@ -261,7 +274,15 @@ impl Simulation {
             self.leave_stage()?;
             return Ok(Some(stage));
         }
-        self.world.step()?;
+        if stage == StageKind::Inject {
+            let c = self
+                .coupled
+                .as_mut()
+                .expect("built when the Inject stage starts");
+            c.step(&mut self.world, &self.scene, self.time)?;
+        } else {
+            self.world.step()?;
+        }
         self.steps += 1;
         self.stage_steps += 1;
         self.time += self.world.time_step();
@@ -270,6 +291,10 @@ impl Simulation {
             StageKind::Load => self.sample_load(),
             StageKind::Hold => false,
             StageKind::Permeability => unreachable!("handled above without a step"),
+            StageKind::Inject => self
+                .coupled
+                .as_ref()
+                .is_some_and(|c| c.breakthrough().is_some()),
         };
         if done {
             self.leave_stage()?;
@@ -338,6 +363,19 @@ impl Simulation {
             displacement_at_peak_m: peak.map(|p| p.displacement),
             permeability_m2: self.permeability.as_ref().map(|p| p.permeability_m2),
             permeability: self.permeability.clone(),
+            coupled_stages: self.coupled.as_ref().map(|c| c.stages().to_vec()),
+            breakthrough_time_s: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.breakthrough().map(|b| b.time_s)),
+            l_rel: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.breakthrough().map(|b| b.l_rel)),
+            remeshes: self.coupled.as_ref().map(|c| c.remeshes()).unwrap_or(0),
+            mass_balance_rel_error: self.coupled.as_ref().map(|c| c.mass_balance().rel_error),
+            mass: self.coupled.as_ref().map(|c| c.mass_balance()),
+            energy_balance_rel_error: None,
         }
     }
 
@@ -432,6 +470,9 @@ impl Simulation {
                 self.start_load(&loading)?;
             }
             StageKind::Hold | StageKind::Permeability => {}
+            StageKind::Inject => {
+                self.coupled = Some(Box::new(Coupled::new(&self.world, &self.scene)?));
+            }
         }
         Ok(())
     }

@@ -57,6 +57,23 @@ pub struct Summary {
     /// Permeability tests: the details (flow rate, imbalance, network size).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub permeability: Option<crate::permeability::PermeabilityResult>,
+    /// Injection runs: the stages of the coupled step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coupled_stages: Option<Vec<crate::coupled::CoupledStage>>,
+    /// Time of breakthrough, s (`null` if none).
+    pub breakthrough_time_s: Option<f64>,
+    /// Fracture length along the breakthrough chain / specimen height (`null` if none).
+    pub l_rel: Option<f64>,
+    /// Remeshes of the pore mesh.
+    pub remeshes: u64,
+    /// Pore mass balance `|now − initial − injected| / max(initial, injected)` (`null` without
+    /// a pore fluid).
+    pub mass_balance_rel_error: Option<f64>,
+    /// Injection runs: the mass bookkeeping, kg.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass: Option<crate::coupled::MassBalance>,
+    /// Energy balance relative error (`null`: heat is not wired into the coupled step yet).
+    pub energy_balance_rel_error: Option<f64>,
 }
 
 impl Summary {
@@ -97,6 +114,18 @@ impl Summary {
                 "  permeability {:.4e} m^2 (Q = {:.4e} m^3/s, imbalance {:.1e}, {} of {} VPs connected)\n",
                 p.permeability_m2, p.flow_rate_m3_s, p.imbalance, p.connected_vps, p.vps
             ));
+        }
+        if let Some(m) = &self.mass {
+            s.push_str(&format!(
+                "  pores: liquid {:.4e} kg, gas {:.4e} kg, injected {:.4e} kg, mass balance {:.1e}; remeshes {}\n",
+                m.liquid_kg, m.gas_kg, m.injected_kg, m.rel_error, self.remeshes
+            ));
+            match (self.breakthrough_time_s, self.l_rel) {
+                (Some(t), Some(l)) => {
+                    s.push_str(&format!("  breakthrough at {t:.4e} s, l_rel {l:.3}\n"))
+                }
+                _ => s.push_str("  no breakthrough\n"),
+            }
         }
         s.push_str(&format!(
             "  stopped: {}   wall time {:.2} s (preparation {:.2} s)\n",

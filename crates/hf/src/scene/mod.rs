@@ -8,12 +8,16 @@
 //! is rejected as an unknown key rather than silently ignored.
 
 mod fluid;
+mod initial;
+mod injection;
 mod loading;
 mod material;
 mod network;
 mod permeability;
+mod physics;
 mod run;
 mod specimen;
+mod time;
 mod walls;
 
 use std::path::{Path, PathBuf};
@@ -21,12 +25,16 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use fluid::FluidSection;
+pub use initial::InitialSection;
+pub use injection::InjectionSection;
 pub use loading::{LoadingKind, LoadingSection};
 pub use material::MaterialSection;
 pub use network::NetworkSection;
 pub use permeability::PermeabilitySection;
+pub use physics::PhysicsSection;
 pub use run::RunSection;
 pub use specimen::{Shape, SpecimenSection};
+pub use time::{FlowScheme, TimeSection};
 pub use walls::{WallMode, WallsSection};
 
 use crate::error::HfError;
@@ -64,6 +72,18 @@ pub struct Scene {
     /// `[permeability]`, only in a rigid permeability test (Eq. 55).
     #[serde(default)]
     pub permeability: Option<PermeabilitySection>,
+    /// `[injection]`: a hydraulic-fracturing run (without it, mechanics only).
+    #[serde(default)]
+    pub injection: Option<InjectionSection>,
+    /// `[initial]` pore fluid and temperatures (used with `[injection]`).
+    #[serde(default)]
+    pub initial: Option<InitialSection>,
+    /// `[time]` flow scheme and step policy.
+    #[serde(default)]
+    pub time: TimeSection,
+    /// `[physics]` switches.
+    #[serde(default)]
+    pub physics: PhysicsSection,
     /// Directory that relative paths in the scene are resolved against (the scene file's
     /// directory; the current directory for the embedded reference). Not a TOML key.
     #[serde(skip)]
@@ -121,6 +141,42 @@ impl Scene {
         self.run.validate()?;
         self.fluid.validate()?;
         self.network.validate()?;
+        self.time.validate()?;
+        self.physics.validate()?;
+        if let Some(i) = &self.initial {
+            i.validate()?;
+        }
+        if let Some(inj) = &self.injection {
+            inj.validate(self.specimen.extent().0)?;
+            let p0 = self
+                .initial
+                .as_ref()
+                .map(|i| i.pore_pressure)
+                .unwrap_or(15e6);
+            if inj.pressure <= p0 {
+                return Err(HfError::invalid(
+                    "injection.pressure",
+                    inj.pressure,
+                    format!("must exceed the initial pore pressure initial.pore_pressure = {p0}"),
+                ));
+            }
+            if self.loading.is_some() || self.permeability.is_some() {
+                return Err(HfError::invalid(
+                    "injection",
+                    "(section present)",
+                    "an injection run cannot share a scene with [loading] or [permeability]",
+                ));
+            }
+            for (f, m) in self.walls.modes() {
+                if m == WallMode::Free {
+                    return Err(HfError::invalid(
+                        f,
+                        "\"free\"",
+                        "an injection run needs all four walls (the pore mesh is bounded by them)",
+                    ));
+                }
+            }
+        }
         if let Some(p) = &self.permeability {
             p.validate()?;
             if self.loading.is_some() {

@@ -1,0 +1,403 @@
+//! The coupled hydro-mechanical step of spec §5 (paper Fig. 5), composed from the scene:
+//! mechanics (contacts, walls, fluid forces) → mesh motion, remesh + conservative transfer →
+//! apertures from the contact stresses → flow (implicit or explicit sub-cycled) → diagnostics.
+//! Heat and thermal expansion are not wired yet (the scene refuses `physics.heat = true`), so
+//! they are neither allocated nor run.
+
+use dem::World;
+use flow::{
+    ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver, Reservoir,
+};
+use porenet::{FluidForces, FluidLoads, InjectionSlot, Mesh, MeshInput, Walls};
+use serde::Serialize;
+
+use crate::error::HfError;
+use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
+use crate::fracture::{Breakthrough, FractureTracker};
+use crate::permeability::{mesh_params, mesh_walls};
+use crate::scene::{FlowScheme, InitialSection, Scene};
+
+/// A stage of the coupled step, in the order of Fig. 5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CoupledStage {
+    /// (1) DEM step with the fluid forces of the last flow state.
+    Mechanics,
+    /// (2) Radii from the solid temperatures.
+    ThermalExpansion,
+    /// (3) Move the pore mesh, remesh and transfer when triggered.
+    MeshMotion,
+    /// (4) S2S apertures from the contact stresses (Eq. 8).
+    Apertures,
+    /// (5) Flow, single phase (no gas anywhere).
+    FlowSinglePhase,
+    /// (5) Flow, two phases.
+    FlowTwoPhase,
+    /// (6) Heat in fluid and solid.
+    Heat,
+    /// (7) Mass bookkeeping and fracture tracking.
+    Diagnostics,
+}
+
+/// The stages a scene needs, in order. Heat and thermal expansion only with `physics.heat`.
+pub fn coupled_stages(scene: &Scene) -> Vec<CoupledStage> {
+    let mut v = vec![CoupledStage::Mechanics];
+    if scene.physics.thermal_expansion {
+        v.push(CoupledStage::ThermalExpansion);
+    }
+    v.push(CoupledStage::MeshMotion);
+    v.push(CoupledStage::Apertures);
+    let gas = scene
+        .initial
+        .as_ref()
+        .map(|i| i.gas_fraction)
+        .unwrap_or(0.0);
+    v.push(if gas > 0.0 {
+        CoupledStage::FlowTwoPhase
+    } else {
+        CoupledStage::FlowSinglePhase
+    });
+    if scene.physics.heat {
+        v.push(CoupledStage::Heat);
+    }
+    v.push(CoupledStage::Diagnostics);
+    v
+}
+
+/// The flow solver the scene chose.
+#[derive(Debug)]
+enum Solver {
+    Implicit(Box<ImplicitSolver>, ImplicitOptions),
+    Explicit(Box<ExplicitSolver>, ExplicitOptions),
+}
+
+/// Mass bookkeeping of the pore fluid, kg.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MassBalance {
+    /// Liquid mass in the pores now.
+    pub liquid_kg: f64,
+    /// Gas mass in the pores now.
+    pub gas_kg: f64,
+    /// Pore mass (both phases) at the start of injection.
+    pub initial_kg: f64,
+    /// Mass injected through the slot so far (both phases).
+    pub injected_kg: f64,
+    /// `|now − initial − injected| / max(initial, injected)`.
+    pub rel_error: f64,
+}
+
+/// The coupled state: mesh, network, flow state and solver, trackers.
+#[derive(Debug)]
+pub struct Coupled {
+    stages: Vec<CoupledStage>,
+    fluids: Fluids,
+    mesh: Mesh,
+    walls: Walls,
+    net: PoreNetwork,
+    state: FlowState,
+    solver: Solver,
+    reservoirs: Vec<SiteReservoir>,
+    forces: FluidForces,
+    /// Injected mass carried over from flow states replaced at remeshes, kg.
+    injected_before: f64,
+    initial_mass: f64,
+    remeshes: u64,
+    fluid_temperature: f64,
+    slot_pressure: f64,
+    fracture: FractureTracker,
+    contacts: Vec<dem::Contact>,
+    /// Liquid density above which a VP counts as overfilled after a transfer, kg/m³.
+    density_cap: f64,
+    /// Pore regions whose masses were spread evenly after a transfer (see
+    /// [`equalise_overfilled`]).
+    equalised_regions: u64,
+}
+
+fn input_of<'a>(world: &'a World, walls: Walls) -> MeshInput<'a> {
+    let p = world.particles();
+    MeshInput {
+        x: p.x(),
+        y: p.y(),
+        radius: p.radius(),
+        theta: p.theta(),
+        walls,
+    }
+}
+
+impl Coupled {
+    /// Builds the mesh, network and initial flow state on the confined specimen in `world`.
+    pub fn new(world: &World, scene: &Scene) -> Result<Coupled, HfError> {
+        let inj = scene.injection.clone().ok_or_else(|| {
+            HfError::invalid("injection", "(missing)", "a coupled run needs [injection]")
+        })?;
+        let initial = scene.initial.clone().unwrap_or(InitialSection {
+            pore_pressure: 15e6,
+            gas_fraction: 0.0,
+            rock_temperature: 343.15,
+            fluid_temperature: None,
+        });
+        let fluids = scene.fluid.fluids()?;
+        let walls = mesh_walls(world)?;
+        let t = world.thickness();
+        let mut params = mesh_params(scene, &walls, t);
+        params.slot = InjectionSlot::centred(&walls, inj.slot_width);
+        let input = input_of(world, walls);
+        let mesh = porenet::build_mesh(&input, &params)?;
+        let contacts = world.contacts();
+        let reservoirs = vec![SiteReservoir {
+            reservoir: Reservoir {
+                pressure: inj.pressure,
+                temperature: inj.temperature,
+                alpha_q: 1.0,
+            },
+            site: ReservoirSite::Slot,
+        }];
+        let law = scene.network.aperture_law();
+        let net = PoreNetwork::build(&mesh, &walls, &contacts, &law, t, &reservoirs)?;
+        let n = mesh.n_vp();
+        let tf = initial.fluid_temperature();
+        let state = FlowState::from_pressure(
+            &net.network,
+            &fluids,
+            mesh.vp_volume.clone(),
+            vec![0.0; n],
+            &vec![initial.pore_pressure; n],
+            &vec![1.0 - initial.gas_fraction; n],
+            vec![tf; n],
+        )?;
+        let solver = match scene.time.flow_scheme {
+            FlowScheme::Implicit => {
+                Solver::Implicit(Box::new(ImplicitSolver::new()), ImplicitOptions::default())
+            }
+            FlowScheme::Explicit => Solver::Explicit(
+                Box::new(ExplicitSolver::new(&net.network)),
+                ExplicitOptions {
+                    safety: scene.time.explicit_safety,
+                    subcycle: scene.time.subcycle,
+                    ..ExplicitOptions::default()
+                },
+            ),
+        };
+        let initial_mass = total(&state.m_q) + total(&state.m_p);
+        // Twice the injection pressure: no VP should get there by flow; past it, a transfer
+        // has packed a closing pocket's mass into a sliver.
+        let density_cap = fluids
+            .liquid
+            .density(2.0 * inj.pressure, tf, flow::Branch::Liquid)?;
+        let fracture = FractureTracker::new(world, &mesh, &walls, scene.specimen.d_max);
+        Ok(Coupled {
+            stages: coupled_stages(scene),
+            fluids,
+            mesh,
+            walls,
+            net,
+            state,
+            solver,
+            reservoirs,
+            forces: FluidForces::default(),
+            injected_before: 0.0,
+            initial_mass,
+            remeshes: 0,
+            fluid_temperature: tf,
+            slot_pressure: inj.pressure,
+            fracture,
+            contacts,
+            density_cap,
+            equalised_regions: 0,
+        })
+    }
+
+    /// The stages of the coupled step, in order.
+    pub fn stages(&self) -> &[CoupledStage] {
+        &self.stages
+    }
+
+    /// The pore mesh.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// The flow state.
+    pub fn flow_state(&self) -> &FlowState {
+        &self.state
+    }
+
+    /// Pore regions whose masses were spread evenly after a transfer.
+    pub fn equalised_regions(&self) -> u64 {
+        self.equalised_regions
+    }
+
+    /// Remeshes so far.
+    pub fn remeshes(&self) -> u64 {
+        self.remeshes
+    }
+
+    /// Breakthrough, once it happened.
+    pub fn breakthrough(&self) -> Option<&Breakthrough> {
+        self.fracture.breakthrough()
+    }
+
+    /// The first broken bond's grains, if any bond broke.
+    pub fn first_break(&self) -> Option<(usize, usize)> {
+        self.fracture.first_break()
+    }
+
+    /// Mass bookkeeping now.
+    pub fn mass_balance(&self) -> MassBalance {
+        let liquid = total(&self.state.m_q);
+        let gas = total(&self.state.m_p);
+        let injected = self.injected_before + self.state.injected_q + self.state.injected_p;
+        let err = liquid + gas - self.initial_mass - injected;
+        let scale = self.initial_mass.max(injected.abs());
+        MassBalance {
+            liquid_kg: liquid,
+            gas_kg: gas,
+            initial_kg: self.initial_mass,
+            injected_kg: injected,
+            rel_error: if scale > 0.0 { err.abs() / scale } else { 0.0 },
+        }
+    }
+
+    /// Sets the DEM external loads from the current pore pressures (stage 1's input).
+    fn apply_fluid_forces(&mut self, world: &mut World) -> Result<(), HfError> {
+        let input = input_of(world, self.walls);
+        let loads = FluidLoads {
+            vp_pressure: &self.state.pressure,
+            s2s_pressure: None,
+            slot_pressure: Some(self.slot_pressure),
+            t2t_shear: None,
+            s2s_shear: None,
+        };
+        porenet::fluid_forces(&self.mesh, &input, &loads, &mut self.forces)?;
+        world.set_external_loads(&self.forces.fx, &self.forces.fy, &self.forces.moment)?;
+        Ok(())
+    }
+
+    /// One coupled step of `dt` = the DEM step (spec §5).
+    pub fn step(&mut self, world: &mut World, scene: &Scene, time: f64) -> Result<(), HfError> {
+        let dt = world.time_step();
+        // (1) mechanics with the fluid forces of the current pressures.
+        self.apply_fluid_forces(world)?;
+        world.step()?;
+        // (3) mesh motion; remesh + transfer when triggered.
+        self.walls = mesh_walls(world)?;
+        let input = input_of(world, self.walls);
+        let law = scene.network.aperture_law();
+        porenet::move_mesh(&mut self.mesh, &input, dt)?;
+        world.contacts_into(&mut self.contacts);
+        if let Some(reason) = porenet::needs_remesh(&self.mesh, &input)? {
+            self.remesh(world, scene, Some(reason))?;
+        } else {
+            // (4) apertures from the contact stresses.
+            self.net
+                .update_apertures(&self.mesh, &self.contacts, &law)?;
+            self.state.dvdt.copy_from_slice(&self.mesh.vp_dvdt);
+        }
+        // (5) flow over the mechanical step. The state's volumes are those at the start of the
+        // step; the solver advances them with dV/dt.
+        match &mut self.solver {
+            Solver::Implicit(s, o) => {
+                s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
+            }
+            Solver::Explicit(s, o) => {
+                s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
+            }
+        }
+        // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift (masses,
+        // the conserved quantity, are untouched).
+        self.state.volume.copy_from_slice(&self.mesh.vp_volume);
+        // (7) diagnostics: fracture tracking.
+        self.fracture.update(world, time + dt);
+        Ok(())
+    }
+
+    /// Rebuild the mesh, move the masses conservatively, rebuild network, state and solver.
+    fn remesh(
+        &mut self,
+        world: &World,
+        scene: &Scene,
+        reason: Option<porenet::RemeshReason>,
+    ) -> Result<(), HfError> {
+        let input = input_of(world, self.walls);
+        let mut fields = vec![self.state.m_q.clone(), self.state.m_p.clone()];
+        porenet::remesh_and_transfer(&mut self.mesh, &input, reason, &mut fields, &mut [])?;
+        self.remeshes += 1;
+        let law = scene.network.aperture_law();
+        self.net = PoreNetwork::build(
+            &self.mesh,
+            &self.walls,
+            &self.contacts,
+            &law,
+            world.thickness(),
+            &self.reservoirs,
+        )?;
+        self.injected_before += self.state.injected_q + self.state.injected_p;
+        let n = self.mesh.n_vp();
+        let mut m_p = fields.pop().expect("two fields");
+        let mut m_q = fields.pop().expect("two fields");
+        self.equalised_regions +=
+            equalise_overfilled(&self.mesh, &mut m_q, &mut m_p, self.density_cap);
+        self.state = FlowState::from_masses(
+            &self.net.network,
+            &self.fluids,
+            self.mesh.vp_volume.clone(),
+            vec![0.0; n],
+            m_q,
+            m_p,
+            vec![self.fluid_temperature; n],
+        )?;
+        self.solver = match &self.solver {
+            Solver::Implicit(_, o) => Solver::Implicit(Box::new(ImplicitSolver::new()), *o),
+            Solver::Explicit(_, o) => {
+                Solver::Explicit(Box::new(ExplicitSolver::new(&self.net.network)), *o)
+            }
+        };
+        self.fracture.refresh_slot(world, &self.mesh);
+        Ok(())
+    }
+}
+
+/// After a transfer, mass whose old pore area became solid lands in the new VPs of the same pore
+/// region (porenet); when a pocket closes, that can pack more liquid into a sliver than the
+/// Peng–Robinson covolume allows. For every region with a VP above `cap` (liquid density,
+/// kg/m³, or gas filling a VP past the same mass per volume), spread the region's liquid and gas
+/// masses over its VPs in proportion to their volumes: conservative (the region total is kept to
+/// round-off) and local (the region is one connected pore). Returns the regions changed.
+fn equalise_overfilled(mesh: &Mesh, m_q: &mut [f64], m_p: &mut [f64], cap: f64) -> u64 {
+    let nr = mesh.n_regions;
+    let mut over = vec![false; nr];
+    for i in 0..mesh.n_vp() {
+        let v = mesh.vp_volume[i];
+        if (m_q[i] + m_p[i]) > cap * v {
+            over[mesh.vp_region[i] as usize] = true;
+        }
+    }
+    if !over.iter().any(|&o| o) {
+        return 0;
+    }
+    let mut vol = vec![0.0; nr];
+    let mut mq = vec![0.0; nr];
+    let mut mp = vec![0.0; nr];
+    for i in 0..mesh.n_vp() {
+        let r = mesh.vp_region[i] as usize;
+        if over[r] {
+            vol[r] += mesh.vp_volume[i];
+            mq[r] += m_q[i];
+            mp[r] += m_p[i];
+        }
+    }
+    for i in 0..mesh.n_vp() {
+        let r = mesh.vp_region[i] as usize;
+        if over[r] && vol[r] > 0.0 {
+            let f = mesh.vp_volume[i] / vol[r];
+            m_q[i] = mq[r] * f;
+            m_p[i] = mp[r] * f;
+        }
+    }
+    over.iter().filter(|&&o| o).count() as u64
+}
+
+/// Sum in index order (deterministic).
+fn total(v: &[f64]) -> f64 {
+    v.iter().sum()
+}

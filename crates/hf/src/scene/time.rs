@@ -1,0 +1,67 @@
+//! `[time]`: the flow scheme and its step policy (spec §3.2, §5).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::HfError;
+
+/// How the flow advances over one mechanical step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowScheme {
+    /// Backward Euler on pressure, one step per mechanical step (flow's `ImplicitSolver`).
+    Implicit,
+    /// Explicit with the computed stability limit and automatic sub-cycling
+    /// (flow's `ExplicitSolver`).
+    Explicit,
+}
+
+/// `[time]` section.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// `"implicit"` (default) or `"explicit"`.
+    #[serde(default = "d_scheme")]
+    pub flow_scheme: FlowScheme,
+    /// Explicit scheme: fraction of the stability limit per sub-step (default 0.5).
+    #[serde(default = "d_safety")]
+    pub explicit_safety: f64,
+    /// Explicit scheme: sub-cycle when the mechanical step exceeds the limit (default true);
+    /// off, a step above the limit is an error.
+    #[serde(default = "d_true")]
+    pub subcycle: bool,
+}
+
+fn d_scheme() -> FlowScheme {
+    FlowScheme::Implicit
+}
+fn d_safety() -> f64 {
+    0.5
+}
+fn d_true() -> bool {
+    true
+}
+
+impl Default for TimeSection {
+    fn default() -> Self {
+        TimeSection {
+            flow_scheme: d_scheme(),
+            explicit_safety: d_safety(),
+            subcycle: true,
+        }
+    }
+}
+
+impl TimeSection {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), HfError> {
+        let s = self.explicit_safety;
+        if !s.is_finite() || s <= 0.0 || s > 1.0 {
+            return Err(HfError::invalid(
+                "time.explicit_safety",
+                s,
+                "must be a fraction of the stability limit in (0, 1]",
+            ));
+        }
+        Ok(())
+    }
+}
