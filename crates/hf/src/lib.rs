@@ -9,6 +9,7 @@ pub mod coupled;
 pub mod error;
 pub mod flow_network;
 pub mod fracture;
+pub mod heat_graph;
 pub mod permeability;
 pub mod scene;
 pub mod simulation;
