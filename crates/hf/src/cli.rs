@@ -8,6 +8,8 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 
 use crate::error::HfError;
+use crate::output::{H5Writer, RunMeta};
+use crate::run_output::{diagnostics_of, frame_of};
 use crate::scene::Scene;
 use crate::simulation::{Simulation, StageKind, Stop, StopReason};
 
@@ -47,6 +49,12 @@ pub enum Command {
         /// Write particles.csv, bonds.csv and (calibration scenes) stress_strain.csv here.
         #[arg(long, value_name = "DIR")]
         export: Option<PathBuf>,
+        /// Write frames and diagnostics to this HDF5 file (with out.frames/ and out.xmf beside).
+        #[arg(short, long, value_name = "OUT.h5")]
+        output: Option<PathBuf>,
+        /// Steps between two frames (with --output).
+        #[arg(long, default_value_t = 1000)]
+        output_every: u64,
     },
 }
 
@@ -60,7 +68,15 @@ pub fn execute(cli: Cli) -> Result<(), HfError> {
             steps,
             json,
             export,
-        } => run(scene.as_deref(), steps, json, export.as_deref()),
+            output,
+            output_every,
+        } => run(
+            scene.as_deref(),
+            steps,
+            json,
+            export.as_deref(),
+            output.as_deref().map(|p| (p, output_every)),
+        ),
     }
 }
 
@@ -92,15 +108,31 @@ const PROGRESS_EVERY_S: f64 = 10.0;
 /// Run the stages to completion or `max_steps`, with a plain progress line on stderr every
 /// [`PROGRESS_EVERY_S`] seconds (long calibration runs take minutes). Issue 6 replaces it with
 /// an indicatif bar on terminals.
-fn run_with_progress(sim: &mut Simulation, max_steps: u64) -> Result<StopReason, HfError> {
+fn run_with_progress(
+    sim: &mut Simulation,
+    max_steps: u64,
+    mut out: Option<(&mut H5Writer, u64)>,
+) -> Result<StopReason, HfError> {
     let start = Instant::now();
     let mut last = 0.0;
     let mut taken = 0;
+    let chunk_len = out
+        .as_ref()
+        .map(|(_, every)| (*every).max(1))
+        .unwrap_or(PROGRESS_CHUNK);
+    if let Some((w, _)) = out.as_mut() {
+        w.write_frame(&frame_of(sim)?)?;
+        w.append_diagnostics(&diagnostics_of(sim)?)?;
+    }
     loop {
-        let chunk = PROGRESS_CHUNK.min(max_steps - taken);
+        let chunk = chunk_len.min(max_steps - taken);
         let before = sim.steps();
         let r = sim.run_until(Stop::StagesDone { max_steps: chunk })?;
         taken += sim.steps() - before;
+        if let Some((w, _)) = out.as_mut() {
+            w.write_frame(&frame_of(sim)?)?;
+            w.append_diagnostics(&diagnostics_of(sim)?)?;
+        }
         if r == StopReason::Completed || taken >= max_steps {
             // A zero-step call records the final reason (completed or step limit) in `sim`.
             return sim.run_until(Stop::StagesDone { max_steps: 0 });
@@ -134,11 +166,36 @@ pub fn run(
     steps: Option<u64>,
     json: bool,
     export: Option<&Path>,
+    output: Option<(&Path, u64)>,
 ) -> Result<(), HfError> {
     let start = Instant::now();
-    let scene = match scene {
-        Some(p) => Scene::from_file(p)?,
-        None => Scene::reference()?,
+    let (scene, text) = match scene {
+        Some(p) => (
+            Scene::from_file(p)?,
+            std::fs::read_to_string(p).unwrap_or_default(),
+        ),
+        None => (
+            Scene::reference()?,
+            crate::scene::REFERENCE_SCENE.to_string(),
+        ),
+    };
+    let mut writer = match output {
+        Some((path, every)) => {
+            if every == 0 {
+                return Err(HfError::invalid("--output-every", 0, "must be at least 1"));
+            }
+            Some((
+                H5Writer::create(
+                    path,
+                    &RunMeta {
+                        scene: text,
+                        seed: scene.specimen.seed,
+                    },
+                )?,
+                every,
+            ))
+        }
+        None => None,
     };
     if let Some(t) = &scene.title {
         eprintln!("porefrac run: {t}");
@@ -158,7 +215,11 @@ pub fn run(
         sim.stages()
     );
     let max_steps = steps.unwrap_or(scene.run.steps);
-    run_with_progress(&mut sim, max_steps)?;
+    run_with_progress(
+        &mut sim,
+        max_steps,
+        writer.as_mut().map(|(w, every)| (w, *every)),
+    )?;
     let mut summary = sim.summary();
     summary.wall_time_s = start.elapsed().as_secs_f64();
     if let Some(dir) = export {

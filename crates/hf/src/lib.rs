@@ -11,6 +11,7 @@ pub mod flow_network;
 pub mod fracture;
 pub mod heat_graph;
 pub mod permeability;
+pub mod run_output;
 pub mod scene;
 pub mod simulation;
 pub mod steady_refine;

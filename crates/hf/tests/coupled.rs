@@ -156,3 +156,40 @@ fn fracture_starts_at_the_slot() {
         "first break ({i}, {j}) is not at the slot"
     );
 }
+
+/// `porefrac run SCENE -o out.h5 --json`: frames with grains, bonds, VPs and solid cells, and a
+/// summary with the keys of issue 6.
+#[test]
+fn cli_writes_frames_and_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[specimen]\nwidth = 0.008\nheight = 0.008\nseed = 2\n[walls]\np1 = 20e6\np2 = 20e6\n\
+         [injection]\n[time]\nflow_scheme = \"explicit\"\n[run]\ndt = 1e-8\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out.h5");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_porefrac"))
+        .args(["run", scene.to_str().unwrap(), "--steps", "12000", "--json"])
+        .args(["-o", out.to_str().unwrap(), "--output-every", "3000"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "breakthrough_time_s",
+        "l_rel",
+        "wall_time_s",
+        "steps",
+        "remeshes",
+        "mass_balance_rel_error",
+        "energy_balance_rel_error",
+    ] {
+        assert!(v.get(k).is_some(), "summary lacks {k}: {v}");
+    }
+    assert_eq!(v["steps"], 12000);
+    let info = hf::output::info(&out).unwrap();
+    // One frame at the start and one per 3000 steps: 0, 3000, ..., 12000.
+    assert_eq!(info.frames.len(), 5);
+}
