@@ -192,4 +192,19 @@ fn cli_writes_frames_and_the_summary() {
     let info = hf::output::info(&out).unwrap();
     // One frame at the start and one per 3000 steps: 0, 3000, ..., 12000.
     assert_eq!(info.frames.len(), 5);
+    let groups = |f: usize| -> Vec<String> {
+        info.frames[f]
+            .groups
+            .iter()
+            .map(|g| g.name.clone())
+            .collect()
+    };
+    assert!(groups(0).contains(&"grains".to_string()) && groups(0).contains(&"bonds".to_string()));
+    // The last frame is taken during injection (confinement of this specimen takes fewer than
+    // 12 000 steps), so it carries the pore mesh.
+    if v["stages"][1] == "inject" && v["mass"].is_object() {
+        for g in ["mesh_vertices", "vps", "solid_cells"] {
+            assert!(groups(4).contains(&g.to_string()), "last frame lacks {g}");
+        }
+    }
 }
