@@ -5,10 +5,16 @@
 //! specimen a scene describes and drive it step by step).
 
 pub mod cli;
+pub mod coupled;
 pub mod error;
+pub mod flow_network;
+pub mod fracture;
 pub mod heat_graph;
+pub mod permeability;
+pub mod run_output;
 pub mod scene;
 pub mod simulation;
+pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
 

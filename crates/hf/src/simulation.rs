@@ -11,7 +11,9 @@ use std::time::Instant;
 
 use dem::{Material, Packing, SpecimenShape, SpecimenSpec, Wall, WallControl, WallSide, World};
 
+use crate::coupled::Coupled;
 use crate::error::HfError;
+use crate::permeability::{permeability_test, PermeabilityResult};
 use crate::scene::{LoadingKind, LoadingSection, Scene, Shape, WallMode};
 use crate::stress_strain::{brazilian_stress, uniaxial_stress, Sample, StressStrainCurve};
 use crate::summary::Summary;
@@ -30,6 +32,11 @@ pub enum StageKind {
     Load,
     /// Plain mechanical steps (no stopping criterion but the step limit).
     Hold,
+    /// The rigid permeability test (Eq. 55) on the frozen specimen: one steady solve, no
+    /// mechanical step.
+    Permeability,
+    /// Hydraulic fracturing: the coupled step of spec §5 until breakthrough (or the step limit).
+    Inject,
 }
 
 /// Why a run stopped.
@@ -110,6 +117,8 @@ pub struct Simulation {
     steps: u64,
     time: f64,
     load: Option<LoadTest>,
+    permeability: Option<PermeabilityResult>,
+    coupled: Option<Box<Coupled>>,
     last_stop: Option<StopReason>,
 }
 
@@ -157,6 +166,12 @@ impl Simulation {
         if scene.loading.is_some() {
             stages.push(StageKind::Load);
         }
+        if scene.permeability.is_some() {
+            stages.push(StageKind::Permeability);
+        }
+        if scene.injection.is_some() {
+            stages.push(StageKind::Inject);
+        }
         if stages.is_empty() {
             stages.push(StageKind::Hold);
         }
@@ -177,6 +192,8 @@ impl Simulation {
             steps: 0,
             time: 0.0,
             load,
+            permeability: None,
+            coupled: None,
             last_stop: None,
         };
         sim.enter_stage()?;
@@ -229,6 +246,16 @@ impl Simulation {
         self.time
     }
 
+    /// The coupled state (pore mesh, flow), once the Inject stage has started.
+    pub fn coupled(&self) -> Option<&Coupled> {
+        self.coupled.as_deref()
+    }
+
+    /// The result of the permeability test, once its stage has run.
+    pub fn permeability(&self) -> Option<&PermeabilityResult> {
+        self.permeability.as_ref()
+    }
+
     /// The stress–strain record of a calibration scene.
     pub fn curve(&self) -> Option<&StressStrainCurve> {
         self.load.as_ref().map(|l| &l.curve)
@@ -241,7 +268,21 @@ impl Simulation {
         let Some(stage) = self.current_stage() else {
             return Ok(None);
         };
-        self.world.step()?;
+        if stage == StageKind::Permeability {
+            // The specimen is frozen: no mechanical step, one steady solve.
+            self.permeability = Some(permeability_test(&self.world, &self.scene)?);
+            self.leave_stage()?;
+            return Ok(Some(stage));
+        }
+        if stage == StageKind::Inject {
+            let c = self
+                .coupled
+                .as_mut()
+                .expect("built when the Inject stage starts");
+            c.step(&mut self.world, &self.scene, self.time)?;
+        } else {
+            self.world.step()?;
+        }
         self.steps += 1;
         self.stage_steps += 1;
         self.time += self.world.time_step();
@@ -249,6 +290,11 @@ impl Simulation {
             StageKind::Confine => self.stage_steps % CONFINE_CHECK_EVERY == 0 && self.confined(),
             StageKind::Load => self.sample_load(),
             StageKind::Hold => false,
+            StageKind::Permeability => unreachable!("handled above without a step"),
+            StageKind::Inject => self
+                .coupled
+                .as_ref()
+                .is_some_and(|c| c.breakthrough().is_some()),
         };
         if done {
             self.leave_stage()?;
@@ -315,6 +361,21 @@ impl Simulation {
             peak_stress_pa: peak.map(|p| p.stress),
             strain_at_peak: peak.map(|p| p.strain),
             displacement_at_peak_m: peak.map(|p| p.displacement),
+            permeability_m2: self.permeability.as_ref().map(|p| p.permeability_m2),
+            permeability: self.permeability.clone(),
+            coupled_stages: self.coupled.as_ref().map(|c| c.stages().to_vec()),
+            breakthrough_time_s: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.breakthrough().map(|b| b.time_s)),
+            l_rel: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.breakthrough().map(|b| b.l_rel)),
+            remeshes: self.coupled.as_ref().map(|c| c.remeshes()).unwrap_or(0),
+            mass_balance_rel_error: self.coupled.as_ref().map(|c| c.mass_balance().rel_error),
+            mass: self.coupled.as_ref().map(|c| c.mass_balance()),
+            energy_balance_rel_error: None,
         }
     }
 
@@ -408,7 +469,10 @@ impl Simulation {
                     .expect("Load stage only with [loading]");
                 self.start_load(&loading)?;
             }
-            StageKind::Hold => {}
+            StageKind::Hold | StageKind::Permeability => {}
+            StageKind::Inject => {
+                self.coupled = Some(Box::new(Coupled::new(&self.world, &self.scene)?));
+            }
         }
         Ok(())
     }
