@@ -63,6 +63,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             el / steps as f64 * 1e6,
             world.rebuilds()
         );
+        // Bitwise fingerprint of the state, to check that an optimisation changes no bit.
+        let p = world.particles();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for a in [p.x(), p.y(), p.theta(), p.vx(), p.vy(), p.omega()] {
+            for v in a {
+                h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+        println!("state fingerprint {h:016x}");
         Ok(())
     })?;
     Ok(())

@@ -272,9 +272,12 @@ impl World {
                     for &e in &adj[starts[k] as usize..starts[k + 1] as usize] {
                         let f = &pf[(e >> 1) as usize];
                         let role = (e & 1) as usize;
-                        let sign = 1.0 - 2.0 * role as f64;
-                        fx += sign * f[0];
-                        fy += sign * f[1];
+                        // Negation by flipping the sign bit when `i` is the second grain: the
+                        // same value as `−1.0·f` (exact either way), but no integer-to-float
+                        // conversion (a u64 → f64 conversion is ~10 instructions on SSE2).
+                        let flip = ((e & 1) as u64) << 63;
+                        fx += f64::from_bits(f[0].to_bits() ^ flip);
+                        fy += f64::from_bits(f[1].to_bits() ^ flip);
                         m += f[2 + role];
                     }
                     fx += wfx[k] + efx[k];
