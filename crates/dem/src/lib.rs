@@ -19,6 +19,7 @@ mod packing_io;
 mod particles;
 pub mod porosity;
 mod preparation;
+mod slot_forces;
 mod walls;
 mod world;
 

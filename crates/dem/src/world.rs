@@ -8,6 +8,7 @@ use crate::integrator::advance;
 use crate::material::Material;
 use crate::neighbour::candidate_pairs;
 use crate::particles::Particles;
+use crate::slot_forces::{read, SlotForces};
 use crate::walls::{ServoParams, Wall, WallSide};
 
 /// Safety factor on [`World::critical_time_step`] for the default time step.
@@ -33,18 +34,21 @@ pub struct World {
     pub(crate) time: f64,
     pub(crate) steps: u64,
     pub(crate) pairs: Vec<Interaction>,
-    /// Force of each pair in the last step, parallel to `pairs`.
-    pub(crate) pair_force: Vec<PairForce>,
+    /// Force of each pair in the last step on each of its grains, in adjacency order: slot
+    /// `s` of grain `i` (`adj_start[i] ≤ s < adj_start[i+1]`) holds the force of one of its
+    /// pairs on it.
+    pub(crate) slot_force: SlotForces,
+    /// Per pair, its two slots `[slot of i, slot of j]`, parallel to `pairs`.
+    pub(crate) pair_slots: Vec<[u32; 2]>,
     /// Packed `[x, y, vx, vy, ω, R]` per grain, written by the integrator, read by the pairs.
     pub(crate) kin: Vec<Kin>,
     /// Radii changed since the pair constants were cached.
     pub(crate) radii_changed: bool,
     /// `[1/m, 1/I]` per grain, cached with the pair constants (divisions off the hot path).
     pub(crate) inv_mass: Vec<[f64; 2]>,
-    /// Per grain `i`, its pairs `adj[adj_start[i]..adj_start[i+1]]` in ascending pair order,
-    /// each entry `2·k + role` (role 1: `i` is the pair's second grain).
+    /// Per grain `i`, its slots `adj_start[i]..adj_start[i+1]` in `slot_force`, one per pair of
+    /// `i` in ascending pair order (CSR).
     pub(crate) adj_start: Vec<u32>,
-    pub(crate) adj: Vec<u32>,
     pub(crate) walls: Vec<Wall>,
     pub(crate) servo: ServoParams,
     /// Factor on the grain–wall stiffness `Ec·2R` (1 except during preparation).
@@ -128,12 +132,12 @@ impl World {
             time: 0.0,
             steps: 0,
             pairs: Vec::new(),
-            pair_force: Vec::new(),
+            slot_force: SlotForces::default(),
+            pair_slots: Vec::new(),
             kin: Vec::new(),
             radii_changed: false,
             inv_mass: Vec::new(),
             adj_start: vec![0; n + 1],
-            adj: Vec::new(),
             walls,
             servo: ServoParams::default(),
             wall_stiffness_factor: 1.0,
@@ -183,13 +187,16 @@ impl World {
             time: self.time,
         };
         {
-            let kin = &self.kin;
+            let (kin, slots) = (&self.kin, &self.slot_force);
             self.pairs
                 .par_chunks_mut(CHUNK)
-                .zip(self.pair_force.par_chunks_mut(CHUNK))
-                .for_each(|(pairs, forces)| {
-                    for (c, f) in pairs.iter_mut().zip(forces.iter_mut()) {
-                        evaluate(c, f, kin, &params);
+                .zip(self.pair_slots.par_chunks(CHUNK))
+                .for_each(|(pairs, pair_slots)| {
+                    for (c, &[si, sj]) in pairs.iter_mut().zip(pair_slots) {
+                        let mut f: PairForce = [0.0; 4];
+                        evaluate(c, &mut f, kin, &params);
+                        slots.set(si as usize, [f[0], f[1], f[2]]);
+                        slots.set(sj as usize, [-f[0], -f[1], f[3]]);
                     }
                 });
         }
@@ -214,8 +221,8 @@ impl World {
     fn integrate(&mut self) -> f64 {
         let dt = self.dt;
         let alpha = self.material.damping;
-        let pf = &self.pair_force;
-        let (adj_start, adj) = (&self.adj_start, &self.adj);
+        let slots = &self.slot_force;
+        let adj_start = &self.adj_start;
         let (wfx, wfy) = (&self.wall_fx, &self.wall_fy);
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
         let (rx, ry) = (&self.ref_x, &self.ref_y);
@@ -267,18 +274,13 @@ impl World {
                 let mut nan_probe = 0.0f64;
                 for k in 0..len {
                     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
-                    // One loop over the grain's pairs in ascending order, branch-free in the
-                    // role (multiplying by ±1 is exact): one mispredicted loop exit per grain.
-                    for &e in &adj[starts[k] as usize..starts[k + 1] as usize] {
-                        let f = &pf[(e >> 1) as usize];
-                        let role = (e & 1) as usize;
-                        // Negation by flipping the sign bit when `i` is the second grain: the
-                        // same value as `−1.0·f` (exact either way), but no integer-to-float
-                        // conversion (a u64 → f64 conversion is ~10 instructions on SSE2).
-                        let flip = ((e & 1) as u64) << 63;
-                        fx += f64::from_bits(f[0].to_bits() ^ flip);
-                        fy += f64::from_bits(f[1].to_bits() ^ flip);
-                        m += f[2 + role];
+                    // The grain's pair forces in ascending pair order (the fixed summation
+                    // order), contiguous: one loop, one mispredicted exit per grain.
+                    for slot in slots.run(starts[k] as usize..starts[k + 1] as usize) {
+                        let [sx, sy, sm] = read(slot);
+                        fx += sx;
+                        fy += sy;
+                        m += sm;
                     }
                     fx += wfx[k] + efx[k];
                     fy += wfy[k] + efy[k];
@@ -389,7 +391,6 @@ impl World {
             }
         }
         self.pairs = merged;
-        self.pair_force = vec![[0.0; 4]; self.pairs.len()];
         for c in &mut self.pairs {
             c.refresh(&p.radius, &self.material);
         }
@@ -408,16 +409,16 @@ impl World {
             start[i + 1] += start[i];
         }
         let mut fill = start.clone();
-        let mut adj = vec![0u32; start[n] as usize];
-        for (k, c) in self.pairs.iter().enumerate() {
-            let k = k as u32;
-            adj[fill[c.i as usize] as usize] = 2 * k;
+        let mut pair_slots = Vec::with_capacity(self.pairs.len());
+        for c in &self.pairs {
+            let (si, sj) = (fill[c.i as usize], fill[c.j as usize]);
             fill[c.i as usize] += 1;
-            adj[fill[c.j as usize] as usize] = 2 * k + 1;
             fill[c.j as usize] += 1;
+            pair_slots.push([si, sj]);
         }
+        self.slot_force = SlotForces::zeros(start[n] as usize);
+        self.pair_slots = pair_slots;
         self.adj_start = start;
-        self.adj = adj;
         // Wall candidates: grains whose gap to the wall is below the margin.
         self.wall_fx.iter_mut().for_each(|f| *f = 0.0);
         self.wall_fy.iter_mut().for_each(|f| *f = 0.0);
@@ -691,7 +692,8 @@ impl World {
         }
         let (mut sum, mut count) = (0.0, 0usize);
         // |F| of each pair from its force vector (|F|² = Fn² + Fs², n ⟂ t).
-        for f in &self.pair_force {
+        for &[si, _] in &self.pair_slots {
+            let f = self.slot_force.get(si as usize);
             if f[0] != 0.0 || f[1] != 0.0 {
                 sum += (f[0] * f[0] + f[1] * f[1]).sqrt();
                 count += 1;
