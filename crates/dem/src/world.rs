@@ -245,6 +245,8 @@ impl World {
             .map(|(ch, (x, y, th, vx, vy, om, nfx, nfy, nm, kin))| {
                 let base = ch * CHUNK;
                 let len = x.len();
+                // Local copies: captured by reference they are reloaded after every store.
+                let (alpha, dt) = (alpha, dt);
                 // Re-slice everything to this chunk so the compiler drops the bounds checks.
                 let (y, th, vx, vy, om) = (
                     &mut y[..len],
@@ -289,13 +291,23 @@ impl World {
                     nfy[k] = fy;
                     nm[k] = m;
                     let [inv_m, inv_i] = inv_mass[k];
-                    advance(&mut x[k], &mut vx[k], fx, inv_m, alpha, dt);
-                    advance(&mut y[k], &mut vy[k], fy, inv_m, alpha, dt);
-                    advance(&mut th[k], &mut om[k], m, inv_i, alpha, dt);
-                    kin[k] = [x[k], y[k], vx[k], vy[k], om[k], radius[k]];
-                    let (dx, dy) = (x[k] - rx[k], y[k] - ry[k]);
+                    // Integrate in registers and store once: through `&mut x[k]` the compiler
+                    // reloads every value after each store.
+                    let (mut xk, mut yk, mut thk) = (x[k], y[k], th[k]);
+                    let (mut vxk, mut vyk, mut omk) = (vx[k], vy[k], om[k]);
+                    advance(&mut xk, &mut vxk, fx, inv_m, alpha, dt);
+                    advance(&mut yk, &mut vyk, fy, inv_m, alpha, dt);
+                    advance(&mut thk, &mut omk, m, inv_i, alpha, dt);
+                    (x[k], y[k], th[k]) = (xk, yk, thk);
+                    (vx[k], vy[k], om[k]) = (vxk, vyk, omk);
+                    kin[k] = [xk, yk, vxk, vyk, omk, radius[k]];
+                    let (dx, dy) = (xk - rx[k], yk - ry[k]);
                     let d2 = dx * dx + dy * dy;
-                    d2max = d2max.max(d2);
+                    // A plain comparison (one `maxsd`): `f64::max`'s NaN handling is not
+                    // needed, the NaN probe below catches a blow-up.
+                    if d2 > d2max {
+                        d2max = d2;
+                    }
                     // max() drops NaN; a sum keeps it, so a blow-up is still reported.
                     nan_probe += d2;
                 }
