@@ -21,15 +21,6 @@ impl SlotForces {
         Self((0..n).map(|_| Default::default()).collect())
     }
 
-    /// Writes slot `s`.
-    #[inline]
-    pub fn set(&self, s: usize, f: [f64; 3]) {
-        let slot = &self.0[s];
-        slot[0].store(f[0].to_bits(), Ordering::Relaxed);
-        slot[1].store(f[1].to_bits(), Ordering::Relaxed);
-        slot[2].store(f[2].to_bits(), Ordering::Relaxed);
-    }
-
     /// Reads slot `s`.
     #[inline]
     pub fn get(&self, s: usize) -> [f64; 3] {
@@ -41,6 +32,14 @@ impl SlotForces {
     pub fn run(&self, range: std::ops::Range<usize>) -> &[[AtomicU64; 3]] {
         &self.0[range]
     }
+}
+
+/// Writes the `[fx, fy, moment]` of one slot.
+#[inline]
+pub(crate) fn write(slot: &[AtomicU64; 3], f: [f64; 3]) {
+    slot[0].store(f[0].to_bits(), Ordering::Relaxed);
+    slot[1].store(f[1].to_bits(), Ordering::Relaxed);
+    slot[2].store(f[2].to_bits(), Ordering::Relaxed);
 }
 
 /// The `[fx, fy, moment]` of one slot.

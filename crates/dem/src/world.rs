@@ -8,7 +8,7 @@ use crate::integrator::advance;
 use crate::material::Material;
 use crate::neighbour::candidate_pairs;
 use crate::particles::Particles;
-use crate::slot_forces::{read, SlotForces};
+use crate::slot_forces::{read, write, SlotForces};
 use crate::walls::{ServoParams, Wall, WallSide};
 
 /// Safety factor on [`World::critical_time_step`] for the default time step.
@@ -187,7 +187,10 @@ impl World {
             time: self.time,
         };
         {
-            let (kin, slots) = (&self.kin, &self.slot_force);
+            // Plain slices, taken once: through the `Vec`s the compiler reloads pointer and
+            // length after every (atomic) slot store.
+            let kin: &[Kin] = &self.kin;
+            let slots = self.slot_force.run(0..self.adj_start[self.len()] as usize);
             self.pairs
                 .par_chunks_mut(CHUNK)
                 .zip(self.pair_slots.par_chunks(CHUNK))
@@ -195,8 +198,8 @@ impl World {
                     for (c, &[si, sj]) in pairs.iter_mut().zip(pair_slots) {
                         let mut f: PairForce = [0.0; 4];
                         evaluate(c, &mut f, kin, &params);
-                        slots.set(si as usize, [f[0], f[1], f[2]]);
-                        slots.set(sj as usize, [-f[0], -f[1], f[3]]);
+                        write(&slots[si as usize], [f[0], f[1], f[2]]);
+                        write(&slots[sj as usize], [-f[0], -f[1], f[3]]);
                     }
                 });
         }
@@ -221,8 +224,11 @@ impl World {
     fn integrate(&mut self) -> f64 {
         let dt = self.dt;
         let alpha = self.material.damping;
-        let slots = &self.slot_force;
-        let adj_start = &self.adj_start;
+        let adj_start: &[u32] = &self.adj_start;
+        // A plain slice, taken once (see `step`).
+        let slots = self
+            .slot_force
+            .run(0..adj_start[adj_start.len() - 1] as usize);
         let (wfx, wfy) = (&self.wall_fx, &self.wall_fy);
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
         let (rx, ry) = (&self.ref_x, &self.ref_y);
@@ -278,7 +284,7 @@ impl World {
                     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
                     // The grain's pair forces in ascending pair order (the fixed summation
                     // order), contiguous: one loop, one mispredicted exit per grain.
-                    for slot in slots.run(starts[k] as usize..starts[k + 1] as usize) {
+                    for slot in &slots[starts[k] as usize..starts[k + 1] as usize] {
                         let [sx, sy, sm] = read(slot);
                         fx += sx;
                         fy += sy;
