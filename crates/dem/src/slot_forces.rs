@@ -27,6 +27,23 @@ impl SlotForces {
         read(&self.0[s])
     }
 
+    /// The slots split at `starts[k·chunk]` for every k: the slots of each `chunk` grains, for
+    /// the parallel gather, with exclusive access (plain, foldable loads instead of atomic
+    /// ones). `starts` is the CSR offset array, `starts.last()` the slot count.
+    pub fn chunks_mut(&mut self, starts: &[u32], chunk: usize) -> Vec<&mut [[AtomicU64; 3]]> {
+        let mut rest = &mut self.0[..];
+        let mut out = Vec::with_capacity(starts.len() / chunk + 1);
+        let mut offset = 0usize;
+        for k in (chunk..starts.len() - 1).step_by(chunk) {
+            let (head, tail) = rest.split_at_mut(starts[k] as usize - offset);
+            out.push(head);
+            offset = starts[k] as usize;
+            rest = tail;
+        }
+        out.push(rest);
+        out
+    }
+
     /// The slots `range`, for a contiguous gather.
     #[inline]
     pub fn run(&self, range: std::ops::Range<usize>) -> &[[AtomicU64; 3]] {
@@ -40,6 +57,16 @@ pub(crate) fn write(slot: &[AtomicU64; 3], f: [f64; 3]) {
     slot[0].store(f[0].to_bits(), Ordering::Relaxed);
     slot[1].store(f[1].to_bits(), Ordering::Relaxed);
     slot[2].store(f[2].to_bits(), Ordering::Relaxed);
+}
+
+/// The `[fx, fy, moment]` of one slot, exclusively borrowed (plain loads).
+#[inline]
+pub(crate) fn read_mut(slot: &mut [AtomicU64; 3]) -> [f64; 3] {
+    [
+        f64::from_bits(*slot[0].get_mut()),
+        f64::from_bits(*slot[1].get_mut()),
+        f64::from_bits(*slot[2].get_mut()),
+    ]
 }
 
 /// The `[fx, fy, moment]` of one slot.

@@ -8,7 +8,7 @@ use crate::integrator::advance;
 use crate::material::Material;
 use crate::neighbour::candidate_pairs;
 use crate::particles::Particles;
-use crate::slot_forces::{read, write, SlotForces};
+use crate::slot_forces::{read_mut, write, SlotForces};
 use crate::walls::{ServoParams, Wall, WallSide};
 
 /// Safety factor on [`World::critical_time_step`] for the default time step.
@@ -225,10 +225,8 @@ impl World {
         let dt = self.dt;
         let alpha = self.material.damping;
         let adj_start: &[u32] = &self.adj_start;
-        // A plain slice, taken once (see `step`).
-        let slots = self
-            .slot_force
-            .run(0..adj_start[adj_start.len() - 1] as usize);
+        // Each grain chunk's slots, exclusively: plain loads in the gather.
+        let slot_chunks = self.slot_force.chunks_mut(adj_start, CHUNK);
         let (wfx, wfy) = (&self.wall_fx, &self.wall_fy);
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
         let (rx, ry) = (&self.ref_x, &self.ref_y);
@@ -247,8 +245,9 @@ impl World {
             self.kin.par_chunks_mut(CHUNK),
         )
             .into_par_iter()
+            .zip(slot_chunks)
             .enumerate()
-            .map(|(ch, (x, y, th, vx, vy, om, nfx, nfy, nm, kin))| {
+            .map(|(ch, ((x, y, th, vx, vy, om, nfx, nfy, nm, kin), slots))| {
                 let base = ch * CHUNK;
                 let len = x.len();
                 // Local copies: captured by reference they are reloaded after every store.
@@ -278,14 +277,16 @@ impl World {
                 let (inv_mass, radius) = (&inv_mass[r.clone()], &radius[r.clone()]);
                 let (rx, ry) = (&rx[r.clone()], &ry[r.clone()]);
                 let starts = &adj_start[base..=base + len];
+                let offset = starts[0] as usize;
                 let mut d2max = 0.0f64;
                 let mut nan_probe = 0.0f64;
                 for k in 0..len {
                     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
                     // The grain's pair forces in ascending pair order (the fixed summation
                     // order), contiguous: one loop, one mispredicted exit per grain.
-                    for slot in &slots[starts[k] as usize..starts[k + 1] as usize] {
-                        let [sx, sy, sm] = read(slot);
+                    let run = starts[k] as usize - offset..starts[k + 1] as usize - offset;
+                    for slot in &mut slots[run] {
+                        let [sx, sy, sm] = read_mut(slot);
                         fx += sx;
                         fy += sy;
                         m += sm;
