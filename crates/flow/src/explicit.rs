@@ -154,11 +154,7 @@ impl ExplicitSolver {
             let i = lv[l] as usize;
             let r = &self.res[lr[l] as usize];
             let dp = r.pressure - st.pressure[i];
-            let (aq, ap, rq, rp) = if dp >= 0.0 {
-                (r.alpha_q, r.alpha_p, r.rho_q, r.rho_p)
-            } else {
-                (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
-            };
+            let (aq, ap, rq, rp) = r.upwind(st, i, dp);
             let (cq, cp) = layer_conductances(lh[l], aq, ap, mu_q, mu_p);
             self.lwq[l] = rq * cq * ltl[l];
             self.lwp[l] = rp * cp * ltl[l];

@@ -316,11 +316,7 @@ impl ImplicitSolver {
             let i = lv[l] as usize;
             let r = &self.res[lr[l] as usize];
             let dp = r.pressure - self.p[i];
-            let (aq, ap, rq, rp) = if dp >= 0.0 {
-                (r.alpha_q, r.alpha_p, r.rho_q, r.rho_p)
-            } else {
-                (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
-            };
+            let (aq, ap, rq, rp) = r.upwind(st, i, dp);
             let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
             self.lfq[l] = rq * cq * ltl[l] * dp;
             self.lfp[l] = rp * cp * ltl[l] * dp;
@@ -515,11 +511,7 @@ impl ImplicitSolver {
             let i = lv[l] as usize;
             let r = &self.res[lr[l] as usize];
             let dp = r.pressure - st.pressure[i];
-            let (aq, ap, rq, rp) = if dp >= 0.0 {
-                (r.alpha_q, r.alpha_p, r.rho_q, r.rho_p)
-            } else {
-                (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
-            };
+            let (aq, ap, rq, rp) = r.upwind(st, i, dp);
             let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
             let (wq, wp) = (rq * cq * ltl[l], rp * cp * ltl[l]);
             self.out_q[i] += wq;

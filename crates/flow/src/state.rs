@@ -484,6 +484,18 @@ pub(crate) struct ReservoirFluid {
 }
 
 impl ReservoirFluid {
+    /// Upwind phase fractions and densities `(α_q, α_p, ρ_q, ρ_p)` of a reservoir link into
+    /// VP `i` for the pressure drop `dp = P_reservoir − P_i` [Pa]: the reservoir's when it
+    /// feeds the VP (`dp ≥ 0`), the VP's otherwise.
+    #[inline]
+    pub(crate) fn upwind(&self, st: &FlowState, i: usize, dp: f64) -> (f64, f64, f64, f64) {
+        if dp >= 0.0 {
+            (self.alpha_q, self.alpha_p, self.rho_q, self.rho_p)
+        } else {
+            (st.alpha_q[i], st.alpha_p[i], st.rho_q[i], st.rho_p[i])
+        }
+    }
+
     pub(crate) fn new(fluids: &Fluids, r: &Reservoir) -> Result<Self, FlowError> {
         let rho_q = if r.alpha_q > 0.0 {
             fluids
