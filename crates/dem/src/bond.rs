@@ -36,7 +36,7 @@ pub struct Bond {
 }
 
 /// Bond status stored with each interacting pair.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub(crate) enum BondStatus {
     /// Never bonded: `U0 = 0`, the record may be dropped when the pair separates.
     None,

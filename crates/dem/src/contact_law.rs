@@ -4,7 +4,7 @@ use crate::bond::{BondFailure, BondStatus};
 
 /// Per-pair state, cached constants and last results. Pairs are stored sorted by `(i, j)`,
 /// `i < j`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct Interaction {
     pub i: u32,
     pub j: u32,

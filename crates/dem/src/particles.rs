@@ -6,7 +6,7 @@ use crate::material::Material;
 /// The grains: spheres whose mid-plane sections are the simulated discs (spec §1).
 ///
 /// Velocities live at half steps (leapfrog): after a step, `vx, vy, omega` are `v^{n+1/2}`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     pub(crate) x: Vec<f64>,
     pub(crate) y: Vec<f64>,

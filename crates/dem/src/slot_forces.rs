@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// compile to plain moves. Rayon's join orders the writes before the gather's reads, and
 /// nothing is accumulated here, so the values (and the bit-identity across thread counts)
 /// are those of a plain array.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct SlotForces(Vec<[AtomicU64; 3]>);
 
 impl SlotForces {

@@ -114,7 +114,7 @@ impl Default for ServoParams {
 }
 
 /// One rigid wall and its last measured load.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Wall {
     pub(crate) side: WallSide,
     pub(crate) position: f64,

@@ -26,7 +26,7 @@ pub const TIME_STEP_SAFETY: f64 = 0.2;
 const CHUNK: usize = 256;
 
 /// The complete mechanical state and its stepping.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct World {
     pub(crate) particles: Particles,
     pub(crate) material: Material,

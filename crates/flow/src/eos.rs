@@ -59,7 +59,7 @@ pub struct PengRobinson {
 }
 
 /// The Peng–Robinson coefficients frozen at one temperature: the hot-path evaluator.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PrAt {
     /// `R·T` [J/kmol].
     pub rt: f64,

@@ -37,7 +37,7 @@ use crate::state::{FlowState, ReservoirFluid};
 pub const LINEARISATION_ETA: f64 = 0.2;
 
 /// Options of the explicit scheme.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExplicitOptions {
     /// Safety factor θ in (0, 1] applied to the stability limit.
     pub safety: f64,
@@ -77,7 +77,7 @@ pub struct ExplicitReport {
 }
 
 /// Scratch buffers and the kernels of the explicit scheme (allocate once per network).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ExplicitSolver {
     wq: Vec<f64>,
     wp: Vec<f64>,

@@ -11,7 +11,7 @@ const SAT_TABLE_N: usize = 2048;
 /// Tc, linear interpolation (ln P for the pressure). Computing an equal-fugacity solve per VP
 /// per sub-step would cost microseconds; the table costs a few nanoseconds and its interpolation
 /// error (below 1e-5 relative on this grid, checked in the tests) only moves the clamp points.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct SaturationTable {
     t_min: f64,
     dt: f64,
@@ -22,7 +22,7 @@ pub struct SaturationTable {
 }
 
 /// Saturation properties at one temperature.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SaturationPoint {
     /// Vapour pressure [Pa].
     pub pressure: f64,
@@ -94,7 +94,7 @@ impl SaturationTable {
 }
 
 /// Liquid and gas of the model with their viscosities (Table 1).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Fluids {
     /// Liquid (water) EOS.
     pub liquid: PengRobinson,

@@ -38,7 +38,7 @@ use crate::phase_split::PhaseSplit;
 use crate::sparse::LaplacianPattern;
 
 /// Linear solver of the implicit pressure system `(diag(c) + L_W) δ = rhs`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum LinearSolver {
     /// Sparse Cholesky (faer, AMD ordering, symbolic analysis reused per topology); the numeric
     /// factor may serve several steps as approximate Jacobian (`jacobian_reuse`).
@@ -53,7 +53,7 @@ pub enum LinearSolver {
 use crate::state::{FlowState, ReservoirFluid};
 
 /// Options of the implicit scheme.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ImplicitOptions {
     /// EOS iterations per attempt.
     pub max_iterations: usize,

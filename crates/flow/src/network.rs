@@ -21,7 +21,7 @@ pub struct Reservoir {
 
 /// The channel graph with geometry. Build with [`Network::new`]; apertures can be updated each
 /// step with [`Network::set_apertures`] (the topology is then unchanged).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Network {
     n_vp: usize,
     thickness: f64,
@@ -46,7 +46,7 @@ pub struct Network {
 }
 
 /// Channels as structure-of-arrays input to [`Network::new`].
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Channels {
     /// First VP of each channel.
     pub vp_a: Vec<u32>,
@@ -59,7 +59,7 @@ pub struct Channels {
 }
 
 /// Reservoir–VP links as structure-of-arrays input to [`Network::new`].
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Links {
     /// The VP each link feeds.
     pub vp: Vec<u32>,

@@ -13,7 +13,7 @@
 use crate::error::FlowError;
 
 /// Preconditioner of the conjugate-gradient solve.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Preconditioner {
     /// Diagonal scaling (one division per unknown and iteration).
     Jacobi,

@@ -16,7 +16,7 @@ use crate::eos::PrAt;
 use crate::fluids::{Fluids, SaturationPoint};
 
 /// Which edge state, if any, a virtual pore is in (spec §3.2). Counted by the state.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum EdgeState {
     /// An ordinary state.
     #[default]

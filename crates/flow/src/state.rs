@@ -10,7 +10,7 @@ use crate::phase_split::{split_with, EdgeState, PhaseSplit};
 
 /// Temperature-dependent EOS data of one VP, cached so the sub-step kernels do not recompute
 /// `a(T)` (square roots) and the saturation lookup (an exponential) while T is unchanged.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct VpCoefficients {
     pub t: f64,
     pub eq: PrAt,
@@ -49,7 +49,7 @@ fn fluids_key(fl: &Fluids) -> [f64; 10] {
 }
 
 /// Counts of edge states met by phase splits (spec §3.2: clamped states are counted).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct EdgeCounts {
     /// Empty VPs (no mass).
     pub empty: u64,
@@ -82,7 +82,7 @@ impl EdgeCounts {
 
 /// Fluid state of every VP plus the channel mass fluxes of the last step. All arrays are SoA
 /// `Vec<f64>` indexed by VP (length `n_vp`) or by channel / link.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FlowState {
     /// Simulated time [s].
     pub time: f64,
@@ -474,7 +474,7 @@ impl FlowState {
 }
 
 /// Fluid delivered by a reservoir: fractions and densities at its (P, T).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct ReservoirFluid {
     pub pressure: f64,
     pub alpha_q: f64,

@@ -18,7 +18,7 @@ use crate::permeability::{mesh_params, mesh_walls};
 use crate::scene::{FlowScheme, InitialSection, Scene};
 
 /// A stage of the coupled step, in the order of Fig. 5.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CoupledStage {
     /// (1) DEM step with the fluid forces of the last flow state.
@@ -65,9 +65,12 @@ pub fn coupled_stages(scene: &Scene) -> Vec<CoupledStage> {
 }
 
 /// The flow solver the scene chose.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 enum Solver {
-    Implicit(Box<ImplicitSolver>, ImplicitOptions),
+    // Not checkpointed: with the PCG linear solver (the only one hf uses) every step
+    // re-assembles and re-preconditions from the state, so the solver carries only buffers
+    // across steps; a fresh one continues bit-for-bit (tested in tests/checkpoint.rs).
+    Implicit(#[serde(skip)] Box<ImplicitSolver>, ImplicitOptions),
     Explicit(Box<ExplicitSolver>, ExplicitOptions),
 }
 
@@ -87,7 +90,7 @@ pub struct MassBalance {
 }
 
 /// The coupled state: mesh, network, flow state and solver, trackers.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct Coupled {
     stages: Vec<CoupledStage>,
     fluids: Fluids,

@@ -80,6 +80,65 @@ pub enum HfError {
     /// Writing the HDF5 output failed.
     #[error("output: {0}")]
     Output(#[from] crate::output::OutputError),
+    /// A checkpoint file could not be read.
+    #[error("cannot read checkpoint {}: {source}", path.display())]
+    CheckpointRead {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// Underlying I/O error.
+        source: std::io::Error,
+    },
+    /// The file does not start with the checkpoint magic bytes.
+    #[error("{} is not a porefrac checkpoint (wrong magic bytes)", path.display())]
+    NotACheckpoint {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The checkpoint was written with another file format or porefrac version.
+    #[error(
+        "checkpoint {}: format version {format} written by porefrac {written_by}; this is \
+         porefrac {} reading format version {}",
+        path.display(),
+        crate::VERSION,
+        crate::checkpoint::CHECKPOINT_VERSION
+    )]
+    CheckpointVersion {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// Format version in the file.
+        format: u32,
+        /// porefrac version that wrote it.
+        written_by: String,
+    },
+    /// The checkpoint is shorter than its header declares (an interrupted copy, a full disk).
+    #[error(
+        "checkpoint {} is truncated: {actual} bytes, the header needs {expected}",
+        path.display()
+    )]
+    CheckpointTruncated {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// Bytes the header declares (or the header itself needs).
+        expected: u64,
+        /// Bytes in the file.
+        actual: u64,
+    },
+    /// The checkpoint's payload fails its checksum or does not decode.
+    #[error("checkpoint {} is corrupt: {reason}", path.display())]
+    CheckpointCorrupt {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The state could not be encoded (e.g. a base directory that is not UTF-8).
+    #[error("cannot encode checkpoint {}: {reason}", path.display())]
+    CheckpointEncode {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What the encoder said.
+        reason: String,
+    },
 }
 
 impl HfError {

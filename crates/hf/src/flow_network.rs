@@ -23,7 +23,7 @@ use porenet::{Mesh, Partner, Wall, Walls, NONE};
 use crate::error::HfError;
 
 /// Where a reservoir is connected to the pore space.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum ReservoirSite {
     /// The whole of one wall (a permeability test's top or bottom).
     Wall(Wall),
@@ -32,7 +32,7 @@ pub enum ReservoirSite {
 }
 
 /// A fixed-pressure reservoir and where it connects.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SiteReservoir {
     /// Pressure, temperature and liquid fraction it delivers.
     pub reservoir: Reservoir,
@@ -41,7 +41,7 @@ pub struct SiteReservoir {
 }
 
 /// Where a link's aperture comes from, so it can be refreshed with the contact stresses.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 enum LinkSource {
     /// A VP–wall segment: `h = γ·e`, fixed between remeshes.
     Segment,
@@ -50,7 +50,7 @@ enum LinkSource {
 }
 
 /// A flow network built from a mesh, with the maps back to the mesh.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PoreNetwork {
     /// The flow network (channels: T2T first, then the S2S channels kept).
     pub network: Network,

@@ -9,7 +9,7 @@ use porenet::{Mesh, Walls};
 use serde::Serialize;
 
 /// The breakthrough event.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Breakthrough {
     /// Simulated time, s.
     pub time_s: f64,
@@ -22,7 +22,7 @@ pub struct Breakthrough {
 }
 
 /// Tracks broken bonds and detects breakthrough.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FractureTracker {
     /// Grains bordering the injection slot (its VPs or its wall cut).
     slot_grains: Vec<bool>,

@@ -4,6 +4,7 @@
 //! Entry points: [`Scene`] (parse and validate a TOML scene) and [`Simulation`] (prepare the
 //! specimen a scene describes and drive it step by step).
 
+pub mod checkpoint;
 pub mod cli;
 pub mod coupled;
 pub mod error;
@@ -18,6 +19,7 @@ pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
 
+pub use checkpoint::{read_checkpoint, write_checkpoint};
 pub use error::HfError;
 pub use scene::Scene;
 pub use simulation::{Simulation, StageKind, Stop, StopReason};

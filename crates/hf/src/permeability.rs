@@ -17,7 +17,7 @@ use crate::steady_refine::refine_steady;
 const TEST_TEMPERATURE: f64 = 293.15;
 
 /// Result of a permeability test.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct PermeabilityResult {
     /// Darcy permeability `κ`, m² (Eq. 55).
     pub permeability_m2: f64,

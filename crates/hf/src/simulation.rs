@@ -23,7 +23,7 @@ use crate::summary::Summary;
 const CONFINE_CHECK_EVERY: u64 = 50;
 
 /// What a stage does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum StageKind {
     /// Servo walls bring the specimen to the confinement stresses, to equilibrium.
@@ -40,7 +40,7 @@ pub enum StageKind {
 }
 
 /// Why a run stopped.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum StopReason {
     /// Every stage met its own criterion.
     Completed,
@@ -75,7 +75,7 @@ pub enum Stop {
 }
 
 /// What preparation produced.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Preparation {
     /// Number of grains.
     pub grains: usize,
@@ -90,7 +90,7 @@ pub struct Preparation {
 }
 
 /// The record of a running calibration test.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct LoadTest {
     kind: LoadingKind,
     /// Platen positions at the start of loading (bottom, top), m.
@@ -103,7 +103,7 @@ struct LoadTest {
 }
 
 /// A simulation composed from a scene.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
     scene: Scene,
     world: World,
@@ -198,6 +198,12 @@ impl Simulation {
         };
         sim.enter_stage()?;
         Ok(sim)
+    }
+
+    /// Restore hook of [`crate::checkpoint`]: sets what serde skips (the scene's base
+    /// directory). Every other field is stored whole, so nothing else needs rebuilding.
+    pub(crate) fn restored(&mut self, base_dir: std::path::PathBuf) {
+        self.scene.base_dir = base_dir;
     }
 
     /// The scene this simulation was composed from.

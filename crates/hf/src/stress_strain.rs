@@ -17,7 +17,7 @@ pub fn brazilian_stress(force: f64, diameter: f64, thickness: f64) -> f64 {
 }
 
 /// One sample of a calibration test.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Sample {
     /// Mechanical step of the loading stage.
     pub step: u64,
@@ -32,7 +32,7 @@ pub struct Sample {
 }
 
 /// A stress–strain record, appended in time order.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct StressStrainCurve {
     /// Samples in time order.
     pub samples: Vec<Sample>,

@@ -30,7 +30,7 @@ pub struct FluidLoads<'a> {
 }
 
 /// Fluid force and moment per grain, and normal force per wall.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FluidForces {
     /// Force x per grain [N].
     pub fx: Vec<f64>,

@@ -150,7 +150,7 @@ impl RemeshCounters {
 /// Motion rule of the vertices, kept from the build, grouped by kind so the per-step update runs
 /// tight loops: arc vertices per grain (one rotation per grain, then a contiguous SoA loop),
 /// chord ends per contact (one circle–circle intersection per contact writes both ends).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub(crate) struct VertexMotion {
     pub key: Vec<VKey>,
     /// Arc vertices of grain `g` are entries `arc_start[g]..arc_start[g + 1]`.
@@ -228,7 +228,7 @@ impl VertexMotion {
 }
 
 /// The grain and wall state the mesh was built from (for the motion trigger).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub(crate) struct BuildState {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
@@ -243,7 +243,7 @@ pub(crate) struct BuildState {
 
 /// The virtual pore network of one geometry: vertices, VPs, solid cells, channels, boundary
 /// segments and pore regions.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Mesh {
     /// Parameters it was built with.
     pub params: MeshParams,

@@ -13,7 +13,9 @@ use std::f64::consts::PI;
 const TAU: f64 = 2.0 * PI;
 
 /// Symbolic identity of a mesh vertex. It is also the vertex's motion rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub(crate) enum VKey {
     /// Centre of a grain (an interior Steiner point of its solid cell).
     Centre(u32),

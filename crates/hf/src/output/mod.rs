@@ -17,6 +17,7 @@ mod layout;
 mod reader;
 mod xdmf;
 
+pub(crate) use atomic::commit;
 pub use atomic::{check_writable, tmp_path};
 pub use checkpoint::{
     read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_FORMAT_VERSION,
