@@ -259,6 +259,7 @@ fn bad_checkpoints_are_clear_errors() {
     let err = |p: &Path| {
         let e = read_checkpoint(p).expect_err("must be refused");
         let msg = e.to_string();
+        eprintln!("{msg}"); // shown with --nocapture: the messages quoted in docs/output.md
         assert!(msg.contains(&p.display().to_string()), "{msg}");
         (e, msg)
     };
