@@ -243,6 +243,34 @@ fn implicit_run_resumes_bit_for_bit() {
     assert_identical(&a, &b);
 }
 
+/// A calibration test (uniaxial loading) checkpointed mid-load: the stress–strain record and
+/// the platen state come back, and the run ends as the uninterrupted one.
+#[test]
+fn calibration_run_resumes_bit_for_bit() {
+    let text = "[specimen]\nwidth = 0.012\nheight = 0.012\nseed = 2\n\
+                [walls]\nleft = \"free\"\nright = \"free\"\ntop = \"moving\"\nbottom = \"moving\"\n\
+                [loading]\nkind = \"uniaxial\"\nstrain_rate = 4.0\nsample_every = 50\n";
+    let s = Scene::from_toml(text, "uniaxial.toml", Path::new(".")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut a = Simulation::from_scene(&s).unwrap();
+    let mut b = twin(&a);
+    run_to(&mut a, 20_000);
+    run_to(&mut b, 10_025); // between two samples
+    b = round_trip(b, dir.path());
+    run_to(&mut b, 20_000);
+    assert_eq!(a.current_stage(), Some(StageKind::Load));
+    let curve = |sim: &Simulation| -> Vec<[u64; 3]> {
+        let c = sim.curve().unwrap();
+        c.samples
+            .iter()
+            .map(|x| [x.step, x.strain.to_bits(), x.stress.to_bits()])
+            .collect()
+    };
+    assert_eq!(curve(&a).len(), 400, "a sample every 50 steps");
+    assert_eq!(curve(&a), curve(&b));
+    assert_identical(&a, &b);
+}
+
 /// Damaged files: each a clear error naming the file, none a panic.
 #[test]
 fn bad_checkpoints_are_clear_errors() {
