@@ -271,6 +271,48 @@ fn calibration_run_resumes_bit_for_bit() {
     assert_identical(&a, &b);
 }
 
+/// Heat and thermal expansion (`physics.heat`): the thermal state comes back and the run
+/// continues bit-for-bit across remeshes. On a branch where the heat stage is not wired yet
+/// the scene refuses `physics.heat`; then this test checks that refusal instead.
+#[test]
+fn heat_run_resumes_bit_for_bit() {
+    let text =
+        "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6\n\
+                [injection]\npressure = 90e6\ntemperature = 277.15\nslot_width = 5e-4\n\
+                [initial]\npore_pressure = 15e6\nrock_temperature = 343.15\n\
+                [time]\nflow_scheme = \"explicit\"\n[run]\ndt = 1e-8\n\
+                [physics]\nheat = true\nthermal_expansion = true\n";
+    let s = match Scene::from_toml(text, "heat.toml", Path::new(".")) {
+        Ok(s) => s,
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(msg.contains("physics.heat"), "{msg}");
+            eprintln!("heat stage not wired on this branch: {msg}");
+            return;
+        }
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut a = Simulation::from_scene(&s).unwrap();
+    let start = confine(&mut a);
+    let mut b = twin(&a);
+    let end = start + 4_000;
+    run_to(&mut a, end);
+    let mut remeshes_at_restore = Vec::new();
+    for at in [start + 2_000, start + 3_600] {
+        run_to(&mut b, at);
+        b = round_trip(b, dir.path());
+        remeshes_at_restore.push(b.coupled().unwrap().remeshes());
+    }
+    run_to(&mut b, end);
+    let r_end = b.coupled().unwrap().remeshes();
+    assert!(
+        r_end > remeshes_at_restore[1] && remeshes_at_restore[1] > 0,
+        "{remeshes_at_restore:?} then {r_end}"
+    );
+    // The whole state's bytes include the thermal state (temperatures, energies, ledger).
+    assert_identical(&a, &b);
+}
+
 /// Damaged files: each a clear error naming the file, none a panic.
 #[test]
 fn bad_checkpoints_are_clear_errors() {
