@@ -388,6 +388,28 @@ fn bad_checkpoints_are_clear_errors() {
     let e = write_checkpoint(&sim, &dir.path().join("no/such/dir/x.ckpt")).unwrap_err();
     assert!(e.to_string().contains("no/such/dir"), "{e}");
 
+    // Written by another porefrac version (same format version): refused, naming it.
+    let mut v = bytes.clone();
+    let vlen = u16::from_le_bytes([v[12], v[13]]) as usize;
+    v[14 + vlen - 1] = b'9';
+    let (e, msg) = err(&write("other.ckpt", &v));
+    assert!(
+        matches!(e, HfError::CheckpointVersion { format: 1, .. }),
+        "{msg}"
+    );
+
+    // A stale temporary file from a crash is replaced, and the rename removes it.
+    let tmp = hf::output::tmp_path(&good);
+    std::fs::write(&tmp, b"partial").unwrap();
+    write_checkpoint(&sim, &good).unwrap();
+    assert!(!tmp.exists());
+    // A temporary file that cannot be created: an error naming it, the old checkpoint intact.
+    std::fs::create_dir(&tmp).unwrap();
+    let e = write_checkpoint(&sim, &good).unwrap_err();
+    assert!(matches!(e, HfError::Write { .. }), "{e}");
+    assert!(e.to_string().contains("good.ckpt.tmp"), "{e}");
+    std::fs::remove_dir(&tmp).unwrap();
+
     // The good file still reads.
     assert_eq!(
         fingerprint(&read_checkpoint(&good).unwrap()),
