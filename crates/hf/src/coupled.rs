@@ -8,7 +8,7 @@ use dem::World;
 use flow::{
     ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver, Reservoir,
 };
-use porenet::{FluidForces, FluidLoads, InjectionSlot, Mesh, MeshInput, Walls};
+use porenet::{FluidForces, InjectionSlot, Mesh, MeshInput, Walls};
 use serde::Serialize;
 
 use crate::error::HfError;
@@ -111,6 +111,12 @@ pub struct Coupled {
     /// Pore regions whose masses were spread evenly after a transfer (see
     /// [`equalise_overfilled`]).
     equalised_regions: u64,
+    /// The energy-consistent fluid forces and volumes of the current mesh (porenet).
+    virtual_work: porenet::VirtualWork,
+    /// Per VP, fluid volume − mesh volume now (the VP's share of the grain area kept since the
+    /// last remesh), m³; and the same at the previous step.
+    volume_change: Vec<f64>,
+    volume_change_prev: Vec<f64>,
 }
 
 fn input_of<'a>(world: &'a World, walls: Walls) -> MeshInput<'a> {
@@ -156,6 +162,7 @@ impl Coupled {
         let net = PoreNetwork::build(&mesh, &walls, &contacts, &law, t, &reservoirs)?;
         let n = mesh.n_vp();
         let tf = initial.fluid_temperature();
+        let virtual_work = porenet::VirtualWork::new(&mesh);
         let state = FlowState::from_pressure(
             &net.network,
             &fluids,
@@ -204,6 +211,9 @@ impl Coupled {
             contacts,
             density_cap,
             equalised_regions: 0,
+            virtual_work,
+            volume_change: vec![0.0; n],
+            volume_change_prev: vec![0.0; n],
         })
     }
 
@@ -258,17 +268,18 @@ impl Coupled {
         }
     }
 
-    /// Sets the DEM external loads from the current pore pressures (stage 1's input).
+    /// Sets the DEM external loads from the current pore pressures (stage 1's input): the exact
+    /// virtual work of the VP pressures on the fluid volumes (`porenet::VirtualWork`), so the
+    /// coupling conserves energy (docs/coupling.md, "Energy-consistent fluid forces").
     fn apply_fluid_forces(&mut self, world: &mut World) -> Result<(), HfError> {
         let input = input_of(world, self.walls);
-        let loads = FluidLoads {
-            vp_pressure: &self.state.pressure,
-            s2s_pressure: None,
-            slot_pressure: Some(self.slot_pressure),
-            t2t_shear: None,
-            s2s_shear: None,
-        };
-        porenet::fluid_forces(&self.mesh, &input, &loads, &mut self.forces)?;
+        self.virtual_work.forces(
+            &self.mesh,
+            &input,
+            &self.state.pressure,
+            Some(self.slot_pressure),
+            &mut self.forces,
+        )?;
         world.set_external_loads(&self.forces.fx, &self.forces.fy, &self.forces.moment)?;
         Ok(())
     }
@@ -291,7 +302,14 @@ impl Coupled {
             // (4) apertures from the contact stresses.
             self.net
                 .update_apertures(&self.mesh, &self.contacts, &law)?;
-            self.state.dvdt.copy_from_slice(&self.mesh.vp_dvdt);
+            std::mem::swap(&mut self.volume_change, &mut self.volume_change_prev);
+            self.virtual_work
+                .volume_change(&self.mesh, &mut self.volume_change);
+            let inv_dt = 1.0 / dt;
+            for (i, d) in self.state.dvdt.iter_mut().enumerate() {
+                *d = self.mesh.vp_dvdt[i]
+                    + (self.volume_change[i] - self.volume_change_prev[i]) * inv_dt;
+            }
         }
         // (5) flow over the mechanical step. The state's volumes are those at the start of the
         // step; the solver advances them with dV/dt.
@@ -305,7 +323,9 @@ impl Coupled {
         }
         // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift (masses,
         // the conserved quantity, are untouched).
-        self.state.volume.copy_from_slice(&self.mesh.vp_volume);
+        for (i, v) in self.state.volume.iter_mut().enumerate() {
+            *v = self.mesh.vp_volume[i] + self.volume_change[i];
+        }
         // (7) diagnostics: fracture tracking.
         self.fracture.update(world, time + dt);
         Ok(())
@@ -322,6 +342,11 @@ impl Coupled {
         let mut fields = vec![self.state.m_q.clone(), self.state.m_p.clone()];
         porenet::remesh_and_transfer(&mut self.mesh, &input, reason, &mut fields, &mut [])?;
         self.remeshes += 1;
+        // The new mesh is its own reference: its fluid volumes start at the mesh volumes.
+        self.virtual_work = porenet::VirtualWork::new(&self.mesh);
+        self.volume_change.clear();
+        self.volume_change.resize(self.mesh.n_vp(), 0.0);
+        self.volume_change_prev.clone_from(&self.volume_change);
         let law = scene.network.aperture_law();
         self.net = PoreNetwork::build(
             &self.mesh,

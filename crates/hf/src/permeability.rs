@@ -73,6 +73,7 @@ pub fn mesh_params(scene: &Scene, walls: &Walls, thickness: f64) -> MeshParams {
     let mut p = MeshParams::new(walls, thickness);
     p.n_seg = scene.network.n_seg;
     p.gamma = scene.network.gamma;
+    p.motion_fraction = scene.network.remesh_motion;
     p
 }
 

@@ -108,14 +108,12 @@ fn bad_injection_scenes_name_the_field() {
 
 #[test]
 fn injection_conserves_mass_through_remeshes() {
-    let s = scene("[initial]\npore_pressure = 15e6\n");
+    // A remesh every 0.5 % of d_min of motion (default 5 %): the run is stable, so grains move
+    // little in 50 µs; this makes it cross many remeshes.
+    let s = scene("[initial]\npore_pressure = 15e6\n[network]\nremesh_motion = 0.005\n");
     let mut sim = Simulation::from_scene(&s).unwrap();
     assert_eq!(sim.stages(), &[StageKind::Confine, StageKind::Inject]);
-    // Confinement (~11 000 steps at 1e-8 s), then ~5 000 coupled steps (~50 µs of injection):
-    // not to breakthrough, which is slower than a test allows (see docs/coupling.md). Known
-    // limit: with the current mesh a sliver VP (~3e-19 m³) overfills past the PR covolume
-    // between 16 000 and 20 000 steps (`Flow(BadState .. "overfilled")`, docs/coupling.md,
-    // issue 6), so this test stops before it; it still crosses remeshes (asserted below).
+    // Confinement (~11 000 steps at 1e-8 s), then ~5 000 coupled steps (~50 µs of injection).
     sim.run_until(Stop::StagesDone { max_steps: 16_000 })
         .unwrap();
     assert_eq!(sim.current_stage(), Some(StageKind::Inject));

@@ -1,4 +1,4 @@
-//! Stability of the fluid–grain coupling with no driving (docs/coupling.md, "Known problems").
+//! Stability of the fluid–grain coupling with no driving (docs/coupling.md, "Energy-consistent fluid forces").
 
 use std::path::Path;
 
@@ -8,14 +8,14 @@ use hf::{Scene, Simulation};
 /// 15 MPa pore pressure: nothing drives the fluid, so the pore pressures should stay within a
 /// few MPa of 15 MPa (the step at injection start loads the grains once; the slot adds 0.1 MPa).
 ///
-/// They do not: the spread grows from ~1 MPa to 14 MPa within 30 µs of injection (35 MPa by 38 µs), whatever the
-/// DEM step (1e-8, 5e-9, 2.5e-9 s), with the servo walls frozen, and with an artificial bulk
-/// viscosity on the force pressures — and faster with no flow at all (undrained). The
+/// With the old segment-rule forces they did not: the spread grew from ~1 MPa to 14 MPa within
+/// 30 µs of injection (35 MPa by 38 µs), whatever the DEM step (1e-8, 5e-9, 2.5e-9 s), with the
+/// servo walls frozen, and with an artificial bulk viscosity on the force pressures — and faster
+/// with no flow at all (undrained). The
 /// measurements point at the fluid forces not being the virtual work of the VP pressures on the
-/// VP volumes (a non-conservative, follower-force-like coupling): docs/coupling.md. Kept as an
-/// ignored test that states the requirement.
+/// VP volumes (a non-conservative, follower-force-like coupling). With `porenet::VirtualWork`
+/// the spread stays near 1.2 MPa (docs/coupling.md, "Energy-consistent fluid forces").
 #[test]
-#[ignore = "fails: pore-pressure spread grows without driving (docs/coupling.md)"]
 fn undriven_pore_pressure_stays_near_uniform() {
     let text =
         "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6\n\

@@ -18,6 +18,7 @@ pub mod packing;
 mod pockets;
 mod solid_region;
 mod transfer;
+mod virtual_work;
 
 pub use build::{build_mesh, exact_solid_areas};
 pub use clip::{clip_triangles, polygon_area};
@@ -30,3 +31,4 @@ pub use motion::{move_mesh, needs_remesh, update_solid_areas, RemeshReason};
 pub use transfer::{
     remesh_and_transfer, transfer_fields, transfer_map, TransferMap, TransferReport,
 };
+pub use virtual_work::VirtualWork;

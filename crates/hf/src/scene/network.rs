@@ -24,6 +24,10 @@ pub struct NetworkSection {
     /// Arc segments per grain circle of the pore mesh (spec §2; default 16, 3..=4096).
     #[serde(default = "d_n_seg")]
     pub n_seg: usize,
+    /// Remesh when a grain or wall has moved this fraction of `d_min` since the last (re)mesh
+    /// (spec §2's motion trigger; default 0.05, in (0, 1]).
+    #[serde(default = "d_remesh_motion")]
+    pub remesh_motion: f64,
 }
 
 fn d_h_inf() -> f64 {
@@ -41,6 +45,9 @@ fn d_gamma() -> f64 {
 fn d_n_seg() -> usize {
     16
 }
+fn d_remesh_motion() -> f64 {
+    0.05
+}
 
 impl Default for NetworkSection {
     fn default() -> Self {
@@ -50,6 +57,7 @@ impl Default for NetworkSection {
             beta: d_beta(),
             gamma: d_gamma(),
             n_seg: d_n_seg(),
+            remesh_motion: d_remesh_motion(),
         }
     }
 }
@@ -75,6 +83,16 @@ impl NetworkSection {
                     "must be >= network.h_inf = {} (the aperture closes as stress grows)",
                     self.h_inf
                 ),
+            ));
+        }
+        if !(self.remesh_motion.is_finite()
+            && self.remesh_motion > 0.0
+            && self.remesh_motion <= 1.0)
+        {
+            return Err(HfError::invalid(
+                "network.remesh_motion",
+                self.remesh_motion,
+                "must be a fraction of d_min in (0, 1]",
             ));
         }
         if !(3..=4096).contains(&self.n_seg) {

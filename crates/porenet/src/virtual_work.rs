@@ -1,0 +1,366 @@
+//! Fluid forces as the exact virtual work of the VP pressures (an energy-consistent alternative
+//! to [`crate::fluid_forces`]).
+//!
+//! Why: the segment rule of [`crate::fluid_forces`] (VP pressure on the grain segments it
+//! borders, the mean S2S pressure on contact lines) is not the gradient of the fluid's energy on
+//! the triangulated VP volumes: VP triangles that touch a grain at one vertex, and contact-line
+//! ends that slide along the circles, change VP volumes without a matching force. The coupling
+//! is then non-conservative and the pore-pressure spread of an undriven, confined specimen grows
+//! without bound (docs/coupling.md). Here the force on a grain is `F = Σ_p P_p·∂V_p/∂q` exactly,
+//! `q` the grain's position and angle, through the vertex kinematics of [`crate::move_mesh`]
+//! (arc vertices and centres rigid with their grain, contact-line ends as circle–circle or
+//! circle–wall intersections, triple points by central differences).
+//!
+//! The volumes `V_p` are the mesh volumes plus each VP's share of the change of the grains' solid
+//! cells that do not move rigidly with their grain (those touching a contact-line end, a triple
+//! point or a wall vertex), since the last (re)mesh: [`VirtualWork::volume_change`]. The grains
+//! then keep their polygon area, as a real deforming grain keeps its volume, so the total fluid
+//! volume does not change when contacts open or close and a uniform pressure gives zero net force
+//! and moment (spec §2's invariant) and does no work. Shares go to the VP at each non-rigid
+//! vertex (the S2S end VP at a contact-line end, as [`crate::s2s_mean_pressure`] picks it).
+
+use crate::contact::Partner;
+use crate::error::MeshError;
+use crate::forces::FluidForces;
+use crate::input::{MeshInput, Wall};
+use crate::mesh::{tri_area, Mesh, NONE};
+use crate::solid_region::{triple_position, VKey};
+
+/// The solid cells whose area the VPs share, with their weights, at one mesh topology.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VirtualWork {
+    /// Shares of solid cell `k` are entries `start[k]..start[k + 1]` of `vp`, `w`.
+    start: Vec<u32>,
+    /// Solid cell of each group.
+    cell: Vec<u32>,
+    vp: Vec<u32>,
+    w: Vec<f64>,
+    /// Area of each shared solid cell at the reference [m²].
+    area_ref: Vec<f64>,
+}
+
+/// Whether vertex `v` moves rigidly with grain `g` (an arc vertex or the centre of `g`).
+fn rigid_with(key: &VKey, g: u32) -> bool {
+    matches!(*key, VKey::Arc(h, _) | VKey::ArcMid(h, _) | VKey::Centre(h) if h == g)
+}
+
+impl VirtualWork {
+    /// The shared solid cells of `mesh` at its current vertex positions.
+    pub fn new(mesh: &Mesh) -> Self {
+        let nv = mesh.vx.len();
+        let key = &mesh.motion.key;
+        // The VP that owns each non-rigid vertex: S2S end VPs first (with the fallbacks of
+        // `s2s_mean_pressure`), then the first VP triangle that holds the vertex.
+        let mut owner = vec![NONE; nv];
+        let s = &mesh.s2s;
+        for k in 0..s.contact.len() {
+            let pick = |first: u32, second: u32| {
+                if first != NONE {
+                    first
+                } else if second != NONE {
+                    second
+                } else {
+                    s.vp_fallback[k]
+                }
+            };
+            for (v, o) in [
+                (s.v0[k], pick(s.vp_a[k], s.vp_b[k])),
+                (s.v1[k], pick(s.vp_b[k], s.vp_a[k])),
+            ] {
+                if v != NONE && owner[v as usize] == NONE {
+                    owner[v as usize] = o;
+                }
+            }
+        }
+        for (i, t) in mesh.vp_tri.iter().enumerate() {
+            for &v in t {
+                if owner[v as usize] == NONE {
+                    owner[v as usize] = i as u32;
+                }
+            }
+        }
+        let mut out = VirtualWork {
+            start: vec![0],
+            ..Default::default()
+        };
+        for (k, tri) in mesh.solid_tri.iter().enumerate() {
+            let g = mesh.solid_grain[k];
+            let owners: Vec<u32> = tri
+                .iter()
+                .filter(|&&v| !rigid_with(&key[v as usize], g))
+                .map(|&v| owner[v as usize])
+                .filter(|&o| o != NONE)
+                .collect();
+            let moving = tri.iter().any(|&v| !rigid_with(&key[v as usize], g));
+            if !moving {
+                continue;
+            }
+            // A moving cell with no VP at any of its vertices (deep inside a triple overlap)
+            // goes to the first VP its grain borders, so a uniform pressure still sees it.
+            let owners = if owners.is_empty() {
+                match (0..mesh.grain_seg.vp.len()).find(|&q| mesh.grain_seg.grain[q] == g) {
+                    Some(q) => vec![mesh.grain_seg.vp[q]],
+                    None => continue,
+                }
+            } else {
+                owners
+            };
+            let w = 1.0 / owners.len() as f64;
+            out.cell.push(k as u32);
+            for o in owners {
+                out.vp.push(o);
+                out.w.push(w);
+            }
+            out.start.push(out.vp.len() as u32);
+            out.area_ref.push(tri_area(&mesh.vx, &mesh.vy, *tri));
+        }
+        out
+    }
+
+    /// Per VP, its share of the change of the shared solid cells since the reference, · t
+    /// [m³], written into `out` (cleared first): `V_p = mesh volume + this`.
+    pub fn volume_change(&self, mesh: &Mesh, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(mesh.n_vp(), 0.0);
+        let t = mesh.params.thickness;
+        for (j, &k) in self.cell.iter().enumerate() {
+            let da =
+                (tri_area(&mesh.vx, &mesh.vy, mesh.solid_tri[k as usize]) - self.area_ref[j]) * t;
+            for q in self.start[j] as usize..self.start[j + 1] as usize {
+                out[self.vp[q] as usize] += self.w[q] * da;
+            }
+        }
+    }
+
+    /// Fluid force and moment per grain, `F = Σ_p P_p·∂V_p/∂q` (module doc), plus the injection
+    /// slot: the reservoir pressure replaces the VP pressure on the part of a bottom-wall cut
+    /// inside the slot, as in [`crate::fluid_forces`]. `out.wall_force` is left at zero (the
+    /// walls take their load from the grains). Accumulation is serial in mesh order.
+    pub fn forces(
+        &self,
+        mesh: &Mesh,
+        input: &MeshInput<'_>,
+        vp_pressure: &[f64],
+        slot_pressure: Option<f64>,
+        out: &mut FluidForces,
+    ) -> Result<(), MeshError> {
+        let n = mesh.n_grains;
+        if vp_pressure.len() != mesh.n_vp() || input.x.len() != n {
+            return Err(MeshError::BadParameter {
+                field: "vp_pressure",
+                value: vp_pressure.len() as f64,
+                reason: "array length differs from the mesh's item count",
+            });
+        }
+        let t = mesh.params.thickness;
+        let (vx, vy) = (&mesh.vx, &mesh.vy);
+        let nv = vx.len();
+        // Per vertex: Σ over its triangles of w·t·∂A/∂v.
+        let mut f = vec![[0.0f64; 2]; nv];
+        let mut add = |tri: [u32; 3], w: f64| {
+            let [a, b, c] = tri.map(|v| v as usize);
+            let h = 0.5 * w * t;
+            f[a][0] += h * (vy[b] - vy[c]);
+            f[a][1] += h * (vx[c] - vx[b]);
+            f[b][0] += h * (vy[c] - vy[a]);
+            f[b][1] += h * (vx[a] - vx[c]);
+            f[c][0] += h * (vy[a] - vy[b]);
+            f[c][1] += h * (vx[b] - vx[a]);
+        };
+        for (i, &tri) in mesh.vp_tri.iter().enumerate() {
+            add(tri, vp_pressure[i]);
+        }
+        for (j, &k) in self.cell.iter().enumerate() {
+            let w: f64 = (self.start[j] as usize..self.start[j + 1] as usize)
+                .map(|q| self.w[q] * vp_pressure[self.vp[q] as usize])
+                .sum();
+            add(mesh.solid_tri[k as usize], w);
+        }
+        out.fx.clear();
+        out.fx.resize(n, 0.0);
+        out.fy.clear();
+        out.fy.resize(n, 0.0);
+        out.moment.clear();
+        out.moment.resize(n, 0.0);
+        out.wall_force = [0.0; 4];
+        out.shear_unapplied = 0.0;
+        let mo = &mesh.motion;
+        let (gx, gy, gr) = (input.x, input.y, input.radius);
+        for g in 0..n {
+            for &v in &mo.arc_v[mo.arc_start[g] as usize..mo.arc_start[g + 1] as usize] {
+                let v = v as usize;
+                out.fx[g] += f[v][0];
+                out.fy[g] += f[v][1];
+                out.moment[g] += (vx[v] - gx[g]) * f[v][1] - (vy[v] - gy[g]) * f[v][0];
+            }
+        }
+        for &(v, g) in &mo.centre {
+            out.fx[g as usize] += f[v as usize][0];
+            out.fy[g as usize] += f[v as usize][1];
+        }
+        // Contact-line ends of a grain pair: E = c_a + a·e + s·h·e⊥ (e from a to b, d the centre
+        // distance, a = (d² + r_a² − r_b²)/(2d), h = √(r_a² − a²)); its Jacobian in c_b is
+        // J = a'·e⊗e + (a/d)·e⊥⊗e⊥ − s·(a/h)·a'·e⊥⊗e − s·(h/d)·e⊗e⊥ with a' = da/dd, and in c_a
+        // it is I − J. The force on each grain is Jᵀ·f.
+        for &[a, b, v0, v1] in &mo.pair {
+            let (a, b) = (a as usize, b as usize);
+            let (dx, dy) = (gx[b] - gx[a], gy[b] - gy[a]);
+            let d = (dx * dx + dy * dy).sqrt();
+            if d <= 0.0 {
+                continue;
+            }
+            let e = [dx / d, dy / d];
+            let ep = [-e[1], e[0]];
+            let aa = (d * d + gr[a] * gr[a] - gr[b] * gr[b]) / (2.0 * d);
+            let h2 = gr[a] * gr[a] - aa * aa;
+            if h2 <= 0.0 {
+                continue;
+            }
+            let h = h2.sqrt();
+            let da = 0.5 - (gr[a] * gr[a] - gr[b] * gr[b]) / (2.0 * d * d);
+            let foot = [gx[a] + aa * e[0], gy[a] + aa * e[1]];
+            for v in [v0, v1] {
+                if v == NONE {
+                    continue;
+                }
+                let v = v as usize;
+                let s = if (vx[v] - foot[0]) * ep[0] + (vy[v] - foot[1]) * ep[1] >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let fv = f[v];
+                let fe = fv[0] * e[0] + fv[1] * e[1];
+                let fp = fv[0] * ep[0] + fv[1] * ep[1];
+                // Jᵀ·f = e·(a'·(e·f) − s·(a/h)·a'·(e⊥·f)) + e⊥·((a/d)·(e⊥·f) − s·(h/d)·(e·f)).
+                let ce = da * fe - s * (aa / h) * da * fp;
+                let cp = (aa / d) * fp - s * (h / d) * fe;
+                let jb = [ce * e[0] + cp * ep[0], ce * e[1] + cp * ep[1]];
+                out.fx[b] += jb[0];
+                out.fy[b] += jb[1];
+                out.fx[a] += fv[0] - jb[0];
+                out.fy[a] += fv[1] - jb[1];
+            }
+        }
+        // Wall cut ends: v = foot + σ·h·τ, foot = c + dist·n (n the wall's outward normal,
+        // τ = (n_y, −n_x)), h = √(r² − dist²): J = τ⊗τ + σ·(dist/h)·τ⊗n.
+        for &(a, w, ends) in &mo.wall {
+            let a = a as usize;
+            let nn = w.outward_normal();
+            let p = input.walls.position(w);
+            let dist = match w {
+                Wall::Left => gx[a] - p,
+                Wall::Right => p - gx[a],
+                Wall::Bottom => gy[a] - p,
+                Wall::Top => p - gy[a],
+            };
+            let h2 = gr[a] * gr[a] - dist * dist;
+            if h2 <= 0.0 || dist <= 0.0 {
+                continue;
+            }
+            let h = h2.sqrt();
+            let tau = [nn[1], -nn[0]];
+            let foot = [gx[a] + dist * nn[0], gy[a] + dist * nn[1]];
+            for v in ends {
+                if v == NONE {
+                    continue;
+                }
+                let v = v as usize;
+                let sg = if (vx[v] - foot[0]) * tau[0] + (vy[v] - foot[1]) * tau[1] >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let ft = f[v][0] * tau[0] + f[v][1] * tau[1];
+                out.fx[a] += ft * (tau[0] + sg * (dist / h) * nn[0]);
+                out.fy[a] += ft * (tau[1] + sg * (dist / h) * nn[1]);
+            }
+        }
+        // Triple points: central differences of their position in each grain's centre.
+        let wall_base = u32::MAX - 3;
+        let mut xs: Vec<f64> = Vec::new();
+        let mut ys: Vec<f64> = Vec::new();
+        for &v in &mo.other {
+            let v = v as usize;
+            let VKey::Triple(gens) = mo.key[v] else {
+                continue;
+            };
+            if f[v] == [0.0, 0.0] {
+                continue;
+            }
+            if xs.is_empty() {
+                xs = gx.to_vec();
+                ys = gy.to_vec();
+            }
+            for &g in gens.iter().filter(|&&g| g < wall_base) {
+                let g = g as usize;
+                let eps = 1e-7 * gr[g];
+                let mut grad = [0.0; 2];
+                for dir in 0..2 {
+                    let mut pos = [[0.0; 2]; 2];
+                    for (side, sgn) in [(0, 1.0), (1, -1.0)] {
+                        if dir == 0 {
+                            xs[g] = gx[g] + sgn * eps;
+                        } else {
+                            ys[g] = gy[g] + sgn * eps;
+                        }
+                        let inp = MeshInput {
+                            x: &xs,
+                            y: &ys,
+                            ..*input
+                        };
+                        pos[side] = triple_position(&inp, gens, [vx[v], vy[v]]);
+                        xs[g] = gx[g];
+                        ys[g] = gy[g];
+                    }
+                    grad[dir] = ((pos[0][0] - pos[1][0]) * f[v][0]
+                        + (pos[0][1] - pos[1][1]) * f[v][1])
+                        / (2.0 * eps);
+                }
+                out.fx[g] += grad[0];
+                out.fy[g] += grad[1];
+            }
+        }
+        if let Some(ps) = slot_pressure {
+            slot_correction(mesh, input, vp_pressure, ps, out);
+        }
+        Ok(())
+    }
+}
+
+/// On the part of a bottom-wall cut inside the slot, the reservoir pressure replaces the mean
+/// pressure of the cut's end VPs (which is what the shared solid cells put there): the
+/// difference pushes the grain off the wall.
+fn slot_correction(
+    mesh: &Mesh,
+    input: &MeshInput<'_>,
+    vp_pressure: &[f64],
+    ps: f64,
+    out: &mut FluidForces,
+) {
+    let (slo, shi) = mesh.params.slot.extent();
+    let t = mesh.params.thickness;
+    let s = &mesh.s2s;
+    let mean = crate::forces::s2s_mean_pressure(mesh, vp_pressure);
+    for k in 0..s.contact.len() {
+        let c = s.contact[k] as usize;
+        if mesh.contacts.partner[c] != Partner::Wall(Wall::Bottom) {
+            continue;
+        }
+        let ga = mesh.contacts.a[c] as usize;
+        let (v0, v1) = (s.v0[k] as usize, s.v1[k] as usize);
+        let (x0, x1) = (mesh.vx[v0], mesh.vx[v1]);
+        let (lo, hi) = (x0.min(x1), x0.max(x1));
+        let (ol, oh) = (lo.max(slo), hi.min(shi));
+        if oh <= ol || hi <= lo {
+            continue;
+        }
+        let pp = ps - mean[k];
+        // The wall pushes up (+y) through the cut: the fluid there pushes the grain up.
+        let len = oh - ol;
+        let fy = pp * t * len;
+        let xm = 0.5 * (ol + oh);
+        out.fy[ga] += fy;
+        out.moment[ga] += (xm - input.x[ga]) * fy;
+    }
+}
