@@ -72,9 +72,30 @@ fn main() {
     let el = start.elapsed().as_secs_f64();
     let cells = g.n_fluid + g.n_solid();
     let us = el / n as f64 * 1e6;
+    // A fingerprint of every bit of the final state and powers (to check that a faster kernel
+    // gives the same bits).
+    let mut bits = 0u64;
+    let p = solver.powers();
+    for v in [
+        &st.fluid_temperature,
+        &st.fluid_energy,
+        &st.liquid_mass,
+        &st.gas_mass,
+        &st.solid_temperature,
+        &st.solid_energy,
+        &p.fluid_advection,
+        &p.fluid_conduction,
+        &p.fluid_exchange,
+        &p.solid_conduction,
+        &p.solid_exchange,
+    ] {
+        for x in v.iter() {
+            bits = bits.rotate_left(5) ^ x.to_bits();
+        }
+    }
     println!(
         "{n} steps ({substeps} sub-steps) of {dt:e} s, {cells} cells: {us:.1} µs/step wall \
-         ({:.1} ns/cell), E = {:.6e} J",
+         ({:.1} ns/cell), E = {:.6e} J, state fingerprint {bits:016x}",
         us * 1e3 / cells as f64,
         st.total_energy()
     );

@@ -108,13 +108,126 @@ pub(crate) enum FirstRates {
 }
 
 impl Coefficients {
-    /// Evaluate everything for a step of length `dt` and return the explicit limits. The graph is
-    /// valid and the state and fluxes have been checked against it. With constant properties the
-    /// solid capacities, conductivities and solid–solid conductances depend on the geometry only
-    /// and are reused while the graph keeps its topology identity; the fluid-side conductances
-    /// (which follow `λ_eff(α_q)`) while the graph keeps its identity and the liquid fractions are
-    /// bit-identical to the previous call's. `first` selects the rates of the first sub-step
-    /// computed into `rates` in the same sweep (`rates` is untouched with [`FirstRates::None`]).
+    /// Heat capacities, conductivities and face conductances (everything that does not depend on
+    /// the fluxes). With constant properties the solid capacities, conductivities and solid–solid
+    /// conductances depend on the geometry only and are reused while the graph keeps its topology
+    /// identity; the fluid-side conductances (which follow `λ_eff(α_q)`) while the graph keeps its
+    /// identity and the liquid fractions are bit-identical to the previous call's. The liquid
+    /// fractions are range-checked here when they are used (a cached set was checked before).
+    pub fn refresh<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ThermalGraph,
+        graph_id: (u64, u64),
+        props: &P,
+        state: &ThermalState,
+        fluxes: &FluidFluxes<'_>,
+    ) -> Result<(), ThermoError> {
+        let nf = graph.n_fluid;
+        let t = graph.thickness;
+        let mat = &graph.fluid_material;
+        let constant = props.is_constant();
+        if !(constant && self.cached_topology == Some(graph_id.1)) {
+            self.prepare_solid(graph, props, state, constant)?;
+            self.prepare_exchange(graph);
+        }
+        if !(constant && self.cached_channels == Some(graph_id.0)) {
+            self.prepare_channels(graph);
+        }
+        if constant {
+            self.mark_cached(graph_id);
+        }
+        // Fluid-side conductances: λ_eff (Eq. 34) and every conductance and sum that depends on
+        // it. Reused when nothing they depend on changed (a stagnant or slowly drained specimen
+        // between two flow updates of α_q, a benchmark); recomputed otherwise.
+        let reuse_g = constant
+            && self.cached_conductances == Some(graph_id.0)
+            && self.cached_alpha.as_slice() == fluxes.liquid_fraction;
+        if reuse_g {
+            return Ok(());
+        }
+        fluxes.validate_liquid_fraction()?;
+        self.cached_conductances = None;
+        self.lambda_fluid.resize(nf, 0.0);
+        self.inv_lambda_fluid.resize(nf, 0.0);
+        if constant {
+            let (lq, lp) = (mat.conductivity_liquid, mat.conductivity_gas);
+            for (l, &a) in self.lambda_fluid.iter_mut().zip(fluxes.liquid_fraction) {
+                *l = a * lq + (1.0 - a) * lp;
+            }
+        } else {
+            for i in 0..nf {
+                let ti = state.fluid_temperature[i];
+                let a = fluxes.liquid_fraction[i];
+                self.lambda_fluid[i] = a * props.conductivity_liquid(mat.conductivity_liquid, ti)
+                    + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
+            }
+            check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
+        }
+        for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
+            *inv = 1.0 / l;
+        }
+        self.gsum_solid.clear();
+        self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
+        refill(&mut self.gsum_fluid, nf);
+        // Channels: harmonic mean of the two cells' λ_eff (two equal halves L/2 in series).
+        let ch = &graph.channels;
+        let nc = ch.a.len();
+        self.g_channel.resize(nc, 0.0);
+        {
+            let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
+            let (geo, gch) = (&self.geo_channel[..nc], &mut self.g_channel[..nc]);
+            let (inv, gsum) = (&self.inv_lambda_fluid[..nf], &mut self.gsum_fluid[..nf]);
+            for k in 0..nc {
+                let (a, b) = (ca[k] as usize, cb[k] as usize);
+                let g = geo[k] / (inv[a] + inv[b]);
+                gch[k] = g;
+                gsum[a] += g;
+                gsum[b] += g;
+            }
+        }
+        // Exchange faces: two half-cell resistances in series, λ_eff on the fluid side.
+        let ex = &graph.exchange;
+        self.g_exchange.resize(ex.solid.len(), 0.0);
+        for k in 0..ex.solid.len() {
+            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
+            let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
+            self.g_exchange[k] = g;
+            self.gsum_solid[s] += g;
+            self.gsum_fluid[f] += g;
+        }
+        // Dirichlet faces: one half-cell resistance.
+        let d = &graph.dirichlet;
+        self.g_dirichlet.resize(d.cell.len(), 0.0);
+        for k in 0..d.cell.len() {
+            let c = d.cell[k] as usize;
+            let g = match d.side[k] {
+                CellSide::Fluid => {
+                    let g = d.length[k] * t * self.lambda_fluid[c] / d.dist[k];
+                    self.gsum_fluid[c] += g;
+                    g
+                }
+                CellSide::Solid => {
+                    let g = d.length[k] * t * self.lambda_solid[c] / d.dist[k];
+                    self.gsum_solid[c] += g;
+                    g
+                }
+            };
+            self.g_dirichlet[k] = g;
+        }
+        self.solid_limit = limits::solid_part(&self.cap_solid, &self.gsum_solid);
+        if constant {
+            self.cached_conductances = Some(graph_id.0);
+            self.cached_alpha.clear();
+            self.cached_alpha.extend_from_slice(fluxes.liquid_fraction);
+        }
+        Ok(())
+    }
+
+    /// Evaluate everything for a step of length `dt` and return the explicit limits (the
+    /// general path: any properties, any number of sub-steps; see [`Coefficients::refresh`] for
+    /// what is cached). The graph is valid and the state and fluxes have been checked against it.
+    /// `first` selects the rates of the first sub-step computed into `rates` in the same sweep
+    /// (`rates` is untouched with [`FirstRates::None`]).
     pub fn prepare<P: PropertyHooks + ?Sized>(
         &mut self,
         graph: &ThermalGraph,
@@ -128,7 +241,6 @@ impl Coefficients {
     ) -> Result<StabilityLimits, ThermoError> {
         let nf = graph.n_fluid;
         let ns = graph.n_solid();
-        let t = graph.thickness;
         let tr = graph.t_ref;
         let mat = &graph.fluid_material;
         let constant = props.is_constant();
@@ -148,48 +260,7 @@ impl Coefficients {
             crate::graph::check_positive("liquid c_p (hook)", &self.cp_liquid, false)?;
             crate::graph::check_positive("gas c_p (hook)", &self.cp_gas, false)?;
         }
-        if !(constant && self.cached_topology == Some(graph_id.1)) {
-            self.prepare_solid(graph, props, state, constant)?;
-            self.prepare_exchange(graph);
-        }
-        if !(constant && self.cached_channels == Some(graph_id.0)) {
-            self.prepare_channels(graph);
-        }
-        // Fluid-side conductances: λ_eff (Eq. 34) and every conductance and sum that depends on
-        // it. Reused when nothing they depend on changed (a stagnant or slowly drained specimen
-        // between two flow updates of α_q, a benchmark); recomputed otherwise.
-        let reuse_g = constant
-            && self.cached_conductances == Some(graph_id.0)
-            && self.cached_alpha.as_slice() == fluxes.liquid_fraction;
-        if !reuse_g {
-            self.cached_conductances = None;
-            self.lambda_fluid.resize(nf, 0.0);
-            self.inv_lambda_fluid.resize(nf, 0.0);
-            if constant {
-                let (lq, lp) = (mat.conductivity_liquid, mat.conductivity_gas);
-                for (l, &a) in self.lambda_fluid.iter_mut().zip(fluxes.liquid_fraction) {
-                    *l = a * lq + (1.0 - a) * lp;
-                }
-            } else {
-                for i in 0..nf {
-                    let ti = state.fluid_temperature[i];
-                    let a = fluxes.liquid_fraction[i];
-                    self.lambda_fluid[i] = a * props
-                        .conductivity_liquid(mat.conductivity_liquid, ti)
-                        + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
-                }
-                check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
-            }
-            for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
-                *inv = 1.0 / l;
-            }
-            self.gsum_solid.clear();
-            self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
-            refill(&mut self.gsum_fluid, nf);
-            self.g_channel.resize(graph.n_channels(), 0.0);
-            self.g_exchange.resize(graph.exchange.solid.len(), 0.0);
-            self.g_dirichlet.resize(graph.dirichlet.cell.len(), 0.0);
-        }
+        self.refresh(graph, graph_id, props, state, fluxes)?;
 
         // Per-VP accumulators of the channel sweep, interleaved (one cache line and one bounds
         // check per channel end instead of six); unpacked into the SoA arrays in the VP sweep.
@@ -203,19 +274,15 @@ impl Coefficients {
             &state.solid_temperature[..ns],
         );
 
-        // One sweep over the channels: conductance, mass divergence, heat-capacity rates, and the
-        // first sub-step's advection and conduction. Monomorphised per case so the hot loop
-        // carries no flags (`CP`: constant c_p, read as a scalar instead of per VP).
+        // One sweep over the channels: mass divergence, heat-capacity rates, and the first
+        // sub-step's advection and conduction. Monomorphised per case so the hot loop carries no
+        // flags (`CP`: constant c_p, read as a scalar instead of per VP).
         let all = first == FirstRates::All;
-        match (!reuse_g, constant, all) {
-            (true, true, true) => self.channel_pass::<true, true, true>(graph, fluxes, tf),
-            (true, true, false) => self.channel_pass::<true, true, false>(graph, fluxes, tf),
-            (true, false, true) => self.channel_pass::<true, false, true>(graph, fluxes, tf),
-            (true, false, false) => self.channel_pass::<true, false, false>(graph, fluxes, tf),
-            (false, true, true) => self.channel_pass::<false, true, true>(graph, fluxes, tf),
-            (false, true, false) => self.channel_pass::<false, true, false>(graph, fluxes, tf),
-            (false, false, true) => self.channel_pass::<false, false, true>(graph, fluxes, tf),
-            (false, false, false) => self.channel_pass::<false, false, false>(graph, fluxes, tf),
+        match (constant, all) {
+            (true, true) => self.channel_pass::<true, true>(graph, fluxes, tf),
+            (true, false) => self.channel_pass::<true, false>(graph, fluxes, tf),
+            (false, true) => self.channel_pass::<false, true>(graph, fluxes, tf),
+            (false, false) => self.channel_pass::<false, false>(graph, fluxes, tf),
         }
         // Reservoir links.
         let res = &graph.reservoirs;
@@ -256,37 +323,10 @@ impl Coefficients {
             }
         }
         // Fluid–solid exchange: two half-cell resistances in series, λ_eff on the fluid side.
-        match (reuse_g, first == FirstRates::All) {
-            (false, false) => self.exchange_pass::<true, false>(graph, tf, ts, rates),
-            (false, true) => self.exchange_pass::<true, true>(graph, tf, ts, rates),
-            (true, false) => {}
-            (true, true) => self.exchange_pass::<false, true>(graph, tf, ts, rates),
-        }
         if first == FirstRates::All {
+            self.exchange_pass(graph, tf, ts, rates);
             rates.add_solid_conduction(graph, self, ts);
         }
-        // Dirichlet faces: one half-cell resistance.
-        if !reuse_g {
-            let d = &graph.dirichlet;
-            for k in 0..d.cell.len() {
-                let c = d.cell[k] as usize;
-                let g = match d.side[k] {
-                    CellSide::Fluid => {
-                        let g = d.length[k] * t * self.lambda_fluid[c] / d.dist[k];
-                        self.gsum_fluid[c] += g;
-                        g
-                    }
-                    CellSide::Solid => {
-                        let g = d.length[k] * t * self.lambda_solid[c] / d.dist[k];
-                        self.gsum_solid[c] += g;
-                        g
-                    }
-                };
-                self.g_dirichlet[k] = g;
-            }
-            self.solid_limit = limits::solid_part(&self.cap_solid, &self.gsum_solid);
-        }
-
         // VP heat capacities at both ends of the step, mass positivity and the limits, in one
         // sweep over the VPs, which also unpacks the accumulators.
         for v in [
@@ -373,21 +413,13 @@ impl Coefficients {
         // Solid cells come after the VPs (first cell wins ties, as in a single ordered sweep).
         lim.diffusion.merge(&self.solid_limit);
         lim.combined.merge(&self.solid_limit);
-        if constant {
-            self.cached_conductances = Some(graph_id.0);
-            if !reuse_g {
-                self.cached_alpha.clear();
-                self.cached_alpha.extend_from_slice(fluxes.liquid_fraction);
-            }
-        }
         Ok(lim.finish())
     }
 
-    /// The channel sweep of [`Coefficients::prepare`] into the per-VP accumulators: `G`
-    /// computes the conductances (else they are cached), `CP` reads constant `c_p` as scalars,
-    /// `ALL` adds the first sub-step's conduction (advection is always accumulated: it is needed
-    /// by both schemes and harmless for the limits).
-    fn channel_pass<const G: bool, const CP: bool, const ALL: bool>(
+    /// The channel sweep of [`Coefficients::prepare`] into the per-VP accumulators: `CP` reads
+    /// constant `c_p` as scalars, `ALL` adds the first sub-step's conduction (advection is always
+    /// accumulated: it is needed by both schemes and harmless for the limits).
+    fn channel_pass<const CP: bool, const ALL: bool>(
         &mut self,
         graph: &ThermalGraph,
         fluxes: &FluidFluxes<'_>,
@@ -399,23 +431,13 @@ impl Coefficients {
         let nf = graph.n_fluid;
         let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
         let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
-        let (geo, gch) = (&self.geo_channel[..nc], &mut self.g_channel[..nc]);
-        let (inv, gsum) = (&self.inv_lambda_fluid[..], &mut self.gsum_fluid[..]);
+        let gch = &self.g_channel[..nc];
         let (cpl, cpg) = (&self.cp_liquid[..nf], &self.cp_gas[..nf]);
         let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
         let acc = &mut self.acc[..nf];
         for k in 0..nc {
             let (a, b) = (ca[k] as usize, cb[k] as usize);
-            let g = if G {
-                // Harmonic mean of the two cells' λ_eff: two equal halves L/2 in series.
-                let g = geo[k] / (inv[a] + inv[b]);
-                gch[k] = g;
-                gsum[a] += g;
-                gsum[b] += g;
-                g
-            } else {
-                gch[k]
-            };
+            let g = gch[k];
             let (fq, fp) = (fql[k], fgl[k]);
             let (ta, tb) = (tf[a], tf[b]);
             // Upwind selection (`f ≥ 0 → a`) by selects on loaded values: flux signs in channel
@@ -455,32 +477,14 @@ impl Coefficients {
         }
     }
 
-    /// The exchange-face sweep of [`Coefficients::prepare`]: `G` computes the conductances,
-    /// `COND` adds the first sub-step's exchange rates.
-    fn exchange_pass<const G: bool, const COND: bool>(
-        &mut self,
-        graph: &ThermalGraph,
-        tf: &[f64],
-        ts: &[f64],
-        rates: &mut Rates,
-    ) {
+    /// The exchange-face sweep of [`Coefficients::prepare`]: the first sub-step's exchange rates.
+    fn exchange_pass(&self, graph: &ThermalGraph, tf: &[f64], ts: &[f64], rates: &mut Rates) {
         let ex = &graph.exchange;
         for k in 0..ex.solid.len() {
             let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
-            let g = if G {
-                let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
-                self.g_exchange[k] = g;
-                self.gsum_solid[s] += g;
-                self.gsum_fluid[f] += g;
-                g
-            } else {
-                self.g_exchange[k]
-            };
-            if COND {
-                let q = g * (ts[s] - tf[f]);
-                rates.exch_solid[s] -= q;
-                rates.exch_fluid[f] += q;
-            }
+            let q = self.g_exchange[k] * (ts[s] - tf[f]);
+            rates.exch_solid[s] -= q;
+            rates.exch_fluid[f] += q;
         }
     }
 

@@ -61,25 +61,31 @@ impl OwnedFluxes {
 }
 
 fn check_finite(field: &'static str, v: &[f64]) -> Result<(), ThermoError> {
-    // Fast path: a sum is finite iff every term is (barring overflow past 1e308, which the slow
-    // path then reports correctly as a false alarm check).
-    if v.iter().sum::<f64>().is_finite() {
+    // Branch-free fold first (vectorises; a sum would be a serial chain of dependent adds).
+    if v.iter().fold(true, |ok, x| ok & x.is_finite()) {
         return Ok(());
     }
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(ThermoError::InvalidValue {
-            field,
-            index,
-            value: v[index],
-            reason: "must be finite",
-        }),
-        None => Ok(()),
-    }
+    let index = v.iter().position(|x| !x.is_finite()).unwrap_or(0);
+    Err(ThermoError::InvalidValue {
+        field,
+        index,
+        value: v[index],
+        reason: "must be finite",
+    })
 }
 
 impl FluidFluxes<'_> {
     /// Lengths against the graph, finiteness, `0 ≤ α_q ≤ 1`.
     pub fn validate(&self, graph: &ThermalGraph) -> Result<(), ThermoError> {
+        self.validate_lengths(graph)?;
+        self.validate_liquid_fraction()?;
+        check_finite("fluxes.channel_liquid", self.channel_liquid)?;
+        check_finite("fluxes.channel_gas", self.channel_gas)?;
+        self.validate_reservoir_fluxes()
+    }
+
+    /// Array lengths against the graph.
+    pub(crate) fn validate_lengths(&self, graph: &ThermalGraph) -> Result<(), ThermoError> {
         let check = |field, got: usize, expected| {
             if got == expected {
                 Ok(())
@@ -108,29 +114,28 @@ impl FluidFluxes<'_> {
         )?;
         let nr = graph.reservoirs.vp.len();
         check("fluxes.reservoir_liquid", self.reservoir_liquid.len(), nr)?;
-        check("fluxes.reservoir_gas", self.reservoir_gas.len(), nr)?;
-        check_finite("fluxes.liquid_fraction", self.liquid_fraction)?;
-        let (lo, hi) = self
-            .liquid_fraction
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
-                (lo.min(a), hi.max(a))
-            });
-        if lo < 0.0 || hi > 1.0 {
-            let index = self
-                .liquid_fraction
-                .iter()
-                .position(|&a| !(0.0..=1.0).contains(&a));
-            let index = index.unwrap_or(0);
-            return Err(ThermoError::InvalidValue {
-                field: "fluxes.liquid_fraction",
-                index,
-                value: self.liquid_fraction[index],
-                reason: "must be in [0, 1]",
-            });
+        check("fluxes.reservoir_gas", self.reservoir_gas.len(), nr)
+    }
+
+    /// `0 ≤ α_q ≤ 1` (which also excludes NaN and ±∞).
+    pub(crate) fn validate_liquid_fraction(&self) -> Result<(), ThermoError> {
+        let a = self.liquid_fraction;
+        if a.iter().fold(true, |ok, &x| ok & (0.0..=1.0).contains(&x)) {
+            return Ok(());
         }
-        check_finite("fluxes.channel_liquid", self.channel_liquid)?;
-        check_finite("fluxes.channel_gas", self.channel_gas)?;
+        check_finite("fluxes.liquid_fraction", a)?;
+        let index = a.iter().position(|x| !(0.0..=1.0).contains(x));
+        let index = index.unwrap_or(0);
+        Err(ThermoError::InvalidValue {
+            field: "fluxes.liquid_fraction",
+            index,
+            value: a[index],
+            reason: "must be in [0, 1]",
+        })
+    }
+
+    /// Finite reservoir fluxes (a few links: checked every step).
+    pub(crate) fn validate_reservoir_fluxes(&self) -> Result<(), ThermoError> {
         check_finite("fluxes.reservoir_liquid", self.reservoir_liquid)?;
         check_finite("fluxes.reservoir_gas", self.reservoir_gas)
     }
