@@ -55,6 +55,8 @@ pub(crate) struct Coefficients {
     /// properties only).
     pub cached_conductances: Option<u64>,
     pub cached_alpha: Vec<f64>,
+    /// Bumped whenever `g_solid_face` is recomputed (so copies of it know they are stale).
+    pub solid_version: u64,
     /// The solid cells' part of the stability limits (depends on the conductances only).
     pub solid_limit: InverseMax,
     /// Per-VP accumulators of the fused channel sweep.
@@ -386,29 +388,10 @@ impl Coefficients {
             // After the channels' conduction, as in the sub-step kernels' face order.
             rates.add_dirichlet_conduction(graph, self, tf, ts);
         }
-        // Slow path only on failure: find the first offending VP for the message.
-        let negative = || {
-            (0..nf).find(|&i| {
-                let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
-                (mq + dt * self.dm_liquid[i] < -1e-12 * mq)
-                    | (mp + dt * self.dm_gas[i] < -1e-12 * mp)
-            })
-        };
-        if let Some(vp) = any_negative.then(negative).flatten() {
-            let (mq, mp) = (state.liquid_mass[vp], state.gas_mass[vp]);
-            let mq_end = mq + dt * self.dm_liquid[vp];
-            let (phase, mass, mass_before) = if mq_end < -1e-12 * mq {
-                ("liquid", mq_end, mq)
-            } else {
-                ("gas", mp + dt * self.dm_gas[vp], mp)
-            };
-            return Err(ThermoError::NegativeMass {
-                vp,
-                phase,
-                mass,
-                mass_before,
-                dt,
-            });
+        if any_negative {
+            if let Some(err) = negative_mass(state, &self.dm_liquid, &self.dm_gas, dt) {
+                return Err(err);
+            }
         }
         // Solid cells come after the VPs (first cell wins ties, as in a single ordered sweep).
         lim.diffusion.merge(&self.solid_limit);
@@ -419,7 +402,7 @@ impl Coefficients {
     /// The channel sweep of [`Coefficients::prepare`] into the per-VP accumulators: `CP` reads
     /// constant `c_p` as scalars, `ALL` adds the first sub-step's conduction (advection is always
     /// accumulated: it is needed by both schemes and harmless for the limits).
-    fn channel_pass<const CP: bool, const ALL: bool>(
+    pub(crate) fn channel_pass<const CP: bool, const ALL: bool>(
         &mut self,
         graph: &ThermalGraph,
         fluxes: &FluidFluxes<'_>,
@@ -432,7 +415,8 @@ impl Coefficients {
         let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
         let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
         let gch = &self.g_channel[..nc];
-        let (cpl, cpg) = (&self.cp_liquid[..nf], &self.cp_gas[..nf]);
+        // Per-VP c_p only without `CP` (the single-step path leaves them unfilled).
+        let (cpl, cpg) = (&self.cp_liquid[..], &self.cp_gas[..]);
         let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
         let acc = &mut self.acc[..nf];
         for k in 0..nc {
@@ -479,13 +463,8 @@ impl Coefficients {
 
     /// The exchange-face sweep of [`Coefficients::prepare`]: the first sub-step's exchange rates.
     fn exchange_pass(&self, graph: &ThermalGraph, tf: &[f64], ts: &[f64], rates: &mut Rates) {
-        let ex = &graph.exchange;
-        for k in 0..ex.solid.len() {
-            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
-            let q = self.g_exchange[k] * (ts[s] - tf[f]);
-            rates.exch_solid[s] -= q;
-            rates.exch_fluid[f] += q;
-        }
+        let (ef, es) = (&mut rates.exch_fluid, &mut rates.exch_solid);
+        crate::rates::scatter_exchange(graph, &self.g_exchange, tf, ts, ef, es);
     }
 
     /// Solid capacities, conductivities and solid–solid conductances.
@@ -524,6 +503,7 @@ impl Coefficients {
             self.gsum_solid_internal[b] += g;
         }
         self.cached_topology = None;
+        self.solid_version += 1;
         Ok(())
     }
 
@@ -579,4 +559,31 @@ fn check_capacity(v: &[f64], allow_zero: bool) -> Result<(), ThermoError> {
 
 fn check_conductivity(field: &'static str, v: &[f64]) -> Result<(), ThermoError> {
     crate::graph::check_positive(field, v, false)
+}
+
+/// The [`ThermoError::NegativeMass`] of the first VP whose mass `m + dt·ṁ` would fall below
+/// round-off (slow path, only after a sweep flagged one).
+pub(crate) fn negative_mass(
+    state: &ThermalState,
+    dm_liquid: &[f64],
+    dm_gas: &[f64],
+    dt: f64,
+) -> Option<ThermoError> {
+    let below = |m: f64, dm: f64| m + dt * dm < -1e-12 * m;
+    let vp = (0..dm_liquid.len()).find(|&i| {
+        below(state.liquid_mass[i], dm_liquid[i]) | below(state.gas_mass[i], dm_gas[i])
+    })?;
+    let (mq, mp) = (state.liquid_mass[vp], state.gas_mass[vp]);
+    let (phase, mass, mass_before) = if below(mq, dm_liquid[vp]) {
+        ("liquid", mq + dt * dm_liquid[vp], mq)
+    } else {
+        ("gas", mp + dt * dm_gas[vp], mp)
+    };
+    Some(ThermoError::NegativeMass {
+        vp,
+        phase,
+        mass,
+        mass_before,
+        dt,
+    })
 }

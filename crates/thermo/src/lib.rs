@@ -18,6 +18,7 @@ pub mod averaging;
 mod capacity;
 mod coefficients;
 pub mod error;
+mod explicit;
 pub mod fluxes;
 pub mod geometry;
 pub mod grain;

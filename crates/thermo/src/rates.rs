@@ -160,25 +160,20 @@ impl Rates {
             self.cond_fluid[b] += q;
         }
         self.add_solid_conduction(graph, c, ts);
-        let ex = &graph.exchange;
-        for k in 0..ex.solid.len() {
-            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
-            let q = c.g_exchange[k] * (ts[s] - tf[f]);
-            self.exch_solid[s] -= q;
-            self.exch_fluid[f] += q;
-        }
+        scatter_exchange(
+            graph,
+            &c.g_exchange,
+            tf,
+            ts,
+            &mut self.exch_fluid,
+            &mut self.exch_solid,
+        );
         self.add_dirichlet_conduction(graph, c, tf, ts);
     }
 
     /// Conduction across solid–solid faces (same grain and contacts).
     pub fn add_solid_conduction(&mut self, graph: &ThermalGraph, c: &Coefficients, ts: &[f64]) {
-        let sf = &graph.solid_faces;
-        for k in 0..sf.a.len() {
-            let (a, b) = (sf.a[k] as usize, sf.b[k] as usize);
-            let q = c.g_solid_face[k] * (ts[a] - ts[b]);
-            self.cond_solid[a] -= q;
-            self.cond_solid[b] += q;
-        }
+        scatter_solid_faces(graph, &c.g_solid_face, ts, &mut self.cond_solid);
     }
 
     /// Conduction through Dirichlet faces, summed into `boundary` in face order.
@@ -206,5 +201,40 @@ impl Rates {
             };
             self.boundary += q;
         }
+    }
+}
+
+/// Solid–solid conduction `q = G·(T_a − T_b)` [W] of every face into `cond` (`−q` at `a`, `+q`
+/// at `b`), in face order.
+pub(crate) fn scatter_solid_faces(graph: &ThermalGraph, g: &[f64], ts: &[f64], cond: &mut [f64]) {
+    let sf = &graph.solid_faces;
+    let n = sf.a.len();
+    let (fa, fb, g) = (&sf.a[..n], &sf.b[..n], &g[..n]);
+    for k in 0..n {
+        let (a, b) = (fa[k] as usize, fb[k] as usize);
+        let q = g[k] * (ts[a] - ts[b]);
+        cond[a] -= q;
+        cond[b] += q;
+    }
+}
+
+/// Fluid–solid exchange `q = G·(T_s − T_f)` [W] of every face: `+q` into the VP's
+/// `exch_fluid`, `−q` into the solid cell's `exch_solid`, in face order.
+pub(crate) fn scatter_exchange(
+    graph: &ThermalGraph,
+    g: &[f64],
+    tf: &[f64],
+    ts: &[f64],
+    exch_fluid: &mut [f64],
+    exch_solid: &mut [f64],
+) {
+    let ex = &graph.exchange;
+    let n = ex.solid.len();
+    let (es, ef, g) = (&ex.solid[..n], &ex.fluid[..n], &g[..n]);
+    for k in 0..n {
+        let (s, f) = (es[k] as usize, ef[k] as usize);
+        let q = g[k] * (ts[s] - tf[f]);
+        exch_solid[s] -= q;
+        exch_fluid[f] += q;
     }
 }

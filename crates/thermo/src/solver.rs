@@ -4,8 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::capacity::{fluid_capacity, solid_capacity, temperature_from_energy};
-use crate::coefficients::{Coefficients, FirstRates};
+use crate::coefficients::{negative_mass, Coefficients, FirstRates};
 use crate::error::{CellId, LimitKind, ThermoError};
+use crate::explicit;
 use crate::fluxes::FluidFluxes;
 use crate::graph::ThermalGraph;
 use crate::implicit::ImplicitSystem;
@@ -187,6 +188,13 @@ impl HeatSolver {
         fluxes: &FluidFluxes<'_>,
         dt: f64,
     ) -> Result<StepReport, ThermoError> {
+        if self.options.scheme == Scheme::Explicit && props.is_constant() {
+            if let Some(report) = self.single_explicit_step(graph, state, fluxes, dt)? {
+                return Ok(report);
+            }
+            // The step must be sub-cycled: the general path below (the single-step path left
+            // the state untouched).
+        }
         self.check_inputs(graph, state, fluxes, dt)?;
         // The fused coefficient sweep also computes the first sub-step's rates: the explicit
         // scheme needs advection and conduction, the implicit one advection only.
@@ -196,33 +204,7 @@ impl HeatSolver {
         };
         let limits = self.prepare(graph, props, state, fluxes, dt, first)?;
         let graph: &ThermalGraph = graph;
-        let (limit, cell) = limits.get(governing);
-        let allowed = self.options.safety * limit;
-        let substeps = if dt <= allowed {
-            1
-        } else {
-            let cell = cell.unwrap_or(CellId::Fluid(0));
-            if !self.options.subcycling {
-                return Err(ThermoError::StepAboveLimit {
-                    dt,
-                    limit,
-                    safety: self.options.safety,
-                    kind: governing,
-                    cell,
-                });
-            }
-            let needed = (dt / allowed).ceil();
-            if needed.is_nan() || needed > self.options.max_substeps as f64 {
-                return Err(ThermoError::TooManySubsteps {
-                    dt,
-                    needed,
-                    max: self.options.max_substeps,
-                    kind: governing,
-                    limit,
-                });
-            }
-            needed as usize
-        };
+        let substeps = self.substeps(&limits, governing, dt)?;
         let dt_sub = dt / substeps as f64;
 
         let work = state;
@@ -324,6 +306,95 @@ impl HeatSolver {
             reservoir_energy,
             boundary_energy,
         })
+    }
+
+    /// Equal sub-steps needed below `safety ×` the governing limit, or the refusal.
+    fn substeps(
+        &self,
+        limits: &StabilityLimits,
+        governing: LimitKind,
+        dt: f64,
+    ) -> Result<usize, ThermoError> {
+        substeps(&self.options, limits, governing, dt)
+    }
+
+    /// The explicit step with constant properties when it needs one sub-step, in three cell
+    /// sweeps ([`crate::explicit`]); `None` (state untouched) when it must be sub-cycled. Same
+    /// checks, errors and results as the general path.
+    fn single_explicit_step(
+        &mut self,
+        graph: &ValidGraph,
+        state: &mut ThermalState,
+        fluxes: &FluidFluxes<'_>,
+        dt: f64,
+    ) -> Result<Option<StepReport>, ThermoError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ThermoError::InvalidTimeStep { dt });
+        }
+        state.check_shape(graph)?;
+        fluxes.validate_lengths(graph)?;
+        fluxes.validate_reservoir_fluxes()?;
+        let ids = (graph.id(), graph.topology_id());
+        // Validates α_q when the conductances use it; channel fluxes are checked by the sweep.
+        self.coef
+            .refresh(graph, ids, &crate::ConstantProperties, state, fluxes)?;
+        let graph: &ThermalGraph = graph;
+        let nf = graph.n_fluid;
+        let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, &mut self.powers);
+        let sweep = explicit::vp_limits(graph, &self.coef, state, dt);
+        if !sweep.finite {
+            // A bad flux (the fluxes' own message), or finite fluxes whose sum overflows.
+            fluxes.validate(graph)?;
+            let acc = &self.coef.acc;
+            let vp = (0..nf)
+                .find(|&i| !(acc[i].dm_liquid + acc[i].dm_gas).is_finite())
+                .unwrap_or(0);
+            return Err(ThermoError::InvalidValue {
+                field: "net mass flux into VP (sum of fluxes.channel_*)",
+                index: vp,
+                value: acc[vp].dm_liquid + acc[vp].dm_gas,
+                reason: "must be finite",
+            });
+        }
+        if sweep.negative {
+            let acc = &self.coef.acc;
+            let dml: Vec<f64> = acc.iter().map(|a| a.dm_liquid).collect();
+            let dmg: Vec<f64> = acc.iter().map(|a| a.dm_gas).collect();
+            if let Some(err) = negative_mass(state, &dml, &dmg, dt) {
+                return Err(err);
+            }
+        }
+        let mut lim = sweep.limits;
+        // Solid cells come after the VPs (first cell wins ties, as in a single ordered sweep).
+        lim.diffusion.merge(&self.coef.solid_limit);
+        lim.combined.merge(&self.coef.solid_limit);
+        let limits = lim.finish();
+        let governing = LimitKind::Combined;
+        if substeps(&self.options, &limits, governing, dt)? > 1 {
+            return Ok(None);
+        }
+        let p = &mut self.powers;
+        let finite_f = explicit::vp_update(graph, &self.coef, state, dt, p);
+        let finite_s = explicit::solid_update(graph, &self.coef, state, dt, p);
+        if !(finite_s && finite_f) {
+            check_finite(&state.fluid_temperature, CellId::Fluid)?;
+            check_finite(&state.solid_temperature, CellId::Solid)?;
+        }
+        // As the general path: `0 + dt·rate` for the one sub-step.
+        let (reservoir_energy, boundary_energy) = (dt * rates.reservoir, dt * rates.boundary);
+        state.ledger.reservoir += reservoir_energy;
+        state.ledger.boundary += boundary_energy;
+        state.time += dt;
+        Ok(Some(StepReport {
+            dt,
+            substeps: 1,
+            dt_sub: dt,
+            limits,
+            governing,
+            cg_iterations: 0,
+            reservoir_energy,
+            boundary_energy,
+        }))
     }
 
     fn advance_masses(&self, work: &mut ThermalState, dt_sub: f64) {
@@ -496,4 +567,39 @@ fn recover_temperatures<P: PropertyHooks + ?Sized>(
         )?;
     }
     Ok(())
+}
+
+/// Equal sub-steps needed below `safety ×` the governing limit, or the refusal.
+fn substeps(
+    options: &HeatOptions,
+    limits: &StabilityLimits,
+    governing: LimitKind,
+    dt: f64,
+) -> Result<usize, ThermoError> {
+    let (limit, cell) = limits.get(governing);
+    let allowed = options.safety * limit;
+    if dt <= allowed {
+        return Ok(1);
+    }
+    let cell = cell.unwrap_or(CellId::Fluid(0));
+    if !options.subcycling {
+        return Err(ThermoError::StepAboveLimit {
+            dt,
+            limit,
+            safety: options.safety,
+            kind: governing,
+            cell,
+        });
+    }
+    let needed = (dt / allowed).ceil();
+    if needed.is_nan() || needed > options.max_substeps as f64 {
+        return Err(ThermoError::TooManySubsteps {
+            dt,
+            needed,
+            max: options.max_substeps,
+            kind: governing,
+            limit,
+        });
+    }
+    Ok(needed as usize)
 }
