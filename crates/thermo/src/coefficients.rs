@@ -61,6 +61,9 @@ pub(crate) struct Coefficients {
     pub solid_limit: InverseMax,
     /// Per-VP accumulators of the fused channel sweep.
     pub acc: Vec<VpAccumulator>,
+    /// `acc` is all zeros and `n_fluid` long (the single-step path's update leaves it so, which
+    /// saves zeroing it in a separate pass).
+    pub acc_zeroed: bool,
     /// Face conductances [W/K].
     pub g_channel: Vec<f64>,
     pub g_solid_face: Vec<f64>,
@@ -268,6 +271,7 @@ impl Coefficients {
         // check per channel end instead of six); unpacked into the SoA arrays in the VP sweep.
         self.acc.clear();
         self.acc.resize(nf, VpAccumulator::default());
+        self.acc_zeroed = false;
         if first != FirstRates::None {
             rates.reset_fused(nf, ns);
         }
@@ -399,66 +403,15 @@ impl Coefficients {
         Ok(lim.finish())
     }
 
-    /// The channel sweep of [`Coefficients::prepare`] into the per-VP accumulators: `CP` reads
-    /// constant `c_p` as scalars, `ALL` adds the first sub-step's conduction (advection is always
-    /// accumulated: it is needed by both schemes and harmless for the limits).
-    pub(crate) fn channel_pass<const CP: bool, const ALL: bool>(
+    /// The channel sweep of [`Coefficients::prepare`] into `self.acc` (see [`channel_scatter`]).
+    fn channel_pass<const CP: bool, const ALL: bool>(
         &mut self,
         graph: &ThermalGraph,
         fluxes: &FluidFluxes<'_>,
         tf: &[f64],
     ) {
-        let tr = graph.t_ref;
-        let ch = &graph.channels;
-        let nc = ch.a.len();
-        let nf = graph.n_fluid;
-        let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
-        let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
-        let gch = &self.g_channel[..nc];
-        // Per-VP c_p only without `CP` (the single-step path leaves them unfilled).
-        let (cpl, cpg) = (&self.cp_liquid[..], &self.cp_gas[..]);
-        let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
-        let acc = &mut self.acc[..nf];
-        for k in 0..nc {
-            let (a, b) = (ca[k] as usize, cb[k] as usize);
-            let g = gch[k];
-            let (fq, fp) = (fql[k], fgl[k]);
-            let (ta, tb) = (tf[a], tf[b]);
-            // Upwind selection (`f ≥ 0 → a`) by selects on loaded values: flux signs in channel
-            // order are unpredictable, so branches would mispredict.
-            let (qa, pa) = (fq >= 0.0, fp >= 0.0);
-            let (cq, cp) = if CP {
-                (cq_const, cp_const)
-            } else {
-                (cpl[upwind(fq, a, b).0], cpg[upwind(fp, a, b).0])
-            };
-            let tq = if qa { ta } else { tb };
-            let tp = if pa { ta } else { tb };
-            let (wq, wp) = (fq.abs() * cq, fp.abs() * cp);
-            let w = channel_advection(fq, cq, tq, fp, cp, tp, tr);
-            // Heat-capacity rates leaving a (entering b) and leaving b (entering a).
-            let from_a = if qa { wq } else { 0.0 } + if pa { wp } else { 0.0 };
-            let from_b = if qa { 0.0 } else { wq } + if pa { 0.0 } else { wp };
-            let q = if ALL { g * (ta - tb) } else { 0.0 };
-            let ea = &mut acc[a];
-            ea.dm_liquid -= fq;
-            ea.dm_gas -= fp;
-            ea.adv -= w;
-            ea.out += from_a;
-            ea.inn += from_b;
-            if ALL {
-                ea.cond -= q;
-            }
-            let eb = &mut acc[b];
-            eb.dm_liquid += fq;
-            eb.dm_gas += fp;
-            eb.adv += w;
-            eb.out += from_b;
-            eb.inn += from_a;
-            if ALL {
-                eb.cond += q;
-            }
-        }
+        let (g, cpl, cpg) = (&self.g_channel, &self.cp_liquid, &self.cp_gas);
+        channel_scatter::<CP, ALL>(graph, fluxes, tf, g, cpl, cpg, &mut self.acc);
     }
 
     /// The exchange-face sweep of [`Coefficients::prepare`]: the first sub-step's exchange rates.
@@ -586,4 +539,74 @@ pub(crate) fn negative_mass(
         mass_before,
         dt,
     })
+}
+
+/// The channel sweep into the per-VP accumulators `acc` (channel conductances `g_channel`,
+/// per-VP `c_p` in `cp_liquid`, `cp_gas`): `CP` reads constant `c_p` as scalars instead (the
+/// arrays may then be empty), `ALL` adds the first sub-step's conduction (advection is always
+/// accumulated: it is needed by both schemes and harmless for the limits). Shared by the general
+/// path and the single-step path, so both add the same terms in the same order.
+pub(crate) fn channel_scatter<const CP: bool, const ALL: bool>(
+    graph: &ThermalGraph,
+    fluxes: &FluidFluxes<'_>,
+    tf: &[f64],
+    g_channel: &[f64],
+    cp_liquid: &[f64],
+    cp_gas: &[f64],
+    acc: &mut [VpAccumulator],
+) {
+    let tr = graph.t_ref;
+    let ch = &graph.channels;
+    let nc = ch.a.len();
+    let nf = graph.n_fluid;
+    let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
+    let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
+    let gch = &g_channel[..nc];
+    // Per-VP c_p only without `CP` (the single-step path leaves them unfilled).
+    let (cpl, cpg) = (cp_liquid, cp_gas);
+    let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
+    let acc = &mut acc[..nf];
+    for k in 0..nc {
+        let (a, b) = (ca[k] as usize, cb[k] as usize);
+        let g = gch[k];
+        let (fq, fp) = (fql[k], fgl[k]);
+        let (ta, tb) = (tf[a], tf[b]);
+        let (cq, cp) = if CP {
+            (cq_const, cp_const)
+        } else {
+            (cpl[upwind(fq, a, b).0], cpg[upwind(fp, a, b).0])
+        };
+        // Heat-capacity rates a → b [W/K] (negative: b → a) and the upwind temperatures
+        // (`f ≥ 0 → a`). Everything by selects and max: flux signs in channel order are
+        // unpredictable, so branches would mispredict.
+        let (pq, pp) = (fq * cq, fp * cp);
+        let tq = if fq >= 0.0 { ta } else { tb };
+        let tp = if fp >= 0.0 { ta } else { tb };
+        let w = channel_advection(fq, cq, tq, fp, cp, tp, tr);
+        // Heat-capacity rates leaving a (entering b) and leaving b (entering a): the
+        // positive and negative parts of `pq`, `pp` (`|f|·c_p` on the upwind side, +0
+        // elsewhere).
+        let pos = |x: f64| if x > 0.0 { x } else { 0.0 };
+        let from_a = pos(pq) + pos(pp);
+        let from_b = pos(-pq) + pos(-pp);
+        let q = if ALL { g * (ta - tb) } else { 0.0 };
+        let ea = &mut acc[a];
+        ea.dm_liquid -= fq;
+        ea.dm_gas -= fp;
+        ea.adv -= w;
+        ea.out += from_a;
+        ea.inn += from_b;
+        if ALL {
+            ea.cond -= q;
+        }
+        let eb = &mut acc[b];
+        eb.dm_liquid += fq;
+        eb.dm_gas += fp;
+        eb.adv += w;
+        eb.out += from_b;
+        eb.inn += from_a;
+        if ALL {
+            eb.cond += q;
+        }
+    }
 }

@@ -8,6 +8,13 @@
 //!    untouched, so a step that must be sub-cycled, refused or rejected leaves it as it was;
 //! 3. [`vp_update`] and [`solid_update`]: masses, energies and temperatures in place.
 //!
+//! With more than one thread in the rayon pool, each step runs as two tasks over fixed halves of
+//! the work (`rayon::join`): channels and reservoir links ∥ solid and exchange faces; the limits
+//! of the first ∥ the second half of the VPs (merged in cell order); the update of the first
+//! 3/8 of the VPs and all solid cells ∥ the other 5/8 of the VPs. The tasks write disjoint data
+//! and the split does not depend on the thread count, so the results are the same bits with one
+//! thread or two (the split changes no sum; only the limits are compared half by half).
+//!
 //! Unlike the general path ([`crate::coefficients`] then [`crate::rates`]) there is no input
 //! validation pass (a NaN or infinite channel flux makes its VPs' mass rates non-finite, which
 //! the limit sweep notices), no per-VP `c_p` arrays, no unpacking of the accumulators and no
@@ -15,7 +22,7 @@
 //! same expression, so both paths give the same bits (the sub-cycling test
 //! `step_above_limit_is_subcycled_exactly_like_manual_substeps` compares them).
 
-use crate::coefficients::{Coefficients, VpAccumulator};
+use crate::coefficients::{channel_scatter, Coefficients, VpAccumulator};
 use crate::fluxes::FluidFluxes;
 use crate::graph::{CellSide, ThermalGraph};
 use crate::limits::LimitAccumulator;
@@ -43,6 +50,19 @@ pub(crate) struct VpLimits {
     pub finite: bool,
 }
 
+/// `(a(), b())`, on two threads of the rayon pool when `par`.
+fn join<A: Send, B: Send>(
+    par: bool,
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    if par {
+        rayon::join(a, b)
+    } else {
+        (a(), b())
+    }
+}
+
 /// Size `v` to `n` zeros (`fill` compiles to a memset).
 fn zeroed(v: &mut Vec<f64>, n: usize) {
     v.resize(n, 0.0);
@@ -57,6 +77,7 @@ pub(crate) fn face_rates(
     state: &ThermalState,
     fluxes: &FluidFluxes<'_>,
     powers: &mut CellPowers,
+    par: bool,
 ) -> BoundaryRates {
     let nf = graph.n_fluid;
     let ns = graph.n_solid();
@@ -66,63 +87,76 @@ pub(crate) fn face_rates(
         &state.fluid_temperature[..nf],
         &state.solid_temperature[..ns],
     );
-    coef.acc.resize(nf, VpAccumulator::default());
-    coef.acc.fill(VpAccumulator::default());
-    coef.channel_pass::<true, true>(graph, fluxes, tf);
-    // Reservoir links after the channels, in link order. Constant c_p: the reservoir's is the
-    // VP's.
-    let res = &graph.reservoirs;
-    let mut reservoir = 0.0;
-    for r in 0..res.vp.len() {
-        let v = res.vp[r] as usize;
-        let (fq, fp) = (fluxes.reservoir_liquid[r], fluxes.reservoir_gas[r]);
-        let a = &mut coef.acc[v];
-        a.dm_liquid += fq;
-        a.dm_gas += fp;
-        for (f, c) in [(fq, cq), (fp, cp)] {
-            if f >= 0.0 {
-                a.inn += f * c;
-            } else {
-                a.out -= f * c;
+    if !(coef.acc_zeroed && coef.acc.len() == nf) {
+        coef.acc.clear();
+        coef.acc.resize(nf, VpAccumulator::default());
+    }
+    // From here until `vp_update` has consumed them, the accumulators hold this step's sums.
+    coef.acc_zeroed = false;
+    let mut acc = std::mem::take(&mut coef.acc);
+    let c: &Coefficients = coef;
+    let d = &graph.dirichlet;
+    let (exch_f, exch_s) = (&mut powers.fluid_exchange, &mut powers.solid_exchange);
+    let cond_s = &mut powers.solid_conduction;
+    let fluid_side = || {
+        channel_scatter::<true, true>(graph, fluxes, tf, &c.g_channel, &[], &[], &mut acc);
+        // Reservoir links after the channels, in link order. Constant c_p: the reservoir's is
+        // the VP's.
+        let res = &graph.reservoirs;
+        let mut reservoir = 0.0;
+        for r in 0..res.vp.len() {
+            let v = res.vp[r] as usize;
+            let (fq, fp) = (fluxes.reservoir_liquid[r], fluxes.reservoir_gas[r]);
+            let a = &mut acc[v];
+            a.dm_liquid += fq;
+            a.dm_gas += fp;
+            for (f, c) in [(fq, cq), (fp, cp)] {
+                if f >= 0.0 {
+                    a.inn += f * c;
+                } else {
+                    a.out -= f * c;
+                }
+            }
+            let tres = res.temperature[r];
+            let w = reservoir_advection(fq, cq, tres, cq, tf[v], tr)
+                + reservoir_advection(fp, cp, tres, cp, tf[v], tr);
+            a.adv += w;
+            reservoir += w;
+        }
+        // Dirichlet faces after the channels' conduction.
+        for k in 0..d.cell.len() {
+            if d.side[k] == CellSide::Fluid {
+                let i = d.cell[k] as usize;
+                acc[i].cond += dirichlet_flux(c.g_dirichlet[k], d.temperature[k], tf[i]);
             }
         }
-        let tres = res.temperature[r];
-        let w = reservoir_advection(fq, cq, tres, cq, tf[v], tr)
-            + reservoir_advection(fp, cp, tres, cp, tf[v], tr);
-        a.adv += w;
-        reservoir += w;
-    }
-    zeroed(&mut powers.fluid_exchange, nf);
-    zeroed(&mut powers.solid_exchange, ns);
-    zeroed(&mut powers.solid_conduction, ns);
-    scatter_solid_faces(graph, &coef.g_solid_face, ts, &mut powers.solid_conduction);
-    scatter_exchange(
-        graph,
-        &coef.g_exchange,
-        tf,
-        ts,
-        &mut powers.fluid_exchange,
-        &mut powers.solid_exchange,
-    );
-    // Dirichlet faces after the other conduction terms.
-    let d = &graph.dirichlet;
+        reservoir
+    };
+    let solid_side = || {
+        zeroed(exch_f, nf);
+        zeroed(exch_s, ns);
+        zeroed(cond_s, ns);
+        scatter_solid_faces(graph, &c.g_solid_face, ts, cond_s);
+        scatter_exchange(graph, &c.g_exchange, tf, ts, exch_f, exch_s);
+        // Dirichlet faces after the solid faces.
+        for k in 0..d.cell.len() {
+            if d.side[k] == CellSide::Solid {
+                let j = d.cell[k] as usize;
+                cond_s[j] += dirichlet_flux(c.g_dirichlet[k], d.temperature[k], ts[j]);
+            }
+        }
+    };
+    let (reservoir, ()) = join(par, fluid_side, solid_side);
+    // The ledger's boundary sum in face order, as the general path adds it.
     let mut boundary = 0.0;
     for k in 0..d.cell.len() {
-        let c = d.cell[k] as usize;
-        let (g, tb) = (coef.g_dirichlet[k], d.temperature[k]);
-        boundary += match d.side[k] {
-            CellSide::Fluid => {
-                let q = dirichlet_flux(g, tb, tf[c]);
-                coef.acc[c].cond += q;
-                q
-            }
-            CellSide::Solid => {
-                let q = dirichlet_flux(g, tb, ts[c]);
-                powers.solid_conduction[c] += q;
-                q
-            }
+        let t = match d.side[k] {
+            CellSide::Fluid => tf[d.cell[k] as usize],
+            CellSide::Solid => ts[d.cell[k] as usize],
         };
+        boundary += dirichlet_flux(c.g_dirichlet[k], d.temperature[k], t);
     }
+    coef.acc = acc;
     BoundaryRates {
         reservoir,
         boundary,
@@ -135,14 +169,38 @@ pub(crate) fn vp_limits(
     coef: &Coefficients,
     state: &ThermalState,
     dt: f64,
+    par: bool,
 ) -> VpLimits {
     let nf = graph.n_fluid;
+    let half = |lo: usize, hi: usize| vp_limits_range(graph, coef, state, dt, lo, hi);
+    let (a, b) = join(par, || half(0, nf / 2), || half(nf / 2, nf));
+    let mut limits = a.limits;
+    // The second half's cells come after the first's (first cell wins ties).
+    limits.diffusion.merge(&b.limits.diffusion);
+    limits.advection.merge(&b.limits.advection);
+    limits.combined.merge(&b.limits.combined);
+    VpLimits {
+        limits,
+        negative: a.negative | b.negative,
+        finite: a.finite & b.finite,
+    }
+}
+
+/// [`vp_limits`] over the VPs `lo..hi`.
+fn vp_limits_range(
+    graph: &ThermalGraph,
+    coef: &Coefficients,
+    state: &ThermalState,
+    dt: f64,
+    lo: usize,
+    hi: usize,
+) -> VpLimits {
     let (cq, cp) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
-    let (acc, gsum) = (&coef.acc[..nf], &coef.gsum_fluid[..nf]);
-    let (mq0, mp0) = (&state.liquid_mass[..nf], &state.gas_mass[..nf]);
+    let (acc, gsum) = (&coef.acc[lo..hi], &coef.gsum_fluid[lo..hi]);
+    let (mq0, mp0) = (&state.liquid_mass[lo..hi], &state.gas_mass[lo..hi]);
     let mut lim = LimitAccumulator::default();
     let (mut negative, mut finite) = (false, true);
-    for i in 0..nf {
+    for i in 0..hi - lo {
         let a = &acc[i];
         let (mq, mp) = (mq0[i], mp0[i]);
         let mq_end = mq + dt * a.dm_liquid;
@@ -153,7 +211,7 @@ pub(crate) fn vp_limits(
         finite &= (a.dm_liquid + a.dm_gas).is_finite();
         let c0 = mq * cq + mp * cp;
         let c1 = (mq_end * cq + mp_end * cp).max(0.0);
-        lim.offer_fluid(c0, c1, a.out, a.inn, gsum[i], i);
+        lim.offer_fluid(c0, c1, a.out, a.inn, gsum[i], lo + i);
     }
     VpLimits {
         limits: lim,
@@ -162,35 +220,130 @@ pub(crate) fn vp_limits(
     }
 }
 
-/// Step 3 for the VPs: masses, energies and temperatures advanced in place by `dt` (the
-/// temperature recovered with the end-of-step capacity, kept for a VP drained to round-off);
-/// the advection and conduction powers written. Returns whether the temperatures are finite.
-pub(crate) fn vp_update(
+/// Step 3: VP masses, energies and temperatures (the temperature recovered with the
+/// end-of-step capacity, kept for a VP drained to round-off) and solid energies and temperatures
+/// advanced in place by `dt`; the fluid advection and conduction powers written, the
+/// accumulators reset to zero for the next step. Returns whether every temperature is finite.
+pub(crate) fn update(
     graph: &ThermalGraph,
-    coef: &Coefficients,
+    coef: &mut Coefficients,
     state: &mut ThermalState,
     dt: f64,
     powers: &mut CellPowers,
+    par: bool,
 ) -> bool {
     let nf = graph.n_fluid;
-    let tr = graph.t_ref;
-    let (cq, cp) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
+    let ns = graph.n_solid();
+    let k = VpConstants {
+        cq: graph.fluid_material.cp_liquid,
+        cp: graph.fluid_material.cp_gas,
+        tr: graph.t_ref,
+        dt,
+    };
     powers.fluid_advection.resize(nf, 0.0);
     powers.fluid_conduction.resize(nf, 0.0);
-    let acc = &coef.acc[..nf];
-    let (adv, cond) = (
-        &mut powers.fluid_advection[..nf],
-        &mut powers.fluid_conduction[..nf],
+    let ThermalState {
+        fluid_temperature,
+        fluid_energy,
+        liquid_mass,
+        gas_mass,
+        solid_temperature,
+        solid_energy,
+        ..
+    } = state;
+    // The first 3/8 of the VPs go with the solid cells (about half the work each).
+    let h = 3 * nf / 8;
+    let (acc_a, acc_b) = coef.acc[..nf].split_at_mut(h);
+    let (mq_a, mq_b) = liquid_mass[..nf].split_at_mut(h);
+    let (mp_a, mp_b) = gas_mass[..nf].split_at_mut(h);
+    let (e_a, e_b) = fluid_energy[..nf].split_at_mut(h);
+    let (t_a, t_b) = fluid_temperature[..nf].split_at_mut(h);
+    let (adv_a, adv_b) = powers.fluid_advection[..nf].split_at_mut(h);
+    let (cond_a, cond_b) = powers.fluid_conduction[..nf].split_at_mut(h);
+    let (exch_a, exch_b) = powers.fluid_exchange[..nf].split_at(h);
+    let solid = SolidSlices {
+        inv_cap: &coef.inv_cap_solid[..ns],
+        cond: &powers.solid_conduction[..ns],
+        exch: &powers.solid_exchange[..ns],
+        energy: &mut solid_energy[..ns],
+        temperature: &mut solid_temperature[..ns],
+    };
+    let (fa, fb) = join(
+        par,
+        || {
+            let vp = VpSlices {
+                acc: acc_a,
+                exch: exch_a,
+                mq: mq_a,
+                mp: mp_a,
+                energy: e_a,
+                temperature: t_a,
+                adv: adv_a,
+                cond: cond_a,
+            };
+            vp_update(&k, vp) & solid_update(&k, solid)
+        },
+        || {
+            let vp = VpSlices {
+                acc: acc_b,
+                exch: exch_b,
+                mq: mq_b,
+                mp: mp_b,
+                energy: e_b,
+                temperature: t_b,
+                adv: adv_b,
+                cond: cond_b,
+            };
+            vp_update(&k, vp)
+        },
     );
-    let exch = &powers.fluid_exchange[..nf];
-    let (mq, mp) = (&mut state.liquid_mass[..nf], &mut state.gas_mass[..nf]);
-    let (e, tf) = (
-        &mut state.fluid_energy[..nf],
-        &mut state.fluid_temperature[..nf],
-    );
+    // Every accumulator was taken (reset to zero) by `vp_update`.
+    coef.acc_zeroed = true;
+    fa & fb
+}
+
+/// Scalars of the update.
+struct VpConstants {
+    /// Liquid and gas `c_p` [J/(kg·K)].
+    cq: f64,
+    cp: f64,
+    /// Reference temperature [K].
+    tr: f64,
+    /// Step [s].
+    dt: f64,
+}
+
+/// A run of VPs: accumulators and exchange powers in, state and powers updated.
+struct VpSlices<'a> {
+    acc: &'a mut [VpAccumulator],
+    exch: &'a [f64],
+    mq: &'a mut [f64],
+    mp: &'a mut [f64],
+    energy: &'a mut [f64],
+    temperature: &'a mut [f64],
+    adv: &'a mut [f64],
+    cond: &'a mut [f64],
+}
+
+/// The solid cells: capacities and powers in, state updated.
+struct SolidSlices<'a> {
+    inv_cap: &'a [f64],
+    cond: &'a [f64],
+    exch: &'a [f64],
+    energy: &'a mut [f64],
+    temperature: &'a mut [f64],
+}
+
+/// The VP update over one run (see [`update`]); whether the temperatures are finite.
+fn vp_update(k: &VpConstants, v: VpSlices<'_>) -> bool {
+    let n = v.acc.len();
+    let (cq, cp, tr, dt) = (k.cq, k.cp, k.tr, k.dt);
+    let (exch, mq, mp) = (&v.exch[..n], &mut v.mq[..n], &mut v.mp[..n]);
+    let (e, tf) = (&mut v.energy[..n], &mut v.temperature[..n]);
+    let (adv, cond) = (&mut v.adv[..n], &mut v.cond[..n]);
     let mut finite = true;
-    for i in 0..nf {
-        let a = &acc[i];
+    for i in 0..n {
+        let a = std::mem::take(&mut v.acc[i]);
         let c0 = mq[i] * cq + mp[i] * cp;
         mq[i] += dt * a.dm_liquid;
         mp[i] += dt * a.dm_gas;
@@ -208,25 +361,14 @@ pub(crate) fn vp_update(
     finite
 }
 
-/// Step 3 for the solid cells: energies and temperatures advanced in place by `dt`. Returns
-/// whether the temperatures are finite.
-pub(crate) fn solid_update(
-    graph: &ThermalGraph,
-    coef: &Coefficients,
-    state: &mut ThermalState,
-    dt: f64,
-    powers: &CellPowers,
-) -> bool {
-    let ns = graph.n_solid();
-    let tr = graph.t_ref;
-    let (cond, exch) = (&powers.solid_conduction[..ns], &powers.solid_exchange[..ns]);
-    let inv_cap = &coef.inv_cap_solid[..ns];
-    let (e, ts) = (
-        &mut state.solid_energy[..ns],
-        &mut state.solid_temperature[..ns],
-    );
+/// The solid update (see [`update`]); whether the temperatures are finite.
+fn solid_update(k: &VpConstants, s: SolidSlices<'_>) -> bool {
+    let n = s.inv_cap.len();
+    let (tr, dt) = (k.tr, k.dt);
+    let (cond, exch, inv_cap) = (&s.cond[..n], &s.exch[..n], s.inv_cap);
+    let (e, ts) = (&mut s.energy[..n], &mut s.temperature[..n]);
     let mut finite = true;
-    for j in 0..ns {
+    for j in 0..n {
         e[j] += dt * (cond[j] + exch[j]);
         ts[j] = tr + e[j] * inv_cap[j];
         finite &= ts[j].is_finite();

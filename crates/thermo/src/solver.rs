@@ -340,8 +340,11 @@ impl HeatSolver {
             .refresh(graph, ids, &crate::ConstantProperties, state, fluxes)?;
         let graph: &ThermalGraph = graph;
         let nf = graph.n_fluid;
-        let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, &mut self.powers);
-        let sweep = explicit::vp_limits(graph, &self.coef, state, dt);
+        // Two tasks per sweep when the pool has two threads (same bits either way).
+        let par = rayon::current_num_threads() > 1;
+        let p = &mut self.powers;
+        let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, p, par);
+        let sweep = explicit::vp_limits(graph, &self.coef, state, dt, par);
         if !sweep.finite {
             // A bad flux (the fluxes' own message), or finite fluxes whose sum overflows.
             fluxes.validate(graph)?;
@@ -374,9 +377,8 @@ impl HeatSolver {
             return Ok(None);
         }
         let p = &mut self.powers;
-        let finite_f = explicit::vp_update(graph, &self.coef, state, dt, p);
-        let finite_s = explicit::solid_update(graph, &self.coef, state, dt, p);
-        if !(finite_s && finite_f) {
+        let finite = explicit::update(graph, &mut self.coef, state, dt, p, par);
+        if !finite {
             check_finite(&state.fluid_temperature, CellId::Fluid)?;
             check_finite(&state.solid_temperature, CellId::Solid)?;
         }
