@@ -87,6 +87,10 @@ pub struct HeatSolver {
     ts_new: Vec<f64>,
 }
 
+/// Cells from which the single-step explicit path splits its sweeps over two threads (below,
+/// the `rayon::join` hand-over costs more than half a sweep).
+const PARALLEL_CELLS: usize = 4096;
+
 /// Size `v` to `n` zeros (`fill` compiles to a memset; `clear` + `resize` writes element-wise).
 fn zeroed(v: &mut Vec<f64>, n: usize) {
     v.resize(n, 0.0);
@@ -340,8 +344,10 @@ impl HeatSolver {
             .refresh(graph, ids, &crate::ConstantProperties, state, fluxes)?;
         let graph: &ThermalGraph = graph;
         let nf = graph.n_fluid;
-        // Two tasks per sweep when the pool has two threads (same bits either way).
-        let par = rayon::current_num_threads() > 1;
+        // Two tasks per sweep when the pool has two threads and the graph is large enough to
+        // pay for the hand-over (a few µs per `join`); same bits either way.
+        let par =
+            rayon::current_num_threads() > 1 && graph.n_fluid + graph.n_solid() >= PARALLEL_CELLS;
         let p = &mut self.powers;
         let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, p, par);
         let sweep = explicit::vp_limits(graph, &self.coef, state, dt, par);

@@ -144,9 +144,28 @@ fn step_input_errors() {
     assert!(step_err(&g, &mut st, &fl, 0.0).contains("dt = 0"));
     assert!(step_err(&g, &mut st, &fl, f64::NAN).contains("time step"));
 
+    // The constant-property explicit step checks channel fluxes inside its first sweep (a NaN or
+    // infinite flux makes its VPs' mass rates non-finite): same message, state untouched.
+    let before = st.clone();
+    for bad_value in [f64::INFINITY, f64::NAN, f64::NEG_INFINITY] {
+        let mut bad = fl.clone();
+        bad.channel_gas[3] = bad_value;
+        assert!(step_err(&g, &mut st, &bad, 1e-6).contains("fluxes.channel_gas[3]"));
+        let mut bad = fl.clone();
+        bad.channel_liquid[1] = bad_value;
+        assert!(step_err(&g, &mut st, &bad, 1e-6).contains("fluxes.channel_liquid[1]"));
+        assert_eq!(st, before, "a rejected step must not touch the state");
+    }
+    // Finite fluxes whose sum at a VP overflows are rejected too.
     let mut bad = fl.clone();
-    bad.channel_gas[3] = f64::INFINITY;
-    assert!(step_err(&g, &mut st, &bad, 1e-6).contains("fluxes.channel_gas[3]"));
+    bad.channel_liquid[1] = f64::MAX;
+    bad.channel_liquid[2] = -f64::MAX;
+    let e = step_err(&g, &mut st, &bad, 1e-6);
+    assert!(
+        e.contains("net mass flux into VP") && e.contains("[2]"),
+        "{e}"
+    );
+    assert_eq!(st, before);
 
     let mut bad = fl.clone();
     bad.liquid_fraction[1] = 1.5;

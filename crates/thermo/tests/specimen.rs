@@ -192,10 +192,12 @@ fn temperature_dependent_properties_conserve_energy() {
 
 #[test]
 fn results_are_bit_identical_across_runs_and_thread_pools() {
+    // 50×50×2 = 5 000 cells: above the size from which the explicit step splits its sweeps
+    // over two threads.
     let sp = synthetic_specimen(&SpecimenSpec {
-        grid: 40,
-        grains_per_side: 12,
-        side: 0.012,
+        grid: 50,
+        grains_per_side: 15,
+        side: 0.015,
         ..SpecimenSpec::reference()
     });
     let g = &ValidGraph::new(sp.graph.clone()).unwrap();
@@ -209,6 +211,7 @@ fn results_are_bit_identical_across_runs_and_thread_pools() {
             let mut st =
                 ThermalState::uniform(g, &ConstantProperties, mq, mp, T_INJ, T_ROCK).unwrap();
             let fl = random_fluxes(&sp, 1e-8);
+            let (mut reports, mut powers) = (Vec::new(), Vec::new());
             for scheme in [Scheme::Explicit, Scheme::ImplicitConduction] {
                 let mut s = HeatSolver::new(HeatOptions {
                     scheme,
@@ -216,16 +219,109 @@ fn results_are_bit_identical_across_runs_and_thread_pools() {
                 })
                 .unwrap();
                 for _ in 0..10 {
-                    s.step(g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
-                        .unwrap();
+                    reports.push(
+                        s.step(g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
+                            .unwrap(),
+                    );
                 }
+                powers.push(s.powers().clone());
             }
-            st
+            (st, reports, powers)
         })
     };
     let a = run(1);
     let b = run(2);
-    assert_eq!(a, b);
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1, "step reports (limits and their cells)");
+    assert_eq!(a.2, b.2, "powers");
+}
+
+/// Constant properties that do not say so: the solver takes its general path (per-VP c_p
+/// arrays, property evaluation, temperature recovery by fixed point) instead of the
+/// single-sub-step explicit path.
+struct ConstantInDisguise;
+impl PropertyHooks for ConstantInDisguise {}
+
+#[test]
+fn single_step_explicit_path_matches_the_general_path_bit_for_bit() {
+    // The single-sub-step path gathers the same terms in the same order as the general path's
+    // scatter kernels, so states, powers and reports agree to the last bit (compared with
+    // `==`, which also makes -0.0 equal to +0.0), with injection and Dirichlet faces present.
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 50,
+        grains_per_side: 15,
+        side: 0.015,
+        ..SpecimenSpec::reference()
+    });
+    let mut graph = sp.graph.clone();
+    let t = graph.thickness;
+    for (vp, temperature) in [(3u32, T_INJ), (3, T_INJ - 5.0), (40, T_INJ)] {
+        graph.reservoirs.vp.push(vp);
+        graph.reservoirs.temperature.push(temperature);
+    }
+    for (side, cell) in [
+        (CellSide::Fluid, 7u32),
+        (CellSide::Solid, 11),
+        (CellSide::Solid, 11),
+    ] {
+        let d = &mut graph.dirichlet;
+        d.side.push(side);
+        d.cell.push(cell);
+        d.length.push(1e-4);
+        d.dist.push(5e-5);
+        d.temperature.push(T_ROCK + 20.0);
+    }
+    let g = &ValidGraph::new(graph).unwrap();
+    let (mq, mp) = masses(&sp, 0.6);
+    let st0 = ThermalState::uniform(g, &ConstantProperties, mq, mp, T_INJ, T_ROCK).unwrap();
+    let mut fl = random_fluxes(&sp, 1e-8);
+    fl.reservoir_liquid = vec![2e-8, -1e-9, 3e-9];
+    fl.reservoir_gas = vec![1e-9, 0.0, -1e-10];
+    let mut fast = HeatSolver::new(HeatOptions::default()).unwrap();
+    let mut general = HeatSolver::new(HeatOptions::default()).unwrap();
+    let (mut a, mut b) = (st0.clone(), st0);
+    for step in 0..5 {
+        // α_q changes between steps: the conductances are refreshed on both paths.
+        fl.liquid_fraction.fill(0.6 + 0.01 * step as f64);
+        let ra = fast
+            .step(g, &ConstantProperties, &mut a, &fl.view(), 1e-4)
+            .unwrap();
+        let rb = general
+            .step(g, &ConstantInDisguise, &mut b, &fl.view(), 1e-4)
+            .unwrap();
+        assert_eq!(ra.substeps, 1);
+        assert_eq!(ra, rb, "step {step}");
+        for (name, x, y) in [
+            ("fluid_energy", &a.fluid_energy, &b.fluid_energy),
+            ("solid_energy", &a.solid_energy, &b.solid_energy),
+            ("liquid_mass", &a.liquid_mass, &b.liquid_mass),
+            ("gas_mass", &a.gas_mass, &b.gas_mass),
+            (
+                "fluid_temperature",
+                &a.fluid_temperature,
+                &b.fluid_temperature,
+            ),
+        ] {
+            let bad = x.iter().zip(y.iter()).position(|(p, q)| p != q);
+            assert!(bad.is_none(), "step {step}: {name}[{bad:?}] differs");
+        }
+        // The general path recovers solid temperatures by `T_ref + E/C` (its property-hook
+        // fixed point), the single-step path by `T_ref + E·(1/C)`: equal to an ulp or two
+        // (3e-14 K at 343 K, bound 4 ulp). Resynchronised so that the next step compares the
+        // kernels again, not this rounding.
+        for (x, y) in a.solid_temperature.iter().zip(&b.solid_temperature) {
+            assert!(
+                (x - y).abs() <= 4.0 * f64::EPSILON * x.abs(),
+                "step {step}: {x} vs {y}"
+            );
+        }
+        b.solid_temperature.clone_from(&a.solid_temperature);
+        assert_eq!(a.ledger, b.ledger, "step {step}");
+        assert_eq!(fast.powers(), general.powers(), "step {step}");
+    }
+    // The energy went somewhere: the check above is not comparing two idle states.
+    assert!(a.ledger.reservoir != 0.0 && a.ledger.boundary != 0.0);
+    assert!(a.energy_balance_error().abs() < 1e-12 * a.total_energy().abs());
 }
 
 #[test]
