@@ -254,7 +254,6 @@ fn single_step_explicit_path_matches_the_general_path_bit_for_bit() {
         ..SpecimenSpec::reference()
     });
     let mut graph = sp.graph.clone();
-    let t = graph.thickness;
     for (vp, temperature) in [(3u32, T_INJ), (3, T_INJ - 5.0), (40, T_INJ)] {
         graph.reservoirs.vp.push(vp);
         graph.reservoirs.temperature.push(temperature);
