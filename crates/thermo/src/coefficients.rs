@@ -565,7 +565,8 @@ pub(crate) fn channel_scatter<const CP: bool, const ALL: bool>(
     // Per-VP c_p only without `CP` (the single-step path leaves them unfilled).
     let (cpl, cpg) = (cp_liquid, cp_gas);
     let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
-    let acc = &mut acc[..nf];
+    // Exact-length slices: one bounds check per channel end covers both arrays.
+    let (acc, tf) = (&mut acc[..nf], &tf[..nf]);
     for k in 0..nc {
         let (a, b) = (ca[k] as usize, cb[k] as usize);
         let g = gch[k];

@@ -210,6 +210,9 @@ pub(crate) fn scatter_solid_faces(graph: &ThermalGraph, g: &[f64], ts: &[f64], c
     let sf = &graph.solid_faces;
     let n = sf.a.len();
     let (fa, fb, g) = (&sf.a[..n], &sf.b[..n], &g[..n]);
+    // Equal lengths: one bounds check per face end covers both arrays.
+    let ns = graph.n_solid();
+    let (ts, cond) = (&ts[..ns], &mut cond[..ns]);
     for k in 0..n {
         let (a, b) = (fa[k] as usize, fb[k] as usize);
         let q = g[k] * (ts[a] - ts[b]);
@@ -231,6 +234,10 @@ pub(crate) fn scatter_exchange(
     let ex = &graph.exchange;
     let n = ex.solid.len();
     let (es, ef, g) = (&ex.solid[..n], &ex.fluid[..n], &g[..n]);
+    // Equal lengths: one bounds check per face end covers both arrays.
+    let (nf, ns) = (graph.n_fluid, graph.n_solid());
+    let (tf, exch_fluid) = (&tf[..nf], &mut exch_fluid[..nf]);
+    let (ts, exch_solid) = (&ts[..ns], &mut exch_solid[..ns]);
     for k in 0..n {
         let (s, f) = (es[k] as usize, ef[k] as usize);
         let q = g[k] * (ts[s] - tf[f]);
