@@ -65,6 +65,24 @@ fn bench(c: &mut Criterion) {
             )
         });
     }
+    // The explicit step with its sweeps split over two threads (same bits; the global pool has
+    // RAYON_NUM_THREADS threads, all cores by default).
+    let mut solver = HeatSolver::new(HeatOptions {
+        parallel: true,
+        ..HeatOptions::default()
+    })
+    .unwrap();
+    group.bench_function("explicit_step_parallel", |b| {
+        b.iter_batched_ref(
+            || state.clone(),
+            |st| {
+                solver
+                    .step(black_box(g), &ConstantProperties, st, &fl.view(), dt)
+                    .unwrap()
+            },
+            BatchSize::LargeInput,
+        )
+    });
     // As in a coupled run: the liquid fraction changes every step, so the fluid-side conductances
     // (λ_eff, Eq. 34) are recomputed; two flux sets differing only in α_q, alternated.
     let mut fl2 = fl.clone();

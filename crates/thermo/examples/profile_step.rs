@@ -2,10 +2,10 @@
 //! graph; for instruction-count profiling (`valgrind --tool=callgrind`), which is repeatable on a
 //! shared machine where wall-clock benchmarks are not.
 //!
-//! `profile_step N [explicit|implicit] [grid] [fixed|vary] [dt]`: `vary` changes the liquid
-//! fraction every step (as in a coupled run: the fluid-side conductances are then recomputed),
-//! `dt` is the heat step [s] (default 1e-8, one DEM step; k·1e-8 for one heat step per k DEM
-//! steps).
+//! `profile_step N [explicit|implicit] [grid] [fixed|vary] [dt] [serial|parallel]`: `vary`
+//! changes the liquid fraction every step (as in a coupled run: the fluid-side conductances are
+//! then recomputed), `dt` is the heat step [s] (default 1e-8, one DEM step; k·1e-8 for one heat
+//! step per k DEM steps), `parallel` sets `HeatOptions::parallel` (threads: `RAYON_NUM_THREADS`).
 
 use thermo::synthetic::hash_unit;
 use thermo::synthetic::specimen::{synthetic_specimen, SpecimenSpec};
@@ -52,8 +52,10 @@ fn main() {
     } else {
         Scheme::Explicit
     };
+    let parallel = std::env::args().nth(6).is_some_and(|s| s == "parallel");
     let mut solver = HeatSolver::new(HeatOptions {
         scheme,
+        parallel,
         ..HeatOptions::default()
     })
     .unwrap();

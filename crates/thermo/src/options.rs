@@ -32,6 +32,12 @@ pub struct HeatOptions {
     pub cg_tolerance: f64,
     /// Most CG iterations per implicit solve.
     pub cg_max_iterations: usize,
+    /// Let the explicit step with constant properties split its sweeps into two fixed halves run
+    /// by `rayon::join` (graphs from 4 096 cells, rayon pools of two or more threads). The
+    /// results are the same bits either way; off by default because on a loaded machine the
+    /// hand-over costs more than it saves (docs/performance/thermo.md).
+    #[serde(default)]
+    pub parallel: bool,
 }
 
 impl Default for HeatOptions {
@@ -43,6 +49,7 @@ impl Default for HeatOptions {
             max_substeps: 100_000,
             cg_tolerance: 1e-9,
             cg_max_iterations: 2_000,
+            parallel: false,
         }
     }
 }

@@ -344,10 +344,11 @@ impl HeatSolver {
             .refresh(graph, ids, &crate::ConstantProperties, state, fluxes)?;
         let graph: &ThermalGraph = graph;
         let nf = graph.n_fluid;
-        // Two tasks per sweep when the pool has two threads and the graph is large enough to
-        // pay for the hand-over (a few µs per `join`); same bits either way.
-        let par =
-            rayon::current_num_threads() > 1 && graph.n_fluid + graph.n_solid() >= PARALLEL_CELLS;
+        // Two tasks per sweep when asked for, the pool has two threads and the graph is large
+        // enough to pay for the hand-over (a few µs per `join`); same bits either way.
+        let par = self.options.parallel
+            && rayon::current_num_threads() > 1
+            && graph.n_fluid + graph.n_solid() >= PARALLEL_CELLS;
         let p = &mut self.powers;
         let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, p, par);
         let sweep = explicit::vp_limits(graph, &self.coef, state, dt, par);

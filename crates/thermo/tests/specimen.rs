@@ -215,6 +215,7 @@ fn results_are_bit_identical_across_runs_and_thread_pools() {
             for scheme in [Scheme::Explicit, Scheme::ImplicitConduction] {
                 let mut s = HeatSolver::new(HeatOptions {
                     scheme,
+                    parallel: true,
                     ..HeatOptions::default()
                 })
                 .unwrap();
@@ -276,7 +277,11 @@ fn single_step_explicit_path_matches_the_general_path_bit_for_bit() {
     let mut fl = random_fluxes(&sp, 1e-8);
     fl.reservoir_liquid = vec![2e-8, -1e-9, 3e-9];
     fl.reservoir_gas = vec![1e-9, 0.0, -1e-10];
-    let mut fast = HeatSolver::new(HeatOptions::default()).unwrap();
+    let mut fast = HeatSolver::new(HeatOptions {
+        parallel: true,
+        ..HeatOptions::default()
+    })
+    .unwrap();
     let mut general = HeatSolver::new(HeatOptions::default()).unwrap();
     let (mut a, mut b) = (st0.clone(), st0);
     for step in 0..5 {
