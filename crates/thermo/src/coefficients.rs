@@ -55,8 +55,6 @@ pub(crate) struct Coefficients {
     /// properties only).
     pub cached_conductances: Option<u64>,
     pub cached_alpha: Vec<f64>,
-    /// Bumped whenever `g_solid_face` is recomputed (so copies of it know they are stale).
-    pub solid_version: u64,
     /// The solid cells' part of the stability limits (depends on the conductances only).
     pub solid_limit: InverseMax,
     /// Per-VP accumulators of the fused channel sweep.
@@ -456,7 +454,6 @@ impl Coefficients {
             self.gsum_solid_internal[b] += g;
         }
         self.cached_topology = None;
-        self.solid_version += 1;
         Ok(())
     }
 

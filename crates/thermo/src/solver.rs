@@ -85,6 +85,9 @@ pub struct HeatSolver {
     powers: CellPowers,
     tf_new: Vec<f64>,
     ts_new: Vec<f64>,
+    /// The single-step path's powers while the step may still be rejected; swapped into
+    /// `powers` when it succeeds (so a rejected step leaves the last step's powers).
+    next_powers: CellPowers,
 }
 
 /// Cells from which the single-step explicit path splits its sweeps over two threads (below,
@@ -349,7 +352,7 @@ impl HeatSolver {
         let par = self.options.parallel
             && rayon::current_num_threads() > 1
             && graph.n_fluid + graph.n_solid() >= PARALLEL_CELLS;
-        let p = &mut self.powers;
+        let p = &mut self.next_powers;
         let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, p, par);
         let sweep = explicit::vp_limits(graph, &self.coef, state, dt, par);
         if !sweep.finite {
@@ -383,8 +386,9 @@ impl HeatSolver {
         if substeps(&self.options, &limits, governing, dt)? > 1 {
             return Ok(None);
         }
-        let p = &mut self.powers;
+        let p = &mut self.next_powers;
         let finite = explicit::update(graph, &mut self.coef, state, dt, p, par);
+        std::mem::swap(&mut self.powers, &mut self.next_powers);
         if !finite {
             check_finite(&state.fluid_temperature, CellId::Fluid)?;
             check_finite(&state.solid_temperature, CellId::Solid)?;

@@ -323,6 +323,17 @@ fn single_step_explicit_path_matches_the_general_path_bit_for_bit() {
         assert_eq!(a.ledger, b.ledger, "step {step}");
         assert_eq!(fast.powers(), general.powers(), "step {step}");
     }
+    // A rejected step (NaN flux) leaves the state and the last step's powers as they were.
+    let (st_before, powers_before) = (a.clone(), fast.powers().clone());
+    let mut bad = fl.clone();
+    bad.channel_liquid[17] = f64::NAN;
+    let err = fast.step(g, &ConstantProperties, &mut a, &bad.view(), 1e-4);
+    assert!(err
+        .unwrap_err()
+        .to_string()
+        .contains("fluxes.channel_liquid[17]"));
+    assert_eq!(a, st_before);
+    assert_eq!(fast.powers(), &powers_before);
     // The energy went somewhere: the check above is not comparing two idle states.
     assert!(a.ledger.reservoir != 0.0 && a.ledger.boundary != 0.0);
     assert!(a.energy_balance_error().abs() < 1e-12 * a.total_energy().abs());
