@@ -59,6 +59,9 @@ pub(crate) struct Coefficients {
     pub solid_limit: InverseMax,
     /// Per-VP accumulators of the fused channel sweep.
     pub acc: Vec<VpAccumulator>,
+    /// `acc` is all zeros and `n_fluid` long (the single-step path's update leaves it so, which
+    /// saves zeroing it in a separate pass).
+    pub acc_zeroed: bool,
     /// Face conductances [W/K].
     pub g_channel: Vec<f64>,
     pub g_solid_face: Vec<f64>,
@@ -108,13 +111,126 @@ pub(crate) enum FirstRates {
 }
 
 impl Coefficients {
-    /// Evaluate everything for a step of length `dt` and return the explicit limits. The graph is
-    /// valid and the state and fluxes have been checked against it. With constant properties the
-    /// solid capacities, conductivities and solid–solid conductances depend on the geometry only
-    /// and are reused while the graph keeps its topology identity; the fluid-side conductances
-    /// (which follow `λ_eff(α_q)`) while the graph keeps its identity and the liquid fractions are
-    /// bit-identical to the previous call's. `first` selects the rates of the first sub-step
-    /// computed into `rates` in the same sweep (`rates` is untouched with [`FirstRates::None`]).
+    /// Heat capacities, conductivities and face conductances (everything that does not depend on
+    /// the fluxes). With constant properties the solid capacities, conductivities and solid–solid
+    /// conductances depend on the geometry only and are reused while the graph keeps its topology
+    /// identity; the fluid-side conductances (which follow `λ_eff(α_q)`) while the graph keeps its
+    /// identity and the liquid fractions are bit-identical to the previous call's. The liquid
+    /// fractions are range-checked here when they are used (a cached set was checked before).
+    pub fn refresh<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ThermalGraph,
+        graph_id: (u64, u64),
+        props: &P,
+        state: &ThermalState,
+        fluxes: &FluidFluxes<'_>,
+    ) -> Result<(), ThermoError> {
+        let nf = graph.n_fluid;
+        let t = graph.thickness;
+        let mat = &graph.fluid_material;
+        let constant = props.is_constant();
+        if !(constant && self.cached_topology == Some(graph_id.1)) {
+            self.prepare_solid(graph, props, state, constant)?;
+            self.prepare_exchange(graph);
+        }
+        if !(constant && self.cached_channels == Some(graph_id.0)) {
+            self.prepare_channels(graph);
+        }
+        if constant {
+            self.mark_cached(graph_id);
+        }
+        // Fluid-side conductances: λ_eff (Eq. 34) and every conductance and sum that depends on
+        // it. Reused when nothing they depend on changed (a stagnant or slowly drained specimen
+        // between two flow updates of α_q, a benchmark); recomputed otherwise.
+        let reuse_g = constant
+            && self.cached_conductances == Some(graph_id.0)
+            && self.cached_alpha.as_slice() == fluxes.liquid_fraction;
+        if reuse_g {
+            return Ok(());
+        }
+        fluxes.validate_liquid_fraction()?;
+        self.cached_conductances = None;
+        self.lambda_fluid.resize(nf, 0.0);
+        self.inv_lambda_fluid.resize(nf, 0.0);
+        if constant {
+            let (lq, lp) = (mat.conductivity_liquid, mat.conductivity_gas);
+            for (l, &a) in self.lambda_fluid.iter_mut().zip(fluxes.liquid_fraction) {
+                *l = a * lq + (1.0 - a) * lp;
+            }
+        } else {
+            for i in 0..nf {
+                let ti = state.fluid_temperature[i];
+                let a = fluxes.liquid_fraction[i];
+                self.lambda_fluid[i] = a * props.conductivity_liquid(mat.conductivity_liquid, ti)
+                    + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
+            }
+            check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
+        }
+        for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
+            *inv = 1.0 / l;
+        }
+        self.gsum_solid.clear();
+        self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
+        refill(&mut self.gsum_fluid, nf);
+        // Channels: harmonic mean of the two cells' λ_eff (two equal halves L/2 in series).
+        let ch = &graph.channels;
+        let nc = ch.a.len();
+        self.g_channel.resize(nc, 0.0);
+        {
+            let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
+            let (geo, gch) = (&self.geo_channel[..nc], &mut self.g_channel[..nc]);
+            let (inv, gsum) = (&self.inv_lambda_fluid[..nf], &mut self.gsum_fluid[..nf]);
+            for k in 0..nc {
+                let (a, b) = (ca[k] as usize, cb[k] as usize);
+                let g = geo[k] / (inv[a] + inv[b]);
+                gch[k] = g;
+                gsum[a] += g;
+                gsum[b] += g;
+            }
+        }
+        // Exchange faces: two half-cell resistances in series, λ_eff on the fluid side.
+        let ex = &graph.exchange;
+        self.g_exchange.resize(ex.solid.len(), 0.0);
+        for k in 0..ex.solid.len() {
+            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
+            let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
+            self.g_exchange[k] = g;
+            self.gsum_solid[s] += g;
+            self.gsum_fluid[f] += g;
+        }
+        // Dirichlet faces: one half-cell resistance.
+        let d = &graph.dirichlet;
+        self.g_dirichlet.resize(d.cell.len(), 0.0);
+        for k in 0..d.cell.len() {
+            let c = d.cell[k] as usize;
+            let g = match d.side[k] {
+                CellSide::Fluid => {
+                    let g = d.length[k] * t * self.lambda_fluid[c] / d.dist[k];
+                    self.gsum_fluid[c] += g;
+                    g
+                }
+                CellSide::Solid => {
+                    let g = d.length[k] * t * self.lambda_solid[c] / d.dist[k];
+                    self.gsum_solid[c] += g;
+                    g
+                }
+            };
+            self.g_dirichlet[k] = g;
+        }
+        self.solid_limit = limits::solid_part(&self.cap_solid, &self.gsum_solid);
+        if constant {
+            self.cached_conductances = Some(graph_id.0);
+            self.cached_alpha.clear();
+            self.cached_alpha.extend_from_slice(fluxes.liquid_fraction);
+        }
+        Ok(())
+    }
+
+    /// Evaluate everything for a step of length `dt` and return the explicit limits (the
+    /// general path: any properties, any number of sub-steps; see [`Coefficients::refresh`] for
+    /// what is cached). The graph is valid and the state and fluxes have been checked against it.
+    /// `first` selects the rates of the first sub-step computed into `rates` in the same sweep
+    /// (`rates` is untouched with [`FirstRates::None`]).
     pub fn prepare<P: PropertyHooks + ?Sized>(
         &mut self,
         graph: &ThermalGraph,
@@ -128,7 +244,6 @@ impl Coefficients {
     ) -> Result<StabilityLimits, ThermoError> {
         let nf = graph.n_fluid;
         let ns = graph.n_solid();
-        let t = graph.thickness;
         let tr = graph.t_ref;
         let mat = &graph.fluid_material;
         let constant = props.is_constant();
@@ -148,53 +263,13 @@ impl Coefficients {
             crate::graph::check_positive("liquid c_p (hook)", &self.cp_liquid, false)?;
             crate::graph::check_positive("gas c_p (hook)", &self.cp_gas, false)?;
         }
-        if !(constant && self.cached_topology == Some(graph_id.1)) {
-            self.prepare_solid(graph, props, state, constant)?;
-            self.prepare_exchange(graph);
-        }
-        if !(constant && self.cached_channels == Some(graph_id.0)) {
-            self.prepare_channels(graph);
-        }
-        // Fluid-side conductances: λ_eff (Eq. 34) and every conductance and sum that depends on
-        // it. Reused when nothing they depend on changed (a stagnant or slowly drained specimen
-        // between two flow updates of α_q, a benchmark); recomputed otherwise.
-        let reuse_g = constant
-            && self.cached_conductances == Some(graph_id.0)
-            && self.cached_alpha.as_slice() == fluxes.liquid_fraction;
-        if !reuse_g {
-            self.cached_conductances = None;
-            self.lambda_fluid.resize(nf, 0.0);
-            self.inv_lambda_fluid.resize(nf, 0.0);
-            if constant {
-                let (lq, lp) = (mat.conductivity_liquid, mat.conductivity_gas);
-                for (l, &a) in self.lambda_fluid.iter_mut().zip(fluxes.liquid_fraction) {
-                    *l = a * lq + (1.0 - a) * lp;
-                }
-            } else {
-                for i in 0..nf {
-                    let ti = state.fluid_temperature[i];
-                    let a = fluxes.liquid_fraction[i];
-                    self.lambda_fluid[i] = a * props
-                        .conductivity_liquid(mat.conductivity_liquid, ti)
-                        + (1.0 - a) * props.conductivity_gas(mat.conductivity_gas, ti);
-                }
-                check_conductivity("fluid conductivity λ_eff (hook)", &self.lambda_fluid)?;
-            }
-            for (inv, l) in self.inv_lambda_fluid.iter_mut().zip(&self.lambda_fluid) {
-                *inv = 1.0 / l;
-            }
-            self.gsum_solid.clear();
-            self.gsum_solid.extend_from_slice(&self.gsum_solid_internal);
-            refill(&mut self.gsum_fluid, nf);
-            self.g_channel.resize(graph.n_channels(), 0.0);
-            self.g_exchange.resize(graph.exchange.solid.len(), 0.0);
-            self.g_dirichlet.resize(graph.dirichlet.cell.len(), 0.0);
-        }
+        self.refresh(graph, graph_id, props, state, fluxes)?;
 
         // Per-VP accumulators of the channel sweep, interleaved (one cache line and one bounds
         // check per channel end instead of six); unpacked into the SoA arrays in the VP sweep.
         self.acc.clear();
         self.acc.resize(nf, VpAccumulator::default());
+        self.acc_zeroed = false;
         if first != FirstRates::None {
             rates.reset_fused(nf, ns);
         }
@@ -203,19 +278,15 @@ impl Coefficients {
             &state.solid_temperature[..ns],
         );
 
-        // One sweep over the channels: conductance, mass divergence, heat-capacity rates, and the
-        // first sub-step's advection and conduction. Monomorphised per case so the hot loop
-        // carries no flags (`CP`: constant c_p, read as a scalar instead of per VP).
+        // One sweep over the channels: mass divergence, heat-capacity rates, and the first
+        // sub-step's advection and conduction. Monomorphised per case so the hot loop carries no
+        // flags (`CP`: constant c_p, read as a scalar instead of per VP).
         let all = first == FirstRates::All;
-        match (!reuse_g, constant, all) {
-            (true, true, true) => self.channel_pass::<true, true, true>(graph, fluxes, tf),
-            (true, true, false) => self.channel_pass::<true, true, false>(graph, fluxes, tf),
-            (true, false, true) => self.channel_pass::<true, false, true>(graph, fluxes, tf),
-            (true, false, false) => self.channel_pass::<true, false, false>(graph, fluxes, tf),
-            (false, true, true) => self.channel_pass::<false, true, true>(graph, fluxes, tf),
-            (false, true, false) => self.channel_pass::<false, true, false>(graph, fluxes, tf),
-            (false, false, true) => self.channel_pass::<false, false, true>(graph, fluxes, tf),
-            (false, false, false) => self.channel_pass::<false, false, false>(graph, fluxes, tf),
+        match (constant, all) {
+            (true, true) => self.channel_pass::<true, true>(graph, fluxes, tf),
+            (true, false) => self.channel_pass::<true, false>(graph, fluxes, tf),
+            (false, true) => self.channel_pass::<false, true>(graph, fluxes, tf),
+            (false, false) => self.channel_pass::<false, false>(graph, fluxes, tf),
         }
         // Reservoir links.
         let res = &graph.reservoirs;
@@ -256,37 +327,10 @@ impl Coefficients {
             }
         }
         // Fluid–solid exchange: two half-cell resistances in series, λ_eff on the fluid side.
-        match (reuse_g, first == FirstRates::All) {
-            (false, false) => self.exchange_pass::<true, false>(graph, tf, ts, rates),
-            (false, true) => self.exchange_pass::<true, true>(graph, tf, ts, rates),
-            (true, false) => {}
-            (true, true) => self.exchange_pass::<false, true>(graph, tf, ts, rates),
-        }
         if first == FirstRates::All {
+            self.exchange_pass(graph, tf, ts, rates);
             rates.add_solid_conduction(graph, self, ts);
         }
-        // Dirichlet faces: one half-cell resistance.
-        if !reuse_g {
-            let d = &graph.dirichlet;
-            for k in 0..d.cell.len() {
-                let c = d.cell[k] as usize;
-                let g = match d.side[k] {
-                    CellSide::Fluid => {
-                        let g = d.length[k] * t * self.lambda_fluid[c] / d.dist[k];
-                        self.gsum_fluid[c] += g;
-                        g
-                    }
-                    CellSide::Solid => {
-                        let g = d.length[k] * t * self.lambda_solid[c] / d.dist[k];
-                        self.gsum_solid[c] += g;
-                        g
-                    }
-                };
-                self.g_dirichlet[k] = g;
-            }
-            self.solid_limit = limits::solid_part(&self.cap_solid, &self.gsum_solid);
-        }
-
         // VP heat capacities at both ends of the step, mass positivity and the limits, in one
         // sweep over the VPs, which also unpacks the accumulators.
         for v in [
@@ -346,142 +390,32 @@ impl Coefficients {
             // After the channels' conduction, as in the sub-step kernels' face order.
             rates.add_dirichlet_conduction(graph, self, tf, ts);
         }
-        // Slow path only on failure: find the first offending VP for the message.
-        let negative = || {
-            (0..nf).find(|&i| {
-                let (mq, mp) = (state.liquid_mass[i], state.gas_mass[i]);
-                (mq + dt * self.dm_liquid[i] < -1e-12 * mq)
-                    | (mp + dt * self.dm_gas[i] < -1e-12 * mp)
-            })
-        };
-        if let Some(vp) = any_negative.then(negative).flatten() {
-            let (mq, mp) = (state.liquid_mass[vp], state.gas_mass[vp]);
-            let mq_end = mq + dt * self.dm_liquid[vp];
-            let (phase, mass, mass_before) = if mq_end < -1e-12 * mq {
-                ("liquid", mq_end, mq)
-            } else {
-                ("gas", mp + dt * self.dm_gas[vp], mp)
-            };
-            return Err(ThermoError::NegativeMass {
-                vp,
-                phase,
-                mass,
-                mass_before,
-                dt,
-            });
+        if any_negative {
+            if let Some(err) = negative_mass(state, &self.dm_liquid, &self.dm_gas, dt) {
+                return Err(err);
+            }
         }
         // Solid cells come after the VPs (first cell wins ties, as in a single ordered sweep).
         lim.diffusion.merge(&self.solid_limit);
         lim.combined.merge(&self.solid_limit);
-        if constant {
-            self.cached_conductances = Some(graph_id.0);
-            if !reuse_g {
-                self.cached_alpha.clear();
-                self.cached_alpha.extend_from_slice(fluxes.liquid_fraction);
-            }
-        }
         Ok(lim.finish())
     }
 
-    /// The channel sweep of [`Coefficients::prepare`] into the per-VP accumulators: `G`
-    /// computes the conductances (else they are cached), `CP` reads constant `c_p` as scalars,
-    /// `ALL` adds the first sub-step's conduction (advection is always accumulated: it is needed
-    /// by both schemes and harmless for the limits).
-    fn channel_pass<const G: bool, const CP: bool, const ALL: bool>(
+    /// The channel sweep of [`Coefficients::prepare`] into `self.acc` (see [`channel_scatter`]).
+    fn channel_pass<const CP: bool, const ALL: bool>(
         &mut self,
         graph: &ThermalGraph,
         fluxes: &FluidFluxes<'_>,
         tf: &[f64],
     ) {
-        let tr = graph.t_ref;
-        let ch = &graph.channels;
-        let nc = ch.a.len();
-        let nf = graph.n_fluid;
-        let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
-        let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
-        let (geo, gch) = (&self.geo_channel[..nc], &mut self.g_channel[..nc]);
-        let (inv, gsum) = (&self.inv_lambda_fluid[..], &mut self.gsum_fluid[..]);
-        let (cpl, cpg) = (&self.cp_liquid[..nf], &self.cp_gas[..nf]);
-        let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
-        let acc = &mut self.acc[..nf];
-        for k in 0..nc {
-            let (a, b) = (ca[k] as usize, cb[k] as usize);
-            let g = if G {
-                // Harmonic mean of the two cells' λ_eff: two equal halves L/2 in series.
-                let g = geo[k] / (inv[a] + inv[b]);
-                gch[k] = g;
-                gsum[a] += g;
-                gsum[b] += g;
-                g
-            } else {
-                gch[k]
-            };
-            let (fq, fp) = (fql[k], fgl[k]);
-            let (ta, tb) = (tf[a], tf[b]);
-            // Upwind selection (`f ≥ 0 → a`) by selects on loaded values: flux signs in channel
-            // order are unpredictable, so branches would mispredict.
-            let (qa, pa) = (fq >= 0.0, fp >= 0.0);
-            let (cq, cp) = if CP {
-                (cq_const, cp_const)
-            } else {
-                (cpl[upwind(fq, a, b).0], cpg[upwind(fp, a, b).0])
-            };
-            let tq = if qa { ta } else { tb };
-            let tp = if pa { ta } else { tb };
-            let (wq, wp) = (fq.abs() * cq, fp.abs() * cp);
-            let w = channel_advection(fq, cq, tq, fp, cp, tp, tr);
-            // Heat-capacity rates leaving a (entering b) and leaving b (entering a).
-            let from_a = if qa { wq } else { 0.0 } + if pa { wp } else { 0.0 };
-            let from_b = if qa { 0.0 } else { wq } + if pa { 0.0 } else { wp };
-            let q = if ALL { g * (ta - tb) } else { 0.0 };
-            let ea = &mut acc[a];
-            ea.dm_liquid -= fq;
-            ea.dm_gas -= fp;
-            ea.adv -= w;
-            ea.out += from_a;
-            ea.inn += from_b;
-            if ALL {
-                ea.cond -= q;
-            }
-            let eb = &mut acc[b];
-            eb.dm_liquid += fq;
-            eb.dm_gas += fp;
-            eb.adv += w;
-            eb.out += from_b;
-            eb.inn += from_a;
-            if ALL {
-                eb.cond += q;
-            }
-        }
+        let (g, cpl, cpg) = (&self.g_channel, &self.cp_liquid, &self.cp_gas);
+        channel_scatter::<CP, ALL>(graph, fluxes, tf, g, cpl, cpg, &mut self.acc);
     }
 
-    /// The exchange-face sweep of [`Coefficients::prepare`]: `G` computes the conductances,
-    /// `COND` adds the first sub-step's exchange rates.
-    fn exchange_pass<const G: bool, const COND: bool>(
-        &mut self,
-        graph: &ThermalGraph,
-        tf: &[f64],
-        ts: &[f64],
-        rates: &mut Rates,
-    ) {
-        let ex = &graph.exchange;
-        for k in 0..ex.solid.len() {
-            let (s, f) = (ex.solid[k] as usize, ex.fluid[k] as usize);
-            let g = if G {
-                let g = 1.0 / (self.ex_solid_r[k] + self.ex_fluid_d[k] * self.inv_lambda_fluid[f]);
-                self.g_exchange[k] = g;
-                self.gsum_solid[s] += g;
-                self.gsum_fluid[f] += g;
-                g
-            } else {
-                self.g_exchange[k]
-            };
-            if COND {
-                let q = g * (ts[s] - tf[f]);
-                rates.exch_solid[s] -= q;
-                rates.exch_fluid[f] += q;
-            }
-        }
+    /// The exchange-face sweep of [`Coefficients::prepare`]: the first sub-step's exchange rates.
+    fn exchange_pass(&self, graph: &ThermalGraph, tf: &[f64], ts: &[f64], rates: &mut Rates) {
+        let (ef, es) = (&mut rates.exch_fluid, &mut rates.exch_solid);
+        crate::rates::scatter_exchange(graph, &self.g_exchange, tf, ts, ef, es);
     }
 
     /// Solid capacities, conductivities and solid–solid conductances.
@@ -575,4 +509,102 @@ fn check_capacity(v: &[f64], allow_zero: bool) -> Result<(), ThermoError> {
 
 fn check_conductivity(field: &'static str, v: &[f64]) -> Result<(), ThermoError> {
     crate::graph::check_positive(field, v, false)
+}
+
+/// The [`ThermoError::NegativeMass`] of the first VP whose mass `m + dt·ṁ` would fall below
+/// round-off (slow path, only after a sweep flagged one).
+pub(crate) fn negative_mass(
+    state: &ThermalState,
+    dm_liquid: &[f64],
+    dm_gas: &[f64],
+    dt: f64,
+) -> Option<ThermoError> {
+    let below = |m: f64, dm: f64| m + dt * dm < -1e-12 * m;
+    let vp = (0..dm_liquid.len()).find(|&i| {
+        below(state.liquid_mass[i], dm_liquid[i]) | below(state.gas_mass[i], dm_gas[i])
+    })?;
+    let (mq, mp) = (state.liquid_mass[vp], state.gas_mass[vp]);
+    let (phase, mass, mass_before) = if below(mq, dm_liquid[vp]) {
+        ("liquid", mq + dt * dm_liquid[vp], mq)
+    } else {
+        ("gas", mp + dt * dm_gas[vp], mp)
+    };
+    Some(ThermoError::NegativeMass {
+        vp,
+        phase,
+        mass,
+        mass_before,
+        dt,
+    })
+}
+
+/// The channel sweep into the per-VP accumulators `acc` (channel conductances `g_channel`,
+/// per-VP `c_p` in `cp_liquid`, `cp_gas`): `CP` reads constant `c_p` as scalars instead (the
+/// arrays may then be empty), `ALL` adds the first sub-step's conduction (advection is always
+/// accumulated: it is needed by both schemes and harmless for the limits). Shared by the general
+/// path and the single-step path, so both add the same terms in the same order.
+pub(crate) fn channel_scatter<const CP: bool, const ALL: bool>(
+    graph: &ThermalGraph,
+    fluxes: &FluidFluxes<'_>,
+    tf: &[f64],
+    g_channel: &[f64],
+    cp_liquid: &[f64],
+    cp_gas: &[f64],
+    acc: &mut [VpAccumulator],
+) {
+    let tr = graph.t_ref;
+    let ch = &graph.channels;
+    let nc = ch.a.len();
+    let nf = graph.n_fluid;
+    let (ca, cb) = (&ch.a[..nc], &ch.b[..nc]);
+    let (fql, fgl) = (&fluxes.channel_liquid[..nc], &fluxes.channel_gas[..nc]);
+    let gch = &g_channel[..nc];
+    // Per-VP c_p only without `CP` (the single-step path leaves them unfilled).
+    let (cpl, cpg) = (cp_liquid, cp_gas);
+    let (cq_const, cp_const) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
+    // Exact-length slices: one bounds check per channel end covers both arrays.
+    let (acc, tf) = (&mut acc[..nf], &tf[..nf]);
+    for k in 0..nc {
+        let (a, b) = (ca[k] as usize, cb[k] as usize);
+        let g = gch[k];
+        let (fq, fp) = (fql[k], fgl[k]);
+        let (ta, tb) = (tf[a], tf[b]);
+        let (cq, cp) = if CP {
+            (cq_const, cp_const)
+        } else {
+            (cpl[upwind(fq, a, b).0], cpg[upwind(fp, a, b).0])
+        };
+        // Heat-capacity rates a → b [W/K] (negative: b → a) and the upwind temperatures
+        // (`f ≥ 0 → a`). Everything by selects and max: flux signs in channel order are
+        // unpredictable, so branches would mispredict.
+        let (pq, pp) = (fq * cq, fp * cp);
+        let tq = if fq >= 0.0 { ta } else { tb };
+        let tp = if fp >= 0.0 { ta } else { tb };
+        let w = channel_advection(fq, cq, tq, fp, cp, tp, tr);
+        // Heat-capacity rates leaving a (entering b) and leaving b (entering a): the
+        // positive and negative parts of `pq`, `pp` (`|f|·c_p` on the upwind side, +0
+        // elsewhere).
+        let pos = |x: f64| if x > 0.0 { x } else { 0.0 };
+        let from_a = pos(pq) + pos(pp);
+        let from_b = pos(-pq) + pos(-pp);
+        let q = if ALL { g * (ta - tb) } else { 0.0 };
+        let ea = &mut acc[a];
+        ea.dm_liquid -= fq;
+        ea.dm_gas -= fp;
+        ea.adv -= w;
+        ea.out += from_a;
+        ea.inn += from_b;
+        if ALL {
+            ea.cond -= q;
+        }
+        let eb = &mut acc[b];
+        eb.dm_liquid += fq;
+        eb.dm_gas += fp;
+        eb.adv += w;
+        eb.out += from_b;
+        eb.inn += from_a;
+        if ALL {
+            eb.cond += q;
+        }
+    }
 }
