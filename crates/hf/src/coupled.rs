@@ -1,8 +1,8 @@
 //! The coupled hydro-mechanical step of spec §5 (paper Fig. 5), composed from the scene:
 //! mechanics (contacts, walls, fluid forces) → mesh motion, remesh + conservative transfer →
 //! apertures from the contact stresses → flow (implicit or explicit sub-cycled) → diagnostics.
-//! Heat and thermal expansion are not wired yet (the scene refuses `physics.heat = true`), so
-//! they are neither allocated nor run.
+//! With `physics.heat` the heat stage ([`crate::coupled_heat::HeatStage`], heat after the flow,
+//! thermal expansion with it) is built and run; without, it is neither allocated nor run.
 
 use dem::World;
 use flow::{
@@ -11,6 +11,7 @@ use flow::{
 use porenet::{FluidForces, FluidLoads, InjectionSlot, Mesh, MeshInput, Walls};
 use serde::Serialize;
 
+use crate::coupled_heat::HeatStage;
 use crate::error::HfError;
 use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
 use crate::fracture::{Breakthrough, FractureTracker};
@@ -111,6 +112,8 @@ pub struct Coupled {
     /// Pore regions whose masses were spread evenly after a transfer (see
     /// [`equalise_overfilled`]).
     equalised_regions: u64,
+    /// Heat and thermal expansion (`physics.heat`).
+    heat: Option<HeatStage>,
 }
 
 fn input_of<'a>(world: &'a World, walls: Walls) -> MeshInput<'a> {
@@ -185,6 +188,14 @@ impl Coupled {
             .liquid
             .density(2.0 * inj.pressure, tf, flow::Branch::Liquid)?;
         let fracture = FractureTracker::new(world, &mesh, &walls, scene.specimen.d_max);
+        let heat = if scene.physics.heat {
+            let t_rock = initial.rock_temperature;
+            Some(HeatStage::new(
+                world, scene, &mesh, &net, &state, tf, t_rock,
+            )?)
+        } else {
+            None
+        };
         Ok(Coupled {
             stages: coupled_stages(scene),
             fluids,
@@ -204,6 +215,7 @@ impl Coupled {
             contacts,
             density_cap,
             equalised_regions: 0,
+            heat,
         })
     }
 
@@ -225,6 +237,11 @@ impl Coupled {
     /// Pore regions whose masses were spread evenly after a transfer.
     pub fn equalised_regions(&self) -> u64 {
         self.equalised_regions
+    }
+
+    /// The heat stage, if the scene has one.
+    pub fn heat(&self) -> Option<&HeatStage> {
+        self.heat.as_ref()
     }
 
     /// Remeshes so far.
@@ -306,6 +323,10 @@ impl Coupled {
         // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift (masses,
         // the conserved quantity, are untouched).
         self.state.volume.copy_from_slice(&self.mesh.vp_volume);
+        // (6) heat with the flow's transported masses; (2) radii for the next step.
+        if let Some(h) = &mut self.heat {
+            h.step(world, &self.mesh, &self.net, &mut self.state, &self.fluids)?;
+        }
         // (7) diagnostics: fracture tracking.
         self.fracture.update(world, time + dt);
         Ok(())
@@ -320,7 +341,14 @@ impl Coupled {
     ) -> Result<(), HfError> {
         let input = input_of(world, self.walls);
         let mut fields = vec![self.state.m_q.clone(), self.state.m_p.clone()];
-        porenet::remesh_and_transfer(&mut self.mesh, &input, reason, &mut fields, &mut [])?;
+        let mut heat_moved = match &mut self.heat {
+            Some(h) => h.before_remesh(&self.mesh, &self.net, &mut self.state, &self.fluids)?,
+            None => Default::default(),
+        };
+        fields.append(&mut heat_moved.vp);
+        let solid = &mut heat_moved.solid;
+        porenet::remesh_and_transfer(&mut self.mesh, &input, reason, &mut fields, solid)?;
+        heat_moved.vp = fields.split_off(2);
         self.remeshes += 1;
         let law = scene.network.aperture_law();
         self.net = PoreNetwork::build(
@@ -352,6 +380,15 @@ impl Coupled {
                 Solver::Explicit(Box::new(ExplicitSolver::new(&self.net.network)), *o)
             }
         };
+        if let Some(h) = &mut self.heat {
+            h.after_remesh(
+                &self.mesh,
+                &self.net,
+                heat_moved,
+                &mut self.state,
+                &self.fluids,
+            )?;
+        }
         self.fracture.refresh_slot(world, &self.mesh);
         Ok(())
     }

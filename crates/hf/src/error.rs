@@ -77,6 +77,9 @@ pub enum HfError {
     /// The flow crate refused an input or failed during a step.
     #[error("flow: {0}")]
     Flow(#[from] flow::FlowError),
+    /// The heat crate refused an input or failed during a step.
+    #[error("heat: {0}")]
+    Thermo(#[from] thermo::ThermoError),
     /// Writing the HDF5 output failed.
     #[error("output: {0}")]
     Output(#[from] crate::output::OutputError),

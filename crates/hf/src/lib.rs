@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod coupled;
+pub mod coupled_heat;
 pub mod error;
 pub mod flow_network;
 pub mod fracture;
@@ -17,6 +18,7 @@ pub mod simulation;
 pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
+pub mod thermal_expansion;
 
 pub use error::HfError;
 pub use scene::Scene;

@@ -375,7 +375,11 @@ impl Simulation {
             remeshes: self.coupled.as_ref().map(|c| c.remeshes()).unwrap_or(0),
             mass_balance_rel_error: self.coupled.as_ref().map(|c| c.mass_balance().rel_error),
             mass: self.coupled.as_ref().map(|c| c.mass_balance()),
-            energy_balance_rel_error: None,
+            energy_balance_rel_error: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.heat())
+                .map(|h| h.energy_balance_rel_error()),
         }
     }
 

@@ -72,7 +72,9 @@ pub struct Summary {
     /// Injection runs: the mass bookkeeping, kg.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mass: Option<crate::coupled::MassBalance>,
-    /// Energy balance relative error (`null`: heat is not wired into the coupled step yet).
+    /// Energy balance `|E_now − E_0 − H_slot − Q_walls − ΔE_mesh| / max(|E_0|, |E_now|,
+    /// |H_slot|)` of the heat stage (`null` without `physics.heat`); see
+    /// [`crate::coupled_heat::EnergyBalance`].
     pub energy_balance_rel_error: Option<f64>,
 }
 

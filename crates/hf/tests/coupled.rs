@@ -56,12 +56,24 @@ fn stage_list_follows_the_scene() {
         hf::coupled::coupled_stages(&gas)[3],
         CoupledStage::FlowTwoPhase
     );
-    // Heat is not wired yet: asking for it is an error naming the field, not an isothermal run.
-    let text = "[specimen]\nwidth = 0.01\nheight = 0.01\n[walls]\np1 = 1e6\np2 = 1e6\n[injection]\n[physics]\nheat = true\n";
-    let e = Scene::from_toml(text, "heat.toml", Path::new("."))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("physics.heat"), "{e}");
+    // Heat after the flow; thermal expansion right after the mechanics (Fig. 5).
+    let heat = scene("[initial]\npore_pressure = 15e6\n[physics]\nheat = true\n");
+    assert_eq!(
+        hf::coupled::coupled_stages(&heat),
+        vec![
+            CoupledStage::Mechanics,
+            CoupledStage::MeshMotion,
+            CoupledStage::Apertures,
+            CoupledStage::FlowSinglePhase,
+            CoupledStage::Heat,
+            CoupledStage::Diagnostics
+        ]
+    );
+    let thm = scene("[physics]\nheat = true\nthermal_expansion = true\n");
+    assert_eq!(
+        hf::coupled::coupled_stages(&thm)[..2],
+        [CoupledStage::Mechanics, CoupledStage::ThermalExpansion]
+    );
     // Without [injection] the scene is mechanics only (no pore mesh is built).
     let text = "[specimen]\nwidth = 0.01\nheight = 0.01\n[walls]\np1 = 1e6\np2 = 1e6\n";
     let s = Scene::from_toml(text, "mech.toml", Path::new(".")).unwrap();

@@ -31,7 +31,7 @@ pub use loading::{LoadingKind, LoadingSection};
 pub use material::MaterialSection;
 pub use network::NetworkSection;
 pub use permeability::PermeabilitySection;
-pub use physics::PhysicsSection;
+pub use physics::{HeatScheme, PhysicsSection};
 pub use run::RunSection;
 pub use specimen::{Shape, SpecimenSection};
 pub use time::{FlowScheme, TimeSection};

@@ -1,0 +1,248 @@
+//! The heat stage in the coupled run (spec §4–5): energy balance through remeshes, the cold
+//! front from the slot, a uniform temperature preserved, thermal expansion, stage composition.
+
+use std::path::Path;
+
+use hf::coupled::CoupledStage;
+use hf::{Scene, Simulation, Stop};
+
+/// The 10 × 10 mm injection scene of `tests/coupled.rs` (124 grains, confined to 20 MPa, 90 MPa
+/// into 15 MPa water, DEM step 1e-8 s, explicit flow), with `extra` appended.
+fn scene(extra: &str) -> Scene {
+    let text = format!(
+        r#"
+[specimen]
+width = 0.010
+height = 0.010
+seed = 1
+
+[walls]
+p1 = 20e6
+p2 = 20e6
+
+[time]
+flow_scheme = "explicit"
+
+[run]
+dt = 1e-8
+
+[initial]
+pore_pressure = 15e6
+rock_temperature = 343.15
+{extra}
+"#
+    );
+    Scene::from_toml(&text, "coupled_heat.toml", Path::new(".")).unwrap()
+}
+
+const ROCK: f64 = 343.15;
+const INJECTED: f64 = 277.15;
+
+/// Injection of 277.15 K water into rock (and pore water) at 343.15 K.
+fn cold(physics: &str) -> Scene {
+    scene(&format!(
+        "[injection]\npressure = 90e6\ntemperature = {INJECTED}\nslot_width = 5e-4\n\
+         [physics]\nheat = true\n{physics}"
+    ))
+}
+
+/// Runs confinement, then `coupled` more steps of the coupled stage.
+fn run(s: &Scene, coupled: u64) -> Simulation {
+    let mut sim = Simulation::from_scene(s).unwrap();
+    while sim.coupled().is_none() {
+        sim.run_until(Stop::Steps(500)).unwrap();
+    }
+    sim.run_until(Stop::Steps(coupled)).unwrap();
+    sim
+}
+
+/// Distance of every VP centroid from the slot centre (bottom wall, mid-width), m.
+fn slot_distance(sim: &Simulation) -> Vec<f64> {
+    let c = sim.coupled().unwrap();
+    let m = c.mesh();
+    let w = sim.world().wall_box().unwrap();
+    let (xc, y0) = (0.5 * (w[0] + w[2]), w[1]);
+    (0..m.n_vp())
+        .map(|i| {
+            let p = m.vp_centroid(i);
+            ((p[0] - xc).powi(2) + (p[1] - y0).powi(2)).sqrt()
+        })
+        .collect()
+}
+
+#[test]
+fn energy_is_conserved_and_the_cold_front_enters_from_the_slot() {
+    // ~9 000 coupled steps (90 µs of injection): several hundred remeshes.
+    let sim = run(&cold(""), 9_000);
+    let c = sim.coupled().unwrap();
+    assert!(c.stages().contains(&CoupledStage::Heat));
+    assert!(c.remeshes() > 10, "remeshes: {}", c.remeshes());
+    let h = c.heat().expect("physics.heat builds the heat stage");
+    let (steps, _) = h.steps();
+    assert!(
+        steps >= 800,
+        "one heat step per 10 mechanical steps: {steps}"
+    );
+    let eb = h.energy_balance();
+    // Every heat step, mass re-synchronisation and remesh transfer conserves energy up to
+    // round-off (~1e-16 relative per operation, ~1e4 operations); issue 6 asks for 1e-8.
+    assert!(eb.rel_error <= 1e-8, "{eb:?}");
+    // Injection happened and carried enthalpy across the slot (net outflow is possible: pockets
+    // beside the slot are squeezed above the slot pressure, docs/coupling.md).
+    assert!(eb.injected_enthalpy_j != 0.0);
+    // The temperature feedback recomputes pressures from unchanged masses: mass is still
+    // conserved to round-off (the isothermal bound of tests/coupled.rs).
+    let m = c.mass_balance();
+    assert!(m.rel_error <= 1e-10, "{m:?}");
+    assert!(m.injected_kg > 0.0);
+    // The flow state carries the heat stage's VP temperatures (bit for bit).
+    let st = h.state();
+    assert_eq!(c.flow_state().temperature, st.fluid_temperature);
+
+    // No source terms: every temperature stays within [injected, rock] (maximum principle of
+    // the monotone scheme; round-off of E/C ~1e-13 K).
+    let all = st.fluid_temperature.iter().chain(&st.solid_temperature);
+    for &t in all {
+        assert!(
+            (INJECTED - 1e-9..=ROCK + 1e-9).contains(&t),
+            "temperature {t} outside [{INJECTED}, {ROCK}]"
+        );
+    }
+    let d = slot_distance(&sim);
+    let near_min = (0..d.len())
+        .filter(|&i| d[i] < 0.5e-3)
+        .map(|i| st.fluid_temperature[i])
+        .fold(f64::INFINITY, f64::min);
+    // The slot VPs receive 277 K water: measured ~288 K after 90 µs; 10 K below the rock is a
+    // front, not round-off.
+    assert!(
+        near_min < ROCK - 10.0,
+        "coldest VP near the slot: {near_min} K"
+    );
+    // Far from the slot nothing can have arrived: in 90 µs heat diffuses sqrt(D·t) ≈ 11 µm in
+    // the rock (D = 3.5/(2600·960) m²/s) and 4 µm in water, and the injected ~4e-12 m³ fill a
+    // half-disc of ~30 µm radius over t = 2.6 mm. 2 mm away only round-off and the implicit
+    // conduction solve's spreading (CG tolerance 1e-9 K per step) can act; measured 6e-14 K.
+    let far_dev = (0..d.len())
+        .filter(|&i| d[i] > 2e-3)
+        .map(|i| (st.fluid_temperature[i] - ROCK).abs())
+        .fold(0.0, f64::max);
+    assert!(far_dev <= 1e-9, "far VPs moved by {far_dev} K");
+    // The grains at the slot cool through the fluid–solid exchange.
+    let grains = h.fields().unwrap().grain_temperature;
+    let coldest = grains.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(coldest < ROCK - 1e-3, "coldest grain {coldest} K");
+    eprintln!(
+        "remeshes {} heat steps {steps}: {eb:?}; mass {:e}; near-slot min {near_min} K, \
+         far max deviation {far_dev:e} K, coldest grain {coldest} K",
+        c.remeshes(),
+        m.rel_error
+    );
+}
+
+#[test]
+fn uniform_temperature_stays_uniform_and_radii_stay_put() {
+    // Fluid, rock and injected water all at 343.15 K, with thermal expansion.
+    let s = scene(&format!(
+        "[injection]\npressure = 90e6\ntemperature = {ROCK}\nslot_width = 5e-4\n\
+         [physics]\nheat = true\nthermal_expansion = true\n"
+    ));
+    let sim = run(&s, 5_000);
+    let c = sim.coupled().unwrap();
+    assert_eq!(
+        c.stages(),
+        &[
+            CoupledStage::Mechanics,
+            CoupledStage::ThermalExpansion,
+            CoupledStage::MeshMotion,
+            CoupledStage::Apertures,
+            CoupledStage::FlowSinglePhase,
+            CoupledStage::Heat,
+            CoupledStage::Diagnostics
+        ]
+    );
+    assert!(c.remeshes() > 0, "crosses a remesh");
+    let h = c.heat().unwrap();
+    let st = h.state();
+    let dev = |v: &[f64]| v.iter().map(|t| (t - ROCK).abs()).fold(0.0, f64::max);
+    // Upwind advection with the flow's own fluxes is a convex combination of equal temperatures,
+    // conduction between equal temperatures is zero, and the transfer averages equal
+    // temperatures: round-off only (E/C at ~1e-16 relative of a 70 K θ ≈ 1e-14 K per
+    // operation); 1e-9 K would catch any real source.
+    let (df, ds) = (dev(&st.fluid_temperature), dev(&st.solid_temperature));
+    assert!(df <= 1e-9 && ds <= 1e-9, "fluid {df} K, solid {ds} K off");
+    eprintln!(
+        "uniform: {} remeshes, deviation fluid {df:e} K, solid {ds:e} K",
+        c.remeshes()
+    );
+    assert!(h.energy_balance().rel_error <= 1e-8);
+    // Radii follow R0·(1 + α·(T − T0)) with T − T0 at round-off: 1e-12 relative.
+    let x = h.expansion().expect("thermal expansion on");
+    let r = sim.world().particles().radius();
+    for (g, (&r, &r0)) in r.iter().zip(&x.r0).enumerate() {
+        assert!((r / r0 - 1.0).abs() <= 1e-12, "grain {g}: R {r} vs R0 {r0}");
+    }
+}
+
+#[test]
+fn thermal_expansion_shrinks_the_cooled_grains() {
+    let sim = run(&cold("thermal_expansion = true\n"), 4_000);
+    let c = sim.coupled().unwrap();
+    let h = c.heat().unwrap();
+    let x = h.expansion().unwrap();
+    assert_eq!(x.alpha, 8.3e-6, "Table 1's α_exp is the default");
+    let t = h.fields().unwrap().grain_temperature;
+    let r = sim.world().particles().radius();
+    let mut shrunk = 0;
+    for g in 0..r.len() {
+        let expected = x.r0[g] * (1.0 + x.alpha * (t[g] - x.t0[g]));
+        // Radii are set at the last heat step; up to 9 mechanical steps and a remesh later the
+        // grain temperature has moved by far less than 1 % of its change (≤ 66 K): tolerance
+        // 1 % of the expansion plus round-off.
+        let tol = 0.01 * x.r0[g] * x.alpha * (t[g] - x.t0[g]).abs() + 1e-15 * x.r0[g];
+        assert!(
+            (r[g] - expected).abs() <= tol,
+            "grain {g}: R {} expected {expected}",
+            r[g]
+        );
+        if r[g] < x.r0[g] {
+            shrunk += 1;
+        }
+    }
+    assert!(shrunk > 0, "some grain cooled and shrank");
+    assert!(h.energy_balance().rel_error <= 1e-8);
+}
+
+#[test]
+fn isothermal_scene_builds_no_heat_stage() {
+    let s = scene("[injection]\npressure = 90e6\ntemperature = 277.15\nslot_width = 5e-4\n");
+    let sim = run(&s, 10);
+    let c = sim.coupled().unwrap();
+    assert!(c.heat().is_none());
+    assert!(!c.stages().contains(&CoupledStage::Heat));
+    assert_eq!(sim.summary().energy_balance_rel_error, None);
+}
+
+#[test]
+fn bad_heat_settings_name_the_field() {
+    let base = "[specimen]\nwidth = 0.01\nheight = 0.01\n[walls]\np1 = 1e6\np2 = 1e6\n\
+                [injection]\n[physics]\nheat = true\n";
+    for (extra, field) in [
+        ("heat_every = 0\n", "physics.heat_every"),
+        (
+            "expansion_coefficient = 8.3\n",
+            "physics.expansion_coefficient",
+        ),
+        (
+            "expansion_coefficient = -1e-6\n",
+            "physics.expansion_coefficient",
+        ),
+        ("t_ref = -273.15\n", "physics.t_ref"),
+        ("heat_scheme = \"crank\"\n", "physics.heat_scheme"),
+    ] {
+        let e = Scene::from_toml(&format!("{base}{extra}"), "bad.toml", Path::new("."))
+            .expect_err(extra)
+            .to_string();
+        assert!(e.contains(field), "{extra}: {e}");
+    }
+}
