@@ -124,13 +124,12 @@ impl PoreNetwork {
             aperture: t2t.aperture.clone(),
         };
         let s2s = &mesh.s2s;
-        let mut s2s_of_channel = Vec::new();
-        for k in 0..s2s.vp_a.len() {
+        // The heat graph's channel order (crate::heat_graph): its advection uses these fluxes
+        // index by index.
+        let s2s_of_channel = crate::heat_graph::network_s2s(mesh);
+        for &k in &s2s_of_channel {
+            let k = k as usize;
             let (a, b) = (s2s.vp_a[k], s2s.vp_b[k]);
-            if a == NONE || b == NONE || a == b {
-                continue;
-            }
-            s2s_of_channel.push(k as u32);
             ch.vp_a.push(a);
             ch.vp_b.push(b);
             ch.length.push(s2s.length[k]);

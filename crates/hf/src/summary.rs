@@ -122,6 +122,9 @@ impl Summary {
                 "  pores: liquid {:.4e} kg, gas {:.4e} kg, injected {:.4e} kg, mass balance {:.1e}; remeshes {}\n",
                 m.liquid_kg, m.gas_kg, m.injected_kg, m.rel_error, self.remeshes
             ));
+            if let Some(e) = self.energy_balance_rel_error {
+                s.push_str(&format!("  energy balance {e:.1e}\n"));
+            }
             match (self.breakthrough_time_s, self.l_rel) {
                 (Some(t), Some(l)) => {
                     s.push_str(&format!("  breakthrough at {t:.4e} s, l_rel {l:.3}\n"))

@@ -211,6 +211,29 @@ fn thermal_expansion_shrinks_the_cooled_grains() {
     }
     assert!(shrunk > 0, "some grain cooled and shrank");
     assert!(h.energy_balance().rel_error <= 1e-8);
+
+    // Output: the frame carries the temperatures and powers, the row and the summary the
+    // energy balance (the same numbers as the stage's).
+    let f = hf::run_output::frame_of(&sim).unwrap();
+    let field = |g: &str, k: &str| -> Vec<f64> {
+        let a = f.group(g).unwrap().get(k);
+        a.unwrap_or_else(|| panic!("{g}/{k} missing"))
+            .values::<f64>()
+            .unwrap()
+            .to_vec()
+    };
+    assert_eq!(field("grains", "T"), t);
+    assert_eq!(field("vps", "T"), h.state().fluid_temperature);
+    assert_eq!(field("solid_cells", "T"), h.state().solid_temperature);
+    let adv = field("vps", "advection_power");
+    let dif = field("vps", "diffusion_power");
+    assert_eq!(adv.len(), c.mesh().n_vp());
+    assert_eq!(dif.len(), c.mesh().n_vp());
+    let d = hf::run_output::diagnostics_of(&sim).unwrap();
+    let rel = h.energy_balance_rel_error();
+    assert_eq!(d.get("energy_balance_rel_error"), Some(rel));
+    assert!(d.get("t_min_k").unwrap() < ROCK && d.get("t_max_k").unwrap() <= ROCK + 1e-9);
+    assert_eq!(sim.summary().energy_balance_rel_error, Some(rel));
 }
 
 #[test]
