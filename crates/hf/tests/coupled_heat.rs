@@ -77,6 +77,9 @@ fn energy_is_conserved_and_the_cold_front_enters_from_the_slot() {
     let c = sim.coupled().unwrap();
     assert!(c.stages().contains(&CoupledStage::Heat));
     assert!(c.remeshes() > 10, "remeshes: {}", c.remeshes());
+    // The overfill equalisation changed transferred masses, so the energy-follows-masses path
+    // of the remesh is exercised too.
+    assert!(c.equalised_regions() > 0);
     let h = c.heat().expect("physics.heat builds the heat stage");
     let (steps, _) = h.steps();
     assert!(
@@ -133,9 +136,10 @@ fn energy_is_conserved_and_the_cold_front_enters_from_the_slot() {
     let coldest = grains.iter().copied().fold(f64::INFINITY, f64::min);
     assert!(coldest < ROCK - 1e-3, "coldest grain {coldest} K");
     eprintln!(
-        "remeshes {} heat steps {steps}: {eb:?}; mass {:e}; near-slot min {near_min} K, \
+        "remeshes {} (equalised regions {}) heat steps {steps}: {eb:?}; mass {:e}; near-slot min {near_min} K, \
          far max deviation {far_dev:e} K, coldest grain {coldest} K",
         c.remeshes(),
+        c.equalised_regions(),
         m.rel_error
     );
 }
