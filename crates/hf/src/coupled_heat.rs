@@ -15,8 +15,7 @@
 //! - **Feedback, mass-exact.** After the heat step, thermo's VP masses (advanced with the same
 //!   fluxes, summed in another order) are replaced by the flow's (`sync_masses`, which keeps the
 //!   temperatures and ledgers the round-off energy change), and the flow state gets the VP
-//!   temperatures through `FlowState::set_temperatures`, which recomputes pressures from the
-//!   unchanged masses: the temperature feedback never creates or destroys mass.
+//!   temperatures and recomputes pressures from the unchanged masses (`FlowState::update_eos`): the temperature feedback never creates or destroys mass.
 //! - **Remesh.** Before porenet's transfer the stage runs a heat step over the fluxes not yet
 //!   consumed (they belong to the old network), then hands the transfer the VP energies (and
 //!   copies of the VP masses) and the solid energies and heat capacities as extensive fields.
@@ -164,6 +163,35 @@ fn graph_of(mesh: &Mesh, net: &PoreNetwork, t_ref: f64) -> Result<ValidGraph, Hf
         .map(|&r| n.reservoirs()[r as usize].temperature)
         .collect();
     Ok(ValidGraph::new(g)?)
+}
+
+/// The VP temperatures [K] into the flow state, pressures recomputed from the unchanged masses.
+/// `FlowState::set_temperatures` does the same but formats a field name per VP for its check
+/// (60 % of its cost on the 10 × 10 mm scene): one branch-free check here instead, the
+/// diagnostic search only on failure.
+fn feed_temperatures(flow: &mut FlowState, fluids: &Fluids, t: &[f64]) -> Result<(), HfError> {
+    if t.len() != flow.temperature.len() {
+        return Err(HfError::invalid(
+            "heat fluid_temperature.len()",
+            t.len(),
+            format!(
+                "must equal the flow state's VP count {}",
+                flow.temperature.len()
+            ),
+        ));
+    }
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    if !t.iter().fold(true, |a, &x| a & ok(x)) {
+        let i = t.iter().position(|&x| !ok(x)).unwrap_or(0);
+        return Err(HfError::invalid(
+            format!("heat fluid_temperature[{i}]"),
+            t[i],
+            "a VP temperature must be finite and > 0 K",
+        ));
+    }
+    flow.temperature.copy_from_slice(t);
+    flow.update_eos(fluids)?;
+    Ok(())
 }
 
 fn heat_options(scheme: HeatScheme) -> HeatOptions {
@@ -355,7 +383,7 @@ impl HeatStage {
         flow.reset_transport();
         self.state
             .sync_masses(&self.graph, &ConstantProperties, &flow.m_q, &flow.m_p)?;
-        flow.set_temperatures(fluids, &self.state.fluid_temperature)?;
+        feed_temperatures(flow, fluids, &self.state.fluid_temperature)?;
         Ok(())
     }
 
@@ -494,7 +522,7 @@ impl HeatStage {
         )?;
         self.graph = graph;
         self.pending = 0;
-        flow.set_temperatures(fluids, &self.state.fluid_temperature)?;
+        feed_temperatures(flow, fluids, &self.state.fluid_temperature)?;
         Ok(())
     }
 }
