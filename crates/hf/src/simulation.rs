@@ -380,6 +380,11 @@ impl Simulation {
                 .as_ref()
                 .and_then(|c| c.heat())
                 .map(|h| h.energy_balance_rel_error()),
+            energy: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.heat())
+                .map(|h| h.energy_balance()),
         }
     }
 

@@ -76,6 +76,9 @@ pub struct Summary {
     /// |H_slot|)` of the heat stage (`null` without `physics.heat`); see
     /// [`crate::coupled_heat::EnergyBalance`].
     pub energy_balance_rel_error: Option<f64>,
+    /// Heat runs: the energy bookkeeping, J.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy: Option<crate::coupled_heat::EnergyBalance>,
 }
 
 impl Summary {

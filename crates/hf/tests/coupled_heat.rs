@@ -238,6 +238,16 @@ fn thermal_expansion_shrinks_the_cooled_grains() {
     assert_eq!(d.get("energy_balance_rel_error"), Some(rel));
     assert!(d.get("t_min_k").unwrap() < ROCK && d.get("t_max_k").unwrap() <= ROCK + 1e-9);
     assert_eq!(sim.summary().energy_balance_rel_error, Some(rel));
+    assert_eq!(sim.summary().energy, Some(h.energy_balance()));
+
+    // Checkpoints can hold the stage: a serde round trip (serde_json with `float_roundtrip`,
+    // exact for every f64) reproduces it bit for bit, graph re-validated.
+    let json = serde_json::to_string(h).unwrap();
+    let back: hf::coupled_heat::HeatStage = serde_json::from_str(&json).unwrap();
+    let again = serde_json::to_string(&back).unwrap();
+    assert!(again == json, "the serde round trip changed the heat stage");
+    assert_eq!(back.state(), h.state());
+    assert_eq!(back.energy_balance(), h.energy_balance());
 }
 
 #[test]
