@@ -283,3 +283,23 @@ fn bad_heat_settings_name_the_field() {
         assert!(e.contains(field), "{extra}: {e}");
     }
 }
+
+#[test]
+fn heat_runs_are_bit_identical() {
+    // The heat stage is serial with sums in a fixed order (and the DEM's parallel loops
+    // reduce in a fixed order): the same scene on a 1-thread and a 2-thread pool agrees to the
+    // last bit (temperatures, energies, and the pressures the feedback changed).
+    let s = cold("");
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    let a = pool(1).install(|| run(&s, 2_000));
+    let b = pool(2).install(|| run(&s, 2_000));
+    let (ca, cb) = (a.coupled().unwrap(), b.coupled().unwrap());
+    assert_eq!(a.steps(), b.steps());
+    assert_eq!(ca.heat().unwrap().state(), cb.heat().unwrap().state());
+    assert_eq!(ca.flow_state().pressure, cb.flow_state().pressure);
+}
