@@ -7,6 +7,7 @@
 pub mod checkpoint;
 pub mod cli;
 pub mod coupled;
+pub mod coupled_heat;
 pub mod error;
 pub mod flow_network;
 pub mod fracture;
@@ -18,6 +19,7 @@ pub mod simulation;
 pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
+pub mod thermal_expansion;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint};
 pub use error::HfError;

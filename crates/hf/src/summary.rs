@@ -72,8 +72,13 @@ pub struct Summary {
     /// Injection runs: the mass bookkeeping, kg.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mass: Option<crate::coupled::MassBalance>,
-    /// Energy balance relative error (`null`: heat is not wired into the coupled step yet).
+    /// Energy balance `|E_now − E_0 − H_slot − Q_walls − ΔE_mesh| / max(|E_0|, |E_now|,
+    /// |H_slot|)` of the heat stage (`null` without `physics.heat`); see
+    /// [`crate::coupled_heat::EnergyBalance`].
     pub energy_balance_rel_error: Option<f64>,
+    /// Heat runs: the energy bookkeeping, J.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy: Option<crate::coupled_heat::EnergyBalance>,
 }
 
 impl Summary {
@@ -120,6 +125,9 @@ impl Summary {
                 "  pores: liquid {:.4e} kg, gas {:.4e} kg, injected {:.4e} kg, mass balance {:.1e}; remeshes {}\n",
                 m.liquid_kg, m.gas_kg, m.injected_kg, m.rel_error, self.remeshes
             ));
+            if let Some(e) = self.energy_balance_rel_error {
+                s.push_str(&format!("  energy balance {e:.1e}\n"));
+            }
             match (self.breakthrough_time_s, self.l_rel) {
                 (Some(t), Some(l)) => {
                     s.push_str(&format!("  breakthrough at {t:.4e} s, l_rel {l:.3}\n"))

@@ -36,6 +36,11 @@ pore_pressure = 15e6
 [time]
 flow_scheme = "{scheme}"
 
+# Remesh every 0.2 % of d_min of motion (default 5 %): the coupled run is stable, so grains move
+# little; this makes the resumed legs cross remeshes.
+[network]
+remesh_motion = 0.002
+
 [run]
 dt = 1e-8
 "#
@@ -162,23 +167,23 @@ fn confine(sim: &mut Simulation) -> u64 {
 }
 
 /// Explicit flow: checkpoints during confinement, shortly before the switch to injection, and
-/// during injection before and after the first remeshes; each restored run continues
+/// twice during injection, with remeshes in between; each restored run continues
 /// bit-for-bit.
 #[test]
 fn explicit_run_resumes_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let mut a = Simulation::from_scene(&scene("explicit")).unwrap();
     let mut b = twin(&a);
-    // Run A uninterrupted: confinement (11 300 steps), then 4 000 coupled steps; the first
-    // remeshes come ~3 400 steps into the injection.
+    // Run A uninterrupted: confinement (11 300 steps), then 4 000 coupled steps, remeshing
+    // often (network.remesh_motion = 0.002).
     let start = confine(&mut a);
     let end = start + 4_000;
     run_to(&mut a, end);
 
-    // Run B: checkpoint mid-confinement, 50 steps before injection starts, during injection
-    // before the first remesh, and after some remeshes; drop and read back each time.
+    // Run B: checkpoint mid-confinement, 50 steps before injection starts, and twice during
+    // injection; drop and read back each time. Both injection legs cross remeshes.
     let mut remeshes_at_restore = Vec::new();
-    for at in [start / 2, start - 50, start + 3_000, start + 3_600] {
+    for at in [start / 2, start - 50, start + 150, start + 450] {
         run_to(&mut b, at);
         let before = fingerprint(&b);
         b = round_trip(b, dir.path());
@@ -203,8 +208,10 @@ fn explicit_run_resumes_bit_for_bit() {
         .install(|| run_to(&mut b, end));
     let r_end = b.coupled().unwrap().remeshes();
     // Both resumed injection legs cross remeshes.
-    assert_eq!(remeshes_at_restore[2], Some(0));
-    assert!(remeshes_at_restore[3] > Some(0), "{remeshes_at_restore:?}");
+    assert!(
+        remeshes_at_restore[3] > remeshes_at_restore[2],
+        "{remeshes_at_restore:?}"
+    );
     assert!(
         Some(r_end) > remeshes_at_restore[3],
         "{remeshes_at_restore:?} then {r_end}"
@@ -227,15 +234,17 @@ fn implicit_run_resumes_bit_for_bit() {
     let end = start + 4_000;
     run_to(&mut a, end);
     let mut remeshes_at_restore = Vec::new();
-    for at in [start + 2_000, start + 3_600] {
+    for at in [start + 150, start + 450] {
         run_to(&mut b, at);
         b = round_trip(b, dir.path());
         remeshes_at_restore.push(b.coupled().unwrap().remeshes());
     }
     run_to(&mut b, end);
     let r_end = b.coupled().unwrap().remeshes();
-    assert_eq!(remeshes_at_restore[0], 0);
-    assert!(remeshes_at_restore[1] > 0, "{remeshes_at_restore:?}");
+    assert!(
+        remeshes_at_restore[1] > remeshes_at_restore[0],
+        "{remeshes_at_restore:?}"
+    );
     assert!(
         r_end > remeshes_at_restore[1],
         "{remeshes_at_restore:?} then {r_end}"
@@ -281,6 +290,7 @@ fn heat_run_resumes_bit_for_bit() {
                 [injection]\npressure = 90e6\ntemperature = 277.15\nslot_width = 5e-4\n\
                 [initial]\npore_pressure = 15e6\nrock_temperature = 343.15\n\
                 [time]\nflow_scheme = \"explicit\"\n[run]\ndt = 1e-8\n\
+                [network]\nremesh_motion = 0.002\n\
                 [physics]\nheat = true\nthermal_expansion = true\n";
     let s = match Scene::from_toml(text, "heat.toml", Path::new(".")) {
         Ok(s) => s,
@@ -298,7 +308,7 @@ fn heat_run_resumes_bit_for_bit() {
     let end = start + 4_000;
     run_to(&mut a, end);
     let mut remeshes_at_restore = Vec::new();
-    for at in [start + 2_000, start + 3_600] {
+    for at in [start + 150, start + 450] {
         run_to(&mut b, at);
         b = round_trip(b, dir.path());
         remeshes_at_restore.push(b.coupled().unwrap().remeshes());
