@@ -105,19 +105,65 @@ pub(crate) type Kin = [f64; 6];
 /// moments `[m_i, m_j]` \[N, N·m\].
 pub(crate) type PairForce = [f64; 4];
 
+/// Centre distances of a block of up to `N` pairs: squared distance `d²`, distance `d` and
+/// `1/d` (`∞` for coincident centres) per pair \[m², m, 1/m\].
+///
+/// The square root and the division share the one divider unit and bound the pair loop (~10
+/// cycles of its throughput per pair, scalar). Over a block's contiguous arrays the compiler
+/// packs two pairs into each `sqrtpd`/`divpd` (SSE2, the default x86-64 target), halving the
+/// divider's cost per pair, and the pair loop computes the next block's distances before it
+/// evaluates the current block, so the divider works while the contact law of the current
+/// block runs. The values are bit for bit those of scalar code (IEEE square root and division
+/// are correctly rounded, packed or not).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Separations<const N: usize> {
+    d2: [f64; N],
+    dist: [f64; N],
+    inv: [f64; N],
+}
+
+impl<const N: usize> Separations<N> {
+    /// The distances of `pairs` (at most `N`; entries beyond are those of coincident centres)
+    /// at the positions in `kin`.
+    #[inline]
+    pub fn of(pairs: &[Interaction], kin: &[Kin]) -> Self {
+        let mut d2 = [0.0; N];
+        for (s, c) in d2.iter_mut().zip(pairs) {
+            let a = &kin[c.i as usize];
+            let b = &kin[c.j as usize];
+            let dx = b[0] - a[0];
+            let dy = b[1] - a[1];
+            *s = dx * dx + dy * dy;
+        }
+        // Fixed trip count, no branch: unrolled into packed instructions.
+        let dist = d2.map(f64::sqrt);
+        let inv = dist.map(|d| 1.0 / d);
+        Self { d2, dist, inv }
+    }
+
+    /// `[d², d, 1/d]` of entry `k`.
+    #[inline]
+    pub fn get(&self, k: usize) -> [f64; 3] {
+        [self.d2[k], self.dist[k], self.inv[k]]
+    }
+}
+
 /// Evaluates one pair: Eqs. 1–6 with the spec §1 rules; updates its state and writes its force.
+/// `sep` is the pair's `[d², d, 1/d]` at the current positions (see [`Separations`]).
 ///
 /// Positions are at step `n`, velocities at `n − 1/2` (leapfrog), so the shear increment
 /// `ΔXs = v_rel,t·dt` is the tangential displacement over the last step at the contact point,
 /// grain rotations included. The contact point lies on the radical line (the contact line of the
 /// pore mesh), at distance `d_i = (d² + Ri² − Rj²)/(2d)` from centre `i`.
 #[inline]
-pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p: &ContactParams) {
-    let a = &kin[c.i as usize];
-    let b = &kin[c.j as usize];
-    let dx = b[0] - a[0];
-    let dy = b[1] - a[1];
-    let d2 = dx * dx + dy * dy;
+pub(crate) fn evaluate(
+    c: &mut Interaction,
+    out: &mut PairForce,
+    kin: &[Kin],
+    p: &ContactParams,
+    sep: [f64; 3],
+) {
+    let [d2, dist, inv] = sep;
     // Unbonded: force only while the discs overlap (U > 0). Broken: compression only while
     // U > U0, otherwise force-free (the Coulomb cap then zeroes the shear).
     if d2 >= c.active_d2 {
@@ -125,12 +171,14 @@ pub(crate) fn evaluate(c: &mut Interaction, out: &mut PairForce, kin: &[Kin], p:
         *out = [0.0; 4];
         return;
     }
+    let a = &kin[c.i as usize];
+    let b = &kin[c.j as usize];
+    let dx = b[0] - a[0];
+    let dy = b[1] - a[1];
     let sum = c.sum;
-    let dist = d2.sqrt();
     let u = sum - dist;
     // Coincident centres have no direction; pick +x (never happens in a sane packing).
     let (nx, ny, di) = if dist > 0.0 {
-        let inv = 1.0 / dist;
         // max/min, not clamp: clamp carries a min ≤ max assertion on the hot path.
         let di = (0.5 * (d2 + c.r2diff) * inv).max(0.0).min(dist);
         (dx * inv, dy * inv, di)

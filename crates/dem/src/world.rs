@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use crate::contact_law::{evaluate, ContactParams, Interaction, Kin, PairForce};
+use crate::contact_law::{evaluate, ContactParams, Interaction, Kin, PairForce, Separations};
 use crate::error::{finite, positive, DemError};
 use crate::integrator::advance;
 use crate::material::Material;
@@ -24,6 +24,11 @@ pub const TIME_STEP_SAFETY: f64 = 0.2;
 /// small on one thread, small enough to balance ~1000-grain specimens on two. Each task is a
 /// plain sequential loop, which the compiler optimises like serial code.
 const CHUNK: usize = 256;
+
+/// Pairs per block of the pair loop's distance pass (see `Separations`): small enough that
+/// one block's square roots and divisions fit in the out-of-order window beside the contact
+/// law of the previous block.
+const SEP_BLOCK: usize = 16;
 
 /// The complete mechanical state and its stepping.
 #[derive(Debug, Clone)]
@@ -195,11 +200,22 @@ impl World {
                 .par_chunks_mut(CHUNK)
                 .zip(self.pair_slots.par_chunks(CHUNK))
                 .for_each(|(pairs, pair_slots)| {
-                    for (c, &[si, sj]) in pairs.iter_mut().zip(pair_slots) {
-                        let mut f: PairForce = [0.0; 4];
-                        evaluate(c, &mut f, kin, &params);
-                        write(&slots[si as usize], [f[0], f[1], f[2]]);
-                        write(&slots[sj as usize], [-f[0], -f[1], f[3]]);
+                    // Blocks of `SEP_BLOCK` pairs; the next block's distances (square roots
+                    // and divisions, see `Separations`) are computed before the current block
+                    // is evaluated, so the divider overlaps the contact law.
+                    let n = pairs.len();
+                    let mut sep = Separations::<SEP_BLOCK>::of(&pairs[..SEP_BLOCK.min(n)], kin);
+                    for start in (0..n).step_by(SEP_BLOCK) {
+                        let end = (start + SEP_BLOCK).min(n);
+                        let next = Separations::of(&pairs[end..(end + SEP_BLOCK).min(n)], kin);
+                        let block = pairs[start..end].iter_mut().zip(&pair_slots[start..end]);
+                        for (k, (c, &[si, sj])) in block.enumerate() {
+                            let mut f: PairForce = [0.0; 4];
+                            evaluate(c, &mut f, kin, &params, sep.get(k));
+                            write(&slots[si as usize], [f[0], f[1], f[2]]);
+                            write(&slots[sj as usize], [-f[0], -f[1], f[3]]);
+                        }
+                        sep = next;
                     }
                 });
         }
