@@ -16,10 +16,10 @@ mod integrator;
 mod material;
 mod neighbour;
 mod packing_io;
+mod pair_forces;
 mod particles;
 pub mod porosity;
 mod preparation;
-mod slot_forces;
 mod walls;
 mod world;
 

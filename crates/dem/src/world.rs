@@ -7,8 +7,8 @@ use crate::error::{finite, positive, DemError};
 use crate::integrator::advance;
 use crate::material::Material;
 use crate::neighbour::candidate_pairs;
+use crate::pair_forces::PairAdjacency;
 use crate::particles::Particles;
-use crate::slot_forces::{read_mut, write, SlotForces};
 use crate::walls::{ServoParams, Wall, WallSide};
 
 /// Safety factor on [`World::critical_time_step`] for the default time step.
@@ -39,21 +39,17 @@ pub struct World {
     pub(crate) time: f64,
     pub(crate) steps: u64,
     pub(crate) pairs: Vec<Interaction>,
-    /// Force of each pair in the last step on each of its grains, in adjacency order: slot
-    /// `s` of grain `i` (`adj_start[i] ≤ s < adj_start[i+1]`) holds the force of one of its
-    /// pairs on it.
-    pub(crate) slot_force: SlotForces,
-    /// Per pair, its two slots `[slot of i, slot of j]`, parallel to `pairs`.
-    pub(crate) pair_slots: Vec<[u32; 2]>,
+    /// Force of each pair in the last step, parallel to `pairs`: `[fx, fy]` on grain `i`
+    /// (grain `j` gets the opposite), moments `[m_i, m_j]`.
+    pub(crate) pair_force: Vec<PairForce>,
     /// Packed `[x, y, vx, vy, ω, R]` per grain, written by the integrator, read by the pairs.
     pub(crate) kin: Vec<Kin>,
     /// Radii changed since the pair constants were cached.
     pub(crate) radii_changed: bool,
     /// `[1/m, 1/I]` per grain, cached with the pair constants (divisions off the hot path).
     pub(crate) inv_mass: Vec<[f64; 2]>,
-    /// Per grain `i`, its slots `adj_start[i]..adj_start[i+1]` in `slot_force`, one per pair of
-    /// `i` in ascending pair order (CSR).
-    pub(crate) adj_start: Vec<u32>,
+    /// Per grain, its pairs in ascending pair order (the gather's fixed summation order).
+    pub(crate) adjacency: PairAdjacency,
     pub(crate) walls: Vec<Wall>,
     pub(crate) servo: ServoParams,
     /// Factor on the grain–wall stiffness `Ec·2R` (1 except during preparation).
@@ -137,12 +133,11 @@ impl World {
             time: 0.0,
             steps: 0,
             pairs: Vec::new(),
-            slot_force: SlotForces::default(),
-            pair_slots: Vec::new(),
+            pair_force: Vec::new(),
             kin: Vec::new(),
             radii_changed: false,
             inv_mass: Vec::new(),
-            adj_start: vec![0; n + 1],
+            adjacency: PairAdjacency::default(),
             walls,
             servo: ServoParams::default(),
             wall_stiffness_factor: 1.0,
@@ -192,14 +187,13 @@ impl World {
             time: self.time,
         };
         {
-            // Plain slices, taken once: through the `Vec`s the compiler reloads pointer and
-            // length after every (atomic) slot store.
+            // A plain slice, taken once: through the `Vec` the compiler reloads pointer and
+            // length after every store.
             let kin: &[Kin] = &self.kin;
-            let slots = self.slot_force.run(0..self.adj_start[self.len()] as usize);
             self.pairs
                 .par_chunks_mut(CHUNK)
-                .zip(self.pair_slots.par_chunks(CHUNK))
-                .for_each(|(pairs, pair_slots)| {
+                .zip(self.pair_force.par_chunks_mut(CHUNK))
+                .for_each(|(pairs, forces)| {
                     // Blocks of `SEP_BLOCK` pairs; the next block's distances (square roots
                     // and divisions, see `Separations`) are computed before the current block
                     // is evaluated, so the divider overlaps the contact law.
@@ -208,12 +202,9 @@ impl World {
                     for start in (0..n).step_by(SEP_BLOCK) {
                         let end = (start + SEP_BLOCK).min(n);
                         let next = Separations::of(&pairs[end..(end + SEP_BLOCK).min(n)], kin);
-                        let block = pairs[start..end].iter_mut().zip(&pair_slots[start..end]);
-                        for (k, (c, &[si, sj])) in block.enumerate() {
-                            let mut f: PairForce = [0.0; 4];
-                            evaluate(c, &mut f, kin, &params, sep.get(k));
-                            write(&slots[si as usize], [f[0], f[1], f[2]]);
-                            write(&slots[sj as usize], [-f[0], -f[1], f[3]]);
+                        let block = pairs[start..end].iter_mut().zip(&mut forces[start..end]);
+                        for (k, (c, f)) in block.enumerate() {
+                            evaluate(c, f, kin, &params, sep.get(k));
                         }
                         sep = next;
                     }
@@ -240,9 +231,8 @@ impl World {
     fn integrate(&mut self) -> f64 {
         let dt = self.dt;
         let alpha = self.material.damping;
-        let adj_start: &[u32] = &self.adj_start;
-        // Each grain chunk's slots, exclusively: plain loads in the gather.
-        let slot_chunks = self.slot_force.chunks_mut(adj_start, CHUNK);
+        let adj = &self.adjacency;
+        let forces: &[PairForce] = &self.pair_force;
         let (wfx, wfy) = (&self.wall_fx, &self.wall_fy);
         let (efx, efy, em) = (&self.ext_fx, &self.ext_fy, &self.ext_m);
         let (rx, ry) = (&self.ref_x, &self.ref_y);
@@ -261,9 +251,8 @@ impl World {
             self.kin.par_chunks_mut(CHUNK),
         )
             .into_par_iter()
-            .zip(slot_chunks)
             .enumerate()
-            .map(|(ch, ((x, y, th, vx, vy, om, nfx, nfy, nm, kin), slots))| {
+            .map(|(ch, (x, y, th, vx, vy, om, nfx, nfy, nm, kin))| {
                 let base = ch * CHUNK;
                 let len = x.len();
                 // Local copies: captured by reference they are reloaded after every store.
@@ -292,20 +281,26 @@ impl World {
                 );
                 let (inv_mass, radius) = (&inv_mass[r.clone()], &radius[r.clone()]);
                 let (rx, ry) = (&rx[r.clone()], &ry[r.clone()]);
-                let starts = &adj_start[base..=base + len];
-                let offset = starts[0] as usize;
+                let first = &adj.first[base..=base + len];
+                let second_start = &adj.second_start[base..=base + len];
                 let mut d2max = 0.0f64;
                 let mut nan_probe = 0.0f64;
                 for k in 0..len {
                     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
                     // The grain's pair forces in ascending pair order (the fixed summation
-                    // order), contiguous: one loop, one mispredicted exit per grain.
-                    let run = starts[k] as usize - offset..starts[k + 1] as usize - offset;
-                    for slot in &mut slots[run] {
-                        let [sx, sy, sm] = read_mut(slot);
-                        fx += sx;
-                        fy += sy;
-                        m += sm;
+                    // order): first the pairs where it is the second grain (the opposite
+                    // force, its moment `m_j`), then the contiguous run where it is the first.
+                    let second = second_start[k] as usize..second_start[k + 1] as usize;
+                    for &p in &adj.second[second] {
+                        let f = &forces[p as usize];
+                        fx -= f[0];
+                        fy -= f[1];
+                        m += f[3];
+                    }
+                    for f in &forces[first[k] as usize..first[k + 1] as usize] {
+                        fx += f[0];
+                        fy += f[1];
+                        m += f[2];
                     }
                     fx += wfx[k] + efx[k];
                     fy += wfy[k] + efy[k];
@@ -434,26 +429,8 @@ impl World {
         self.kin = (0..n)
             .map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i], p.radius[i]])
             .collect();
-        // Adjacency (CSR) in ascending pair order: the fixed summation order of the gather.
-        let mut start = vec![0u32; n + 1];
-        for c in &self.pairs {
-            start[c.i as usize + 1] += 1;
-            start[c.j as usize + 1] += 1;
-        }
-        for i in 0..n {
-            start[i + 1] += start[i];
-        }
-        let mut fill = start.clone();
-        let mut pair_slots = Vec::with_capacity(self.pairs.len());
-        for c in &self.pairs {
-            let (si, sj) = (fill[c.i as usize], fill[c.j as usize]);
-            fill[c.i as usize] += 1;
-            fill[c.j as usize] += 1;
-            pair_slots.push([si, sj]);
-        }
-        self.slot_force = SlotForces::zeros(start[n] as usize);
-        self.pair_slots = pair_slots;
-        self.adj_start = start;
+        self.adjacency = PairAdjacency::new(&self.pairs, n);
+        self.pair_force = vec![[0.0; 4]; self.pairs.len()];
         // Wall candidates: grains whose gap to the wall is below the margin.
         self.wall_fx.iter_mut().for_each(|f| *f = 0.0);
         self.wall_fy.iter_mut().for_each(|f| *f = 0.0);
@@ -727,8 +704,7 @@ impl World {
         }
         let (mut sum, mut count) = (0.0, 0usize);
         // |F| of each pair from its force vector (|F|² = Fn² + Fs², n ⟂ t).
-        for &[si, _] in &self.pair_slots {
-            let f = self.slot_force.get(si as usize);
+        for f in &self.pair_force {
             if f[0] != 0.0 || f[1] != 0.0 {
                 sum += (f[0] * f[0] + f[1] * f[1]).sqrt();
                 count += 1;
