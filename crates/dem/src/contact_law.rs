@@ -123,12 +123,20 @@ pub(crate) struct Separations<const N: usize> {
 }
 
 impl<const N: usize> Separations<N> {
-    /// The distances of `pairs` (at most `N`; entries beyond are those of coincident centres)
-    /// at the positions in `kin`.
+    /// All zero.
+    pub fn new() -> Self {
+        Self {
+            d2: [0.0; N],
+            dist: [0.0; N],
+            inv: [0.0; N],
+        }
+    }
+
+    /// Overwrites the first `pairs.len()` (≤ `N`) entries with the distances of `pairs` at
+    /// the positions in `kin`; the others keep stale values, never read.
     #[inline]
-    pub fn of(pairs: &[Interaction], kin: &[Kin]) -> Self {
-        let mut d2 = [0.0; N];
-        for (s, c) in d2.iter_mut().zip(pairs) {
+    pub fn fill(&mut self, pairs: &[Interaction], kin: &[Kin]) {
+        for (s, c) in self.d2.iter_mut().zip(pairs) {
             let a = &kin[c.i as usize];
             let b = &kin[c.j as usize];
             let dx = b[0] - a[0];
@@ -136,15 +144,20 @@ impl<const N: usize> Separations<N> {
             *s = dx * dx + dy * dy;
         }
         // Fixed trip count, no branch: unrolled into packed instructions.
-        let dist = d2.map(f64::sqrt);
-        let inv = dist.map(|d| 1.0 / d);
-        Self { d2, dist, inv }
+        for k in 0..N {
+            self.dist[k] = self.d2[k].sqrt();
+            self.inv[k] = 1.0 / self.dist[k];
+        }
     }
 
-    /// `[d², d, 1/d]` of entry `k`.
+    /// `[d², d, 1/d]` per entry, in order.
     #[inline]
-    pub fn get(&self, k: usize) -> [f64; 3] {
-        [self.d2[k], self.dist[k], self.inv[k]]
+    pub fn iter(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        self.d2
+            .iter()
+            .zip(&self.dist)
+            .zip(&self.inv)
+            .map(|((&a, &b), &c)| [a, b, c])
     }
 }
 

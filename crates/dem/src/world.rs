@@ -198,15 +198,18 @@ impl World {
                     // and divisions, see `Separations`) are computed before the current block
                     // is evaluated, so the divider overlaps the contact law.
                     let n = pairs.len();
-                    let mut sep = Separations::<SEP_BLOCK>::of(&pairs[..SEP_BLOCK.min(n)], kin);
-                    for start in (0..n).step_by(SEP_BLOCK) {
+                    let mut bufs = [Separations::<SEP_BLOCK>::new(), Separations::new()];
+                    bufs[0].fill(pairs, kin);
+                    for (b, start) in (0..n).step_by(SEP_BLOCK).enumerate() {
                         let end = (start + SEP_BLOCK).min(n);
-                        let next = Separations::of(&pairs[end..(end + SEP_BLOCK).min(n)], kin);
+                        // Alternate the two buffers (no copy): current and next block.
+                        let [b0, b1] = &mut bufs;
+                        let (cur, next) = if b % 2 == 0 { (b0, b1) } else { (b1, b0) };
+                        next.fill(&pairs[end..], kin);
                         let block = pairs[start..end].iter_mut().zip(&mut forces[start..end]);
-                        for (k, (c, f)) in block.enumerate() {
-                            evaluate(c, f, kin, &params, sep.get(k));
+                        for ((c, f), sep) in block.zip(cur.iter()) {
+                            evaluate(c, f, kin, &params, sep);
                         }
-                        sep = next;
                     }
                 });
         }
