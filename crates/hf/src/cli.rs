@@ -1,5 +1,7 @@
 //! The `porefrac` command line (clap derive). `main.rs` only parses and reports; the commands
 //! live here so they can be tested and reused.
+//!
+//! Human messages go to stderr; `--json` output (one object) goes to stdout.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -8,10 +10,13 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 
 use crate::error::HfError;
-use crate::output::{H5Writer, RunMeta};
-use crate::run_output::{diagnostics_of, frame_of};
-use crate::scene::Scene;
-use crate::simulation::{Simulation, StageKind, Stop, StopReason};
+use crate::output::{checkpoint_path_for, H5Writer, RunMeta};
+use crate::progress::Progress;
+use crate::run_files::{self, RunOptions};
+use crate::run_loop::{drive, RunSinks};
+use crate::scene::{FlowScheme, Scene};
+use crate::simulation::Simulation;
+use crate::summary::Summary;
 
 /// Pore-scale thermo-hydro-mechanical simulation of hydraulic fracturing.
 #[derive(Debug, Parser)]
@@ -40,7 +45,7 @@ pub enum Command {
         /// Run the embedded reference scene (examples/reference.toml).
         #[arg(long, conflicts_with = "scene")]
         reference: bool,
-        /// Most mechanical steps of the run stage (overrides run.steps).
+        /// The run stops at this many mechanical steps at the latest (overrides run.steps).
         #[arg(long)]
         steps: Option<u64>,
         /// Print the summary as one JSON object on stdout.
@@ -56,9 +61,34 @@ pub enum Command {
         #[arg(long, default_value_t = 1000)]
         output_every: u64,
     },
+    /// Validate a scene; list its stages, stability limits and an estimated cost.
+    Check {
+        /// Scene file (TOML); omit it (or pass --reference) for the embedded reference scene.
+        scene: Option<PathBuf>,
+        /// Check the embedded reference scene.
+        #[arg(long, conflicts_with = "scene")]
+        reference: bool,
+        /// Steps the cost estimate assumes (default run.steps).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Do not prepare the specimen: no DEM critical step, flow limit or measured cost.
+        #[arg(long)]
+        quick: bool,
+        /// Print the report as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Summarise an output file: scene title, frames, fields, last diagnostics, summary.
+    Info {
+        /// The output file (`run -o OUT.h5`).
+        output: PathBuf,
+        /// Print the information as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
-/// Run a parsed command line. Human messages go to stderr, `--json` output to stdout.
+/// Run a parsed command line.
 pub fn execute(cli: Cli) -> Result<(), HfError> {
     match cli.command {
         Command::Pack { scene, output } => pack(&scene, &output),
@@ -70,13 +100,23 @@ pub fn execute(cli: Cli) -> Result<(), HfError> {
             export,
             output,
             output_every,
-        } => run(
-            scene.as_deref(),
+        } => run(&RunArgs {
+            scene: scene.as_deref(),
             steps,
             json,
-            export.as_deref(),
-            output.as_deref().map(|p| (p, output_every)),
-        ),
+            export: export.as_deref(),
+            output: output.as_deref(),
+            output_every,
+            checkpoint_every: None,
+        }),
+        Command::Check {
+            scene,
+            reference: _,
+            steps,
+            quick,
+            json,
+        } => check(scene.as_deref(), steps, quick, json),
+        Command::Info { output, json } => info(&output, json),
     }
 }
 
@@ -100,103 +140,103 @@ pub fn pack(scene: &Path, output: &Path) -> Result<(), HfError> {
     Ok(())
 }
 
-/// Steps per chunk between two looks at the wall clock (cheap next to one DEM step).
-const PROGRESS_CHUNK: u64 = 1000;
-/// Seconds between two progress lines on stderr.
-const PROGRESS_EVERY_S: f64 = 10.0;
+/// The arguments of `porefrac run`.
+#[derive(Debug, Clone, Copy)]
+pub struct RunArgs<'a> {
+    /// Scene file; `None` for the embedded reference.
+    pub scene: Option<&'a Path>,
+    /// Overrides `run.steps`.
+    pub steps: Option<u64>,
+    /// Print the summary as JSON on stdout.
+    pub json: bool,
+    /// Export CSVs into this directory at the end.
+    pub export: Option<&'a Path>,
+    /// HDF5 output file.
+    pub output: Option<&'a Path>,
+    /// Steps between two frames.
+    pub output_every: u64,
+    /// Steps between two checkpoints (default: `output_every` when `output` is given).
+    pub checkpoint_every: Option<u64>,
+}
 
-/// Run the stages to completion or `max_steps`, with a plain progress line on stderr every
-/// [`PROGRESS_EVERY_S`] seconds (long calibration runs take minutes). Issue 6 replaces it with
-/// an indicatif bar on terminals.
-fn run_with_progress(
-    sim: &mut Simulation,
-    max_steps: u64,
-    mut out: Option<(&mut H5Writer, u64)>,
-) -> Result<StopReason, HfError> {
-    let start = Instant::now();
-    let mut last = 0.0;
-    let mut taken = 0;
-    let chunk_len = out
-        .as_ref()
-        .map(|(_, every)| (*every).max(1))
-        .unwrap_or(PROGRESS_CHUNK);
-    if let Some((w, _)) = out.as_mut() {
-        w.write_frame(&frame_of(sim)?)?;
-        w.append_diagnostics(&diagnostics_of(sim)?)?;
-    }
-    loop {
-        let chunk = chunk_len.min(max_steps - taken);
-        let before = sim.steps();
-        let r = sim.run_until(Stop::StagesDone { max_steps: chunk })?;
-        taken += sim.steps() - before;
-        if let Some((w, _)) = out.as_mut() {
-            w.write_frame(&frame_of(sim)?)?;
-            w.append_diagnostics(&diagnostics_of(sim)?)?;
+/// The scene and its text (stored in the output) from a file or the embedded reference.
+fn load_scene(scene: Option<&Path>) -> Result<(Scene, String), HfError> {
+    match scene {
+        Some(p) => {
+            let s = Scene::from_file(p)?;
+            // from_file read it a moment ago; a failure now is a race worth reporting.
+            let text = std::fs::read_to_string(p).map_err(|source| HfError::SceneRead {
+                path: p.to_path_buf(),
+                source,
+            })?;
+            Ok((s, text))
         }
-        if r == StopReason::Completed || taken >= max_steps {
-            // A zero-step call records the final reason (completed or step limit) in `sim`.
-            return sim.run_until(Stop::StagesDone { max_steps: 0 });
-        }
-        let t = start.elapsed().as_secs_f64();
-        if t - last >= PROGRESS_EVERY_S {
-            last = t;
-            let mut line = format!(
-                "  [{:.0} s] step {} ({:?}), t = {:.4e} s, broken bonds {}",
-                t,
-                sim.steps(),
-                sim.current_stage().unwrap_or(StageKind::Hold),
-                sim.time(),
-                sim.world().broken_bond_count()
-            );
-            if let Some(s) = sim.curve().and_then(|c| c.samples.last().copied()) {
-                line.push_str(&format!(
-                    ", strain {:.4} %, stress {:.3} MPa",
-                    s.strain * 100.0,
-                    s.stress / 1e6
-                ));
-            }
-            eprintln!("{line}");
-        }
+        None => Ok((
+            Scene::reference()?,
+            crate::scene::REFERENCE_SCENE.to_string(),
+        )),
     }
 }
 
-/// `porefrac run [SCENE] [--steps N] [--json] [--export DIR]`.
-pub fn run(
-    scene: Option<&Path>,
-    steps: Option<u64>,
-    json: bool,
-    export: Option<&Path>,
-    output: Option<(&Path, u64)>,
-) -> Result<(), HfError> {
+/// A mechanical step above the explicit flow limit with sub-cycling off fails at the first
+/// coupled step (after the confinement) with a message that names no scene key; find it now.
+fn preflight(sim: &Simulation) -> Result<(), HfError> {
+    let s = sim.scene();
+    if s.injection.is_some() && s.time.flow_scheme == FlowScheme::Explicit && !s.time.subcycle {
+        crate::check::explicit_limit(sim.world(), s)?;
+    }
+    Ok(())
+}
+
+/// `porefrac run [SCENE] [--steps N] [--json] [--export DIR] [-o OUT.h5 ...]`.
+pub fn run(a: &RunArgs<'_>) -> Result<(), HfError> {
     let start = Instant::now();
-    let (scene, text) = match scene {
-        Some(p) => (
-            Scene::from_file(p)?,
-            std::fs::read_to_string(p).unwrap_or_default(),
-        ),
-        None => (
-            Scene::reference()?,
-            crate::scene::REFERENCE_SCENE.to_string(),
-        ),
-    };
-    let mut writer = match output {
-        Some((path, every)) => {
-            if every == 0 {
-                return Err(HfError::invalid("--output-every", 0, "must be at least 1"));
-            }
-            Some((
-                H5Writer::create(
-                    path,
-                    &RunMeta {
-                        scene: text,
-                        seed: scene.specimen.seed,
-                    },
-                )?,
-                every,
+    let (scene, text) = load_scene(a.scene)?;
+    if a.output_every == 0 {
+        return Err(HfError::invalid("--output-every", 0, "must be at least 1"));
+    }
+    let checkpoint_every = match (a.checkpoint_every, a.output) {
+        (Some(0), _) => {
+            return Err(HfError::invalid(
+                "--checkpoint-every",
+                0,
+                "must be at least 1",
             ))
         }
+        (Some(n), Some(_)) => n,
+        (Some(n), None) => {
+            return Err(HfError::invalid(
+                "--checkpoint-every",
+                n,
+                "needs --output OUT.h5 (the checkpoint is OUT.ckpt.h5 beside it)",
+            ))
+        }
+        (None, _) => 0,
+    };
+    let opts = RunOptions {
+        max_steps: a.steps.unwrap_or(scene.run.steps),
+        output_every: a.output_every,
+        checkpoint_every,
+    };
+    // The output is created before preparation so an unwritable path fails at once.
+    let mut writer = match a.output {
+        Some(path) => Some(H5Writer::create(
+            path,
+            &RunMeta {
+                scene: text,
+                seed: scene.specimen.seed,
+            },
+        )?),
         None => None,
     };
+    if let Some(path) = a.output {
+        run_files::write_options(path, &opts)?;
+        // A checkpoint of an earlier run at this path must not be resumed into this one.
+        let ckpt = checkpoint_path_for(path);
+        if ckpt.exists() {
+            std::fs::remove_file(&ckpt).map_err(|source| HfError::Write { path: ckpt, source })?;
+        }
+    }
     if let Some(t) = &scene.title {
         eprintln!("porefrac run: {t}");
     }
@@ -214,27 +254,172 @@ pub fn run(
         sim.dt(),
         sim.stages()
     );
-    let max_steps = steps.unwrap_or(scene.run.steps);
-    run_with_progress(
-        &mut sim,
-        max_steps,
-        writer.as_mut().map(|(w, every)| (w, *every)),
-    )?;
-    let mut summary = sim.summary();
-    summary.wall_time_s = start.elapsed().as_secs_f64();
-    if let Some(dir) = export {
+    preflight(&sim)?;
+    continue_run(&mut sim, &opts, writer.as_mut(), a.output, start, a.json)?;
+    if let Some(dir) = a.export {
         sim.export(dir)?;
         eprintln!("  exported to {}", dir.display());
     }
+    Ok(())
+}
+
+/// Drive `sim` to the end of the run `opts` describes, then report the summary (stderr, the
+/// summary file beside the output, and stdout with `json`).
+fn continue_run(
+    sim: &mut Simulation,
+    opts: &RunOptions,
+    writer: Option<&mut H5Writer>,
+    output: Option<&Path>,
+    start: Instant,
+    json: bool,
+) -> Result<Summary, HfError> {
+    let mut progress = Progress::new(sim, opts.max_steps);
+    // Checkpoints join when hf::checkpoint (branch ckpt) is merged.
+    let sinks = RunSinks {
+        output: writer.map(|w| (w, opts.output_every)),
+        checkpoint: None,
+    };
+    drive(sim, opts.max_steps, sinks, &mut progress)?;
+    let mut summary = sim.summary();
+    summary.wall_time_s = start.elapsed().as_secs_f64();
+    let text =
+        serde_json::to_string(&summary).expect("summary serialises: plain numbers and strings");
+    if let Some(path) = output {
+        run_files::write_text_atomic(&run_files::summary_path_for(path), &text)?;
+    }
     eprint!("{}", summary.human());
     if json {
-        let text =
-            serde_json::to_string(&summary).expect("summary serialises: plain numbers and strings");
-        let mut out = std::io::stdout().lock();
-        writeln!(out, "{text}").map_err(|source| HfError::Write {
-            path: PathBuf::from("<stdout>"),
-            source,
-        })?;
+        print_stdout(&text)?;
+    }
+    Ok(summary)
+}
+
+/// One line on stdout.
+fn print_stdout(text: &str) -> Result<(), HfError> {
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{text}").map_err(|source| HfError::Write {
+        path: PathBuf::from("<stdout>"),
+        source,
+    })
+}
+
+/// `porefrac check [SCENE] [--steps N] [--quick] [--json]`.
+pub fn check(
+    scene: Option<&Path>,
+    steps: Option<u64>,
+    quick: bool,
+    json: bool,
+) -> Result<(), HfError> {
+    let (scene, _) = load_scene(scene)?;
+    let report = crate::check::check(&scene, steps, quick)?;
+    if json {
+        let text = serde_json::to_string(&report).expect("report serialises: plain data");
+        print_stdout(&text)?;
+    } else {
+        print_stdout(report.to_string().trim_end())?;
     }
     Ok(())
+}
+
+/// `porefrac info OUT.h5 [--json]`.
+pub fn info(output: &Path, json: bool) -> Result<(), HfError> {
+    let fi = crate::output::info(output)?;
+    let title = toml::from_str::<toml::Table>(&fi.scene)
+        .ok()
+        .and_then(|t| t.get("title").and_then(|v| v.as_str().map(str::to_string)));
+    let summary_path = run_files::summary_path_for(output);
+    let summary: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let ckpt_path = checkpoint_path_for(output);
+    let ckpt = ckpt_path
+        .exists()
+        .then(|| crate::output::read_checkpoint(&ckpt_path))
+        .transpose()?
+        .map(|c| (c.step, c.time_s));
+    if json {
+        let frames: Vec<serde_json::Value> = fi
+            .frames
+            .iter()
+            .map(|f| serde_json::json!({"index": f.index, "time_s": f.time_s, "step": f.step}))
+            .collect();
+        let groups: Vec<serde_json::Value> = fi
+            .frames
+            .last()
+            .map(|f| {
+                f.groups
+                    .iter()
+                    .map(|g| {
+                        let fields: serde_json::Map<String, serde_json::Value> = g
+                            .fields
+                            .iter()
+                            .map(|x| {
+                                (
+                                    x.name.clone(),
+                                    serde_json::json!({"dtype": x.dtype.name(), "shape": x.shape}),
+                                )
+                            })
+                            .collect();
+                        serde_json::json!({"name": g.name, "rows": g.rows, "fields": fields})
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let last: Option<serde_json::Map<String, serde_json::Value>> =
+            fi.last_diagnostics.as_ref().map(|d| {
+                let mut m = serde_json::Map::new();
+                m.insert("time_s".into(), d.time_s.into());
+                m.insert("step".into(), d.step.into());
+                for (n, v) in d.values() {
+                    // NaN (a column that does not apply yet) is not JSON: null.
+                    m.insert(n.to_string(), serde_json::Number::from_f64(v).into());
+                }
+                m
+            });
+        let v = serde_json::json!({
+            "path": fi.path.display().to_string(),
+            "title": title,
+            "format_version": fi.format_version,
+            "porefrac_version": fi.porefrac_version,
+            "seed": fi.seed,
+            "frames": frames,
+            "time_range_s": fi.time_range_s().map(|(a, b)| [a, b]),
+            "last_frame_groups": groups,
+            "diagnostics_rows": fi.diagnostics_rows,
+            "last_diagnostics": last,
+            "checkpoint": ckpt.map(|(s, t)| serde_json::json!({
+                "path": ckpt_path.display().to_string(), "step": s, "time_s": t})),
+            "summary": summary,
+        });
+        print_stdout(&v.to_string())?;
+        return Ok(());
+    }
+    let mut s = String::new();
+    s.push_str(&format!(
+        "title: {}\n",
+        title.as_deref().unwrap_or("(none)")
+    ));
+    s.push_str(&fi.to_string());
+    match ckpt {
+        Some((step, t)) => s.push_str(&format!(
+            "checkpoint: {} (step {step}, t = {t:e} s)\n",
+            ckpt_path.display()
+        )),
+        None => s.push_str("checkpoint: none\n"),
+    }
+    match &summary {
+        Some(v) => {
+            s.push_str(&format!("summary ({}):\n", summary_path.display()));
+            if let Some(m) = v.as_object() {
+                for (k, v) in m {
+                    if v.is_object() || v.is_array() {
+                        continue;
+                    }
+                    s.push_str(&format!("  {k:<28} {v}\n"));
+                }
+            }
+        }
+        None => s.push_str("summary: none (the run has not finished)\n"),
+    }
+    print_stdout(s.trim_end())
 }

@@ -4,6 +4,7 @@
 //! Entry points: [`Scene`] (parse and validate a TOML scene) and [`Simulation`] (prepare the
 //! specimen a scene describes and drive it step by step).
 
+pub mod check;
 pub mod cli;
 pub mod coupled;
 pub mod error;
@@ -11,6 +12,9 @@ pub mod flow_network;
 pub mod fracture;
 pub mod heat_graph;
 pub mod permeability;
+pub mod progress;
+pub mod run_files;
+pub mod run_loop;
 pub mod run_output;
 pub mod scene;
 pub mod simulation;

@@ -197,3 +197,150 @@ fn dt_above_critical_step() {
     let e = hf::Simulation::from_scene(&scene).unwrap_err().to_string();
     assert_names(&e, &["run.dt = 0.00001", "critical time step"]);
 }
+
+// ----- coupled (injection) scenes ---------------------------------------------------------------
+
+/// A valid small injection scene (the 10 × 10 mm scene of tests/coupled.rs).
+const INJ: &str = r#"
+[specimen]
+width = 0.010
+height = 0.010
+seed = 1
+
+[walls]
+p1 = 20e6
+p2 = 20e6
+
+[injection]
+pressure = 90e6
+temperature = 277.15
+
+[initial]
+pore_pressure = 15e6
+gas_fraction = 0.0
+rock_temperature = 343.15
+
+[fluid]
+mu_liquid = 4.06e-4
+
+[time]
+flow_scheme = "explicit"
+
+[run]
+dt = 1e-8
+"#;
+
+/// Parse `INJ` with `from` replaced by `to`; it must fail. Returns the message.
+fn bad_inj(from: &str, to: &str) -> String {
+    assert!(INJ.contains(from), "test bug: {from:?} not in the scene");
+    match parse(&INJ.replacen(from, to, 1)) {
+        Ok(_) => panic!("scene with {to:?} was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn injection_scene_is_valid() {
+    let s = parse(INJ).unwrap();
+    assert!(s.injection.is_some());
+}
+
+#[test]
+fn injection_pressure_below_pore_pressure() {
+    let m = bad_inj("pressure = 90e6", "pressure = 10e6");
+    assert_names(
+        &m,
+        &["injection.pressure = 10000000", "initial.pore_pressure"],
+    );
+}
+
+#[test]
+fn negative_viscosity() {
+    let m = bad_inj("mu_liquid = 4.06e-4", "mu_liquid = -4.06e-4");
+    assert_names(&m, &["fluid.mu_liquid = -0.000406", "viscosity"]);
+}
+
+#[test]
+fn temperature_below_absolute_zero() {
+    let m = bad_inj("rock_temperature = 343.15", "rock_temperature = -20.0");
+    assert_names(&m, &["initial.rock_temperature = -20", "K"]);
+    let m = bad_inj(
+        "rock_temperature = 343.15",
+        "rock_temperature = 343.15\nfluid_temperature = -1.0",
+    );
+    assert_names(&m, &["initial.fluid_temperature = -1"]);
+}
+
+#[test]
+fn gas_fraction_above_one() {
+    let m = bad_inj("gas_fraction = 0.0", "gas_fraction = 1.5");
+    assert_names(&m, &["initial.gas_fraction = 1.5", "[0, 1]"]);
+    // Written as a percentage: the message suggests the fraction.
+    let m = bad_inj("gas_fraction = 0.0", "gas_fraction = 40.0");
+    assert_names(&m, &["initial.gas_fraction = 40", "0.4"]);
+}
+
+#[test]
+fn heat_is_refused_until_wired() {
+    let m = bad_inj("[time]", "[physics]\nheat = true\n[time]");
+    assert_names(&m, &["physics.heat = true"]);
+}
+
+#[test]
+fn injection_with_a_free_wall() {
+    let m = bad_inj("p2 = 20e6", "p2 = 20e6\nleft = \"free\"");
+    assert_names(&m, &["walls.left = \"free\"", "four walls"]);
+}
+
+#[test]
+fn zero_step_limit() {
+    let m = bad_inj("dt = 1e-8", "dt = 1e-8\nsteps = 0");
+    assert_names(&m, &["run.steps = 0"]);
+}
+
+#[test]
+fn aperture_law_h0_below_h_inf() {
+    let m = bad_inj("[time]", "[network]\nh_inf = 1e-6\nh0 = 1e-7\n[time]");
+    assert_names(&m, &["network.h0 = 0.0000001"]);
+}
+
+#[test]
+fn permeability_test_with_equal_pressures() {
+    let m = bad(
+        "p2 = 20e6",
+        "p2 = 20e6\n[permeability]\np_top = 1e6\np_bottom = 1e6",
+    );
+    assert_names(&m, &["permeability.p_top = 1000000"]);
+}
+
+/// Sub-cycling off and a mechanical step above the explicit flow limit: refused before the run
+/// (by `porefrac check` and `porefrac run`) naming `time.subcycle` and `run.dt`, rather than by
+/// the flow step after the confinement with a message that names no scene key.
+#[test]
+fn explicit_step_above_limit_without_subcycling() {
+    let text = INJ.replacen(
+        "flow_scheme = \"explicit\"",
+        "flow_scheme = \"explicit\"\nsubcycle = false",
+        1,
+    );
+    let scene = parse(&text).unwrap();
+    let e = hf::check::check(&scene, None, false)
+        .unwrap_err()
+        .to_string();
+    assert_names(
+        &e,
+        &[
+            "time.subcycle = false",
+            "run.dt = 1e-8",
+            "explicit flow limit",
+        ],
+    );
+    // With sub-cycling on, the same scene checks fine and reports the sub-steps it will take.
+    let r = hf::check::check(&parse(INJ).unwrap(), None, false).unwrap();
+    let fl = r.flow.expect("injection scene has a flow limit");
+    assert!(fl.explicit_substep_s < 1e-8, "{fl:?}");
+    assert_eq!(
+        fl.substeps_per_step,
+        (1e-8 / fl.explicit_substep_s).ceil() as u64
+    );
+}
