@@ -5,6 +5,7 @@
 //! specimen a scene describes and drive it step by step).
 
 pub mod check;
+pub mod checkpoint;
 pub mod cli;
 pub mod coupled;
 pub mod error;
@@ -22,6 +23,7 @@ pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
 
+pub use checkpoint::{read_checkpoint, write_checkpoint};
 pub use error::HfError;
 pub use scene::Scene;
 pub use simulation::{Simulation, StageKind, Stop, StopReason};
