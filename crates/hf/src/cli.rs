@@ -9,8 +9,9 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 
+use crate::checkpoint::{read_checkpoint, write_checkpoint};
 use crate::error::HfError;
-use crate::output::{checkpoint_path_for, H5Writer, RunMeta};
+use crate::output::{H5Writer, RunMeta};
 use crate::progress::Progress;
 use crate::run_files::{self, RunOptions};
 use crate::run_loop::{drive, RunSinks};
@@ -60,6 +61,18 @@ pub enum Command {
         /// Steps between two frames (with --output).
         #[arg(long, default_value_t = 1000)]
         output_every: u64,
+        /// Steps between two checkpoints (OUT.ckpt beside OUT.h5; needs --output).
+        /// Default: one at every frame.
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<u64>,
+    },
+    /// Continue a run written with `run -o OUT.h5` from its last checkpoint (OUT.ckpt).
+    Resume {
+        /// The output file of the interrupted run.
+        output: PathBuf,
+        /// Print the summary as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// Validate a scene; list its stages, stability limits and an estimated cost.
     Check {
@@ -100,6 +113,7 @@ pub fn execute(cli: Cli) -> Result<(), HfError> {
             export,
             output,
             output_every,
+            checkpoint_every,
         } => run(&RunArgs {
             scene: scene.as_deref(),
             steps,
@@ -107,8 +121,9 @@ pub fn execute(cli: Cli) -> Result<(), HfError> {
             export: export.as_deref(),
             output: output.as_deref(),
             output_every,
-            checkpoint_every: None,
+            checkpoint_every,
         }),
+        Command::Resume { output, json } => resume(&output, json),
         Command::Check {
             scene,
             reference: _,
@@ -211,7 +226,8 @@ pub fn run(a: &RunArgs<'_>) -> Result<(), HfError> {
                 "needs --output OUT.h5 (the checkpoint is OUT.ckpt.h5 beside it)",
             ))
         }
-        (None, _) => 0,
+        (None, Some(_)) => a.output_every,
+        (None, None) => 0,
     };
     let opts = RunOptions {
         max_steps: a.steps.unwrap_or(scene.run.steps),
@@ -231,10 +247,15 @@ pub fn run(a: &RunArgs<'_>) -> Result<(), HfError> {
     };
     if let Some(path) = a.output {
         run_files::write_options(path, &opts)?;
-        // A checkpoint of an earlier run at this path must not be resumed into this one.
-        let ckpt = checkpoint_path_for(path);
-        if ckpt.exists() {
-            std::fs::remove_file(&ckpt).map_err(|source| HfError::Write { path: ckpt, source })?;
+        // The checkpoint and summary of an earlier run at this path belong to that run.
+        for old in [
+            run_files::checkpoint_file_for(path),
+            run_files::summary_path_for(path),
+        ] {
+            if old.exists() {
+                std::fs::remove_file(&old)
+                    .map_err(|source| HfError::Write { path: old, source })?;
+            }
         }
     }
     if let Some(t) = &scene.title {
@@ -274,10 +295,19 @@ fn continue_run(
     json: bool,
 ) -> Result<Summary, HfError> {
     let mut progress = Progress::new(sim, opts.max_steps);
-    // Checkpoints join when hf::checkpoint (branch ckpt) is merged.
+    let ckpt = output.map(run_files::checkpoint_file_for);
+    let mut write_ckpt = |s: &Simulation| -> Result<(), HfError> {
+        match &ckpt {
+            Some(path) => write_checkpoint(s, path),
+            None => Ok(()),
+        }
+    };
     let sinks = RunSinks {
         output: writer.map(|w| (w, opts.output_every)),
-        checkpoint: None,
+        checkpoint: (opts.checkpoint_every > 0 && ckpt.is_some()).then_some((
+            opts.checkpoint_every,
+            &mut write_ckpt as &mut crate::run_loop::CheckpointFn<'_>,
+        )),
     };
     drive(sim, opts.max_steps, sinks, &mut progress)?;
     let mut summary = sim.summary();
@@ -292,6 +322,45 @@ fn continue_run(
         print_stdout(&text)?;
     }
     Ok(summary)
+}
+
+/// `porefrac resume OUT.h5 [--json]`: restore the simulation from `OUT.ckpt`, reopen the
+/// output keeping the frames and diagnostics rows up to the checkpoint's step, and run on with
+/// the options of the original run (`OUT.run.json`).
+pub fn resume(output: &Path, json: bool) -> Result<(), HfError> {
+    let start = Instant::now();
+    let opts = run_files::read_options(output)?;
+    let ckpt = run_files::checkpoint_file_for(output);
+    if !ckpt.exists() {
+        return Err(HfError::invalid(
+            "resume",
+            output.display(),
+            format!(
+                "no checkpoint {}: the run stopped before its first checkpoint (or ran with \
+                 --checkpoint-every larger than its length); run it again",
+                ckpt.display()
+            ),
+        ));
+    }
+    let mut sim = read_checkpoint(&ckpt)?;
+    let mut writer = H5Writer::reopen(output, sim.steps())?;
+    eprintln!(
+        "porefrac resume: {} from step {} (t = {:.4e} s) of at most {}; {} frames kept",
+        sim.scene().title.as_deref().unwrap_or("(untitled)"),
+        sim.steps(),
+        sim.time(),
+        opts.max_steps,
+        writer.frames().len()
+    );
+    continue_run(
+        &mut sim,
+        &opts,
+        Some(&mut writer),
+        Some(output),
+        start,
+        json,
+    )?;
+    Ok(())
 }
 
 /// One line on stdout.
@@ -331,12 +400,12 @@ pub fn info(output: &Path, json: bool) -> Result<(), HfError> {
     let summary: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
-    let ckpt_path = checkpoint_path_for(output);
+    let ckpt_path = run_files::checkpoint_file_for(output);
     let ckpt = ckpt_path
         .exists()
-        .then(|| crate::output::read_checkpoint(&ckpt_path))
+        .then(|| read_checkpoint(&ckpt_path))
         .transpose()?
-        .map(|c| (c.step, c.time_s));
+        .map(|c| (c.steps(), c.time()));
     if json {
         let frames: Vec<serde_json::Value> = fi
             .frames

@@ -5,6 +5,7 @@
 //! |---|---|---|
 //! | `out.run.json` | the run's command-line options ([`RunOptions`]), read by `porefrac resume` | at the start |
 //! | `out.summary.json` | the run summary (the `--json` object) | at the end |
+//! | `out.ckpt` | the last checkpoint of the whole simulation ([`crate::checkpoint`]) | every `--checkpoint-every` steps and at the end |
 //!
 //! Both are written under a temporary name and renamed into place, so a killed run leaves
 //! either no file or a complete one.
@@ -31,6 +32,13 @@ pub struct RunOptions {
 /// `out.h5` → `out.run.json`.
 pub fn options_path_for(h5: &Path) -> PathBuf {
     h5.with_extension("run.json")
+}
+
+/// `out.h5` → `out.ckpt`: the checkpoint `porefrac run -o out.h5` writes and `porefrac resume
+/// out.h5` reads. (Not [`crate::output::checkpoint_path_for`]'s `out.ckpt.h5`, the name of the
+/// HDF5 array container: the whole-simulation checkpoint is a serde file, not HDF5.)
+pub fn checkpoint_file_for(h5: &Path) -> PathBuf {
+    h5.with_extension("ckpt")
 }
 
 /// `out.h5` → `out.summary.json`.

@@ -35,7 +35,7 @@ fn next_multiple(step: u64, every: u64) -> u64 {
 }
 
 /// Write the frame and diagnostics row of the current state unless the output already ends
-/// at this step (the first frame of a resumed run, or a run that ended on an output step).
+/// at this step (a run that ended on an output step, or a resumed run that had ended).
 fn write_output(sim: &Simulation, w: &mut H5Writer) -> Result<(), HfError> {
     if w.frames().last().is_some_and(|f| f.step == sim.steps()) {
         return Ok(());
@@ -70,7 +70,11 @@ pub fn drive(
         }
     }
     if let Some((w, _)) = sinks.output.as_mut() {
-        write_output(sim, w)?;
+        // The frame of the initial state, in a new output only: a resumed run continues from a
+        // checkpoint step, which need not be an output step.
+        if w.frames().is_empty() {
+            write_output(sim, w)?;
+        }
     }
     progress.update(sim);
     loop {
