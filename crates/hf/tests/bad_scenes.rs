@@ -344,3 +344,17 @@ fn explicit_step_above_limit_without_subcycling() {
         (1e-8 / fl.explicit_substep_s).ceil() as u64
     );
 }
+
+#[test]
+fn injection_with_a_loading_test() {
+    let m = bad_inj(
+        "[time]",
+        "[loading]\nkind = \"uniaxial\"\nstrain_rate = 1.0\n[time]",
+    );
+    // Whichever rule fires first (walls must be "moving" for [loading], or [injection] refuses
+    // [loading]), the message names the conflicting section or field.
+    assert!(
+        m.contains("injection") || m.contains("walls.") || m.contains("loading"),
+        "{m}"
+    );
+}

@@ -137,6 +137,8 @@ fn output_path_not_writable() {
 fn bad_command_line_values() {
     let (code, _, err) = run_on("run", INJ, &["-o", "/tmp/x.h5", "--output-every", "0"]);
     assert_clean_failure(code, &err, &["--output-every = 0"]);
+    let (code, _, err) = run_on("run", INJ, &["--checkpoint-every", "100"]);
+    assert_clean_failure(code, &err, &["--checkpoint-every = 100", "--output"]);
     // clap's own errors (a word where a number goes) also exit non-zero without a panic.
     let (code, _, err) = run_on("run", INJ, &["--steps", "many"]);
     assert_clean_failure(code, &err, &["--steps", "many"]);

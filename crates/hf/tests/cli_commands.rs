@@ -249,3 +249,19 @@ fn plain_progress_line_has_the_run_state() {
         .line(&sim)
         .contains("until breakthrough, at most step 5000"));
 }
+
+#[test]
+fn resume_without_checkpoint_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("none.h5");
+    let r = porefrac()
+        .args(["resume", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success());
+    assert!(
+        err.contains("none.run.json") && !err.contains("panicked"),
+        "{err}"
+    );
+}

@@ -1,7 +1,9 @@
 //! Issue 6, must show 2: a `porefrac run` killed with SIGKILL mid-way and finished by
 //! `porefrac resume` ends identical to an uninterrupted run — summary JSON (wall times aside),
-//! every frame's arrays and every diagnostics row. Its own test binary: it spawns and kills
-//! processes and should not share a process with other tests.
+//! every frame's arrays and every diagnostics row. Its own test binary with one test: it opens
+//! HDF5 files in-process and spawns children, and a child forked while another test thread has
+//! an HDF5 file open would inherit its lock (docs/output.md, "Note for tests that spawn
+//! processes").
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -160,20 +162,4 @@ fn killed_run_resumed_ends_identical() {
     // The summary file beside the output is the --json object.
     let file = std::fs::read(hf::run_files::summary_path_for(&b_out)).unwrap();
     assert_eq!(summary_without_wall_times(&file), b_sum);
-}
-
-#[test]
-fn resume_without_checkpoint_is_a_clear_error() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("none.h5");
-    let r = porefrac()
-        .args(["resume", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success());
-    assert!(
-        err.contains("none.run.json") && !err.contains("panicked"),
-        "{err}"
-    );
 }
