@@ -426,7 +426,7 @@ impl fmt::Display for CheckReport {
             match fl.scheme {
                 FlowScheme::Explicit => writeln!(
                     f,
-                    "  flow sub-step        {:.3e} s -> {} sub-steps per mechanical step",
+                    "  flow sub-step        {:.3e} s -> {} sub-step(s) per mechanical step",
                     fl.explicit_substep_s, fl.substeps_per_step
                 )?,
                 FlowScheme::Implicit => writeln!(
@@ -455,9 +455,9 @@ impl fmt::Display for CheckReport {
             }
             writeln!(
                 f,
-                "  at most {} steps     <= {} wall; {} per simulated ms",
-                c.max_steps,
+                "  whole run            <= {} wall (at most {} steps); {} per simulated ms",
                 format_duration(c.max_wall_time_s),
+                c.max_steps,
                 format_duration(c.wall_time_per_simulated_ms_s)
             )?;
             writeln!(f, "  method: {}", c.method)?;
