@@ -363,13 +363,17 @@ pub fn resume(output: &Path, json: bool) -> Result<(), HfError> {
     Ok(())
 }
 
-/// One line on stdout.
+/// One line on stdout. A closed pipe (`porefrac info out.h5 | head`) is not an error: the
+/// reader has what it wanted.
 fn print_stdout(text: &str) -> Result<(), HfError> {
     let mut out = std::io::stdout().lock();
-    writeln!(out, "{text}").map_err(|source| HfError::Write {
-        path: PathBuf::from("<stdout>"),
-        source,
-    })
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(HfError::Write {
+            path: PathBuf::from("<stdout>"),
+            source: e,
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// `porefrac check [SCENE] [--steps N] [--quick] [--json]`.

@@ -20,8 +20,8 @@ pub const PLAIN_EVERY_S: f64 = 10.0;
 enum Display {
     /// A redrawn bar (stderr is a terminal).
     Bar(ProgressBar),
-    /// Plain lines; the wall-clock second of the last one.
-    Plain { last_s: f64 },
+    /// Plain lines; the wall-clock second and step counter of the last one.
+    Plain { last_s: f64, last_step: u64 },
 }
 
 /// Progress of one `porefrac run` (or `resume`).
@@ -64,7 +64,10 @@ impl Progress {
             bar.enable_steady_tick(Duration::from_millis(500));
             Display::Bar(bar)
         } else {
-            Display::Plain { last_s: 0.0 }
+            Display::Plain {
+                last_s: 0.0,
+                last_step: first_step,
+            }
         };
         Progress {
             display,
@@ -84,9 +87,12 @@ impl Progress {
                 bar.set_position(done);
                 bar.set_message(self.status(sim));
             }
-            Display::Plain { last_s } if t - *last_s >= PLAIN_EVERY_S => {
+            Display::Plain { last_s, .. } if t - *last_s >= PLAIN_EVERY_S => {
                 eprintln!("  {}", self.line(sim));
-                self.display = Display::Plain { last_s: t };
+                self.display = Display::Plain {
+                    last_s: t,
+                    last_step: sim.steps(),
+                };
             }
             Display::Plain { .. } => {}
         }
@@ -123,12 +129,18 @@ impl Progress {
         s
     }
 
-    /// Steps per wall-clock second since this reporter started.
+    /// Steps per wall-clock second: since the last plain line (a coupled step costs ~30
+    /// confinement steps, so a whole-run average would promise too early an end once injection
+    /// starts), or since the start for the bar and the first line.
     fn rate(&self, sim: &Simulation) -> f64 {
         let wall = self.start.elapsed().as_secs_f64();
-        let done = sim.steps() - self.first_step;
-        if wall > 0.0 {
-            done as f64 / wall
+        let (t0, s0) = match self.display {
+            Display::Plain { last_s, last_step } if last_s > 0.0 => (last_s, last_step),
+            _ => (0.0, self.first_step),
+        };
+        let (dt, ds) = (wall - t0, sim.steps().saturating_sub(s0));
+        if dt > 0.0 {
+            ds as f64 / dt
         } else {
             0.0
         }
