@@ -281,9 +281,12 @@ fn gas_fraction_above_one() {
 }
 
 #[test]
-fn heat_is_refused_until_wired() {
-    let m = bad_inj("[time]", "[physics]\nheat = true\n[time]");
-    assert_names(&m, &["physics.heat = true"]);
+fn thermal_expansion_without_heat() {
+    let m = bad_inj(
+        "[time]",
+        "[physics]\nheat = false\nthermal_expansion = true\n[time]",
+    );
+    assert_names(&m, &["physics.thermal_expansion = true", "physics.heat"]);
 }
 
 #[test]

@@ -95,8 +95,8 @@ fn bad_scenes_fail_cleanly_in_run_and_check() {
         ),
         (
             "[time]",
-            "[physics]\nheat = true\n[time]",
-            &["physics.heat = true"],
+            "[physics]\nthermal_expansion = true\n[time]",
+            &["physics.thermal_expansion = true"],
         ),
     ];
     for (from, to, parts) in cases {
