@@ -223,7 +223,7 @@ pub fn run(a: &RunArgs<'_>) -> Result<(), HfError> {
             return Err(HfError::invalid(
                 "--checkpoint-every",
                 n,
-                "needs --output OUT.h5 (the checkpoint is OUT.ckpt.h5 beside it)",
+                "needs --output OUT.h5 (the checkpoint is OUT.ckpt beside it)",
             ))
         }
         (None, Some(_)) => a.output_every,
