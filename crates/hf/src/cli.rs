@@ -384,6 +384,13 @@ pub fn check(
     json: bool,
 ) -> Result<(), HfError> {
     let (scene, _) = load_scene(scene)?;
+    if !quick {
+        // Seconds for the paper's specimens, ~10 s for a 100 × 100 mm calibration specimen.
+        eprintln!(
+            "porefrac check: preparing the specimen to measure the limits and the cost \
+             (--quick skips it)"
+        );
+    }
     let report = crate::check::check(&scene, steps, quick)?;
     if json {
         let text = serde_json::to_string(&report).expect("report serialises: plain data");
