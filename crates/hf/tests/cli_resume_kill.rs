@@ -50,8 +50,10 @@ fn run_args(scene: &Path, out: &Path) -> Vec<String> {
         out.display().to_string(),
         "--output-every".into(),
         "1000".into(),
+        // Not a divisor of the output interval: most checkpoints (12 600, 13 300, 14 700) fall
+        // between frames, so the resume must add no frame at its first step.
         "--checkpoint-every".into(),
-        "500".into(),
+        "700".into(),
         "--json".into(),
     ]
 }
