@@ -1,6 +1,5 @@
-//! Every scene under `examples/` parses and validates. A scene that asks for heat
-//! (`physics.heat = true`) may, until the heat stage is wired, fail with the physics.heat error
-//! and nothing else. The ten scenes of the paper's Section 5 (spec §6) are checked against the
+//! Every scene under `examples/` parses and validates (heat scenes included, now that the heat
+//! stage is wired). The ten scenes of the paper's Section 5 (spec §6) are checked against the
 //! studies they reproduce.
 
 use std::path::{Path, PathBuf};
@@ -22,15 +21,6 @@ fn scenes_under(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// Whether the raw TOML asks for heat.
-fn asks_for_heat(text: &str) -> bool {
-    let t: toml::Table = toml::from_str(text).unwrap();
-    t.get("physics")
-        .and_then(|p| p.get("heat"))
-        .and_then(|h| h.as_bool())
-        .unwrap_or(false)
-}
-
 #[test]
 fn every_example_parses() {
     let mut files = Vec::new();
@@ -38,17 +28,8 @@ fn every_example_parses() {
     files.sort();
     assert!(files.len() >= 14, "examples found: {files:?}");
     for f in &files {
-        let text = std::fs::read_to_string(f).unwrap();
-        match Scene::from_file(f) {
-            Ok(_) => {}
-            Err(e) => {
-                let m = e.to_string();
-                assert!(
-                    asks_for_heat(&text) && m.starts_with("physics.heat = true"),
-                    "{}: {m}",
-                    f.display()
-                );
-            }
+        if let Err(e) = Scene::from_file(f) {
+            panic!("{}: {e}", f.display());
         }
     }
 }
