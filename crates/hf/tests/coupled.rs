@@ -141,14 +141,13 @@ fn injection_conserves_mass_through_remeshes() {
     assert_eq!(sum.mass_balance_rel_error, Some(m.rel_error));
 }
 
-/// Spec §5 expects the fracture to start at the slot. In this run it does not: the first bonds
-/// break ~3–5 mm beside the slot, 3 mm above the bottom, 37 µs after injection starts, where
-/// isolated pockets of stiff PR water (K ≈ 7 GPa) are squeezed by the grains the slot pressure
-/// pushes (pore pressures reach 250 MPa there, above the 90 MPa injection) — an undrained
-/// response, since κ ≈ 4e-23 m² lets almost nothing leave a pocket in 100 µs. Kept as an
-/// ignored test that states the requirement until the cause is settled (docs/coupling.md).
+/// Spec §5 expects the fracture to start at the slot. Session 1's early breaks beside the slot
+/// came from the non-conservative coupling (docs/coupling.md, "Energy-consistent fluid
+/// forces"); with the virtual-work forces no bond breaks at all in this run (none by 3.5 ms of
+/// injection), so the test fails on "bonds break within 90 µs". Kept as an ignored test that
+/// states the requirement until a run cracks (docs/coupling.md, "Known problems").
 #[test]
-#[ignore = "fails: the first bonds break beside the slot, not at it (see doc comment)"]
+#[ignore = "fails: no bond breaks in this run yet (see doc comment)"]
 fn fracture_starts_at_the_slot() {
     let s = scene("[initial]\npore_pressure = 15e6\n");
     let mut sim = Simulation::from_scene(&s).unwrap();
