@@ -19,7 +19,7 @@
 //! and moment (spec §2's invariant) and does no work. Shares go to the VP at each non-rigid
 //! vertex (the S2S end VP at a contact-line end, as [`crate::s2s_mean_pressure`] picks it).
 
-use crate::contact::Partner;
+use crate::contact::{pair_chord, wall_chord, Partner};
 use crate::error::MeshError;
 use crate::forces::FluidForces;
 use crate::input::{MeshInput, Wall};
@@ -204,21 +204,14 @@ impl VirtualWork {
         // it is I − J. The force on each grain is Jᵀ·f.
         for &[a, b, v0, v1] in &mo.pair {
             let (a, b) = (a as usize, b as usize);
-            let (dx, dy) = (gx[b] - gx[a], gy[b] - gy[a]);
-            let d = (dx * dx + dy * dy).sqrt();
-            if d <= 0.0 {
+            // The chord `move_mesh` placed the ends on: foot c_a + a·e, unit e, half chord h.
+            let Some((foot, e, h)) = pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) else {
                 continue;
-            }
-            let e = [dx / d, dy / d];
+            };
             let ep = [-e[1], e[0]];
-            let aa = (d * d + gr[a] * gr[a] - gr[b] * gr[b]) / (2.0 * d);
-            let h2 = gr[a] * gr[a] - aa * aa;
-            if h2 <= 0.0 {
-                continue;
-            }
-            let h = h2.sqrt();
+            let d = (gx[b] - gx[a]).hypot(gy[b] - gy[a]);
+            let aa = (foot[0] - gx[a]) * e[0] + (foot[1] - gy[a]) * e[1];
             let da = 0.5 - (gr[a] * gr[a] - gr[b] * gr[b]) / (2.0 * d * d);
-            let foot = [gx[a] + aa * e[0], gy[a] + aa * e[1]];
             for v in [v0, v1] {
                 if v == NONE {
                     continue;
@@ -246,21 +239,13 @@ impl VirtualWork {
         // τ = (n_y, −n_x)), h = √(r² − dist²): J = τ⊗τ + σ·(dist/h)·τ⊗n.
         for &(a, w, ends) in &mo.wall {
             let a = a as usize;
-            let nn = w.outward_normal();
-            let p = input.walls.position(w);
-            let dist = match w {
-                Wall::Left => gx[a] - p,
-                Wall::Right => p - gx[a],
-                Wall::Bottom => gy[a] - p,
-                Wall::Top => p - gy[a],
-            };
-            let h2 = gr[a] * gr[a] - dist * dist;
-            if h2 <= 0.0 || dist <= 0.0 {
+            // The cut `move_mesh` placed the ends on: foot = c + dist·n, outward normal n.
+            let Some((foot, nn, h)) = wall_chord(gx[a], gy[a], gr[a], w, input.walls.position(w))
+            else {
                 continue;
-            }
-            let h = h2.sqrt();
+            };
+            let dist = (foot[0] - gx[a]) * nn[0] + (foot[1] - gy[a]) * nn[1];
             let tau = [nn[1], -nn[0]];
-            let foot = [gx[a] + dist * nn[0], gy[a] + dist * nn[1]];
             for v in ends {
                 if v == NONE {
                     continue;
