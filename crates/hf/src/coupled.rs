@@ -118,9 +118,8 @@ pub struct Coupled {
     /// The energy-consistent fluid forces and volumes of the current mesh (porenet).
     virtual_work: porenet::VirtualWork,
     /// Per VP, fluid volume − mesh volume now (the VP's share of the grain area kept since the
-    /// last remesh), m³; and the same at the previous step.
+    /// last remesh), m³.
     volume_change: Vec<f64>,
-    volume_change_prev: Vec<f64>,
     /// Heat and thermal expansion (`physics.heat`).
     heat: Option<HeatStage>,
 }
@@ -227,7 +226,6 @@ impl Coupled {
             equalised_regions: 0,
             virtual_work,
             volume_change: vec![0.0; n],
-            volume_change_prev: vec![0.0; n],
             heat,
         })
     }
@@ -322,13 +320,14 @@ impl Coupled {
             // (4) apertures from the contact stresses.
             self.net
                 .update_apertures(&self.mesh, &self.contacts, &law)?;
-            std::mem::swap(&mut self.volume_change, &mut self.volume_change_prev);
             self.virtual_work
                 .volume_change(&self.mesh, &mut self.volume_change);
+            // The state still holds last step's fluid volumes: the finite difference makes the
+            // flow's V + dV/dt·dt land on this step's fluid volume.
             let inv_dt = 1.0 / dt;
             for (i, d) in self.state.dvdt.iter_mut().enumerate() {
-                *d = self.mesh.vp_dvdt[i]
-                    + (self.volume_change[i] - self.volume_change_prev[i]) * inv_dt;
+                *d = (self.mesh.vp_volume[i] + self.volume_change[i] - self.state.volume[i])
+                    * inv_dt;
             }
         }
         // (5) flow over the mechanical step. The state's volumes are those at the start of the
@@ -377,7 +376,6 @@ impl Coupled {
         self.virtual_work = porenet::VirtualWork::new(&self.mesh);
         self.volume_change.clear();
         self.volume_change.resize(self.mesh.n_vp(), 0.0);
-        self.volume_change_prev.clone_from(&self.volume_change);
         let law = scene.network.aperture_law();
         self.net = PoreNetwork::build(
             &self.mesh,
