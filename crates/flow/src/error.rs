@@ -142,3 +142,32 @@ pub(crate) fn non_negative(field: &str, value: f64) -> Result<f64, FlowError> {
         })
     }
 }
+
+/// [`positive`] with the field name built only on failure (validation loops over every VP or
+/// channel must not format a string per entry).
+#[inline]
+pub(crate) fn positive_f(field: impl FnOnce() -> String, value: f64) -> Result<f64, FlowError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(FlowError::InvalidInput {
+            field: field(),
+            value,
+            reason: "must be finite and > 0",
+        })
+    }
+}
+
+/// [`non_negative`] with the field name built only on failure.
+#[inline]
+pub(crate) fn non_negative_f(field: impl FnOnce() -> String, value: f64) -> Result<f64, FlowError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(FlowError::InvalidInput {
+            field: field(),
+            value,
+            reason: "must be finite and >= 0",
+        })
+    }
+}

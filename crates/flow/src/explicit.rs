@@ -31,7 +31,10 @@ use crate::eos::Branch;
 use crate::error::FlowError;
 use crate::fluids::Fluids;
 use crate::network::Network;
-use crate::state::{FlowState, ReservoirFluid};
+use crate::state::{
+    par_rows, predict_split, EdgeCounts, FlowState, ReservoirFluid, VpRowsMut, VP_CHUNK,
+};
+use rayon::prelude::*;
 
 /// Largest relative change of the mixture modulus per sub-step (see the module docs).
 pub const LINEARISATION_ETA: f64 = 0.2;
@@ -128,24 +131,39 @@ impl ExplicitSolver {
     }
 
     /// Computes every channel and link flux of the current state (stored in `st.flux_*`).
+    /// Channels in parallel (each channel's result depends only on its own inputs).
     fn fluxes(&mut self, net: &Network, st: &mut FlowState, fl: &Fluids) {
         let (mu_q, mu_p) = (fl.mu_q, fl.mu_p);
-        let a = net.vp_a();
-        let b = net.vp_b();
-        let h = net.apertures();
-        let tl = net.t_over_l();
-        for c in 0..a.len() {
-            let (ia, ib) = (a[c] as usize, b[c] as usize);
-            let dp = st.pressure[ia] - st.pressure[ib];
-            let up = if dp >= 0.0 { ia } else { ib };
-            let (cq, cp) = layer_conductances(h[c], st.alpha_q[up], st.alpha_p[up], mu_q, mu_p);
-            let wq = st.rho_q[up] * cq * tl[c];
-            let wp = st.rho_p[up] * cp * tl[c];
-            self.wq[c] = wq;
-            self.wp[c] = wp;
-            st.flux_q[c] = wq * dp;
-            st.flux_p[c] = wp * dp;
-        }
+        let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
+        let (pr, aq, ap, rq, rp) = (&st.pressure, &st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
+        self.wq
+            .par_chunks_mut(CH_CHUNK)
+            .zip(self.wp.par_chunks_mut(CH_CHUNK))
+            .zip(st.flux_q.par_chunks_mut(CH_CHUNK))
+            .zip(st.flux_p.par_chunks_mut(CH_CHUNK))
+            .enumerate()
+            .for_each(|(k, (((wq, wp), fq), fp))| {
+                let c0 = k * CH_CHUNK;
+                let m = wq.len();
+                let (a, b, h, tl) = (
+                    &a[c0..c0 + m],
+                    &b[c0..c0 + m],
+                    &h[c0..c0 + m],
+                    &tl[c0..c0 + m],
+                );
+                for c in 0..m {
+                    let (ia, ib) = (a[c] as usize, b[c] as usize);
+                    let dp = pr[ia] - pr[ib];
+                    let up = if dp >= 0.0 { ia } else { ib };
+                    let (cq, cp) = layer_conductances(h[c], aq[up], ap[up], mu_q, mu_p);
+                    let w_q = rq[up] * cq * tl[c];
+                    let w_p = rp[up] * cp * tl[c];
+                    wq[c] = w_q;
+                    wp[c] = w_p;
+                    fq[c] = w_q * dp;
+                    fp[c] = w_p * dp;
+                }
+            });
         let lv = net.link_vp();
         let lr = net.link_reservoir();
         let lh = net.link_apertures();
@@ -163,107 +181,116 @@ impl ExplicitSolver {
         }
     }
 
-    /// Gathers net fluxes per VP and returns the stability limit (with safety) and its VP.
+    /// Gathers net fluxes per VP and returns the stability limit (with safety) and its VP:
+    /// VPs in parallel, the minimum taken with ties to the lowest VP (the sequential answer,
+    /// whatever the thread count).
     fn gather(&mut self, net: &Network, st: &FlowState, fl: &Fluids, safety: f64) -> (f64, usize) {
         let (ptr, adj) = net.adjacency();
         let (lptr, lidx) = net.vp_links();
-        let mut best = (f64::INFINITY, 0usize);
-        for i in 0..net.n_vp() {
-            let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
-                let c = (e >> 1) as usize;
-                let (fq, fp) = if e & 1 == 1 {
-                    (st.flux_q[c], st.flux_p[c])
-                } else {
-                    (-st.flux_q[c], -st.flux_p[c])
-                };
-                nq += fq;
-                np += fp;
-                swq += self.wq[c];
-                swp += self.wp[c];
-                oq += (-fq).max(0.0);
-                op += (-fp).max(0.0);
-            }
-            for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
-                let l = l as usize;
-                let (fq, fp) = (st.link_flux_q[l], st.link_flux_p[l]);
-                nq += fq;
-                np += fp;
-                swq += self.lwq[l];
-                swp += self.lwp[l];
-                oq += (-fq).max(0.0);
-                op += (-fp).max(0.0);
-            }
-            self.net_q[i] = nq;
-            self.net_p[i] = np;
-            let dq = if swq > 0.0 && st.m_q[i] == 0.0 {
-                absent_dp_dm(fl, st, i, Branch::Liquid)
+        let (wq, wp, lwq, lwp) = (&self.wq, &self.wp, &self.lwq, &self.lwp);
+        let pick = |x: (f64, usize), y: (f64, usize)| {
+            if y.0 < x.0 || (y.0 == x.0 && y.1 < x.1) {
+                y
             } else {
-                st.dp_dm_q[i]
-            };
-            let dpp = if swp > 0.0 && st.m_p[i] == 0.0 {
-                absent_dp_dm(fl, st, i, Branch::Gas)
-            } else {
-                st.dp_dm_p[i]
-            };
-            let d = (dq * swq + dpp * swp) / st.volume[i];
-            let mut lim = if d > 0.0 { safety / d } else { f64::INFINITY };
-            // Linearisation bound: the modulus may change by at most a fraction of itself per
-            // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
-            // liquid water), else the convex P(m) of a compressing gas pocket overshoots.
-            let k = st.bulk_modulus[i];
-            let dpdt = ((dq * nq + dpp * np) / st.volume[i] - k * st.dvdt[i] / st.volume[i]).abs();
-            if dpdt > 0.0 && k > 0.0 {
-                let kprime = if st.m_p[i] > 0.0 && st.alpha_p[i] > 0.0 {
-                    2.0 / st.alpha_p[i]
-                } else {
-                    8.0
-                };
-                lim = lim.min(LINEARISATION_ETA * k / (kprime * dpdt));
+                x
             }
-            if oq > 0.0 {
-                lim = lim.min(safety * st.m_q[i] / oq);
-            }
-            if op > 0.0 {
-                lim = lim.min(safety * st.m_p[i] / op);
-            }
-            if lim < best.0 {
-                best = (lim, i);
-            }
-        }
-        best
+        };
+        self.net_q
+            .par_chunks_mut(VP_CHUNK)
+            .zip(self.net_p.par_chunks_mut(VP_CHUNK))
+            .enumerate()
+            .map(|(k, (net_q, net_p))| {
+                let i0 = k * VP_CHUNK;
+                let mut best = (f64::INFINITY, 0usize);
+                for (m, (nq_out, np_out)) in net_q.iter_mut().zip(net_p.iter_mut()).enumerate() {
+                    let i = i0 + m;
+                    let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) =
+                        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+                    for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                        let c = (e >> 1) as usize;
+                        let (fq, fp) = if e & 1 == 1 {
+                            (st.flux_q[c], st.flux_p[c])
+                        } else {
+                            (-st.flux_q[c], -st.flux_p[c])
+                        };
+                        nq += fq;
+                        np += fp;
+                        swq += wq[c];
+                        swp += wp[c];
+                        oq += (-fq).max(0.0);
+                        op += (-fp).max(0.0);
+                    }
+                    for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                        let l = l as usize;
+                        let (fq, fp) = (st.link_flux_q[l], st.link_flux_p[l]);
+                        nq += fq;
+                        np += fp;
+                        swq += lwq[l];
+                        swp += lwp[l];
+                        oq += (-fq).max(0.0);
+                        op += (-fp).max(0.0);
+                    }
+                    *nq_out = nq;
+                    *np_out = np;
+                    let lim = vp_limit(fl, st, i, safety, [nq, np, swq, swp, oq, op]);
+                    if lim < best.0 {
+                        best = (lim, i);
+                    }
+                }
+                best
+            })
+            .reduce(|| (f64::INFINITY, 0usize), pick)
     }
 
-    /// Applies one sub-step of length `dt` with the gathered fluxes.
+    /// Applies one sub-step of length `dt` with the gathered fluxes: VPs in parallel (each
+    /// VP's update reads and writes only its own row).
     fn apply(&mut self, net: &Network, st: &mut FlowState, dt: f64) -> Result<u64, FlowError> {
-        let mut iters = 0u64;
-        for i in 0..net.n_vp() {
-            let mq = st.m_q[i] + dt * self.net_q[i];
-            let mp = st.m_p[i] + dt * self.net_p[i];
-            let v = st.volume[i] + st.dvdt[i] * dt;
-            if !(v > 0.0) {
-                return Err(FlowError::BadState {
-                    vp: i,
-                    state: "volume became non-positive (dV/dt too negative for this step)",
-                    m_q: mq,
-                    m_p: mp,
-                    volume: v,
-                    temperature: st.temperature[i],
-                });
+        let (net_q, net_p) = (&self.net_q, &self.net_p);
+        let (iters, counts) = par_rows(st.rows_mut(), &|mut r: VpRowsMut<'_>| {
+            let mut iters = 0u64;
+            let mut counts = EdgeCounts::default();
+            for k in 0..r.len() {
+                let i = r.start + k;
+                let mq = r.m_q[k] + dt * net_q[i];
+                let mp = r.m_p[k] + dt * net_p[i];
+                let v = r.volume[k] + r.dvdt[k] * dt;
+                if !(v > 0.0) {
+                    return Err(FlowError::BadState {
+                        vp: i,
+                        state: "volume became non-positive (dV/dt too negative for this step)",
+                        m_q: mq,
+                        m_p: mp,
+                        volume: v,
+                        temperature: r.temperature[k],
+                    });
+                }
+                // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can
+                // give a negative zero-crossing here, which is round-off of a vanished phase.
+                let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
+                let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
+                let prior = r.prior(k);
+                let s = predict_split(&r.coef[k], &prior, i, mq, mp, v)?;
+                r.m_q[k] = mq;
+                r.m_p[k] = mp;
+                r.volume[k] = v;
+                iters += s.iterations as u64;
+                r.store(k, &s);
+                counts.add(s.edge);
             }
-            // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can give a
-            // negative zero-crossing here, which is round-off of a vanished phase.
-            st.m_q[i] = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
-            st.m_p[i] = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
-            st.volume[i] = v;
-            let s = st.split_vp(i)?;
-            iters += s.iterations as u64;
-            st.store(i, &s);
-        }
-        for c in 0..net.n_channels() {
-            st.transported_q[c] += dt * st.flux_q[c];
-            st.transported_p[c] += dt * st.flux_p[c];
-        }
+            Ok((iters, counts))
+        })?;
+        st.counts = st.counts.merged(&counts);
+        let dtf = |acc: &mut [f64], f: &[f64]| {
+            acc.par_chunks_mut(CH_CHUNK)
+                .zip(f.par_chunks(CH_CHUNK))
+                .for_each(|(a, f)| {
+                    for (a, f) in a.iter_mut().zip(f) {
+                        *a += dt * f;
+                    }
+                })
+        };
+        dtf(&mut st.transported_q, &st.flux_q);
+        dtf(&mut st.transported_p, &st.flux_p);
         for l in 0..net.n_links() {
             st.link_transported_q[l] += dt * st.link_flux_q[l];
             st.link_transported_p[l] += dt * st.link_flux_p[l];
@@ -377,6 +404,49 @@ impl ExplicitSolver {
         Ok(rep)
     }
 }
+
+/// The explicit limit of VP `i` [s] (with the safety factor) from its gathered sums
+/// `[net_q, net_p, Σw_q, Σw_p, out_q, out_p]` (module docs: convex-combination, linearisation
+/// and positivity bounds).
+#[inline]
+fn vp_limit(fl: &Fluids, st: &FlowState, i: usize, safety: f64, g: [f64; 6]) -> f64 {
+    let [nq, np, swq, swp, oq, op] = g;
+    let dq = if swq > 0.0 && st.m_q[i] == 0.0 {
+        absent_dp_dm(fl, st, i, Branch::Liquid)
+    } else {
+        st.dp_dm_q[i]
+    };
+    let dpp = if swp > 0.0 && st.m_p[i] == 0.0 {
+        absent_dp_dm(fl, st, i, Branch::Gas)
+    } else {
+        st.dp_dm_p[i]
+    };
+    let d = (dq * swq + dpp * swp) / st.volume[i];
+    let mut lim = if d > 0.0 { safety / d } else { f64::INFINITY };
+    // Linearisation bound: the modulus may change by at most a fraction of itself per
+    // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
+    // liquid water), else the convex P(m) of a compressing gas pocket overshoots.
+    let k = st.bulk_modulus[i];
+    let dpdt = ((dq * nq + dpp * np) / st.volume[i] - k * st.dvdt[i] / st.volume[i]).abs();
+    if dpdt > 0.0 && k > 0.0 {
+        let kprime = if st.m_p[i] > 0.0 && st.alpha_p[i] > 0.0 {
+            2.0 / st.alpha_p[i]
+        } else {
+            8.0
+        };
+        lim = lim.min(LINEARISATION_ETA * k / (kprime * dpdt));
+    }
+    if oq > 0.0 {
+        lim = lim.min(safety * st.m_q[i] / oq);
+    }
+    if op > 0.0 {
+        lim = lim.min(safety * st.m_p[i] / op);
+    }
+    lim
+}
+
+/// Channels per rayon task of the per-channel kernels.
+const CH_CHUNK: usize = 1024;
 
 /// `V·∂P/∂m_k` for a phase absent from VP i (its first mass arriving): `K/ρ_k(P, T)`.
 pub(crate) fn absent_dp_dm(fl: &Fluids, st: &FlowState, i: usize, branch: Branch) -> f64 {

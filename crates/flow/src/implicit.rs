@@ -422,10 +422,10 @@ impl ImplicitSolver {
         } else if rho > 0.0 && k > 0.0 {
             k / rho
         } else {
-            fl.gas.at(st.temperature[i]).rt / fl.gas.molar_mass
+            st.gas_rt_over_w(i)
         };
         // Never zero: a vanishing ∂P/∂m (cavitating VP) would make the capacity infinite.
-        d.max(fl.gas.at(st.temperature[i]).rt / fl.gas.molar_mass * 1e-6)
+        d.max(st.gas_rt_over_w(i) * 1e-6)
     }
 
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.

@@ -4,7 +4,7 @@
 //! Sign convention used everywhere in the crate: a channel flux is positive from `vp_a` to
 //! `vp_b`; a link flux is positive from the reservoir into its VP.
 
-use crate::error::{non_negative, positive, FlowError};
+use crate::error::{non_negative_f, positive, positive_f, FlowError};
 use serde::{Deserialize, Serialize};
 
 /// A fixed-pressure boundary (the injection slot, or the top/bottom of a permeability test).
@@ -133,12 +133,12 @@ impl Network {
                     reason: "a channel must join two different VPs",
                 });
             }
-            positive(&format!("channel[{c}].length"), channels.length[c])?;
-            non_negative(&format!("channel[{c}].aperture"), channels.aperture[c])?;
+            positive_f(|| format!("channel[{c}].length"), channels.length[c])?;
+            non_negative_f(|| format!("channel[{c}].aperture"), channels.aperture[c])?;
         }
         for (r, res) in reservoirs.iter().enumerate() {
-            positive(&format!("reservoir[{r}].pressure"), res.pressure)?;
-            positive(&format!("reservoir[{r}].temperature"), res.temperature)?;
+            positive_f(|| format!("reservoir[{r}].pressure"), res.pressure)?;
+            positive_f(|| format!("reservoir[{r}].temperature"), res.temperature)?;
             if !(res.alpha_q >= 0.0 && res.alpha_q <= 1.0) {
                 return Err(FlowError::InvalidInput {
                     field: format!("reservoir[{r}].alpha_q"),
@@ -176,8 +176,8 @@ impl Network {
                     count: reservoirs.len(),
                 });
             }
-            positive(&format!("link[{l}].length"), links.length[l])?;
-            non_negative(&format!("link[{l}].aperture"), links.aperture[l])?;
+            positive_f(|| format!("link[{l}].length"), links.length[l])?;
+            non_negative_f(|| format!("link[{l}].aperture"), links.aperture[l])?;
         }
         // CSR adjacency in channel order (fixed order → deterministic sums).
         let mut deg = vec![0u32; n_vp + 1];
@@ -305,19 +305,20 @@ impl Network {
         (&self.vlink_ptr, &self.vlink)
     }
 
-    /// Replaces every channel aperture (e.g. Eq. 8 from new contact stresses); validated.
+    /// Replaces every channel aperture [m] (e.g. Eq. 8 from new contact stresses); validated
+    /// (finite, ≥ 0), the network is unchanged on error.
     pub fn set_apertures(&mut self, apertures: &[f64]) -> Result<(), FlowError> {
-        if apertures.len() != self.ch_a.len() {
-            return Err(FlowError::LengthMismatch {
-                field: "apertures",
-                got: apertures.len(),
-                expected: self.ch_a.len(),
-            });
-        }
-        for (c, &h) in apertures.iter().enumerate() {
-            non_negative(&format!("channel[{c}].aperture"), h)?;
-        }
+        check_apertures("apertures", "channel", apertures, self.ch_a.len())?;
         self.ch_aperture.copy_from_slice(apertures);
+        Ok(())
+    }
+
+    /// Replaces every reservoir-link aperture [m] (e.g. Eq. 8 of the slot contacts); validated
+    /// like [`Network::set_apertures`]. With it a coupled run refreshes the geometry in place
+    /// instead of rebuilding the network (topology, lengths and CSR indices are unchanged).
+    pub fn set_link_apertures(&mut self, apertures: &[f64]) -> Result<(), FlowError> {
+        check_apertures("link_apertures", "link", apertures, self.link_vp.len())?;
+        self.link_aperture.copy_from_slice(apertures);
         Ok(())
     }
 
@@ -330,7 +331,10 @@ impl Network {
                 count: self.reservoirs.len(),
             });
         }
-        positive(&format!("reservoir[{index}].pressure"), reservoir.pressure)?;
+        positive_f(
+            || format!("reservoir[{index}].pressure"),
+            reservoir.pressure,
+        )?;
         positive(
             &format!("reservoir[{index}].temperature"),
             reservoir.temperature,
@@ -354,4 +358,27 @@ impl Network {
             && self.ch_b == other.ch_b
             && self.link_vp == other.link_vp
     }
+}
+
+/// Length and finite-and-non-negative check of an aperture array, one branch-free pass; the
+/// field name of the first bad entry is formatted only on failure.
+fn check_apertures(
+    field: &'static str,
+    item: &'static str,
+    h: &[f64],
+    expected: usize,
+) -> Result<(), FlowError> {
+    if h.len() != expected {
+        return Err(FlowError::LengthMismatch {
+            field,
+            got: h.len(),
+            expected,
+        });
+    }
+    let ok = |x: f64| x.is_finite() && x >= 0.0;
+    if !h.iter().fold(true, |a, &x| a & ok(x)) {
+        let c = h.iter().position(|&x| !ok(x)).unwrap_or(0);
+        non_negative_f(|| format!("{item}[{c}].aperture"), h[c])?;
+    }
+    Ok(())
 }

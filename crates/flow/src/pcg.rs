@@ -119,6 +119,51 @@ impl EllIndex {
     }
 }
 
+/// The IC(0) elimination of a pattern, resolved once per pattern: for column j, in the order
+/// the right-looking elimination performs them, the updates `l[target] −= l[q]·l[p]` (p, q
+/// slots of column j; the diagonal update of row i has `q = p`). The numeric IC(0) is then
+/// one pass over this list, without the per-pair binary search of the pattern (which cost
+/// ≈ 280 instructions per unknown at the reference size).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Ic0Symbolic {
+    ptr: Vec<usize>,
+    target: Vec<usize>,
+    p: Vec<usize>,
+    q: Vec<usize>,
+}
+
+impl Ic0Symbolic {
+    pub(crate) fn new(col_ptr: &[usize], row_idx: &[usize]) -> Self {
+        let n = col_ptr.len() - 1;
+        let mut sym = Self {
+            ptr: Vec::with_capacity(n + 1),
+            ..Default::default()
+        };
+        sym.ptr.push(0);
+        for j in 0..n {
+            let (s, e) = (col_ptr[j], col_ptr[j + 1]);
+            for p in s + 1..e {
+                let i = row_idx[p];
+                let (si, ei) = (col_ptr[i], col_ptr[i + 1]);
+                sym.target.push(si);
+                sym.p.push(p);
+                sym.q.push(p);
+                for q in p + 1..e {
+                    let k = row_idx[q];
+                    // Updates outside the pattern are dropped (no fill).
+                    if let Ok(pos) = row_idx[si + 1..ei].binary_search(&k) {
+                        sym.target.push(si + 1 + pos);
+                        sym.p.push(p);
+                        sym.q.push(q);
+                    }
+                }
+            }
+            sym.ptr.push(sym.target.len());
+        }
+        sym
+    }
+}
+
 /// Values of a CSC-slotted array gathered into ELL order (0 for padding).
 fn gather_ell(out: &mut Vec<f64>, slots: &[usize], values: &[f64]) {
     out.clear();
@@ -139,6 +184,7 @@ pub(crate) struct LowerCsc<'a> {
     pub t_col: &'a [usize],
     pub t_slot: &'a [usize],
     pub ell: Option<&'a EllIndex>,
+    pub ic0: &'a Ic0Symbolic,
     pub values: &'a [f64],
 }
 
@@ -188,6 +234,7 @@ impl Pcg {
         self.l.clear();
         self.l.extend_from_slice(a.values);
         let l = &mut self.l;
+        let sym = a.ic0;
         for j in 0..n {
             let (s, e) = (a.col_ptr[j], a.col_ptr[j + 1]);
             if !(l[s] > 0.0) {
@@ -201,17 +248,13 @@ impl Pcg {
             for v in &mut l[s + 1..e] {
                 *v /= d;
             }
-            for p in s + 1..e {
-                let i = a.row_idx[p];
-                let lij = l[p];
-                let (si, ei) = (a.col_ptr[i], a.col_ptr[i + 1]);
-                l[si] -= lij * lij;
-                for q in p + 1..e {
-                    let k = a.row_idx[q];
-                    if let Ok(pos) = a.row_idx[si + 1..ei].binary_search(&k) {
-                        l[si + 1 + pos] -= l[q] * lij;
-                    }
-                }
+            let (us, ue) = (sym.ptr[j], sym.ptr[j + 1]);
+            for ((&t, &p), &q) in sym.target[us..ue]
+                .iter()
+                .zip(&sym.p[us..ue])
+                .zip(&sym.q[us..ue])
+            {
+                l[t] -= l[q] * l[p];
             }
         }
         self.inv_l.clear();

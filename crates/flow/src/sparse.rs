@@ -4,7 +4,7 @@
 //! topology is unchanged; each step refactors numerically only.
 
 use crate::error::FlowError;
-use crate::pcg::{EllIndex, LowerCsc};
+use crate::pcg::{EllIndex, Ic0Symbolic, LowerCsc};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -27,6 +27,8 @@ pub(crate) struct LaplacianPattern {
     /// Padded (ELLPACK) index of the off-diagonal entries for the PCG kernels, if the largest
     /// degree is small (see [`EllIndex`]).
     ell: Option<EllIndex>,
+    /// Symbolic IC(0): the value updates of the right-looking elimination in execution order.
+    ic0: Ic0Symbolic,
     diag_slot: Vec<usize>,
     edge_slot: Vec<usize>,
     /// Edges the pattern was built for (for the reuse check).
@@ -115,6 +117,7 @@ impl LaplacianPattern {
             }
         }
         let ell = EllIndex::new(n, &col_ptr, &row_idx, &t_ptr, &t_col, &t_slot);
+        let ic0 = Ic0Symbolic::new(&col_ptr, &row_idx);
         let nnz = row_idx.len();
         Ok(Self {
             n,
@@ -124,6 +127,7 @@ impl LaplacianPattern {
             t_col,
             t_slot,
             ell,
+            ic0,
             diag_slot,
             edge_slot,
             edges: edges.to_vec(),
@@ -141,6 +145,7 @@ impl LaplacianPattern {
             t_col: &self.t_col,
             t_slot: &self.t_slot,
             ell: self.ell.as_ref(),
+            ic0: &self.ic0,
             values: &self.values,
         }
     }

@@ -3,7 +3,7 @@
 //! phase split. Also the per-channel mass fluxes the heat solver needs.
 
 use crate::eos::{Branch, PrAt};
-use crate::error::{non_negative, positive, FlowError};
+use crate::error::{non_negative_f, positive_f, FlowError};
 use crate::fluids::{Fluids, SaturationPoint};
 use crate::network::{Network, Reservoir};
 use crate::phase_split::{split_with, EdgeState, PhaseSplit};
@@ -66,6 +66,18 @@ pub struct EdgeCounts {
 }
 
 impl EdgeCounts {
+    /// Sum of two counts (partial counts of VP ranges).
+    pub fn merged(&self, o: &EdgeCounts) -> EdgeCounts {
+        EdgeCounts {
+            empty: self.empty + o.empty,
+            cavitating: self.cavitating + o.cavitating,
+            metastable_liquid: self.metastable_liquid + o.metastable_liquid,
+            spinodal_clamp: self.spinodal_clamp + o.spinodal_clamp,
+            supercritical: self.supercritical + o.supercritical,
+            limited_fluxes: self.limited_fluxes + o.limited_fluxes,
+        }
+    }
+
     /// Adds one phase-split outcome.
     #[inline]
     pub fn add(&mut self, e: EdgeState) {
@@ -175,10 +187,10 @@ impl FlowState {
             }
         }
         for i in 0..n {
-            positive(&format!("volume[{i}]"), volume[i])?;
-            non_negative(&format!("m_q[{i}]"), m_q[i])?;
-            non_negative(&format!("m_p[{i}]"), m_p[i])?;
-            positive(&format!("temperature[{i}]"), temperature[i])?;
+            positive_f(|| format!("volume[{i}]"), volume[i])?;
+            non_negative_f(|| format!("m_q[{i}]"), m_q[i])?;
+            non_negative_f(|| format!("m_p[{i}]"), m_p[i])?;
+            positive_f(|| format!("temperature[{i}]"), temperature[i])?;
             if !dvdt[i].is_finite() {
                 return Err(FlowError::InvalidInput {
                     field: format!("dvdt[{i}]"),
@@ -256,8 +268,8 @@ impl FlowState {
         let mut m_q = vec![0.0; n];
         let mut m_p = vec![0.0; n];
         for i in 0..n {
-            positive(&format!("pressure[{i}]"), pressure[i])?;
-            positive(&format!("temperature[{i}]"), temperature[i])?;
+            positive_f(|| format!("pressure[{i}]"), pressure[i])?;
+            positive_f(|| format!("temperature[{i}]"), temperature[i])?;
             if !(alpha_q[i] >= 0.0 && alpha_q[i] <= 1.0) {
                 return Err(FlowError::InvalidInput {
                     field: format!("alpha_q[{i}]"),
@@ -333,49 +345,54 @@ impl FlowState {
         m_p: f64,
         volume: f64,
     ) -> Result<PhaseSplit, FlowError> {
-        let c = &self.coef[i];
-        let mut guess = (self.alpha_q[i], self.alpha_p[i]);
-        if self.m_q[i] > 0.0
-            && self.m_p[i] > 0.0
-            && m_q > 0.0
-            && m_p > 0.0
-            && self.bulk_modulus_q[i] > 0.0
-            && self.bulk_modulus_p[i] > 0.0
-        {
-            let v0 = self.volume[i];
-            let (dmq, dmp, dv) = (m_q - self.m_q[i], m_p - self.m_p[i], volume - v0);
-            let dpr =
-                (self.dp_dm_q[i] * dmq + self.dp_dm_p[i] * dmp - self.bulk_modulus[i] * dv) / v0;
-            let vq = self.alpha_q[i] * v0;
-            let vp = self.alpha_p[i] * v0;
-            let xq = vq + dmq / self.rho_q[i] - vq * dpr / self.bulk_modulus_q[i];
-            let xp = vp + dmp / self.rho_p[i] - vp * dpr / self.bulk_modulus_p[i];
-            if xq > 0.0 && xp > 0.0 {
-                guess = if xq <= xp {
-                    (xq / volume, 1.0 - xq / volume)
-                } else {
-                    (1.0 - xp / volume, xp / volume)
-                };
-            }
+        let prior = Prior {
+            m_q: self.m_q[i],
+            m_p: self.m_p[i],
+            volume: self.volume[i],
+            alpha_q: self.alpha_q[i],
+            alpha_p: self.alpha_p[i],
+            rho_q: self.rho_q[i],
+            rho_p: self.rho_p[i],
+            k: self.bulk_modulus[i],
+            kq: self.bulk_modulus_q[i],
+            kp: self.bulk_modulus_p[i],
+            dq: self.dp_dm_q[i],
+            dp: self.dp_dm_p[i],
+        };
+        predict_split(&self.coef[i], &prior, i, m_q, m_p, volume)
+    }
+
+    /// The per-VP arrays as mutable rows, for kernels that update every VP independently
+    /// (split into disjoint ranges for rayon by [`VpRowsMut::split_at`]).
+    pub(crate) fn rows_mut(&mut self) -> VpRowsMut<'_> {
+        VpRowsMut {
+            start: 0,
+            m_q: &mut self.m_q,
+            m_p: &mut self.m_p,
+            volume: &mut self.volume,
+            pressure: &mut self.pressure,
+            alpha_q: &mut self.alpha_q,
+            alpha_p: &mut self.alpha_p,
+            rho_q: &mut self.rho_q,
+            rho_p: &mut self.rho_p,
+            bulk_modulus: &mut self.bulk_modulus,
+            bulk_modulus_q: &mut self.bulk_modulus_q,
+            bulk_modulus_p: &mut self.bulk_modulus_p,
+            dp_dm_q: &mut self.dp_dm_q,
+            dp_dm_p: &mut self.dp_dm_p,
+            edge: &mut self.edge,
+            dvdt: &self.dvdt,
+            temperature: &self.temperature,
+            coef: &self.coef,
         }
-        split_with(
-            &c.eq,
-            &c.eg,
-            c.sat,
-            c.supercritical,
-            m_q,
-            m_p,
-            volume,
-            guess,
-        )
-        .map_err(|f| FlowError::BadState {
-            vp: i,
-            state: f.describe(),
-            m_q,
-            m_p,
-            volume,
-            temperature: self.temperature[i],
-        })
+    }
+
+    /// `RT/W` of the gas at VP `i`'s temperature [Pa·m³/kg] (ideal-gas `∂P/∂ρ`), from the
+    /// cached coefficients (no `a(T)` evaluation).
+    #[inline]
+    pub(crate) fn gas_rt_over_w(&self, i: usize) -> f64 {
+        let eg = &self.coef[i].eg;
+        eg.rt / eg.w
     }
 
     /// Phase split of VP `i` from its current masses, volume and temperature (warm-started).
@@ -424,7 +441,7 @@ impl FlowState {
             });
         }
         for i in 0..n {
-            positive(&format!("volume[{i}]"), volume[i])?;
+            positive_f(|| format!("volume[{i}]"), volume[i])?;
             if !dvdt[i].is_finite() {
                 return Err(FlowError::InvalidInput {
                     field: format!("dvdt[{i}]"),
@@ -452,7 +469,7 @@ impl FlowState {
             });
         }
         for (i, &t) in temperature.iter().enumerate() {
-            positive(&format!("temperature[{i}]"), t)?;
+            positive_f(|| format!("temperature[{i}]"), t)?;
         }
         self.temperature.copy_from_slice(temperature);
         self.update_eos(fluids)
@@ -517,4 +534,223 @@ impl ReservoirFluid {
             rho_p,
         })
     }
+}
+
+/// The state of one VP before an update: what the first-order phase-split predictor needs.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Prior {
+    pub m_q: f64,
+    pub m_p: f64,
+    pub volume: f64,
+    pub alpha_q: f64,
+    pub alpha_p: f64,
+    pub rho_q: f64,
+    pub rho_p: f64,
+    pub k: f64,
+    pub kq: f64,
+    pub kp: f64,
+    pub dq: f64,
+    pub dp: f64,
+}
+
+/// Phase split of VP `i` at new masses and volume, warm-started from its prior state (see
+/// [`FlowState::split_at`]).
+#[inline]
+pub(crate) fn predict_split(
+    c: &VpCoefficients,
+    o: &Prior,
+    i: usize,
+    m_q: f64,
+    m_p: f64,
+    volume: f64,
+) -> Result<PhaseSplit, FlowError> {
+    let mut guess = (o.alpha_q, o.alpha_p);
+    if o.m_q > 0.0 && o.m_p > 0.0 && m_q > 0.0 && m_p > 0.0 && o.kq > 0.0 && o.kp > 0.0 {
+        let v0 = o.volume;
+        let (dmq, dmp, dv) = (m_q - o.m_q, m_p - o.m_p, volume - v0);
+        let dpr = (o.dq * dmq + o.dp * dmp - o.k * dv) / v0;
+        let vq = o.alpha_q * v0;
+        let vp = o.alpha_p * v0;
+        let xq = vq + dmq / o.rho_q - vq * dpr / o.kq;
+        let xp = vp + dmp / o.rho_p - vp * dpr / o.kp;
+        if xq > 0.0 && xp > 0.0 {
+            guess = if xq <= xp {
+                (xq / volume, 1.0 - xq / volume)
+            } else {
+                (1.0 - xp / volume, xp / volume)
+            };
+        }
+    }
+    split_with(
+        &c.eq,
+        &c.eg,
+        c.sat,
+        c.supercritical,
+        m_q,
+        m_p,
+        volume,
+        guess,
+    )
+    .map_err(|f| FlowError::BadState {
+        vp: i,
+        state: f.describe(),
+        m_q,
+        m_p,
+        volume,
+        temperature: c.t,
+    })
+}
+
+/// Mutable per-VP arrays of a [`FlowState`] for a contiguous VP range starting at `start`
+/// (the derived fields and masses; dV/dt, temperature and coefficients read-only).
+pub(crate) struct VpRowsMut<'a> {
+    pub start: usize,
+    pub m_q: &'a mut [f64],
+    pub m_p: &'a mut [f64],
+    pub volume: &'a mut [f64],
+    pub pressure: &'a mut [f64],
+    pub alpha_q: &'a mut [f64],
+    pub alpha_p: &'a mut [f64],
+    pub rho_q: &'a mut [f64],
+    pub rho_p: &'a mut [f64],
+    pub bulk_modulus: &'a mut [f64],
+    pub bulk_modulus_q: &'a mut [f64],
+    pub bulk_modulus_p: &'a mut [f64],
+    pub dp_dm_q: &'a mut [f64],
+    pub dp_dm_p: &'a mut [f64],
+    pub edge: &'a mut [EdgeState],
+    pub dvdt: &'a [f64],
+    pub temperature: &'a [f64],
+    pub coef: &'a [VpCoefficients],
+}
+
+impl<'a> VpRowsMut<'a> {
+    /// Number of VPs in the range.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.m_q.len()
+    }
+
+    /// Splits into `[0, mid)` and `[mid, len)`.
+    pub fn split_at(self, mid: usize) -> (Self, Self) {
+        fn cut<T>(x: &mut [T], mid: usize) -> (&mut [T], &mut [T]) {
+            x.split_at_mut(mid)
+        }
+        let (m_q0, m_q1) = cut(self.m_q, mid);
+        let (m_p0, m_p1) = cut(self.m_p, mid);
+        let (v0, v1) = cut(self.volume, mid);
+        let (p0, p1) = cut(self.pressure, mid);
+        let (aq0, aq1) = cut(self.alpha_q, mid);
+        let (ap0, ap1) = cut(self.alpha_p, mid);
+        let (rq0, rq1) = cut(self.rho_q, mid);
+        let (rp0, rp1) = cut(self.rho_p, mid);
+        let (k0, k1) = cut(self.bulk_modulus, mid);
+        let (kq0, kq1) = cut(self.bulk_modulus_q, mid);
+        let (kp0, kp1) = cut(self.bulk_modulus_p, mid);
+        let (dq0, dq1) = cut(self.dp_dm_q, mid);
+        let (dp0, dp1) = cut(self.dp_dm_p, mid);
+        let (e0, e1) = cut(self.edge, mid);
+        let (dv0, dv1) = self.dvdt.split_at(mid);
+        let (t0, t1) = self.temperature.split_at(mid);
+        let (c0, c1) = self.coef.split_at(mid);
+        (
+            Self {
+                start: self.start,
+                m_q: m_q0,
+                m_p: m_p0,
+                volume: v0,
+                pressure: p0,
+                alpha_q: aq0,
+                alpha_p: ap0,
+                rho_q: rq0,
+                rho_p: rp0,
+                bulk_modulus: k0,
+                bulk_modulus_q: kq0,
+                bulk_modulus_p: kp0,
+                dp_dm_q: dq0,
+                dp_dm_p: dp0,
+                edge: e0,
+                dvdt: dv0,
+                temperature: t0,
+                coef: c0,
+            },
+            Self {
+                start: self.start + mid,
+                m_q: m_q1,
+                m_p: m_p1,
+                volume: v1,
+                pressure: p1,
+                alpha_q: aq1,
+                alpha_p: ap1,
+                rho_q: rq1,
+                rho_p: rp1,
+                bulk_modulus: k1,
+                bulk_modulus_q: kq1,
+                bulk_modulus_p: kp1,
+                dp_dm_q: dq1,
+                dp_dm_p: dp1,
+                edge: e1,
+                dvdt: dv1,
+                temperature: t1,
+                coef: c1,
+            },
+        )
+    }
+
+    /// The prior state of local row `k`.
+    #[inline]
+    pub fn prior(&self, k: usize) -> Prior {
+        Prior {
+            m_q: self.m_q[k],
+            m_p: self.m_p[k],
+            volume: self.volume[k],
+            alpha_q: self.alpha_q[k],
+            alpha_p: self.alpha_p[k],
+            rho_q: self.rho_q[k],
+            rho_p: self.rho_p[k],
+            k: self.bulk_modulus[k],
+            kq: self.bulk_modulus_q[k],
+            kp: self.bulk_modulus_p[k],
+            dq: self.dp_dm_q[k],
+            dp: self.dp_dm_p[k],
+        }
+    }
+
+    /// Stores a phase split into local row `k` (the caller counts its edge state).
+    #[inline]
+    pub fn store(&mut self, k: usize, s: &PhaseSplit) {
+        self.pressure[k] = s.pressure;
+        self.alpha_q[k] = s.alpha_q;
+        self.alpha_p[k] = s.alpha_p;
+        self.rho_q[k] = s.rho_q;
+        self.rho_p[k] = s.rho_p;
+        self.bulk_modulus[k] = s.bulk_modulus;
+        self.bulk_modulus_q[k] = s.bulk_modulus_q;
+        self.bulk_modulus_p[k] = s.bulk_modulus_p;
+        self.dp_dm_q[k] = s.dp_dm_q;
+        self.dp_dm_p[k] = s.dp_dm_p;
+        self.edge[k] = s.edge;
+    }
+}
+
+/// VPs per rayon task of the per-VP kernels: large enough that the task overhead (~µs) is
+/// small against the work (~0.1 µs per VP), small enough to balance two to a few threads.
+pub(crate) const VP_CHUNK: usize = 1024;
+
+/// Runs `f` over disjoint ranges of `rows` in parallel (ranges fixed by the length only) and
+/// combines the results in VP order: the per-VP results do not depend on the thread count,
+/// the partial sums are integers, and the error reported is that of the lowest failing range.
+pub(crate) fn par_rows<F>(rows: VpRowsMut<'_>, f: &F) -> Result<(u64, EdgeCounts), FlowError>
+where
+    F: Fn(VpRowsMut<'_>) -> Result<(u64, EdgeCounts), FlowError> + Sync,
+{
+    if rows.len() <= VP_CHUNK {
+        return f(rows);
+    }
+    let mid = rows.len() / 2;
+    let (a, b) = rows.split_at(mid);
+    let (ra, rb) = rayon::join(|| par_rows(a, f), || par_rows(b, f));
+    let (ia, ca) = ra?;
+    let (ib, cb) = rb?;
+    Ok((ia + ib, ca.merged(&cb)))
 }

@@ -199,3 +199,54 @@ fn injection_bookkeeping() {
     assert!(st.pressure.iter().all(|p| p.is_finite() && *p > 0.0));
     assert!(st.pressure[0] > st.pressure[n - 1]);
 }
+
+/// The explicit kernels run over VPs and channels with rayon: the state after several
+/// sub-cycled two-phase steps with injection must be bit-identical with 1, 2 and 3 threads
+/// (per-item results, reductions in a fixed order). 3 600 VPs = 4 rayon chunks.
+#[test]
+fn explicit_is_bit_identical_across_thread_counts() {
+    let fl = Fluids::table1();
+    let s = flow::synthetic::reference_like(60, 60, 7);
+    let net = &s.network;
+    let n = net.n_vp();
+    let p: Vec<f64> = (0..n)
+        .map(|i| 15e6 + 0.3e6 * ((i as f64) * 0.37).sin())
+        .collect();
+    let aq: Vec<f64> = (0..n).map(|i| 0.3 + 0.6 * ((i % 7) as f64 / 7.0)).collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut st = FlowState::from_pressure(
+                net,
+                &fl,
+                s.volume.clone(),
+                vec![0.0; n],
+                &p,
+                &aq,
+                vec![TEMP; n],
+            )
+            .unwrap();
+            let mut ex = ExplicitSolver::new(net);
+            let opt = ExplicitOptions::default();
+            let (lim, _) = ex.stability_limit(net, &mut st, &fl, opt.safety).unwrap();
+            let mut reports = Vec::new();
+            for _ in 0..5 {
+                reports.push(ex.step(net, &mut st, &fl, 3.3 * lim, &opt).unwrap());
+            }
+            (st, reports)
+        })
+    };
+    let (s1, r1) = run(1);
+    assert!(r1.iter().all(|r| r.substeps >= 2), "steps were sub-cycled");
+    for threads in [2, 3] {
+        let (sk, rk) = run(threads);
+        assert_eq!(r1, rk, "reports with {threads} threads");
+        assert!(
+            s1 == sk,
+            "state with {threads} threads differs from 1 thread"
+        );
+    }
+}

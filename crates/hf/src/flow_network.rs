@@ -209,9 +209,8 @@ impl PoreNetwork {
             h[self.n_t2t + i] = law.s2s(self.contact_stress[c]);
         }
         self.network.set_apertures(&h)?;
-        let old = self.network.link_apertures();
+        let mut lh = self.network.link_apertures().to_vec();
         let mut changed = false;
-        let mut lh = old.to_vec();
         for (l, src) in self.link_source.iter().enumerate() {
             if let LinkSource::S2s(k) = *src {
                 let c = mesh.s2s.contact[k as usize] as usize;
@@ -223,26 +222,10 @@ impl PoreNetwork {
             }
         }
         if changed {
-            // The flow crate updates channel apertures in place but not link apertures: rebuild
-            // with the same topology (the implicit solver's symbolic factorisation still fits).
-            let net = &self.network;
-            self.network = Network::new(
-                net.n_vp(),
-                t,
-                Channels {
-                    vp_a: net.vp_a().to_vec(),
-                    vp_b: net.vp_b().to_vec(),
-                    length: net.lengths().to_vec(),
-                    aperture: net.apertures().to_vec(),
-                },
-                net.reservoirs().to_vec(),
-                Links {
-                    vp: net.link_vp().to_vec(),
-                    reservoir: net.link_reservoir().to_vec(),
-                    length: net.link_lengths().to_vec(),
-                    aperture: lh,
-                },
-            )?;
+            // In place: same topology, lengths and indices (the implicit solver's pattern and
+            // symbolic factorisation still fit); rebuilding the network cost ~0.9 M of 3.9 M
+            // instructions of a small coupled step.
+            self.network.set_link_apertures(&lh)?;
         }
         Ok(())
     }

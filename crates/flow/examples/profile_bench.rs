@@ -1,0 +1,109 @@
+//! Runs exactly the states of `benches/benches/flow.rs` (explicit sub-step and implicit 1e-7 s
+//! step on `reference_like(84, 84, 1)`) `REPS` times each from the same state, for instruction
+//! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
+//! target/release/examples/profile_bench` and divide by `REPS`.
+//! `MODE=explicit|implicit`, `AQ=1|0.6`, `REPS=n`.
+use flow::synthetic::reference_like;
+use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
+use std::time::Instant;
+
+fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
+    std::env::var(k)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(d)
+}
+
+fn main() {
+    let fl = Fluids::table1();
+    let s = reference_like(84, 84, 1);
+    let net = &s.network;
+    let n = net.n_vp();
+    let aq: f64 = env("AQ", 0.6);
+    let reps: usize = env("REPS", 3);
+    let mode: String = env("MODE", "explicit".to_string());
+    let p: Vec<f64> = (0..n)
+        .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
+        .collect();
+    let mut st = FlowState::from_pressure(
+        net,
+        &fl,
+        s.volume.clone(),
+        vec![0.0; n],
+        &p,
+        &vec![aq; n],
+        vec![343.15; n],
+    )
+    .unwrap();
+    let mut best = f64::INFINITY;
+    if mode == "clone" {
+        // The state copy each repetition of the other modes makes (subtract it).
+        let mut keep = 0.0;
+        for _ in 0..reps {
+            let c = std::hint::black_box(st.clone());
+            keep += c.pressure[0];
+        }
+        println!("clone: {keep}");
+    } else if mode == "explicit" {
+        let mut ex = ExplicitSolver::new(net);
+        let opt = ExplicitOptions::default();
+        let (lim, _) = ex.stability_limit(net, &mut st, &fl, opt.safety).unwrap();
+        let dt = 0.5 * lim;
+        ex.step(net, &mut st, &fl, dt, &opt).unwrap();
+        let st0 = st.clone();
+        let mut last = st0.clone();
+        let mut iters = 0;
+        for _ in 0..reps {
+            let mut st = st0.clone();
+            let t = Instant::now();
+            let r = ex.step(net, &mut st, &fl, dt, &opt).unwrap();
+            best = best.min(t.elapsed().as_secs_f64());
+            assert_eq!(r.substeps, 1);
+            iters = r.split_iterations;
+            last = st;
+        }
+        let h: u64 = last
+            .pressure
+            .iter()
+            .chain(&last.m_q)
+            .chain(&last.m_p)
+            .chain(&last.alpha_q)
+            .fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
+        println!(
+            "explicit aq {aq}: best {:.1} ns/VP ({:.3} ms); split iterations/VP {:.3}; state hash {h:016x}",
+            best * 1e9 / n as f64,
+            best * 1e3,
+            iters as f64 / n as f64,
+        );
+    } else {
+        let opt = ImplicitOptions::default();
+        let mut im = ImplicitSolver::new();
+        let mut warm = st.clone();
+        im.step(net, &mut warm, &fl, 1e-7, &opt).unwrap();
+        let mut last = None;
+        for _ in 0..reps {
+            let mut st = st.clone();
+            let t = Instant::now();
+            let r = im.step(net, &mut st, &fl, 1e-7, &opt).unwrap();
+            best = best.min(t.elapsed().as_secs_f64());
+            last = Some((r, st));
+        }
+        let (r, st) = last.unwrap();
+        let h: u64 = st
+            .pressure
+            .iter()
+            .chain(&st.m_q)
+            .chain(&st.m_p)
+            .fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
+        let dp = st
+            .pressure
+            .iter()
+            .zip(&warm.pressure)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "implicit aq {aq}: best {:.3} ms; {r:?}; max|P - P(first)| {dp:.2e}; hash {h:016x}",
+            best * 1e3
+        );
+    }
+}
