@@ -82,8 +82,9 @@ pub struct ExplicitReport {
 /// Scratch buffers and the kernels of the explicit scheme (allocate once per network).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ExplicitSolver {
-    wq: Vec<f64>,
-    wp: Vec<f64>,
+    /// Per channel `[M_q, M_p, w_q, w_p]` (mass fluxes a→b and mass conductances) of the
+    /// current sub-step, interleaved so the per-VP gather reads one cache line per channel.
+    cw: Vec<[f64; 4]>,
     lwq: Vec<f64>,
     lwp: Vec<f64>,
     net_q: Vec<f64>,
@@ -96,8 +97,7 @@ impl ExplicitSolver {
     pub fn new(net: &Network) -> Self {
         let n = net.n_vp();
         Self {
-            wq: vec![0.0; net.n_channels()],
-            wp: vec![0.0; net.n_channels()],
+            cw: vec![[0.0; 4]; net.n_channels()],
             lwq: vec![0.0; net.n_links()],
             lwp: vec![0.0; net.n_links()],
             net_q: vec![0.0; n],
@@ -107,7 +107,7 @@ impl ExplicitSolver {
     }
 
     fn check(&self, net: &Network, st: &FlowState) -> Result<(), FlowError> {
-        if self.wq.len() != net.n_channels()
+        if self.cw.len() != net.n_channels()
             || self.net_q.len() != net.n_vp()
             || self.lwq.len() != net.n_links()
         {
@@ -136,15 +136,14 @@ impl ExplicitSolver {
         let (mu_q, mu_p) = (fl.mu_q, fl.mu_p);
         let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
         let (pr, aq, ap, rq, rp) = (&st.pressure, &st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
-        self.wq
+        self.cw
             .par_chunks_mut(CH_CHUNK)
-            .zip(self.wp.par_chunks_mut(CH_CHUNK))
             .zip(st.flux_q.par_chunks_mut(CH_CHUNK))
             .zip(st.flux_p.par_chunks_mut(CH_CHUNK))
             .enumerate()
-            .for_each(|(k, (((wq, wp), fq), fp))| {
+            .for_each(|(k, ((cw, fq), fp))| {
                 let c0 = k * CH_CHUNK;
-                let m = wq.len();
+                let m = cw.len();
                 let (a, b, h, tl) = (
                     &a[c0..c0 + m],
                     &b[c0..c0 + m],
@@ -158,10 +157,10 @@ impl ExplicitSolver {
                     let (cq, cp) = layer_conductances(h[c], aq[up], ap[up], mu_q, mu_p);
                     let w_q = rq[up] * cq * tl[c];
                     let w_p = rp[up] * cp * tl[c];
-                    wq[c] = w_q;
-                    wp[c] = w_p;
-                    fq[c] = w_q * dp;
-                    fp[c] = w_p * dp;
+                    let (f_q, f_p) = (w_q * dp, w_p * dp);
+                    cw[c] = [f_q, f_p, w_q, w_p];
+                    fq[c] = f_q;
+                    fp[c] = f_p;
                 }
             });
         let lv = net.link_vp();
@@ -182,41 +181,42 @@ impl ExplicitSolver {
     }
 
     /// Gathers net fluxes per VP and returns the stability limit (with safety) and its VP:
-    /// VPs in parallel, the minimum taken with ties to the lowest VP (the sequential answer,
-    /// whatever the thread count).
+    /// VPs in parallel, each VP's limit as a rate `1/Δt_i` (one division per bound instead of
+    /// two), the largest rate taken with ties to the lowest VP (the sequential answer, whatever
+    /// the thread count), and one division for the limit itself.
     fn gather(&mut self, net: &Network, st: &FlowState, fl: &Fluids, safety: f64) -> (f64, usize) {
         let (ptr, adj) = net.adjacency();
         let (lptr, lidx) = net.vp_links();
-        let (wq, wp, lwq, lwp) = (&self.wq, &self.wp, &self.lwq, &self.lwp);
+        let (cw, lwq, lwp) = (&self.cw, &self.lwq, &self.lwp);
+        let inv_safety = 1.0 / safety;
         let pick = |x: (f64, usize), y: (f64, usize)| {
-            if y.0 < x.0 || (y.0 == x.0 && y.1 < x.1) {
+            if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
                 y
             } else {
                 x
             }
         };
-        self.net_q
+        let (rate, vp) = self
+            .net_q
             .par_chunks_mut(VP_CHUNK)
             .zip(self.net_p.par_chunks_mut(VP_CHUNK))
             .enumerate()
             .map(|(k, (net_q, net_p))| {
                 let i0 = k * VP_CHUNK;
-                let mut best = (f64::INFINITY, 0usize);
+                let mut best = (0.0, i0);
                 for (m, (nq_out, np_out)) in net_q.iter_mut().zip(net_p.iter_mut()).enumerate() {
                     let i = i0 + m;
                     let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) =
                         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
                     for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
-                        let c = (e >> 1) as usize;
-                        let (fq, fp) = if e & 1 == 1 {
-                            (st.flux_q[c], st.flux_p[c])
-                        } else {
-                            (-st.flux_q[c], -st.flux_p[c])
-                        };
+                        let x = cw[(e >> 1) as usize];
+                        // ±1 is exact: the same sums as negating the a→b flux.
+                        let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
+                        let (fq, fp) = (sign * x[0], sign * x[1]);
                         nq += fq;
                         np += fp;
-                        swq += wq[c];
-                        swp += wp[c];
+                        swq += x[2];
+                        swp += x[3];
                         oq += (-fq).max(0.0);
                         op += (-fp).max(0.0);
                     }
@@ -232,27 +232,42 @@ impl ExplicitSolver {
                     }
                     *nq_out = nq;
                     *np_out = np;
-                    let lim = vp_limit(fl, st, i, safety, [nq, np, swq, swp, oq, op]);
-                    if lim < best.0 {
-                        best = (lim, i);
+                    let r = vp_rate(fl, st, i, inv_safety, [nq, np, swq, swp, oq, op]);
+                    if r > best.0 {
+                        best = (r, i);
                     }
                 }
-                best
+                if best.0 > 0.0 {
+                    best
+                } else {
+                    (0.0, 0)
+                }
             })
-            .reduce(|| (f64::INFINITY, 0usize), pick)
+            .reduce(|| (0.0, 0usize), pick);
+        (
+            if rate > 0.0 {
+                1.0 / rate
+            } else {
+                f64::INFINITY
+            },
+            vp,
+        )
     }
 
     /// Applies one sub-step of length `dt` with the gathered fluxes: VPs in parallel (each
     /// VP's update reads and writes only its own row).
     fn apply(&mut self, net: &Network, st: &mut FlowState, dt: f64) -> Result<u64, FlowError> {
         let (net_q, net_p) = (&self.net_q, &self.net_p);
-        let (iters, counts) = par_rows(st.rows_mut(), &|mut r: VpRowsMut<'_>| {
+        let (iters, counts) = par_rows(st.rows_mut(), &|r: VpRowsMut<'_>| {
+            let mut r = r.exact();
+            let n = r.len();
+            let (net_q, net_p) = (&net_q[r.start..r.start + n], &net_p[r.start..r.start + n]);
             let mut iters = 0u64;
             let mut counts = EdgeCounts::default();
-            for k in 0..r.len() {
+            for k in 0..n {
                 let i = r.start + k;
-                let mq = r.m_q[k] + dt * net_q[i];
-                let mp = r.m_p[k] + dt * net_p[i];
+                let mq = r.m_q[k] + dt * net_q[k];
+                let mp = r.m_p[k] + dt * net_p[k];
                 let v = r.volume[k] + r.dvdt[k] * dt;
                 if !(v > 0.0) {
                     return Err(FlowError::BadState {
@@ -405,44 +420,51 @@ impl ExplicitSolver {
     }
 }
 
-/// The explicit limit of VP `i` [s] (with the safety factor) from its gathered sums
-/// `[net_q, net_p, Σw_q, Σw_p, out_q, out_p]` (module docs: convex-combination, linearisation
-/// and positivity bounds).
+/// The inverse explicit limit `1/Δt_i` of VP `i` [1/s] (with the safety factor θ given as
+/// `1/θ`) from its gathered sums `[net_q, net_p, Σw_q, Σw_p, out_q, out_p]`: the largest of
+/// the convex-combination, linearisation and positivity rates (module docs); 0 if unbounded.
 #[inline]
-fn vp_limit(fl: &Fluids, st: &FlowState, i: usize, safety: f64, g: [f64; 6]) -> f64 {
+fn vp_rate(fl: &Fluids, st: &FlowState, i: usize, inv_safety: f64, g: [f64; 6]) -> f64 {
     let [nq, np, swq, swp, oq, op] = g;
-    let dq = if swq > 0.0 && st.m_q[i] == 0.0 {
+    let m_q = st.m_q[i];
+    let m_p = st.m_p[i];
+    let dq = if swq > 0.0 && m_q == 0.0 {
         absent_dp_dm(fl, st, i, Branch::Liquid)
     } else {
         st.dp_dm_q[i]
     };
-    let dpp = if swp > 0.0 && st.m_p[i] == 0.0 {
+    let dpp = if swp > 0.0 && m_p == 0.0 {
         absent_dp_dm(fl, st, i, Branch::Gas)
     } else {
         st.dp_dm_p[i]
     };
-    let d = (dq * swq + dpp * swp) / st.volume[i];
-    let mut lim = if d > 0.0 { safety / d } else { f64::INFINITY };
+    let inv_v = 1.0 / st.volume[i];
+    let d = (dq * swq + dpp * swp) * inv_v;
+    // NaN-safe maxima (`f64::max` ignores a NaN operand), like the `min` of limits before.
+    let mut rate = if d > 0.0 { d * inv_safety } else { 0.0 };
     // Linearisation bound: the modulus may change by at most a fraction of itself per
     // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
     // liquid water), else the convex P(m) of a compressing gas pocket overshoots.
     let k = st.bulk_modulus[i];
-    let dpdt = ((dq * nq + dpp * np) / st.volume[i] - k * st.dvdt[i] / st.volume[i]).abs();
+    let dpdt = ((dq * nq + dpp * np) - k * st.dvdt[i]).abs() * inv_v;
     if dpdt > 0.0 && k > 0.0 {
-        let kprime = if st.m_p[i] > 0.0 && st.alpha_p[i] > 0.0 {
-            2.0 / st.alpha_p[i]
+        let ap = st.alpha_p[i];
+        let r = if m_p > 0.0 && ap > 0.0 {
+            2.0 * dpdt / (LINEARISATION_ETA * k * ap)
         } else {
-            8.0
+            8.0 * dpdt / (LINEARISATION_ETA * k)
         };
-        lim = lim.min(LINEARISATION_ETA * k / (kprime * dpdt));
+        rate = rate.max(r);
     }
+    // Positivity: no phase loses more than θ of its mass (an empty donor gives an infinite
+    // rate: a zero limit, as before).
     if oq > 0.0 {
-        lim = lim.min(safety * st.m_q[i] / oq);
+        rate = rate.max(oq * inv_safety / m_q);
     }
     if op > 0.0 {
-        lim = lim.min(safety * st.m_p[i] / op);
+        rate = rate.max(op * inv_safety / m_p);
     }
-    lim
+    rate
 }
 
 /// Channels per rayon task of the per-channel kernels.

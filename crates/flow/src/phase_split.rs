@@ -260,6 +260,7 @@ fn two_phase_fast(
     guess: (f64, f64),
 ) -> Option<PhaseSplit> {
     let (gq, gp) = guess;
+    let mm = &Mass::new(m_q, m_p);
     let (x, y) = if gq <= gp {
         (gq * v, v - gq * v)
     } else {
@@ -288,13 +289,13 @@ fn two_phase_fast(
     // A few unbracketed Newton steps (quadratic from the predictor); any step leaving the
     // stable region or moving more than 1 % of a phase volume hands over to the bracketed solver.
     for it in 1..=4u32 {
-        let (f, df, curv, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, x, y);
+        let (f, df, curv, pq, pp, dq, dp, rp_y) = residual(eq, eg, mm, x, y);
         if !(dq > 0.0 && dp > 0.0 && df < 0.0) {
             return None;
         }
         let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
         if f.abs() <= tol {
-            return Some(finish(m_q, m_p, v, x, y, pp, dq, dp, edge(pp), it));
+            return Some(finish(mm, v, x, y, pp, dq, dp, edge(pp), it));
         }
         let d = -f / df;
         let (nx, ny) = (x + d, y - d);
@@ -303,8 +304,8 @@ fn two_phase_fast(
         }
         if 0.5 * curv * d * d <= tol {
             // Gas pressure moved linearly: P_p(y − δ) = P_p − dP_p/dV_p·δ, dP_p/dV_p = −∂P/∂ρ·ρ/y.
-            let p = pp + dp * (m_p / y) / y * d;
-            return Some(finish(m_q, m_p, v, nx, ny, p, dq, dp, edge(p), it));
+            let p = pp + dp * rp_y * d;
+            return Some(finish(mm, v, nx, ny, p, dq, dp, edge(p), it));
         }
         x = nx;
         y = ny;
@@ -312,12 +313,34 @@ fn two_phase_fast(
     None
 }
 
-/// Pressure, `∂P/∂ρ` and `d²P/dV_k²` of one phase of mass `m` in volume `vk`. The PR molar
-/// volume `v = (W/m)·V_k + s` is linear in V_k, so `dP/dV_k = (W/m)·dP/dv` and
-/// `d²P/dV_k² = (W/m)²·d²P/dv²`; `∂P/∂ρ = −(V_k/ρ)·dP/dV_k`. Three divisions.
+/// The two masses of a two-phase split with their reciprocals (the masses are fixed during
+/// the iteration, so `W/m` and `1/m` are formed once: divisions dominate the split's cost).
+#[derive(Clone, Copy)]
+struct Mass {
+    m_q: f64,
+    m_p: f64,
+    inv_q: f64,
+    inv_p: f64,
+}
+
+impl Mass {
+    #[inline]
+    fn new(m_q: f64, m_p: f64) -> Self {
+        Self {
+            m_q,
+            m_p,
+            inv_q: 1.0 / m_q,
+            inv_p: 1.0 / m_p,
+        }
+    }
+}
+
+/// Pressure, `∂P/∂ρ` and `d²P/dV_k²` of one phase of mass `m` (`inv_m = 1/m`) in volume `vk`.
+/// The PR molar volume `v = (W/m)·V_k + s` is linear in V_k, so `dP/dV_k = (W/m)·dP/dv` and
+/// `d²P/dV_k² = (W/m)²·d²P/dv²`; `∂P/∂ρ = −(V_k/ρ)·dP/dV_k`. Two divisions.
 #[inline]
-fn phase_eval(c: &PrAt, m: f64, vk: f64) -> (f64, f64, f64) {
-    let wm = c.w / m;
+fn phase_eval(c: &PrAt, inv_m: f64, vk: f64) -> (f64, f64, f64) {
+    let wm = c.w * inv_m;
     let v = wm * vk + c.s;
     let d = v * v + 2.0 * c.b * v - c.b * c.b;
     let inv_vb = 1.0 / (v - c.b);
@@ -329,26 +352,26 @@ fn phase_eval(c: &PrAt, m: f64, vk: f64) -> (f64, f64, f64) {
     let dpdv = -rt_vb2 + a_d2 * two_vb;
     let d2pdv2 = 2.0 * rt_vb2 * inv_vb - 2.0 * a_d2 + 2.0 * a_d2 * two_vb * two_vb * inv_d;
     // ∂P/∂ρ = −(V_k/ρ)·(W/m)·dP/dv = −(V_k²/m)·(W/m)·dP/dv
-    (p, -dpdv * wm * vk * vk / m, d2pdv2 * wm * wm)
+    (p, -dpdv * wm * vk * vk * inv_m, d2pdv2 * wm * wm)
 }
 
 /// Residual f = P_q − P_p at phase volumes (x, y), its derivative with respect to V_q, the
-/// curvature bound `|P_q''| + |P_p''|`, the two pressures and the two `∂P/∂ρ`.
+/// curvature bound `|P_q''| + |P_p''|`, the two pressures, the two `∂P/∂ρ` and `ρ_p/V_p`.
 #[inline]
 fn residual(
     eq: &PrAt,
     eg: &PrAt,
-    m_q: f64,
-    m_p: f64,
+    mm: &Mass,
     x: f64,
     y: f64,
-) -> (f64, f64, f64, f64, f64, f64, f64) {
-    let (pq, dq, cq) = phase_eval(eq, m_q, x);
-    let (pp, dp, cp) = phase_eval(eg, m_p, y);
-    let rq = m_q / x;
-    let rp = m_p / y;
-    let df = -dq * rq / x - dp * rp / y;
-    (pq - pp, df, cq.abs() + cp.abs(), pq, pp, dq, dp)
+) -> (f64, f64, f64, f64, f64, f64, f64, f64) {
+    let (pq, dq, cq) = phase_eval(eq, mm.inv_q, x);
+    let (pp, dp, cp) = phase_eval(eg, mm.inv_p, y);
+    let (inv_x, inv_y) = (1.0 / x, 1.0 / y);
+    let rq_x = mm.m_q * inv_x * inv_x;
+    let rp_y = mm.m_p * inv_y * inv_y;
+    let df = -dq * rq_x - dp * rp_y;
+    (pq - pp, df, cq.abs() + cp.abs(), pq, pp, dq, dp, rp_y)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -362,6 +385,7 @@ fn two_phase(
     v: f64,
     guess: (f64, f64),
 ) -> Result<PhaseSplit, SplitFailure> {
+    let mm = &Mass::new(m_q, m_p);
     // Bracket ends as (V_q, V_p) pairs, each built from its own physical definition.
     // Shrink the covolume ends by a relative 1e-14 so the EOS stays finite there.
     let x_min = m_q / (eq.max_density() * (1.0 - 1e-14));
@@ -404,7 +428,7 @@ fn two_phase(
         cur = midpoint(lo, hi, v);
     }
     loop {
-        let (f, df, curv, pq, pp, dq, dp) = residual(eq, eg, m_q, m_p, cur.0, cur.1);
+        let (f, df, curv, pq, pp, dq, dp, rp_y) = residual(eq, eg, mm, cur.0, cur.1);
         iterations += 1;
         let scale = pq.abs().max(pp.abs());
         if f.abs() <= SPLIT_REL_TOL * scale + SPLIT_ABS_TOL || iterations >= MAX_ITER {
@@ -414,9 +438,7 @@ fn two_phase(
                 _ if supercritical => EdgeState::Supercritical,
                 _ => EdgeState::Normal,
             };
-            return Ok(finish(
-                m_q, m_p, v, cur.0, cur.1, p, dq, dp, edge, iterations,
-            ));
+            return Ok(finish(mm, v, cur.0, cur.1, p, dq, dp, edge, iterations));
         }
         if f > 0.0 {
             lo = cur;
@@ -433,14 +455,14 @@ fn two_phase(
             // The Newton step lands within tolerance (Taylor remainder ½|f''|δ² bounded by the
             // curvature): accept it without another EOS evaluation. The gas pressure moves
             // linearly, `P_p(y − δ) = P_p + ∂P/∂ρ_p·(ρ_p/y)·δ`.
-            let p = pp + dp * (m_p / cur.1) / cur.1 * d;
+            let p = pp + dp * rp_y * d;
             let edge = match sat {
                 Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
                 _ if supercritical => EdgeState::Supercritical,
                 _ => EdgeState::Normal,
             };
             return Ok(finish(
-                m_q, m_p, v, newton.0, newton.1, p, dq, dp, edge, iterations,
+                mm, v, newton.0, newton.1, p, dq, dp, edge, iterations,
             ));
         }
         let next = if d.is_finite() && inside(newton, lo, hi) {
@@ -454,10 +476,9 @@ fn two_phase(
             // the liquid spinodal pressure: clamp the liquid at its spinodal (f(hi) was never
             // negative, so every iterate had f > 0 and the bracket closed onto hi).
             if top_is_spinodal && f > 0.0 && f > SPLIT_REL_TOL * scale + SPLIT_ABS_TOL {
-                let (_, _, _, _, pp, dq, dp) = residual(eq, eg, m_q, m_p, hi.0, hi.1);
+                let (_, _, _, _, pp, dq, dp, _) = residual(eq, eg, mm, hi.0, hi.1);
                 return Ok(finish(
-                    m_q,
-                    m_p,
+                    mm,
                     v,
                     hi.0,
                     hi.1,
@@ -473,9 +494,7 @@ fn two_phase(
                 Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
                 _ => EdgeState::Normal,
             };
-            return Ok(finish(
-                m_q, m_p, v, cur.0, cur.1, p, dq, dp, edge, iterations,
-            ));
+            return Ok(finish(mm, v, cur.0, cur.1, p, dq, dp, edge, iterations));
         }
         cur = next;
     }
@@ -519,8 +538,7 @@ fn midpoint(lo: (f64, f64), hi: (f64, f64), v: f64) -> (f64, f64) {
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn finish(
-    m_q: f64,
-    m_p: f64,
+    mm: &Mass,
     v: f64,
     x: f64,
     y: f64,
@@ -530,10 +548,11 @@ fn finish(
     edge: EdgeState,
     iterations: u32,
 ) -> PhaseSplit {
-    let rho_q = m_q / x;
-    let rho_p = m_p / y;
-    let alpha_q = x / v;
-    let alpha_p = y / v;
+    let rho_q = mm.m_q / x;
+    let rho_p = mm.m_p / y;
+    let inv_v = 1.0 / v;
+    let alpha_q = x * inv_v;
+    let alpha_p = y * inv_v;
     let kq = rho_q * dq;
     let kp = rho_p * dp;
     let k = 1.0 / (alpha_q / kq + alpha_p / kp);
@@ -546,8 +565,9 @@ fn finish(
         bulk_modulus: k,
         bulk_modulus_q: kq,
         bulk_modulus_p: kp,
-        dp_dm_q: k / rho_q,
-        dp_dm_p: k / rho_p,
+        // K/ρ_k = K·V_k/m_k
+        dp_dm_q: k * x * mm.inv_q,
+        dp_dm_p: k * y * mm.inv_p,
         edge,
         iterations,
     }

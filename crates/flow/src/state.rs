@@ -697,6 +697,33 @@ impl<'a> VpRowsMut<'a> {
         )
     }
 
+    /// The same rows with every slice cut to exactly `len()` entries, so that after inlining
+    /// the compiler can drop the per-array bounds checks of a `0..len()` loop.
+    #[inline]
+    pub fn exact(self) -> Self {
+        let n = self.m_q.len();
+        Self {
+            start: self.start,
+            m_q: &mut self.m_q[..n],
+            m_p: &mut self.m_p[..n],
+            volume: &mut self.volume[..n],
+            pressure: &mut self.pressure[..n],
+            alpha_q: &mut self.alpha_q[..n],
+            alpha_p: &mut self.alpha_p[..n],
+            rho_q: &mut self.rho_q[..n],
+            rho_p: &mut self.rho_p[..n],
+            bulk_modulus: &mut self.bulk_modulus[..n],
+            bulk_modulus_q: &mut self.bulk_modulus_q[..n],
+            bulk_modulus_p: &mut self.bulk_modulus_p[..n],
+            dp_dm_q: &mut self.dp_dm_q[..n],
+            dp_dm_p: &mut self.dp_dm_p[..n],
+            edge: &mut self.edge[..n],
+            dvdt: &self.dvdt[..n],
+            temperature: &self.temperature[..n],
+            coef: &self.coef[..n],
+        }
+    }
+
     /// The prior state of local row `k`.
     #[inline]
     pub fn prior(&self, k: usize) -> Prior {
