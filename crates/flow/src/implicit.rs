@@ -50,7 +50,8 @@ pub enum LinearSolver {
     #[default]
     Pcg,
 }
-use crate::state::{FlowState, ReservoirFluid};
+use crate::state::{FlowState, ReservoirFluid, VP_CHUNK};
+use rayon::prelude::*;
 
 /// Options of the implicit scheme.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -563,47 +564,87 @@ impl ImplicitSolver {
             rep.iterations += 1;
             let limited = self.mass_fluxes(net, st, fl, dt);
             // Masses from the fluxes: each flux added once and subtracted once (gathered per
-            // VP in CSR order), then the phase split, in one pass over the VPs.
+            // VP in CSR order), then the phase split, in one pass over the VPs — in parallel
+            // over fixed VP ranges (each VP's result is its own; the max and the flag are
+            // order-free; an error is the lowest failing VP's, as sequentially).
             let (ptr, adj) = net.adjacency();
             let (lptr, lidx) = net.vp_links();
-            let mut max_res: f64 = 0.0;
-            let mut ok = true;
-            for i in 0..n {
-                let (mut nq, mut np) = (0.0, 0.0);
-                for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
-                    let c = (e >> 1) as usize;
-                    if e & 1 == 1 {
-                        nq += self.fq[c];
-                        np += self.fp[c];
-                    } else {
-                        nq -= self.fq[c];
-                        np -= self.fp[c];
+            let (fq, fp, lfq, lfp) = (&self.fq, &self.fp, &self.lfq, &self.lfp);
+            let (p_it, v1, cap_f) = (&self.p, &self.v1, &self.cap_f);
+            let (abs_tol, rel_tol) = (opt.abs_tol, opt.rel_tol);
+            let st_ref: &FlowState = st;
+            type Chunk = (usize, Result<(f64, bool), FlowError>);
+            let combine = |a: Chunk, b: Chunk| -> Chunk {
+                match (&a.1, &b.1) {
+                    (Ok((ra, oa)), Ok((rb, ob))) => (a.0.min(b.0), Ok((ra.max(*rb), *oa && *ob))),
+                    (Err(_), Err(_)) => {
+                        if a.0 <= b.0 {
+                            a
+                        } else {
+                            b
+                        }
                     }
+                    (Err(_), _) => a,
+                    _ => b,
                 }
-                for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
-                    nq += self.lfq[l as usize];
-                    np += self.lfp[l as usize];
-                }
-                self.net_q[i] = nq;
-                self.net_p[i] = np;
-                let mq = st.m_q[i] + dt * nq;
-                let mp = st.m_p[i] + dt * np;
-                // The limiter bounds outflow by the level-n mass, so a negative value here is
-                // round-off of a phase that fully left (|m| ~ 1 ulp of m^n).
-                let mq = mq.max(0.0);
-                let mp = mp.max(0.0);
-                self.mq[i] = mq;
-                self.mp[i] = mp;
-                let s = st.split_at(i, mq, mp, self.v1[i])?;
-                let r = s.pressure - self.p[i];
-                let tol = opt.abs_tol + opt.rel_tol * s.pressure.abs();
-                max_res = max_res.max(r.abs());
-                if r.abs() > tol {
-                    ok = false;
-                }
-                self.rhs[i] = self.cap_f[i] * r;
-                self.split[i] = Some(s);
-            }
+            };
+            let (_, res) = self
+                .net_q
+                .par_chunks_mut(VP_CHUNK)
+                .zip(self.net_p.par_chunks_mut(VP_CHUNK))
+                .zip(self.mq.par_chunks_mut(VP_CHUNK))
+                .zip(self.mp.par_chunks_mut(VP_CHUNK))
+                .zip(self.rhs.par_chunks_mut(VP_CHUNK))
+                .zip(self.split.par_chunks_mut(VP_CHUNK))
+                .enumerate()
+                .map(
+                    |(k, (((((net_q, net_p), mq_out), mp_out), rhs), split))| -> Chunk {
+                        let i0 = k * VP_CHUNK;
+                        let mut max_res: f64 = 0.0;
+                        let mut ok = true;
+                        for m in 0..net_q.len() {
+                            let i = i0 + m;
+                            let (mut nq, mut np) = (0.0, 0.0);
+                            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                                let c = (e >> 1) as usize;
+                                if e & 1 == 1 {
+                                    nq += fq[c];
+                                    np += fp[c];
+                                } else {
+                                    nq -= fq[c];
+                                    np -= fp[c];
+                                }
+                            }
+                            for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                                nq += lfq[l as usize];
+                                np += lfp[l as usize];
+                            }
+                            net_q[m] = nq;
+                            net_p[m] = np;
+                            // The limiter bounds outflow by the level-n mass, so a negative value
+                            // here is round-off of a phase that fully left (|m| ~ 1 ulp of m^n).
+                            let mq = (st_ref.m_q[i] + dt * nq).max(0.0);
+                            let mp = (st_ref.m_p[i] + dt * np).max(0.0);
+                            mq_out[m] = mq;
+                            mp_out[m] = mp;
+                            let s = match st_ref.split_at(i, mq, mp, v1[i]) {
+                                Ok(s) => s,
+                                Err(e) => return (i0, Err(e)),
+                            };
+                            let r = s.pressure - p_it[i];
+                            let tol = abs_tol + rel_tol * s.pressure.abs();
+                            max_res = max_res.max(r.abs());
+                            if r.abs() > tol {
+                                ok = false;
+                            }
+                            rhs[m] = cap_f[i] * r;
+                            split[m] = Some(s);
+                        }
+                        (i0, Ok((max_res, ok)))
+                    },
+                )
+                .reduce(|| (usize::MAX, Ok((0.0, true))), combine);
+            let (max_res, ok) = res?;
             if !max_res.is_finite() {
                 return Err(FlowError::NotConverged {
                     dt,
@@ -665,10 +706,12 @@ impl ImplicitSolver {
                     self.cap[i] = cap;
                 }
                 let pat = self.pattern.as_mut().expect("pattern built in ensure");
-                pat.assemble(&self.diag, &self.w);
                 if pcg {
-                    self.pcg.prepare(pat.lower(), opt.preconditioner)?;
+                    // Only the diagonal changed: re-sum it, keep the step's preconditioner.
+                    pat.set_diagonal(&self.diag, &self.w);
+                    self.pcg.refresh_diagonal(pat.lower())?;
                 } else {
+                    pat.assemble(&self.diag, &self.w);
                     pat.factorize()?;
                     rep.factorizations += 1;
                 }

@@ -270,6 +270,29 @@ impl Pcg {
         Ok(())
     }
 
+    /// Takes a new diagonal of the matrix (same off-diagonals) and keeps the preconditioner
+    /// built by [`Pcg::prepare`]: any SPD preconditioner leaves the CG answer to its tolerance
+    /// unchanged, and within one implicit step the capacities move little, so rebuilding
+    /// IC(0) at every EOS iteration (≈ 260 instructions per unknown) bought almost nothing.
+    pub(crate) fn refresh_diagonal(&mut self, a: LowerCsc<'_>) -> Result<(), FlowError> {
+        let n = a.n();
+        for j in 0..n {
+            let d = a.values[a.col_ptr[j]];
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(FlowError::Solver(format!(
+                    "PCG: diagonal of unknown {j} is {d:e} (must be finite and > 0)"
+                )));
+            }
+            self.inv_diag[j] = 1.0 / d;
+        }
+        if a.ell.is_some() {
+            self.e_diag.clear();
+            self.e_diag
+                .extend(a.col_ptr[..n].iter().map(|&s| a.values[s]));
+        }
+        Ok(())
+    }
+
     /// `y = A x`, row by row (gathers only; fixed order).
     fn matvec(&self, a: LowerCsc<'_>, x: &[f64], y: &mut [f64]) {
         match a.ell.map(|e| e.k) {

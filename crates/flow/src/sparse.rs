@@ -31,6 +31,10 @@ pub(crate) struct LaplacianPattern {
     ic0: Ic0Symbolic,
     diag_slot: Vec<usize>,
     edge_slot: Vec<usize>,
+    /// Edges incident to each unknown in increasing edge order (CSR), so the diagonal can be
+    /// re-summed in exactly the order of [`LaplacianPattern::assemble`].
+    inc_ptr: Vec<usize>,
+    inc_edge: Vec<usize>,
     /// Edges the pattern was built for (for the reuse check).
     edges: Vec<(u32, u32)>,
     /// Symbolic factorisation, its numeric values and workspace: built on the first Cholesky
@@ -117,6 +121,22 @@ impl LaplacianPattern {
             }
         }
         let ell = EllIndex::new(n, &col_ptr, &row_idx, &t_ptr, &t_col, &t_slot);
+        let mut inc_ptr = vec![0usize; n + 1];
+        for &(a, b) in edges {
+            inc_ptr[a as usize + 1] += 1;
+            inc_ptr[b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            inc_ptr[i + 1] += inc_ptr[i];
+        }
+        let mut inc_edge = vec![0usize; inc_ptr[n]];
+        let mut fill = inc_ptr.clone();
+        for (e, &(a, b)) in edges.iter().enumerate() {
+            for v in [a as usize, b as usize] {
+                inc_edge[fill[v]] = e;
+                fill[v] += 1;
+            }
+        }
         let ic0 = Ic0Symbolic::new(&col_ptr, &row_idx);
         let nnz = row_idx.len();
         Ok(Self {
@@ -130,6 +150,8 @@ impl LaplacianPattern {
             ic0,
             diag_slot,
             edge_slot,
+            inc_ptr,
+            inc_edge,
             edges: edges.to_vec(),
             chol: None,
             values: vec![0.0; nnz],
@@ -167,6 +189,19 @@ impl LaplacianPattern {
             self.values[self.diag_slot[a as usize]] += w;
             self.values[self.diag_slot[b as usize]] += w;
             self.values[self.edge_slot[e]] -= w;
+        }
+    }
+
+    /// Re-sums only the diagonal, `extra_diag_i + Σ w` in the order of [`Self::assemble`] (so
+    /// the matrix equals a full re-assembly bit for bit); the off-diagonals are unchanged.
+    /// For EOS iterations, where only the capacities change.
+    pub(crate) fn set_diagonal(&mut self, extra_diag: &[f64], weights: &[f64]) {
+        for (i, &d) in extra_diag.iter().enumerate() {
+            let mut v = 0.0 + d;
+            for &e in &self.inc_edge[self.inc_ptr[i]..self.inc_ptr[i + 1]] {
+                v += weights[e];
+            }
+            self.values[self.diag_slot[i]] = v;
         }
     }
 

@@ -130,3 +130,35 @@ fn bad_pcg_tolerance_is_an_error() {
         assert!(e.to_string().contains("pcg_rel_tol"), "{e}");
     }
 }
+
+/// The implicit EOS pass runs over VPs with rayon: three 1e-7 s steps with injection on a
+/// 3 600-VP network (4 rayon chunks) give bit-identical states and reports with 1, 2 and 3
+/// threads, for a liquid and a two-phase fill.
+#[test]
+fn implicit_is_bit_identical_across_thread_counts() {
+    let fl = Fluids::table1();
+    let s = reference_like(60, 60, 3);
+    for aq in [1.0, 0.6] {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut st = state(&fl, &s, aq);
+                let mut im = ImplicitSolver::new();
+                let opt = ImplicitOptions::default();
+                let reps: Vec<_> = (0..3)
+                    .map(|_| im.step(&s.network, &mut st, &fl, 1e-7, &opt).unwrap())
+                    .collect();
+                (st, reps)
+            })
+        };
+        let (s1, r1) = run(1);
+        for threads in [2, 3] {
+            let (sk, rk) = run(threads);
+            assert_eq!(r1, rk, "aq {aq}: reports with {threads} threads");
+            assert!(s1 == sk, "aq {aq}: state with {threads} threads differs");
+        }
+    }
+}
