@@ -203,12 +203,29 @@ impl ExplicitSolver {
             .enumerate()
             .map(|(k, (net_q, net_p))| {
                 let i0 = k * VP_CHUNK;
+                let len = net_q.len();
+                // Chunk-local views of exactly `len` (+1) entries: no per-array bounds checks.
+                let ptr = &ptr[i0..i0 + len + 1];
+                let lptr = &lptr[i0..i0 + len + 1];
+                let vr = i0..i0 + len;
+                let (m_q, m_p, dq, dp) = (
+                    &st.m_q[vr.clone()],
+                    &st.m_p[vr.clone()],
+                    &st.dp_dm_q[vr.clone()],
+                    &st.dp_dm_p[vr.clone()],
+                );
+                let (vol, bk, dvdt, ap) = (
+                    &st.volume[vr.clone()],
+                    &st.bulk_modulus[vr.clone()],
+                    &st.dvdt[vr.clone()],
+                    &st.alpha_p[vr],
+                );
                 let mut best = (0.0, i0);
                 for (m, (nq_out, np_out)) in net_q.iter_mut().zip(net_p.iter_mut()).enumerate() {
                     let i = i0 + m;
                     let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) =
                         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-                    for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                    for &e in &adj[ptr[m] as usize..ptr[m + 1] as usize] {
                         let x = cw[(e >> 1) as usize];
                         // ±1 is exact: the same sums as negating the a→b flux.
                         let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
@@ -220,7 +237,7 @@ impl ExplicitSolver {
                         oq += (-fq).max(0.0);
                         op += (-fp).max(0.0);
                     }
-                    for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                    for &l in &lidx[lptr[m] as usize..lptr[m + 1] as usize] {
                         let l = l as usize;
                         let (fq, fp) = (st.link_flux_q[l], st.link_flux_p[l]);
                         nq += fq;
@@ -232,7 +249,18 @@ impl ExplicitSolver {
                     }
                     *nq_out = nq;
                     *np_out = np;
-                    let r = vp_rate(fl, st, i, inv_safety, [nq, np, swq, swp, oq, op]);
+                    let local = VpLocal {
+                        m_q: m_q[m],
+                        m_p: m_p[m],
+                        dp_dm_q: dq[m],
+                        dp_dm_p: dp[m],
+                        volume: vol[m],
+                        bulk_modulus: bk[m],
+                        dvdt: dvdt[m],
+                        alpha_p: ap[m],
+                    };
+                    let g = [nq, np, swq, swp, oq, op];
+                    let r = vp_rate(fl, st, i, inv_safety, g, &local);
                     if r > best.0 {
                         best = (r, i);
                     }
@@ -424,31 +452,37 @@ impl ExplicitSolver {
 /// `1/θ`) from its gathered sums `[net_q, net_p, Σw_q, Σw_p, out_q, out_p]`: the largest of
 /// the convex-combination, linearisation and positivity rates (module docs); 0 if unbounded.
 #[inline]
-fn vp_rate(fl: &Fluids, st: &FlowState, i: usize, inv_safety: f64, g: [f64; 6]) -> f64 {
+fn vp_rate(
+    fl: &Fluids,
+    st: &FlowState,
+    i: usize,
+    inv_safety: f64,
+    g: [f64; 6],
+    o: &VpLocal,
+) -> f64 {
     let [nq, np, swq, swp, oq, op] = g;
-    let m_q = st.m_q[i];
-    let m_p = st.m_p[i];
+    let (m_q, m_p) = (o.m_q, o.m_p);
     let dq = if swq > 0.0 && m_q == 0.0 {
         absent_dp_dm(fl, st, i, Branch::Liquid)
     } else {
-        st.dp_dm_q[i]
+        o.dp_dm_q
     };
     let dpp = if swp > 0.0 && m_p == 0.0 {
         absent_dp_dm(fl, st, i, Branch::Gas)
     } else {
-        st.dp_dm_p[i]
+        o.dp_dm_p
     };
-    let inv_v = 1.0 / st.volume[i];
+    let inv_v = 1.0 / o.volume;
     let d = (dq * swq + dpp * swp) * inv_v;
     // NaN-safe maxima (`f64::max` ignores a NaN operand), like the `min` of limits before.
     let mut rate = if d > 0.0 { d * inv_safety } else { 0.0 };
     // Linearisation bound: the modulus may change by at most a fraction of itself per
     // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
     // liquid water), else the convex P(m) of a compressing gas pocket overshoots.
-    let k = st.bulk_modulus[i];
-    let dpdt = ((dq * nq + dpp * np) - k * st.dvdt[i]).abs() * inv_v;
+    let k = o.bulk_modulus;
+    let dpdt = ((dq * nq + dpp * np) - k * o.dvdt).abs() * inv_v;
     if dpdt > 0.0 && k > 0.0 {
-        let ap = st.alpha_p[i];
+        let ap = o.alpha_p;
         let r = if m_p > 0.0 && ap > 0.0 {
             2.0 * dpdt / (LINEARISATION_ETA * k * ap)
         } else {
@@ -465,6 +499,18 @@ fn vp_rate(fl: &Fluids, st: &FlowState, i: usize, inv_safety: f64, g: [f64; 6]) 
         rate = rate.max(op * inv_safety / m_p);
     }
     rate
+}
+
+/// The per-VP state the limit needs, loaded by the gather from chunk-local slices.
+struct VpLocal {
+    m_q: f64,
+    m_p: f64,
+    dp_dm_q: f64,
+    dp_dm_p: f64,
+    volume: f64,
+    bulk_modulus: f64,
+    dvdt: f64,
+    alpha_p: f64,
 }
 
 /// Channels per rayon task of the per-channel kernels.
