@@ -158,6 +158,10 @@ pub struct ImplicitSolver {
     stale_used: bool,
     force_fresh: bool,
     split: Vec<Option<PhaseSplit>>,
+    /// Per channel the mass conductances `[w_q, w_p]` with `vp_a` upwind, then with `vp_b`
+    /// upwind (composition frozen at level n, so fixed for the attempt; the EOS iterations only
+    /// pick the side by the iterate's pressure drop).
+    wc: Vec<[f64; 4]>,
     pcg: Pcg,
     x: Vec<f64>,
 }
@@ -207,6 +211,7 @@ impl ImplicitSolver {
             v.resize(nl, 0.0);
         }
         self.split.resize(n, None);
+        self.wc.resize(nc, [0.0; 4]);
         Ok(reuse)
     }
 
@@ -293,17 +298,16 @@ impl ImplicitSolver {
     /// Mass fluxes at pressures `self.p` with upwinding by the iterate and level-n composition,
     /// then the positivity limiter. Fills `fq, fp, lfq, lfp`.
     fn mass_fluxes(&mut self, net: &Network, st: &FlowState, fl: &Fluids, dt: f64) -> u64 {
-        let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
+        let (a, b) = (net.vp_a(), net.vp_b());
         self.out_q.iter_mut().for_each(|x| *x = 0.0);
         self.out_p.iter_mut().for_each(|x| *x = 0.0);
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
             let dp = self.p[ia] - self.p[ib];
-            let up = if dp >= 0.0 { ia } else { ib };
-            let (cq, cp) =
-                layer_conductances(h[c], st.alpha_q[up], st.alpha_p[up], fl.mu_q, fl.mu_p);
-            self.fq[c] = st.rho_q[up] * cq * tl[c] * dp;
-            self.fp[c] = st.rho_p[up] * cp * tl[c] * dp;
+            let (up, k) = if dp >= 0.0 { (ia, 0) } else { (ib, 2) };
+            let w = &self.wc[c];
+            self.fq[c] = w[k] * dp;
+            self.fp[c] = w[k + 1] * dp;
             self.out_q[up] += self.fq[c].abs();
             self.out_p[up] += self.fp[c].abs();
         }
@@ -486,13 +490,26 @@ impl ImplicitSolver {
         // Frozen mass conductances (upwinding at level n): symmetric per channel, so the
         // mass-form Jacobian `diag(V/(Δt·∂P/∂m)) + L_M` is SPD and exact for a single phase.
         let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
+        let (mu_q, mu_p) = (fl.mu_q, fl.mu_p);
+        let (aq, ap, rq, rp) = (&st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
+        self.wc
+            .par_chunks_mut(VP_CHUNK)
+            .enumerate()
+            .for_each(|(k, wc)| {
+                for (m, w) in wc.iter_mut().enumerate() {
+                    let c = k * VP_CHUNK + m;
+                    for (o, up) in [(0, a[c] as usize), (2, b[c] as usize)] {
+                        let (cq, cp) = layer_conductances(h[c], aq[up], ap[up], mu_q, mu_p);
+                        w[o] = rq[up] * cq * tl[c];
+                        w[o + 1] = rp[up] * cp * tl[c];
+                    }
+                }
+            });
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
             let dp = st.pressure[ia] - st.pressure[ib];
-            let up = if dp >= 0.0 { ia } else { ib };
-            let (cq, cp) =
-                layer_conductances(h[c], st.alpha_q[up], st.alpha_p[up], fl.mu_q, fl.mu_p);
-            let (wq, wp) = (st.rho_q[up] * cq * tl[c], st.rho_p[up] * cp * tl[c]);
+            let k = if dp >= 0.0 { 0 } else { 2 };
+            let (wq, wp) = (self.wc[c][k], self.wc[c][k + 1]);
             let w = wq + wp;
             self.w[c] = w;
             self.out_q[ia] += wq;
