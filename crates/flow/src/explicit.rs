@@ -513,8 +513,8 @@ struct VpLocal {
     alpha_p: f64,
 }
 
-/// Channels per rayon task of the per-channel kernels.
-const CH_CHUNK: usize = 1024;
+/// Channels per rayon task of the per-channel kernels (~20 tasks at the reference size).
+const CH_CHUNK: usize = 512;
 
 /// `V·∂P/∂m_k` for a phase absent from VP i (its first mass arriving): `K/ρ_k(P, T)`.
 pub(crate) fn absent_dp_dm(fl: &Fluids, st: &FlowState, i: usize, branch: Branch) -> f64 {

@@ -761,8 +761,10 @@ impl<'a> VpRowsMut<'a> {
 }
 
 /// VPs per rayon task of the per-VP kernels: large enough that the task overhead (~µs) is
-/// small against the work (~0.1 µs per VP), small enough to balance two to a few threads.
-pub(crate) const VP_CHUNK: usize = 1024;
+/// small against the work (~0.1 µs per VP), small enough that 7 056 VPs make ~28 tasks, which
+/// two or three threads share evenly (with 1 024, 7 tasks left one thread a seventh idle).
+/// The results do not depend on it (per-VP results, order-free reductions).
+pub(crate) const VP_CHUNK: usize = 256;
 
 /// Runs `f` over disjoint ranges of `rows` in parallel (ranges fixed by the length only) and
 /// combines the results in VP order: the per-VP results do not depend on the thread count,
