@@ -202,7 +202,7 @@ fn injection_bookkeeping() {
 
 /// The explicit kernels run over VPs and channels with rayon: the state after several
 /// sub-cycled two-phase steps with injection must be bit-identical with 1, 2 and 3 threads
-/// (per-item results, reductions in a fixed order). 3 600 VPs = 4 rayon chunks.
+/// (per-item results, reductions in a fixed order). 3 600 VPs = 15 rayon chunks.
 #[test]
 fn explicit_is_bit_identical_across_thread_counts() {
     let fl = Fluids::table1();

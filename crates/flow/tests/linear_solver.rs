@@ -132,7 +132,7 @@ fn bad_pcg_tolerance_is_an_error() {
 }
 
 /// The implicit EOS pass runs over VPs with rayon: three 1e-7 s steps with injection on a
-/// 3 600-VP network (4 rayon chunks) give bit-identical states and reports with 1, 2 and 3
+/// 3 600-VP network (15 rayon chunks of 256) give bit-identical states and reports with 1, 2 and 3
 /// threads, for a liquid and a two-phase fill.
 #[test]
 fn implicit_is_bit_identical_across_thread_counts() {
