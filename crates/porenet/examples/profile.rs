@@ -1,5 +1,5 @@
 //! Runs one operation on the reference specimen for instruction counting:
-//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh> [n_seg] [reps]`
+//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw> [n_seg] [reps]`
 //! (one rayon thread is set by `RAYON_NUM_THREADS=1`). Deterministic nudge as in the benches.
 
 use porenet::packing::read_packing_csv;
@@ -53,6 +53,26 @@ fn main() {
                 std::hint::black_box(&m);
             }
             eprintln!("remesh only: {:?}/rep", t1.elapsed() / reps as u32);
+        }
+        "vw" => {
+            // The coupled step's per-step calls: VirtualWork::forces and ::volume_change on the
+            // moved mesh, with a non-uniform pressure.
+            let mut m = build_mesh(&p.input(), &prm).unwrap();
+            let vw = VirtualWork::new(&m);
+            move_mesh(&mut m, &q.input(), 1e-8).unwrap();
+            let pres: Vec<f64> = (0..m.n_vp())
+                .map(|i| 1e7 + 1e5 * (i as f64 * 0.618).fract())
+                .collect();
+            let mut out = FluidForces::default();
+            let mut dv = Vec::new();
+            let t1 = std::time::Instant::now();
+            for _ in 0..reps {
+                vw.forces(&m, &q.input(), &pres, Some(2e7), &mut out)
+                    .unwrap();
+                vw.volume_change(&m, &mut dv);
+                std::hint::black_box((&out, &dv));
+            }
+            eprintln!("vw only: {:?}/rep", t1.elapsed() / reps as u32);
         }
         "large" => {
             let w = Walls {

@@ -42,27 +42,60 @@ pub struct FluidForces {
     pub wall_force: [f64; 4],
     /// Shear force that found no grain segment to act on (VPs bordering no grain) [N].
     pub shear_unapplied: f64,
+    /// Working buffer of [`crate::VirtualWork::forces`] (per-vertex forces), kept here so that
+    /// the per-step call allocates nothing: the caller reuses its `FluidForces`.
+    #[serde(skip)]
+    pub(crate) scratch: Scratch,
+}
+
+/// A reusable per-vertex buffer. Not part of the result: it compares equal, clones empty and
+/// prints only its length.
+#[derive(Default)]
+pub(crate) struct Scratch(pub(crate) Vec<[f64; 2]>);
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch(Vec::new())
+    }
+}
+
+impl PartialEq for Scratch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Scratch({} vertices)", self.0.len())
+    }
 }
 
 /// Mean pressure of each S2S channel: the average of its end VPs, the one end if only one
 /// exists, the fallback VP otherwise [Pa].
 pub fn s2s_mean_pressure(mesh: &Mesh, vp_pressure: &[f64]) -> Vec<f64> {
-    let s = &mesh.s2s;
-    (0..s.contact.len())
-        .map(|k| match (s.vp_a[k], s.vp_b[k]) {
-            (NONE, NONE) => {
-                let f = s.vp_fallback[k];
-                if f == NONE {
-                    0.0
-                } else {
-                    vp_pressure[f as usize]
-                }
-            }
-            (a, NONE) => vp_pressure[a as usize],
-            (NONE, b) => vp_pressure[b as usize],
-            (a, b) => 0.5 * (vp_pressure[a as usize] + vp_pressure[b as usize]),
-        })
+    (0..mesh.s2s.contact.len())
+        .map(|k| s2s_mean_pressure_of(mesh, vp_pressure, k))
         .collect()
+}
+
+/// [`s2s_mean_pressure`] of S2S channel `k` alone [Pa].
+#[inline]
+pub(crate) fn s2s_mean_pressure_of(mesh: &Mesh, vp_pressure: &[f64], k: usize) -> f64 {
+    let s = &mesh.s2s;
+    match (s.vp_a[k], s.vp_b[k]) {
+        (NONE, NONE) => {
+            let f = s.vp_fallback[k];
+            if f == NONE {
+                0.0
+            } else {
+                vp_pressure[f as usize]
+            }
+        }
+        (a, NONE) => vp_pressure[a as usize],
+        (NONE, b) => vp_pressure[b as usize],
+        (a, b) => 0.5 * (vp_pressure[a as usize] + vp_pressure[b as usize]),
+    }
 }
 
 fn check(len: usize, expected: usize, field: &'static str) -> Result<(), MeshError> {

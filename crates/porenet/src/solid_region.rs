@@ -117,11 +117,10 @@ pub(crate) fn contact_line(input: &MeshInput<'_>, a: u32, partner: Partner) -> C
     }
 }
 
-/// Radical line of grains `i < j` as `(n, d)`, `n·p = d`, with `n` from `i` to `j`; defined even
-/// when the circles do not cut each other.
-fn pair_line(input: &MeshInput<'_>, i: usize, j: usize) -> ([f64; 2], f64) {
-    let (xi, yi, ri) = (input.x[i], input.y[i], input.radius[i]);
-    let (xj, yj, rj) = (input.x[j], input.y[j], input.radius[j]);
+/// Radical line of grains `i < j` (centres and radii) as `(n, d)`, `n·p = d`, with `n` from
+/// `i` to `j`; defined even when the circles do not cut each other.
+#[inline]
+fn pair_line_xy(xi: f64, yi: f64, ri: f64, xj: f64, yj: f64, rj: f64) -> ([f64; 2], f64) {
     let dx = xj - xi;
     let dy = yj - yi;
     let d2 = (dx * dx + dy * dy).max(1e-300);
@@ -134,17 +133,6 @@ fn pair_line(input: &MeshInput<'_>, i: usize, j: usize) -> ([f64; 2], f64) {
 
 fn wall_line(walls: &Walls, w: Wall) -> ([f64; 2], f64) {
     walls.halfplane(w)
-}
-
-fn line_of_code(input: &MeshInput<'_>, g: u32, code: u32) -> ([f64; 2], f64) {
-    if code >= u32::MAX - 3 {
-        wall_line(
-            &input.walls,
-            Wall::from_index((code - (u32::MAX - 3)) as usize),
-        )
-    } else {
-        pair_line(input, g as usize, code as usize)
-    }
 }
 
 fn intersect_lines(l1: ([f64; 2], f64), l2: ([f64; 2], f64), fallback: [f64; 2]) -> [f64; 2] {
@@ -163,6 +151,19 @@ pub(crate) fn triple_position(
     gens: [u32; 3],
     fallback: [f64; 2],
 ) -> [f64; 2] {
+    triple_position_moved(input, gens, fallback, (usize::MAX, 0.0, 0.0))
+}
+
+/// [`triple_position`] with grain `moved.0`'s centre at `(moved.1, moved.2)` instead of its
+/// input position: the virtual work's central differences perturb one centre without copying
+/// the centre arrays, and get bit for bit what a perturbed input would give.
+#[inline]
+pub(crate) fn triple_position_moved(
+    input: &MeshInput<'_>,
+    gens: [u32; 3],
+    fallback: [f64; 2],
+    moved: (usize, f64, f64),
+) -> [f64; 2] {
     let wall_base = u32::MAX - 3;
     let [g1, g2, g3] = gens;
     if g2 >= wall_base {
@@ -171,8 +172,22 @@ pub(crate) fn triple_position(
         let w2 = Wall::from_index((g3 - wall_base) as usize);
         return corner_position(&input.walls, w1 as u8, w2 as u8);
     }
-    let l1 = pair_line(input, g1 as usize, g2 as usize);
-    let l2 = line_of_code(input, g1, g3);
+    let at = |i: u32| {
+        let i = i as usize;
+        if i == moved.0 {
+            (moved.1, moved.2, input.radius[i])
+        } else {
+            (input.x[i], input.y[i], input.radius[i])
+        }
+    };
+    let (c1, c2) = (at(g1), at(g2));
+    let l1 = pair_line_xy(c1.0, c1.1, c1.2, c2.0, c2.1, c2.2);
+    let l2 = if g3 >= wall_base {
+        wall_line(&input.walls, Wall::from_index((g3 - wall_base) as usize))
+    } else {
+        let c3 = at(g3);
+        pair_line_xy(c1.0, c1.1, c1.2, c3.0, c3.1, c3.2)
+    };
     intersect_lines(l1, l2, fallback)
 }
 

@@ -24,7 +24,7 @@ use crate::error::MeshError;
 use crate::forces::FluidForces;
 use crate::input::{MeshInput, Wall};
 use crate::mesh::{tri_area, Mesh, NONE};
-use crate::solid_region::{triple_position, VKey};
+use crate::solid_region::{triple_position_moved, VKey};
 
 /// The solid cells whose area the VPs share, with their weights, at one mesh topology.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,6 +33,8 @@ pub struct VirtualWork {
     start: Vec<u32>,
     /// Solid cell of each group.
     cell: Vec<u32>,
+    /// Its triangle (a copy of `mesh.solid_tri[cell]`, so the per-step loops read one array).
+    tri: Vec<[u32; 3]>,
     vp: Vec<u32>,
     w: Vec<f64>,
     /// Area of each shared solid cell at the reference [m²].
@@ -107,6 +109,7 @@ impl VirtualWork {
             };
             let w = 1.0 / owners.len() as f64;
             out.cell.push(k as u32);
+            out.tri.push(*tri);
             for o in owners {
                 out.vp.push(o);
                 out.w.push(w);
@@ -123,11 +126,17 @@ impl VirtualWork {
         out.clear();
         out.resize(mesh.n_vp(), 0.0);
         let t = mesh.params.thickness;
-        for (j, &k) in self.cell.iter().enumerate() {
-            let da =
-                (tri_area(&mesh.vx, &mesh.vy, mesh.solid_tri[k as usize]) - self.area_ref[j]) * t;
-            for q in self.start[j] as usize..self.start[j + 1] as usize {
-                out[self.vp[q] as usize] += self.w[q] * da;
+        // Equal lengths let one bounds check per index cover every array.
+        let vx = &mesh.vx[..];
+        let vy = &mesh.vy[..vx.len()];
+        let (vp, w) = (&self.vp[..], &self.w[..self.vp.len()]);
+        let mut q = 0usize;
+        for (j, (&tri, &a_ref)) in self.tri.iter().zip(&self.area_ref).enumerate() {
+            let da = (tri_area(vx, vy, tri) - a_ref) * t;
+            let end = self.start[j + 1] as usize;
+            while q < end {
+                out[vp[q] as usize] += w[q] * da;
+                q += 1;
             }
         }
     }
@@ -135,7 +144,8 @@ impl VirtualWork {
     /// Fluid force and moment per grain, `F = Σ_p P_p·∂V_p/∂q` (module doc), plus the injection
     /// slot: the reservoir pressure replaces the VP pressure on the part of a bottom-wall cut
     /// inside the slot, as in [`crate::fluid_forces`]. `out.wall_force` is left at zero (the
-    /// walls take their load from the grains). Accumulation is serial in mesh order.
+    /// walls take their load from the grains). Accumulation is serial in mesh order. Reusing
+    /// `out` between calls reuses its per-vertex working buffer (no allocation per call).
     pub fn forces(
         &self,
         mesh: &Mesh,
@@ -153,29 +163,26 @@ impl VirtualWork {
             });
         }
         let t = mesh.params.thickness;
-        let (vx, vy) = (&mesh.vx, &mesh.vy);
-        let nv = vx.len();
-        // Per vertex: Σ over its triangles of w·t·∂A/∂v.
-        let mut f = vec![[0.0f64; 2]; nv];
-        let mut add = |tri: [u32; 3], w: f64| {
-            let [a, b, c] = tri.map(|v| v as usize);
-            let h = 0.5 * w * t;
-            f[a][0] += h * (vy[b] - vy[c]);
-            f[a][1] += h * (vx[c] - vx[b]);
-            f[b][0] += h * (vy[c] - vy[a]);
-            f[b][1] += h * (vx[a] - vx[c]);
-            f[c][0] += h * (vy[a] - vy[b]);
-            f[c][1] += h * (vx[b] - vx[a]);
-        };
-        for (i, &tri) in mesh.vp_tri.iter().enumerate() {
-            add(tri, vp_pressure[i]);
+        let nv = mesh.vx.len();
+        // Equal lengths let one bounds check per index cover every array.
+        let (vx, vy) = (&mesh.vx[..nv], &mesh.vy[..nv]);
+        // Per vertex: Σ over its triangles of w·t·∂A/∂v, in the caller's reused buffer.
+        let mut fbuf = std::mem::take(&mut out.scratch.0);
+        fbuf.clear();
+        fbuf.resize(nv, [0.0f64; 2]);
+        let f = &mut fbuf[..nv];
+        for (&tri, &p) in mesh.vp_tri.iter().zip(vp_pressure) {
+            add_area_gradient(vx, vy, f, tri, 0.5 * p * t);
         }
-        for (j, &k) in self.cell.iter().enumerate() {
-            let w: f64 = (self.start[j] as usize..self.start[j + 1] as usize)
-                .map(|q| self.w[q] * vp_pressure[self.vp[q] as usize])
-                .sum();
-            add(mesh.solid_tri[k as usize], w);
+        let (vp, wq) = (&self.vp[..], &self.w[..self.vp.len()]);
+        let mut q = 0usize;
+        for (j, &tri) in self.tri.iter().enumerate() {
+            let end = self.start[j + 1] as usize;
+            let w: f64 = (q..end).map(|q| wq[q] * vp_pressure[vp[q] as usize]).sum();
+            q = end;
+            add_area_gradient(vx, vy, f, tri, 0.5 * w * t);
         }
+        let f = &fbuf[..nv];
         out.fx.clear();
         out.fx.resize(n, 0.0);
         out.fy.clear();
@@ -186,17 +193,25 @@ impl VirtualWork {
         out.shear_unapplied = 0.0;
         let mo = &mesh.motion;
         let (gx, gy, gr) = (input.x, input.y, input.radius);
+        // Arc vertices: rigid with their grain. Sums per grain in arc order, from zero.
+        let (fx, fy, mz) = (&mut out.fx[..n], &mut out.fy[..n], &mut out.moment[..n]);
         for g in 0..n {
+            let (mut sx, mut sy, mut sm) = (0.0, 0.0, 0.0);
+            let (x0, y0) = (gx[g], gy[g]);
             for &v in &mo.arc_v[mo.arc_start[g] as usize..mo.arc_start[g + 1] as usize] {
                 let v = v as usize;
-                out.fx[g] += f[v][0];
-                out.fy[g] += f[v][1];
-                out.moment[g] += (vx[v] - gx[g]) * f[v][1] - (vy[v] - gy[g]) * f[v][0];
+                let fv = f[v];
+                sx += fv[0];
+                sy += fv[1];
+                sm += (vx[v] - x0) * fv[1] - (vy[v] - y0) * fv[0];
             }
+            fx[g] = sx;
+            fy[g] = sy;
+            mz[g] = sm;
         }
         for &(v, g) in &mo.centre {
-            out.fx[g as usize] += f[v as usize][0];
-            out.fy[g as usize] += f[v as usize][1];
+            fx[g as usize] += f[v as usize][0];
+            fy[g as usize] += f[v as usize][1];
         }
         // Contact-line ends of a grain pair: E = c_a + a·e + s·h·e⊥ (e from a to b, d the centre
         // distance, a = (d² + r_a² − r_b²)/(2d), h = √(r_a² − a²)); its Jacobian in c_b is
@@ -229,10 +244,10 @@ impl VirtualWork {
                 let ce = da * fe - s * (aa / h) * da * fp;
                 let cp = (aa / d) * fp - s * (h / d) * fe;
                 let jb = [ce * e[0] + cp * ep[0], ce * e[1] + cp * ep[1]];
-                out.fx[b] += jb[0];
-                out.fy[b] += jb[1];
-                out.fx[a] += fv[0] - jb[0];
-                out.fy[a] += fv[1] - jb[1];
+                fx[b] += jb[0];
+                fy[b] += jb[1];
+                fx[a] += fv[0] - jb[0];
+                fy[a] += fv[1] - jb[1];
             }
         }
         // Wall cut ends: v = foot + σ·h·τ, foot = c + dist·n (n the wall's outward normal,
@@ -257,14 +272,13 @@ impl VirtualWork {
                     -1.0
                 };
                 let ft = f[v][0] * tau[0] + f[v][1] * tau[1];
-                out.fx[a] += ft * (tau[0] + sg * (dist / h) * nn[0]);
-                out.fy[a] += ft * (tau[1] + sg * (dist / h) * nn[1]);
+                fx[a] += ft * (tau[0] + sg * (dist / h) * nn[0]);
+                fy[a] += ft * (tau[1] + sg * (dist / h) * nn[1]);
             }
         }
-        // Triple points: central differences of their position in each grain's centre.
+        // Triple points: central differences of their position in each grain's centre (the
+        // centre moved in place of a copied input: `triple_position_moved`).
         let wall_base = u32::MAX - 3;
-        let mut xs: Vec<f64> = Vec::new();
-        let mut ys: Vec<f64> = Vec::new();
         for &v in &mo.other {
             let v = v as usize;
             let VKey::Triple(gens) = mo.key[v] else {
@@ -273,10 +287,6 @@ impl VirtualWork {
             if f[v] == [0.0, 0.0] {
                 continue;
             }
-            if xs.is_empty() {
-                xs = gx.to_vec();
-                ys = gy.to_vec();
-            }
             for &g in gens.iter().filter(|&&g| g < wall_base) {
                 let g = g as usize;
                 let eps = 1e-7 * gr[g];
@@ -284,33 +294,42 @@ impl VirtualWork {
                 for dir in 0..2 {
                     let mut pos = [[0.0; 2]; 2];
                     for (side, sgn) in [(0, 1.0), (1, -1.0)] {
-                        if dir == 0 {
-                            xs[g] = gx[g] + sgn * eps;
+                        let moved = if dir == 0 {
+                            (g, gx[g] + sgn * eps, gy[g])
                         } else {
-                            ys[g] = gy[g] + sgn * eps;
-                        }
-                        let inp = MeshInput {
-                            x: &xs,
-                            y: &ys,
-                            ..*input
+                            (g, gx[g], gy[g] + sgn * eps)
                         };
-                        pos[side] = triple_position(&inp, gens, [vx[v], vy[v]]);
-                        xs[g] = gx[g];
-                        ys[g] = gy[g];
+                        pos[side] = triple_position_moved(input, gens, [vx[v], vy[v]], moved);
                     }
                     grad[dir] = ((pos[0][0] - pos[1][0]) * f[v][0]
                         + (pos[0][1] - pos[1][1]) * f[v][1])
                         / (2.0 * eps);
                 }
-                out.fx[g] += grad[0];
-                out.fy[g] += grad[1];
+                fx[g] += grad[0];
+                fy[g] += grad[1];
             }
         }
+        out.scratch.0 = fbuf;
         if let Some(ps) = slot_pressure {
             slot_correction(mesh, input, vp_pressure, ps, out);
         }
         Ok(())
     }
+}
+
+/// Adds `h·∂(2A)/∂v` of triangle `tri` to the three vertex entries of `f` (`2A` the doubled
+/// signed area, so `h = w·t/2` gives `w·t·∂A/∂v`). Always inlined into the triangle loops.
+#[inline(always)]
+fn add_area_gradient(vx: &[f64], vy: &[f64], f: &mut [[f64; 2]], tri: [u32; 3], h: f64) {
+    let [a, b, c] = tri.map(|v| v as usize);
+    let (xa, xb, xc) = (vx[a], vx[b], vx[c]);
+    let (ya, yb, yc) = (vy[a], vy[b], vy[c]);
+    f[a][0] += h * (yb - yc);
+    f[a][1] += h * (xc - xb);
+    f[b][0] += h * (yc - ya);
+    f[b][1] += h * (xa - xc);
+    f[c][0] += h * (ya - yb);
+    f[c][1] += h * (xb - xa);
 }
 
 /// On the part of a bottom-wall cut inside the slot, the reservoir pressure replaces the mean
@@ -326,7 +345,6 @@ fn slot_correction(
     let (slo, shi) = mesh.params.slot.extent();
     let t = mesh.params.thickness;
     let s = &mesh.s2s;
-    let mean = crate::forces::s2s_mean_pressure(mesh, vp_pressure);
     for k in 0..s.contact.len() {
         let c = s.contact[k] as usize;
         if mesh.contacts.partner[c] != Partner::Wall(Wall::Bottom) {
@@ -340,7 +358,7 @@ fn slot_correction(
         if oh <= ol || hi <= lo {
             continue;
         }
-        let pp = ps - mean[k];
+        let pp = ps - crate::forces::s2s_mean_pressure_of(mesh, vp_pressure, k);
         // The wall pushes up (+y) through the cut: the fluid there pushes the grain up.
         let len = oh - ol;
         let fy = pp * t * len;
