@@ -352,12 +352,19 @@ pub(crate) struct Triangles {
 fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
     let n = vb.x.len();
     // Sweep in x order: O(n log n).
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    order.sort_unstable_by(|&a, &b| {
-        vb.x[a as usize]
-            .total_cmp(&vb.x[b as usize])
-            .then(a.cmp(&b))
-    });
+    // Sorting packed integer keys (x in `total_cmp` order, then the index) gives the order of
+    // `sort_by(x.total_cmp, then index)` without a comparator reading `x` through the indices
+    // (that sort was ~8 % of the build).
+    let total_order_key = |x: f64| {
+        let b = x.to_bits() as i64;
+        ((b ^ (((b >> 63) as u64) >> 1) as i64) as u64) ^ (1u64 << 63)
+    };
+    let mut keyed: Vec<u128> = (0..n)
+        .map(|v| ((total_order_key(vb.x[v]) as u128) << 32) | v as u128)
+        .collect();
+    keyed.sort_unstable();
+    let order: Vec<u32> = keyed.iter().map(|&k| k as u32).collect();
+    drop(keyed);
     let mut rep: Vec<u32> = (0..n as u32).collect();
     let mut any = false;
     for a in 0..n {

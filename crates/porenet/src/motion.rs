@@ -96,7 +96,9 @@ pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result
     check_len(mesh, input)?;
     let n = mesh.n_grains;
     let mo = &mesh.motion;
-    let (vx, vy) = (&mut mesh.vx, &mut mesh.vy);
+    // Equal lengths let one bounds check per index cover both coordinate arrays.
+    let nv = mesh.vx.len();
+    let (vx, vy) = (&mut mesh.vx[..nv], &mut mesh.vy[..nv]);
     // Arc vertices, grain by grain: one rotation (since the build, scaled by the current radius)
     // per grain, then a contiguous loop over its vertices.
     let th0 = &mesh.build.theta[..n];
@@ -185,7 +187,8 @@ pub fn move_mesh(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) -> Result<(), 
     update_positions(mesh, input)?;
     let t = mesh.params.thickness;
     let inv_dt = 1.0 / dt;
-    let (vx, vy) = (&mesh.vx, &mesh.vy);
+    let nv = mesh.vx.len();
+    let (vx, vy) = (&mesh.vx[..nv], &mesh.vy[..nv]);
     for (((&tv, dvdt), vol), area) in mesh
         .vp_tri
         .iter()

@@ -95,14 +95,17 @@ pub(crate) fn triangulate_pockets(
     if !ok {
         return None;
     }
-    // Trace the loops; every loop must be a counter-clockwise simple pocket (no holes).
+    // Trace the loops; every loop must be a counter-clockwise simple pocket (no holes). Loops
+    // are stored flat (pocket `k` is `loop_v[loop_start[k]..loop_start[k + 1]]`): one
+    // allocation instead of one per pocket.
     let mut visited = vec![false; nv];
-    let mut loops: Vec<Vec<u32>> = Vec::new();
+    let mut loop_v: Vec<u32> = Vec::with_capacity(nv);
+    let mut loop_start: Vec<usize> = vec![0];
     for s in 0..nv {
         if next[s] == NONE || visited[s] {
             continue;
         }
-        let mut lp = Vec::new();
+        let first = loop_v.len();
         let mut v = s as u32;
         loop {
             if visited[v as usize] {
@@ -112,12 +115,13 @@ pub(crate) fn triangulate_pockets(
                 break;
             }
             visited[v as usize] = true;
-            lp.push(v);
+            loop_v.push(v);
             v = next[v as usize];
             if v == NONE {
                 return None;
             }
         }
+        let lp = &loop_v[first..];
         let (x0, y0) = (vb.x[lp[0] as usize], vb.y[lp[0] as usize]);
         let mut area = 0.0;
         for k in 1..lp.len().saturating_sub(1) {
@@ -127,13 +131,27 @@ pub(crate) fn triangulate_pockets(
         if lp.len() < 3 || area <= 0.0 {
             return None;
         }
-        loops.push(lp);
+        loop_start.push(loop_v.len());
     }
-    // One CDT per pocket, in parallel; a pocket result is `None` on any conflict.
-    let pocket_tris: Vec<Option<Vec<[u32; 3]>>> = loops
-        .par_iter()
-        .with_min_len(16)
-        .map(|lp| pocket_cdt(vb, lp))
+    // One CDT per pocket, in parallel over chunks of pockets (each chunk appends its pockets'
+    // triangles to its own vector, concatenated in chunk order: the same triangles in the same
+    // order for any thread count); a chunk is `None` on any conflict.
+    let n_loops = loop_start.len() - 1;
+    let ids: Vec<u32> = (0..n_loops as u32).collect();
+    let pocket_tris: Vec<Option<Vec<[u32; 3]>>> = ids
+        .par_chunks(64)
+        .map(|ch| {
+            let first = ch.first().map_or(0, |&k| loop_start[k as usize]);
+            let last = ch.last().map_or(0, |&k| loop_start[k as usize + 1]);
+            let mut out = Vec::with_capacity(last - first);
+            for &k in ch {
+                let lp = &loop_v[loop_start[k as usize]..loop_start[k as usize + 1]];
+                if !pocket_cdt_into(vb, lp, &mut out) {
+                    return None;
+                }
+            }
+            Some(out)
+        })
         .collect();
     for p in pocket_tris {
         for t in p? {
@@ -181,23 +199,27 @@ pub(crate) fn triangulate_pockets(
     Some((Triangles { v: tv, nbr }, owner))
 }
 
-/// CDT of one pocket (a CCW simple polygon of global vertex ids): the triangles inside it.
-fn pocket_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+/// CDT of one pocket (a CCW simple polygon of global vertex ids): appends the triangles inside
+/// it to `out` and returns `true`, or returns `false` (and appends nothing) on a conflict.
+fn pocket_cdt_into(vb: &VertexBuilder, lp: &[u32], out: &mut Vec<[u32; 3]>) -> bool {
     let m = lp.len();
     if m == 3 {
-        return Some(vec![[lp[0], lp[1], lp[2]]]);
+        out.push([lp[0], lp[1], lp[2]]);
+        return true;
     }
-    if m == 4 {
-        if let Some(t) = quad(vb, lp) {
-            return Some(t);
+    if m == 4 && quad_into(vb, lp, out) {
+        return true;
+    }
+    if m <= SMALL_POCKET && small_cdt_into(vb, lp, out) {
+        return true;
+    }
+    match spade_cdt(vb, lp) {
+        Some(t) => {
+            out.extend_from_slice(&t);
+            true
         }
+        None => false,
     }
-    if m <= SMALL_POCKET {
-        if let Some(t) = small_cdt(vb, lp) {
-            return Some(t);
-        }
-    }
-    spade_cdt(vb, lp)
 }
 
 /// CDT of one pocket by spade (bulk-loaded), keeping the faces inside the pocket.
@@ -239,8 +261,8 @@ fn spade_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
 /// Constrained Delaunay triangulation of a quadrilateral pocket without spade (most pockets of a
 /// dense specimen have 3–5 vertices, and a spade triangulation per pocket is mostly allocation):
 /// the diagonal whose two triangles are counter-clockwise, the Delaunay one if both are.
-/// `None` (→ spade) when the floating-point orientation cannot decide.
-fn quad(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+/// `false` (→ spade, nothing appended) when the floating-point orientation cannot decide.
+fn quad_into(vb: &VertexBuilder, lp: &[u32], out: &mut Vec<[u32; 3]>) -> bool {
     let p = |i: usize| [vb.x[lp[i] as usize], vb.y[lp[i] as usize]];
     let orient = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
         (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
@@ -250,9 +272,9 @@ fn quad(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
     let bd_ok = orient(b, c, d) > 0.0 && orient(b, d, a) > 0.0;
     let ac = [[lp[0], lp[1], lp[2]], [lp[0], lp[2], lp[3]]];
     let bd = [[lp[1], lp[2], lp[3]], [lp[1], lp[3], lp[0]]];
-    match (ac_ok, bd_ok) {
-        (true, false) => Some(ac.to_vec()),
-        (false, true) => Some(bd.to_vec()),
+    let pick = match (ac_ok, bd_ok) {
+        (true, false) => ac,
+        (false, true) => bd,
         (true, true) => {
             // In-circle test of d against the circumcircle of (a, b, c), relative to d.
             let (ax, ay) = (a[0] - d[0], a[1] - d[1]);
@@ -261,10 +283,16 @@ fn quad(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
             let det = (ax * ax + ay * ay) * (bx * cy - cx * by)
                 - (bx * bx + by * by) * (ax * cy - cx * ay)
                 + (cx * cx + cy * cy) * (ax * by - bx * ay);
-            Some(if det > 0.0 { bd.to_vec() } else { ac.to_vec() })
+            if det > 0.0 {
+                bd
+            } else {
+                ac
+            }
         }
-        (false, false) => None,
-    }
+        (false, false) => return false,
+    };
+    out.extend_from_slice(&pick);
+    true
 }
 
 /// Largest pocket triangulated by [`small_cdt`] (its ear search is O(m³)); larger ones go to
@@ -295,7 +323,22 @@ fn in_circle(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
 /// pocket was a fifth of the build (mostly allocation and set-up). Fixed-size stack arrays, no
 /// allocation but the result. `None` (→ spade) when floating-point orientation cannot find an
 /// ear or the flips do not settle (round-off on nearly cocircular points).
+#[cfg(test)]
 fn small_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
+    let mut out = Vec::new();
+    small_cdt_into(vb, lp, &mut out).then_some(out)
+}
+
+/// [`small_cdt`] appending to `out`; `false` (nothing appended) where it returns `None`.
+fn small_cdt_into(vb: &VertexBuilder, lp: &[u32], out: &mut Vec<[u32; 3]>) -> bool {
+    small_cdt_tris(vb, lp).is_some_and(|(tri, nt)| {
+        out.extend(tri[..nt].iter().map(|t| t.map(|i| lp[i as usize])));
+        true
+    })
+}
+
+/// The triangles of [`small_cdt`] in local indices (`tri[..nt]`), on the stack.
+fn small_cdt_tris(vb: &VertexBuilder, lp: &[u32]) -> Option<([[u8; 3]; SMALL_POCKET], usize)> {
     let m = lp.len();
     debug_assert!((3..=SMALL_POCKET).contains(&m));
     let mut p = [[0.0f64; 2]; SMALL_POCKET];
@@ -381,12 +424,7 @@ fn small_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
             break;
         }
     }
-    Some(
-        tri[..nt]
-            .iter()
-            .map(|t| t.map(|i| lp[i as usize]))
-            .collect(),
-    )
+    Some((tri, nt))
 }
 
 /// Crossing-number point-in-polygon test.
