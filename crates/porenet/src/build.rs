@@ -6,8 +6,8 @@ use crate::error::MeshError;
 use crate::input::{MeshInput, MeshParams, Wall};
 use crate::mesh::*;
 use crate::solid_region::{
-    clip_grain, contact_lines, corner_position, exact_area, polygonise, EdgeKind, PVert, Region,
-    VKey,
+    clip_grain, clip_grain_with, contact_lines, corner_position, exact_area, polygonise,
+    ClipScratch, EdgeKind, PVert, Region, VKey,
 };
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
@@ -56,14 +56,16 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
     let grid: Vec<(f64, f64)> = (0..params.n_seg)
         .map(|k| (k as f64 * step).sin_cos())
         .collect();
+    // One clipper scratch per rayon task (temporaries only: the results do not depend on it).
     let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
         .with_min_len(256)
-        .map(|g| {
+        .map_init(ClipScratch::default, |scratch, g| {
             let cs = &adj[adj_start[g] as usize..adj_start[g + 1] as usize];
-            let region = clip_grain(input, &contacts, &lines, g as u32, cs);
+            let region = clip_grain_with(input, &contacts, &lines, g as u32, cs, scratch);
             let area = exact_area(&region, [input.x[g], input.y[g]], input.radius[g]);
-            let mut poly = Vec::new();
+            // Region vertices, the grid vertices of its arcs and the slot ends.
+            let mut poly = Vec::with_capacity(region.verts.len() + params.n_seg + 2);
             polygonise(
                 input,
                 &contacts,
@@ -129,18 +131,25 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
     }
     let rep = merge_twins(&mut vb, 1e-9 * d_min.max(1e-300));
     // Polygons in merged ids, without repeated consecutive vertices.
-    let polys: Vec<Vec<u32>> = (0..n)
-        .map(|g| {
-            let mut ids: Vec<u32> = poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize]
-                .iter()
-                .map(|&v| rep.as_ref().map_or(v, |r| r[v as usize]))
-                .collect();
-            ids.dedup();
-            while ids.len() > 1 && ids.first() == ids.last() {
-                ids.pop();
+    // Flat (one allocation, not one per grain); grain `g`'s polygon is `polys[g]`.
+    let mut poly_flat: Vec<u32> = Vec::with_capacity(poly_ids.len());
+    let mut flat_start = vec![0usize; n + 1];
+    for g in 0..n {
+        let base = poly_flat.len();
+        for &v in &poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize] {
+            let v = rep.as_ref().map_or(v, |r| r[v as usize]);
+            // `dedup`: no repeated consecutive vertex.
+            if poly_flat.len() == base || poly_flat[poly_flat.len() - 1] != v {
+                poly_flat.push(v);
             }
-            ids
-        })
+        }
+        while poly_flat.len() - base > 1 && poly_flat[base] == poly_flat[poly_flat.len() - 1] {
+            poly_flat.pop();
+        }
+        flat_start[g + 1] = poly_flat.len();
+    }
+    let polys: Vec<&[u32]> = (0..n)
+        .map(|g| &poly_flat[flat_start[g]..flat_start[g + 1]])
         .collect();
     if let Some(r) = &rep {
         for c in centre_id.iter_mut() {
@@ -193,7 +202,17 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
         }
     };
     assemble(
-        input, params, contacts, near, &lines, per_grain, vb, owner, tri, d_min,
+        input,
+        params,
+        contacts,
+        near,
+        &lines,
+        per_grain,
+        vb,
+        owner,
+        tri,
+        d_min,
+        (&adj_start, &adj),
     )
 }
 
@@ -510,6 +529,7 @@ fn assemble(
     owner_given: Option<Vec<u32>>,
     tri: Triangles,
     d_min: f64,
+    (adj_start, adj): (&[u32], &[u32]),
 ) -> Result<Mesh, MeshError> {
     let n = input.len();
     let nt = tri.v.len();
@@ -669,9 +689,17 @@ fn assemble(
                         solid_faces.v1.push(b);
                         let (ga, gb) = (owner[k], owner[nb]);
                         let c = if ga != gb {
-                            contacts
-                                .find(ga.min(gb), Partner::Grain(ga.max(gb)))
-                                .map(|c| c as u32)
+                            // The contact (lo, Grain(hi)) among lo's few contacts: what
+                            // `contacts.find` returns, without the binary search.
+                            let (lo, hi) = (ga.min(gb), ga.max(gb));
+                            adj[adj_start[lo as usize] as usize
+                                ..adj_start[lo as usize + 1] as usize]
+                                .iter()
+                                .copied()
+                                .find(|&c| {
+                                    contacts.a[c as usize] == lo
+                                        && contacts.partner[c as usize] == Partner::Grain(hi)
+                                })
                                 .unwrap_or(NONE)
                         } else {
                             NONE

@@ -24,7 +24,7 @@ fn common_any(vb: &VertexBuilder, a: u32, b: u32) -> bool {
 /// `chains[w]`: the vertices on wall `w` sorted along it (x for bottom/top, y for left/right).
 pub(crate) fn triangulate_pockets(
     vb: &VertexBuilder,
-    polys: &[Vec<u32>],
+    polys: &[&[u32]],
     centre_id: &[u32],
     chains: &[Vec<u32>; 4],
 ) -> Option<(Triangles, Vec<u32>)> {

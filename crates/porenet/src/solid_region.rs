@@ -276,6 +276,15 @@ pub(crate) fn arc_span(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     0.0
 }
 
+/// Working buffers of [`clip_grain_with`], reused from grain to grain (the clipper's
+/// temporaries were two allocations per grain, plus regrowth).
+#[derive(Default)]
+pub(crate) struct ClipScratch {
+    verts: Vec<RVert>,
+    out: Vec<RVert>,
+    s: Vec<f64>,
+}
+
 /// Clips grain `g`'s disc by the lines of its contacts `cs` (indices into `contacts`).
 pub(crate) fn clip_grain(
     input: &MeshInput<'_>,
@@ -284,16 +293,29 @@ pub(crate) fn clip_grain(
     g: u32,
     cs: &[u32],
 ) -> Region {
+    clip_grain_with(input, contacts, lines, g, cs, &mut ClipScratch::default())
+}
+
+/// [`clip_grain`] with caller-owned working buffers.
+pub(crate) fn clip_grain_with(
+    input: &MeshInput<'_>,
+    contacts: &ContactList,
+    lines: &[ContactLine],
+    g: u32,
+    cs: &[u32],
+    scratch: &mut ClipScratch,
+) -> Region {
     let gi = g as usize;
     let c = [input.x[gi], input.y[gi]];
     let r = input.radius[gi];
     let mut region = Region {
         full: true,
-        verts: Vec::new(),
+        verts: std::mem::take(&mut scratch.verts),
         ang: Vec::new(),
     };
-    let mut out: Vec<RVert> = Vec::with_capacity(16);
-    let mut s: Vec<f64> = Vec::with_capacity(16);
+    region.verts.clear();
+    let mut out = std::mem::take(&mut scratch.out);
+    let s = &mut scratch.s;
     for &ci in cs {
         let cl = &lines[ci as usize];
         if !cl.ok {
@@ -412,7 +434,23 @@ pub(crate) fn clip_grain(
         }
     }
     let _ = r;
-    region.ang = region.verts.iter().map(|v| angle_from(c, v.p)).collect();
+    // The result gets exactly sized vectors; the working ones go back to the scratch.
+    let verts = region.verts.to_vec();
+    scratch.verts = std::mem::replace(&mut region.verts, verts);
+    scratch.out = out;
+    // Polar angles are read only at the ends of arc edges (`arc_span`, `polygonise`): other
+    // vertices (between two lines, most of them at low porosity) skip the `atan2` and hold NaN.
+    let m = region.verts.len();
+    region.ang = (0..m)
+        .map(|k| {
+            let v = &region.verts[k];
+            if v.edge == EdgeKind::Arc || region.verts[(k + m - 1) % m].edge == EdgeKind::Arc {
+                angle_from(c, v.p)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
     region
 }
 
