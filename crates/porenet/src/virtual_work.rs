@@ -85,32 +85,56 @@ impl VirtualWork {
             start: vec![0],
             ..Default::default()
         };
+        // The first VP each grain borders (for moving cells with no VP at any vertex).
+        let mut first_vp = vec![NONE; mesh.n_grains];
+        for (&g, &p) in mesh.grain_seg.grain.iter().zip(&mesh.grain_seg.vp) {
+            if first_vp[g as usize] == NONE {
+                first_vp[g as usize] = p;
+            }
+        }
+        // Nearly every solid cell of a dense specimen is shared (it touches a contact-line end).
+        let ns = mesh.solid_tri.len();
+        out.start.reserve(ns);
+        out.cell.reserve(ns);
+        out.tri.reserve(ns);
+        out.area_ref.reserve(ns);
+        out.vp.reserve(2 * ns);
+        out.w.reserve(2 * ns);
         for (k, tri) in mesh.solid_tri.iter().enumerate() {
             let g = mesh.solid_grain[k];
-            let owners: Vec<u32> = tri
-                .iter()
-                .filter(|&&v| !rigid_with(&key[v as usize], g))
-                .map(|&v| owner[v as usize])
-                .filter(|&o| o != NONE)
-                .collect();
-            let moving = tri.iter().any(|&v| !rigid_with(&key[v as usize], g));
+            // Owners of the non-rigid vertices, in vertex order (on the stack: this ran one
+            // allocation per solid cell).
+            let mut owners = [NONE; 3];
+            let mut n_own = 0;
+            let mut moving = false;
+            for &v in tri {
+                if !rigid_with(&key[v as usize], g) {
+                    moving = true;
+                    let o = owner[v as usize];
+                    if o != NONE {
+                        owners[n_own] = o;
+                        n_own += 1;
+                    }
+                }
+            }
             if !moving {
                 continue;
             }
             // A moving cell with no VP at any of its vertices (deep inside a triple overlap)
             // goes to the first VP its grain borders, so a uniform pressure still sees it.
-            let owners = if owners.is_empty() {
-                match (0..mesh.grain_seg.vp.len()).find(|&q| mesh.grain_seg.grain[q] == g) {
-                    Some(q) => vec![mesh.grain_seg.vp[q]],
-                    None => continue,
+            if n_own == 0 {
+                match first_vp.get(g as usize) {
+                    Some(&p) if p != NONE => {
+                        owners[0] = p;
+                        n_own = 1;
+                    }
+                    _ => continue,
                 }
-            } else {
-                owners
-            };
-            let w = 1.0 / owners.len() as f64;
+            }
+            let w = 1.0 / n_own as f64;
             out.cell.push(k as u32);
             out.tri.push(*tri);
-            for o in owners {
+            for &o in &owners[..n_own] {
                 out.vp.push(o);
                 out.w.push(w);
             }
