@@ -378,12 +378,9 @@ fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
         let b = x.to_bits() as i64;
         ((b ^ (((b >> 63) as u64) >> 1) as i64) as u64) ^ (1u64 << 63)
     };
-    let mut keyed: Vec<u128> = (0..n)
-        .map(|v| ((total_order_key(vb.x[v]) as u128) << 32) | v as u128)
-        .collect();
-    keyed.sort_unstable();
-    let order: Vec<u32> = keyed.iter().map(|&k| k as u32).collect();
-    drop(keyed);
+    let keys: Vec<u64> = (0..n).map(|v| total_order_key(vb.x[v])).collect();
+    let order = radix_order(&keys);
+    drop(keys);
     let mut rep: Vec<u32> = (0..n as u32).collect();
     let mut any = false;
     for a in 0..n {
@@ -459,6 +456,35 @@ fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
         return Some(rep);
     }
     None
+}
+
+/// Indices `0..keys.len()` sorted by `(keys[i], i)`: a stable least-significant-digit radix
+/// sort on bytes (a byte shared by every key, such as the high bytes of coordinates in one box,
+/// costs no pass). The order `sort_by_key(|i| (keys[i], i))` gives, in linear time.
+fn radix_order(keys: &[u64]) -> Vec<u32> {
+    let n = keys.len();
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    let mut tmp = vec![0u32; n];
+    for byte in 0..8 {
+        let shift = 8 * byte;
+        let mut count = [0u32; 257];
+        for &k in keys {
+            count[((k >> shift) & 0xff) as usize + 1] += 1;
+        }
+        if count.iter().any(|&c| c as usize == n) {
+            continue; // every key has this byte: the pass would not move anything
+        }
+        for d in 0..256 {
+            count[d + 1] += count[d];
+        }
+        for &i in &order {
+            let d = ((keys[i as usize] >> shift) & 0xff) as usize;
+            tmp[count[d] as usize] = i;
+            count[d] += 1;
+        }
+        std::mem::swap(&mut order, &mut tmp);
+    }
+    order
 }
 
 /// One constrained Delaunay triangulation of the whole box (the fallback when the pore space
@@ -863,17 +889,34 @@ fn find_line(region: &Region, c: u32, vb: &VertexBuilder) -> Option<(u32, u32)> 
 /// without any end VP a fallback VP (one bordering its grains) to load it under pressure.
 fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSegments, n: usize) {
     let ns = s2s.contact.len();
-    let mut ends: Vec<(u32, u32)> = Vec::with_capacity(2 * ns);
+    // The (vertex, channel) pairs sorted, by a counting sort on the vertex (channels are
+    // visited in increasing order, so each vertex's entries come out sorted too: the array
+    // `sort_unstable` gave, without the comparison sort).
+    let nv = s2s
+        .v0
+        .iter()
+        .chain(&s2s.v1)
+        .map(|&v| v as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut vstart = vec![0u32; nv + 1];
     for s in 0..ns {
-        ends.push((s2s.v0[s], s as u32));
-        ends.push((s2s.v1[s], s as u32));
+        vstart[s2s.v0[s] as usize + 1] += 1;
+        vstart[s2s.v1[s] as usize + 1] += 1;
     }
-    ends.sort_unstable();
-    let lookup = |v: u32| {
-        let lo = ends.partition_point(|e| e.0 < v);
-        let hi = ends.partition_point(|e| e.0 <= v);
-        lo..hi
-    };
+    for v in 0..nv {
+        vstart[v + 1] += vstart[v];
+    }
+    let mut fill = vstart.clone();
+    let mut ends: Vec<(u32, u32)> = vec![(0, 0); 2 * ns];
+    for s in 0..ns {
+        for v in [s2s.v0[s], s2s.v1[s]] {
+            let slot = &mut fill[v as usize];
+            ends[*slot as usize] = (v, s as u32);
+            *slot += 1;
+        }
+    }
+    let lookup = |v: u32| vstart[v as usize] as usize..vstart[v as usize + 1] as usize;
     let (a0, b0) = (s2s.vp_a.clone(), s2s.vp_b.clone());
     for s in 0..ns {
         for end in 0..2 {
@@ -913,8 +956,10 @@ fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSe
             first_vp[g] = seg.vp[k];
         }
     }
-    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for c in 0..contacts.len() {
+    // The contact graph, built only if some channel needs it.
+    let needed = (0..ns).any(|s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE);
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); if needed { n } else { 0 }];
+    for c in (0..contacts.len()).filter(|_| needed) {
         if let Partner::Grain(b) = contacts.partner[c] {
             adj[contacts.a[c] as usize].push(b);
             adj[b as usize].push(contacts.a[c]);

@@ -219,6 +219,27 @@ fn vert_angle(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     }
 }
 
+/// `x.rem_euclid(2π)`, bit for bit, without `fmod` for |x| < 4π (all differences of two polar
+/// angles and of an angle and an orientation in (−π, π]): there `x ∓ 2π` is exact (Sterbenz),
+/// as `fmod` is, and `fmod` itself is a slow library call.
+#[inline]
+fn rem_tau(x: f64) -> f64 {
+    let r = if x > -TAU && x < TAU {
+        x
+    } else if (TAU..2.0 * TAU).contains(&x) {
+        x - TAU
+    } else if x > -2.0 * TAU && x < -TAU {
+        x + TAU
+    } else {
+        x % TAU
+    };
+    if r < 0.0 {
+        r + TAU
+    } else {
+        r
+    }
+}
+
 /// Angular tolerance [rad] below which two points on a circle count as the same point: a
 /// crossing that close to an arc end is the arc end (round-off twins of degenerate triple
 /// points must not open a spurious full-circle arc).
@@ -262,7 +283,7 @@ pub(crate) fn arc_span(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     let m = region.verts.len();
     let a = region.verts[k].p;
     let b = region.verts[(k + 1) % m].p;
-    let span = (vert_angle(region, (k + 1) % m, c) - vert_angle(region, k, c)).rem_euclid(TAU);
+    let span = rem_tau(vert_angle(region, (k + 1) % m, c) - vert_angle(region, k, c));
     if span > ANG_TOL && span < TAU - ANG_TOL {
         return span;
     }
@@ -550,7 +571,7 @@ pub(crate) fn polygonise(
             EdgeKind::Arc => {
                 let alpha = vert_angle(region, k, c);
                 let span = arc_span(region, k, c);
-                let rel = (alpha - th).rem_euclid(TAU);
+                let rel = rem_tau(alpha - th);
                 let k_lo = ((rel + delta) / step).floor() as i64 + 1;
                 let k_hi = ((rel + span - delta) / step).ceil() as i64 - 1;
                 for kk in k_lo..=k_hi {
