@@ -1,5 +1,5 @@
 //! Runs one operation on the reference specimen for instruction counting:
-//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwnew> [n_seg] [reps]`
+//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwnew|needs> [n_seg] [reps]`
 //! (one rayon thread is set by `RAYON_NUM_THREADS=1`). Deterministic nudge as in the benches.
 
 use porenet::packing::read_packing_csv;
@@ -73,6 +73,16 @@ fn main() {
                 std::hint::black_box((&out, &dv));
             }
             eprintln!("vw only: {:?}/rep", t1.elapsed() / reps as u32);
+        }
+        "needs" => {
+            // The per-step trigger check when nothing triggers (every loop runs): the built
+            // mesh against its own input.
+            let m = build_mesh(&p.input(), &prm).unwrap();
+            for _ in 0..reps {
+                let r = needs_remesh(&m, &p.input()).unwrap();
+                std::hint::black_box(&r);
+            }
+            eprintln!("needs_remesh: {:?}", needs_remesh(&m, &p.input()).unwrap());
         }
         "vwnew" => {
             // VirtualWork::new, once per (re)mesh in the coupled run.

@@ -258,16 +258,19 @@ pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshR
         }
     }
     let f = mesh.params.degenerate_fraction;
+    // `vp_area` is always the area at the current vertex positions (every move and rebuild
+    // sets it by the same `tri_area`), so it is read instead of recomputed.
     for i in 0..mesh.vp_tri.len() {
-        if tri_area(&mesh.vx, &mesh.vy, mesh.vp_tri[i]) <= f * mesh.build.vp_area[i] {
+        if mesh.vp_area[i] <= f * mesh.build.vp_area[i] {
             return Ok(Some(RemeshReason::TriangleDegenerate {
                 vp: true,
                 cell: i as u32,
             }));
         }
     }
+    let (vx, vy) = (&mesh.vx[..], &mesh.vy[..mesh.vx.len()]);
     for i in 0..mesh.solid_tri.len() {
-        if tri_area(&mesh.vx, &mesh.vy, mesh.solid_tri[i]) <= f * mesh.build.solid_area[i] {
+        if tri_area(vx, vy, mesh.solid_tri[i]) <= f * mesh.build.solid_area[i] {
             return Ok(Some(RemeshReason::TriangleDegenerate {
                 vp: false,
                 cell: i as u32,

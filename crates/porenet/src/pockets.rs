@@ -387,6 +387,16 @@ fn small_cdt_tris(vb: &VertexBuilder, lp: &[u32]) -> Option<([[u8; 3]; SMALL_POC
         let (a, b) = (a as usize, b as usize);
         (a + 1) % m == b || (b + 1) % m == a
     };
+    // `edge_tri[a][b]`: the triangle holding the directed edge a → b (each directed edge is in
+    // exactly one triangle: ear clipping and flips keep the triangulation combinatorially
+    // valid), so the triangle across an edge is a table read, not a search over all triangles.
+    const NO_TRI: u8 = u8::MAX;
+    let mut edge_tri = [[NO_TRI; SMALL_POCKET]; SMALL_POCKET];
+    for (t, tr) in tri[..nt].iter().enumerate() {
+        for e in 0..3 {
+            edge_tri[tr[e] as usize][tr[(e + 1) % 3] as usize] = t as u8;
+        }
+    }
     let mut flips = 0usize;
     let max_flips = 4 * m * m;
     loop {
@@ -398,11 +408,12 @@ fn small_cdt_tris(vb: &VertexBuilder, lp: &[u32]) -> Option<([[u8; 3]; SMALL_POC
                     continue;
                 }
                 // The triangle on the other side holds the edge as b → a.
-                let (u, f) = (0..nt).find_map(|u| {
-                    (0..3)
-                        .find(|&f| tri[u][f] == b && tri[u][(f + 1) % 3] == a)
-                        .map(|f| (u, f))
-                })?;
+                let u = edge_tri[b as usize][a as usize];
+                if u == NO_TRI {
+                    return None;
+                }
+                let u = u as usize;
+                let f = (0..3).find(|&f| tri[u][f] == b && tri[u][(f + 1) % 3] == a)?;
                 let d = tri[u][(f + 2) % 3];
                 let (pa, pb, pc, pd) = (p[a as usize], p[b as usize], p[c as usize], p[d as usize]);
                 if in_circle(pa, pb, pc, pd) > 0.0
@@ -411,6 +422,13 @@ fn small_cdt_tris(vb: &VertexBuilder, lp: &[u32]) -> Option<([[u8; 3]; SMALL_POC
                 {
                     tri[t] = [a, d, c];
                     tri[u] = [d, b, c];
+                    for (k, tr) in [(t, tri[t]), (u, tri[u])] {
+                        for e in 0..3 {
+                            edge_tri[tr[e] as usize][tr[(e + 1) % 3] as usize] = k as u8;
+                        }
+                    }
+                    edge_tri[a as usize][b as usize] = NO_TRI;
+                    edge_tri[b as usize][a as usize] = NO_TRI;
                     changed = true;
                     flips += 1;
                     if flips > max_flips {
