@@ -635,15 +635,29 @@ fn assemble(
     solid_faces.v0.reserve(n_face);
     solid_faces.v1.reserve(n_face);
     solid_faces.contact.reserve(n_face);
+    // A VP has at most three grain edges (two is typical of a pocket between grains).
     for v in [
         &mut grain_seg.vp,
         &mut grain_seg.grain,
         &mut grain_seg.solid,
+        &mut grain_seg.v0,
+        &mut grain_seg.v1,
     ] {
-        v.reserve(n_vp);
+        v.reserve(2 * n_vp);
     }
-    grain_seg.v0.reserve(n_vp);
-    grain_seg.v1.reserve(n_vp);
+    // At most 3·n_vp/2 T2T channels (three edges per VP, two VPs per channel).
+    let n_t2t = 3 * n_vp / 2 + 1;
+    for v in [&mut t2t.vp_a, &mut t2t.vp_b, &mut t2t.v0, &mut t2t.v1] {
+        v.reserve(n_t2t);
+    }
+    for v in [
+        &mut t2t.length,
+        &mut t2t.edge,
+        &mut t2t.omega,
+        &mut t2t.aperture,
+    ] {
+        v.reserve(n_t2t);
+    }
     let (slo, shi) = params.slot.extent();
     let wall_of = |a: u32, b: u32| -> Option<Wall> {
         let m = vb.walls[a as usize] & vb.walls[b as usize];
@@ -763,6 +777,18 @@ fn assemble(
         }
     }
     let mut s2s = S2sChannels::default();
+    let nc = contacts.len();
+    for v in [
+        &mut s2s.contact,
+        &mut s2s.v0,
+        &mut s2s.v1,
+        &mut s2s.vp_a,
+        &mut s2s.vp_b,
+        &mut s2s.vp_fallback,
+    ] {
+        v.reserve(nc);
+    }
+    s2s.length.reserve(nc);
     let mut contact_s2s = vec![NONE; contacts.len()];
     let mut without_line = 0usize;
     for c in 0..contacts.len() {
