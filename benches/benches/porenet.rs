@@ -1,7 +1,8 @@
 //! Pore-network benchmarks (issue 3): full build, per-step motion update, trigger check, remesh
-//! with transfer, fluid forces, on the reference specimen (tests/data/packing_reference_5pct.csv,
-//! 1114 grains from `dem::prepare` + `confine`, seed 1) and on a 15 000-grain synthetic packing
-//! (porenet's own seeded generator, ≈5 % porosity, 115 × 115 mm).
+//! with transfer, fluid forces (segment rule and virtual work), on the reference specimen
+//! (tests/data/packing_reference_5pct.csv, 1114 grains from `dem::prepare` + `confine`, seed 1)
+//! and on a 15 000-grain synthetic packing (porenet's own seeded generator, ≈5 % porosity,
+//! 115 × 115 mm).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use porenet::packing::{grown_overlapping, read_packing_csv, Packing};
@@ -94,6 +95,36 @@ fn bench_specimen(c: &mut Criterion, name: &str, p: &Packing) {
             };
             fluid_forces(black_box(&base), &p.input(), &loads, &mut out).unwrap()
         })
+    });
+    // The trigger check when nothing triggers (every loop runs: the coupled step's usual case).
+    c.bench_function(&format!("porenet/{name}/needs_remesh_none/n_seg16"), |b| {
+        b.iter(|| needs_remesh(black_box(&base), &p.input()).unwrap())
+    });
+    // The coupled step's virtual-work calls (issue 3 follow-up): forces from non-uniform VP
+    // pressures on the moved mesh, and the fluid-volume correction.
+    let vw = VirtualWork::new(&base);
+    let mut moved = base.clone();
+    move_mesh(&mut moved, &q.input(), 1e-8).unwrap();
+    let vp_p: Vec<f64> = (0..base.n_vp())
+        .map(|i| 1e7 + 1e5 * (i as f64 * 0.618).fract())
+        .collect();
+    let mut vw_out = FluidForces::default();
+    c.bench_function(
+        &format!("porenet/{name}/virtual_work_forces/n_seg16"),
+        |b| {
+            b.iter(|| {
+                vw.forces(black_box(&moved), &q.input(), &vp_p, Some(2e7), &mut vw_out)
+                    .unwrap()
+            })
+        },
+    );
+    let mut dv = Vec::new();
+    c.bench_function(
+        &format!("porenet/{name}/virtual_work_volume_change/n_seg16"),
+        |b| b.iter(|| vw.volume_change(black_box(&moved), &mut dv)),
+    );
+    c.bench_function(&format!("porenet/{name}/virtual_work_new/n_seg16"), |b| {
+        b.iter(|| VirtualWork::new(black_box(&base)))
     });
     c.bench_function(&format!("porenet/{name}/remesh_transfer/n_seg16"), |b| {
         b.iter_batched(

@@ -1,5 +1,5 @@
 //! Runs one operation on the reference specimen for instruction counting:
-//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwnew|needs> [n_seg] [reps]`
+//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwf|vwv|vwnew|needs> [n_seg] [reps]`
 //! (one rayon thread is set by `RAYON_NUM_THREADS=1`). Deterministic nudge as in the benches.
 
 use porenet::packing::read_packing_csv;
@@ -54,7 +54,7 @@ fn main() {
             }
             eprintln!("remesh only: {:?}/rep", t1.elapsed() / reps as u32);
         }
-        "vw" => {
+        "vw" | "vwf" | "vwv" => {
             // The coupled step's per-step calls: VirtualWork::forces and ::volume_change on the
             // moved mesh, with a non-uniform pressure.
             let mut m = build_mesh(&p.input(), &prm).unwrap();
@@ -66,10 +66,15 @@ fn main() {
             let mut out = FluidForces::default();
             let mut dv = Vec::new();
             let t1 = std::time::Instant::now();
+            // `vwf` / `vwv`: forces or volume_change alone.
             for _ in 0..reps {
-                vw.forces(&m, &q.input(), &pres, Some(2e7), &mut out)
-                    .unwrap();
-                vw.volume_change(&m, &mut dv);
+                if what != "vwv" {
+                    vw.forces(&m, &q.input(), &pres, Some(2e7), &mut out)
+                        .unwrap();
+                }
+                if what != "vwf" {
+                    vw.volume_change(&m, &mut dv);
+                }
                 std::hint::black_box((&out, &dv));
             }
             eprintln!("vw only: {:?}/rep", t1.elapsed() / reps as u32);
