@@ -159,7 +159,8 @@ pub(crate) fn triangulate_pockets(
             owner.push(NONE);
         }
     }
-    // Adjacency through directed edges (CSR by start vertex).
+    // Adjacency through directed edges (CSR by start vertex; an entry holds the edge's end
+    // vertex and `3·triangle + edge`).
     let nt = tv.len();
     let mut start = vec![0u32; nv + 1];
     for t in &tv {
@@ -175,25 +176,42 @@ pub(crate) fn triangulate_pockets(
     for (ti, t) in tv.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
-            out[fill[a as usize] as usize] = (b, ti as u32);
+            out[fill[a as usize] as usize] = (b, 3 * ti as u32 + k as u32);
             fill[a as usize] += 1;
         }
     }
-    let mut nbr = vec![[NONE; 3]; nt];
+    // Each edge a → b finds the triangle holding b → a by scanning b's out-edges, and sets
+    // that triangle's edge too (the value its own scan would give), so every shared edge is
+    // scanned once, not twice. An edge used twice in one direction is caught either by the
+    // scan (two entries) or by a second claim on the partner edge.
+    const UNSET: u32 = NONE - 1;
+    let mut nbr = vec![[UNSET; 3]; nt];
     for (ti, t) in tv.iter().enumerate() {
         for k in 0..3 {
+            if nbr[ti][k] != UNSET {
+                continue;
+            }
             let (a, b) = (t[k], t[(k + 1) % 3]);
             let list = &out[start[b as usize] as usize..start[b as usize + 1] as usize];
             let mut found = NONE;
-            for &(to, tj) in list {
+            for &(to, e) in list {
                 if to == a {
                     if found != NONE {
                         return None; // an edge used twice in one direction
                     }
-                    found = tj;
+                    found = e;
                 }
             }
-            nbr[ti][k] = found;
+            if found == NONE {
+                nbr[ti][k] = NONE;
+                continue;
+            }
+            let (tj, f) = ((found / 3) as usize, (found % 3) as usize);
+            nbr[ti][k] = tj as u32;
+            if nbr[tj][f] != UNSET {
+                return None; // its partner edge is claimed twice
+            }
+            nbr[tj][f] = ti as u32;
         }
     }
     Some((Triangles { v: tv, nbr }, owner))
