@@ -379,7 +379,7 @@ fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
         ((b ^ (((b >> 63) as u64) >> 1) as i64) as u64) ^ (1u64 << 63)
     };
     let keys: Vec<u64> = (0..n).map(|v| total_order_key(vb.x[v])).collect();
-    let order = radix_order(&keys);
+    let order = bucket_order(&vb.x, &keys);
     drop(keys);
     let mut rep: Vec<u32> = (0..n as u32).collect();
     let mut any = false;
@@ -458,31 +458,55 @@ fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
     None
 }
 
-/// Indices `0..keys.len()` sorted by `(keys[i], i)`: a stable least-significant-digit radix
-/// sort on bytes (a byte shared by every key, such as the high bytes of coordinates in one box,
-/// costs no pass). The order `sort_by_key(|i| (keys[i], i))` gives, in linear time.
-fn radix_order(keys: &[u64]) -> Vec<u32> {
-    let n = keys.len();
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    let mut tmp = vec![0u32; n];
-    for byte in 0..8 {
-        let shift = 8 * byte;
-        let mut count = [0u32; 257];
-        for &k in keys {
-            count[((k >> shift) & 0xff) as usize + 1] += 1;
+/// Indices `0..x.len()` sorted by `(keys[i], i)`, `keys[i]` the `total_cmp` key of the finite
+/// `x[i]`: a bucket sort on `x` (the bucket index `⌊(x − min)·n/(max − min)⌋` never decreases
+/// as `x` grows, floating-point rounding being monotone), then a stable insertion sort by key
+/// inside each bucket (about one vertex per bucket). Gives what `sort_by_key(|i| (keys[i], i))`
+/// gives, in linear time for spread-out coordinates; a crowded bucket (vertices on a wall share
+/// one x) falls back to a comparison sort.
+fn bucket_order(x: &[f64], keys: &[u64]) -> Vec<u32> {
+    let n = x.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let scale = if hi > lo { n as f64 / (hi - lo) } else { 0.0 };
+    let bucket = |v: f64| (((v - lo) * scale) as usize).min(n - 1);
+    let mut start = vec![0u32; n + 1];
+    for &v in x {
+        start[bucket(v) + 1] += 1;
+    }
+    for b in 0..n {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut order = vec![0u32; n];
+    for (i, &v) in x.iter().enumerate() {
+        let b = bucket(v);
+        order[fill[b] as usize] = i as u32;
+        fill[b] += 1;
+    }
+    for b in 0..n {
+        let part = &mut order[start[b] as usize..start[b + 1] as usize];
+        if part.len() > 32 {
+            part.sort_unstable_by_key(|&i| (keys[i as usize], i));
+            continue;
         }
-        if count.iter().any(|&c| c as usize == n) {
-            continue; // every key has this byte: the pass would not move anything
+        // Stable insertion sort by key (the bucket holds its indices in increasing order).
+        for k in 1..part.len() {
+            let item = part[k];
+            let key = keys[item as usize];
+            let mut j = k;
+            while j > 0 && keys[part[j - 1] as usize] > key {
+                part[j] = part[j - 1];
+                j -= 1;
+            }
+            part[j] = item;
         }
-        for d in 0..256 {
-            count[d + 1] += count[d];
-        }
-        for &i in &order {
-            let d = ((keys[i as usize] >> shift) & 0xff) as usize;
-            tmp[count[d] as usize] = i;
-            count[d] += 1;
-        }
-        std::mem::swap(&mut order, &mut tmp);
     }
     order
 }
@@ -1064,5 +1088,38 @@ impl UnionFind {
             out[i] = label[r];
         }
         (out, k as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The bucket sort of the twin sweep gives exactly the comparison sort's order by
+    /// (x in `total_cmp` order, index): spread coordinates, repeated values (vertices on a
+    /// wall), a crowded bucket (> 32 equal values), ±0 and a lone outlier.
+    #[test]
+    fn bucket_order_matches_the_comparison_sort() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let key = |x: f64| {
+            let b = x.to_bits() as i64;
+            ((b ^ (((b >> 63) as u64) >> 1) as i64) as u64) ^ (1u64 << 63)
+        };
+        for case in 0..40 {
+            let n = 1 + case * 37;
+            let mut x: Vec<f64> = (0..n).map(|_| 0.03 * rng.random::<f64>()).collect();
+            for k in (0..n).step_by(7) {
+                x[k] = 0.0; // a wall
+            }
+            if case % 3 == 0 {
+                x[0] = -0.0;
+                x[n - 1] = 1e3; // outlier: most values share a few buckets
+            }
+            let keys: Vec<u64> = x.iter().map(|&v| key(v)).collect();
+            let mut want: Vec<u32> = (0..n as u32).collect();
+            want.sort_by(|&a, &b| x[a as usize].total_cmp(&x[b as usize]).then(a.cmp(&b)));
+            assert_eq!(bucket_order(&x, &keys), want, "case {case}");
+        }
     }
 }
