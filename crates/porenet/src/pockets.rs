@@ -183,10 +183,13 @@ pub(crate) fn triangulate_pockets(
     // Each edge a → b finds the triangle holding b → a by scanning b's out-edges, and sets
     // that triangle's edge too (the value its own scan would give), so every shared edge is
     // scanned once, not twice. An edge used twice in one direction is caught either by the
-    // scan (two entries) or by a second claim on the partner edge.
+    // scan (two entries) or by a second claim on the partner edge, in any processing order.
+    // Triangles are visited last to first so that in a fan `[c, p_k, p_k+1]` the edge
+    // `c → p_k+1` of triangle k + 1 (scanning p_k+1's few out-edges) comes before the edge
+    // `p_k+1 → c` of triangle k (which would scan all of the centre's).
     const UNSET: u32 = NONE - 1;
     let mut nbr = vec![[UNSET; 3]; nt];
-    for (ti, t) in tv.iter().enumerate() {
+    for (ti, t) in tv.iter().enumerate().rev() {
         for k in 0..3 {
             if nbr[ti][k] != UNSET {
                 continue;
