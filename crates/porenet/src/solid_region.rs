@@ -388,12 +388,19 @@ pub(crate) fn clip_grain_with(
                 .iter()
                 .map(|v| n[0] * v.p[0] + n[1] * v.p[1] - d),
         );
-        if s.iter().all(|&v| v <= 0.0)
-            && !region.verts.iter().enumerate().any(|(k, v)| {
-                v.edge == EdgeKind::Arc && on_arc(c, v.p, region.verts[(k + 1) % m].p, pm.p)
-            })
-        {
-            continue; // nothing cut off
+        // With every vertex inside, the chord can only cut into an arc: the first arc holding
+        // `pm` is remembered, so the loop below does not test `pm` on it and the arcs before
+        // it again (the same test on the same points).
+        let all_in = s.iter().all(|&v| v <= 0.0);
+        let mut hit = usize::MAX;
+        if all_in {
+            match (0..m).find(|&k| {
+                region.verts[k].edge == EdgeKind::Arc
+                    && on_arc(c, region.verts[k].p, region.verts[(k + 1) % m].p, pm.p)
+            }) {
+                Some(k) => hit = k,
+                None => continue, // nothing cut off
+            }
         }
         out.clear();
         for k in 0..m {
@@ -434,7 +441,12 @@ pub(crate) fn clip_grain_with(
                     (true, false) => out.push(pm),
                     (false, true) => out.push(pp),
                     (true, true) => {
-                        if on_arc(c, a.p, b.p, pm.p) && on_arc(c, a.p, b.p, pp.p) {
+                        let pm_on = if all_in && k <= hit {
+                            k == hit
+                        } else {
+                            on_arc(c, a.p, b.p, pm.p)
+                        };
+                        if pm_on && on_arc(c, a.p, b.p, pp.p) {
                             out.push(pm);
                             out.push(pp);
                         }
