@@ -1,5 +1,5 @@
 //! Runs one operation on the reference specimen for instruction counting:
-//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh> [n_seg] [reps]`
+//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwf|vwv|vwnew|needs> [n_seg] [reps]`
 //! (one rayon thread is set by `RAYON_NUM_THREADS=1`). Deterministic nudge as in the benches.
 
 use porenet::packing::read_packing_csv;
@@ -53,6 +53,48 @@ fn main() {
                 std::hint::black_box(&m);
             }
             eprintln!("remesh only: {:?}/rep", t1.elapsed() / reps as u32);
+        }
+        "vw" | "vwf" | "vwv" => {
+            // The coupled step's per-step calls: VirtualWork::forces and ::volume_change on the
+            // moved mesh, with a non-uniform pressure.
+            let mut m = build_mesh(&p.input(), &prm).unwrap();
+            let vw = VirtualWork::new(&m);
+            move_mesh(&mut m, &q.input(), 1e-8).unwrap();
+            let pres: Vec<f64> = (0..m.n_vp())
+                .map(|i| 1e7 + 1e5 * (i as f64 * 0.618).fract())
+                .collect();
+            let mut out = FluidForces::default();
+            let mut dv = Vec::new();
+            let t1 = std::time::Instant::now();
+            // `vwf` / `vwv`: forces or volume_change alone.
+            for _ in 0..reps {
+                if what != "vwv" {
+                    vw.forces(&m, &q.input(), &pres, Some(2e7), &mut out)
+                        .unwrap();
+                }
+                if what != "vwf" {
+                    vw.volume_change(&m, &mut dv);
+                }
+                std::hint::black_box((&out, &dv));
+            }
+            eprintln!("vw only: {:?}/rep", t1.elapsed() / reps as u32);
+        }
+        "needs" => {
+            // The per-step trigger check when nothing triggers (every loop runs): the built
+            // mesh against its own input.
+            let m = build_mesh(&p.input(), &prm).unwrap();
+            for _ in 0..reps {
+                let r = needs_remesh(&m, &p.input()).unwrap();
+                std::hint::black_box(&r);
+            }
+            eprintln!("needs_remesh: {:?}", needs_remesh(&m, &p.input()).unwrap());
+        }
+        "vwnew" => {
+            // VirtualWork::new, once per (re)mesh in the coupled run.
+            let m = build_mesh(&p.input(), &prm).unwrap();
+            for _ in 0..reps {
+                std::hint::black_box(VirtualWork::new(&m));
+            }
         }
         "large" => {
             let w = Walls {

@@ -6,8 +6,8 @@ use crate::error::MeshError;
 use crate::input::{MeshInput, MeshParams, Wall};
 use crate::mesh::*;
 use crate::solid_region::{
-    clip_grain, contact_lines, corner_position, exact_area, polygonise, EdgeKind, PVert, Region,
-    VKey,
+    clip_grain, clip_grain_with, contact_lines, corner_position, exact_area, polygonise,
+    ClipScratch, EdgeKind, PVert, Region, VKey,
 };
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
@@ -56,14 +56,16 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
     let grid: Vec<(f64, f64)> = (0..params.n_seg)
         .map(|k| (k as f64 * step).sin_cos())
         .collect();
+    // One clipper scratch per rayon task (temporaries only: the results do not depend on it).
     let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
         .with_min_len(256)
-        .map(|g| {
+        .map_init(ClipScratch::default, |scratch, g| {
             let cs = &adj[adj_start[g] as usize..adj_start[g + 1] as usize];
-            let region = clip_grain(input, &contacts, &lines, g as u32, cs);
+            let region = clip_grain_with(input, &contacts, &lines, g as u32, cs, scratch);
             let area = exact_area(&region, [input.x[g], input.y[g]], input.radius[g]);
-            let mut poly = Vec::new();
+            // Region vertices, the grid vertices of its arcs and the slot ends.
+            let mut poly = Vec::with_capacity(region.verts.len() + params.n_seg + 2);
             polygonise(
                 input,
                 &contacts,
@@ -129,18 +131,25 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
     }
     let rep = merge_twins(&mut vb, 1e-9 * d_min.max(1e-300));
     // Polygons in merged ids, without repeated consecutive vertices.
-    let polys: Vec<Vec<u32>> = (0..n)
-        .map(|g| {
-            let mut ids: Vec<u32> = poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize]
-                .iter()
-                .map(|&v| rep.as_ref().map_or(v, |r| r[v as usize]))
-                .collect();
-            ids.dedup();
-            while ids.len() > 1 && ids.first() == ids.last() {
-                ids.pop();
+    // Flat (one allocation, not one per grain); grain `g`'s polygon is `polys[g]`.
+    let mut poly_flat: Vec<u32> = Vec::with_capacity(poly_ids.len());
+    let mut flat_start = vec![0usize; n + 1];
+    for g in 0..n {
+        let base = poly_flat.len();
+        for &v in &poly_ids[poly_start[g] as usize..poly_start[g + 1] as usize] {
+            let v = rep.as_ref().map_or(v, |r| r[v as usize]);
+            // `dedup`: no repeated consecutive vertex.
+            if poly_flat.len() == base || poly_flat[poly_flat.len() - 1] != v {
+                poly_flat.push(v);
             }
-            ids
-        })
+        }
+        while poly_flat.len() - base > 1 && poly_flat[base] == poly_flat[poly_flat.len() - 1] {
+            poly_flat.pop();
+        }
+        flat_start[g + 1] = poly_flat.len();
+    }
+    let polys: Vec<&[u32]> = (0..n)
+        .map(|g| &poly_flat[flat_start[g]..flat_start[g + 1]])
         .collect();
     if let Some(r) = &rep {
         for c in centre_id.iter_mut() {
@@ -193,7 +202,17 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
         }
     };
     assemble(
-        input, params, contacts, near, &lines, per_grain, vb, owner, tri, d_min,
+        input,
+        params,
+        contacts,
+        near,
+        &lines,
+        per_grain,
+        vb,
+        owner,
+        tri,
+        d_min,
+        (&adj_start, &adj),
     )
 }
 
@@ -352,12 +371,16 @@ pub(crate) struct Triangles {
 fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
     let n = vb.x.len();
     // Sweep in x order: O(n log n).
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    order.sort_unstable_by(|&a, &b| {
-        vb.x[a as usize]
-            .total_cmp(&vb.x[b as usize])
-            .then(a.cmp(&b))
-    });
+    // Sorting packed integer keys (x in `total_cmp` order, then the index) gives the order of
+    // `sort_by(x.total_cmp, then index)` without a comparator reading `x` through the indices
+    // (that sort was ~8 % of the build).
+    let total_order_key = |x: f64| {
+        let b = x.to_bits() as i64;
+        ((b ^ (((b >> 63) as u64) >> 1) as i64) as u64) ^ (1u64 << 63)
+    };
+    let keys: Vec<u64> = (0..n).map(|v| total_order_key(vb.x[v])).collect();
+    let order = bucket_order(&vb.x, &keys);
+    drop(keys);
     let mut rep: Vec<u32> = (0..n as u32).collect();
     let mut any = false;
     for a in 0..n {
@@ -435,6 +458,59 @@ fn merge_twins(vb: &mut VertexBuilder, eps: f64) -> Option<Vec<u32>> {
     None
 }
 
+/// Indices `0..x.len()` sorted by `(keys[i], i)`, `keys[i]` the `total_cmp` key of the finite
+/// `x[i]`: a bucket sort on `x` (the bucket index `⌊(x − min)·n/(max − min)⌋` never decreases
+/// as `x` grows, floating-point rounding being monotone), then a stable insertion sort by key
+/// inside each bucket (about one vertex per bucket). Gives what `sort_by_key(|i| (keys[i], i))`
+/// gives, in linear time for spread-out coordinates; a crowded bucket (vertices on a wall share
+/// one x) falls back to a comparison sort.
+fn bucket_order(x: &[f64], keys: &[u64]) -> Vec<u32> {
+    let n = x.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let scale = if hi > lo { n as f64 / (hi - lo) } else { 0.0 };
+    let bucket = |v: f64| (((v - lo) * scale) as usize).min(n - 1);
+    let mut start = vec![0u32; n + 1];
+    for &v in x {
+        start[bucket(v) + 1] += 1;
+    }
+    for b in 0..n {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut order = vec![0u32; n];
+    for (i, &v) in x.iter().enumerate() {
+        let b = bucket(v);
+        order[fill[b] as usize] = i as u32;
+        fill[b] += 1;
+    }
+    for b in 0..n {
+        let part = &mut order[start[b] as usize..start[b + 1] as usize];
+        if part.len() > 32 {
+            part.sort_unstable_by_key(|&i| (keys[i as usize], i));
+            continue;
+        }
+        // Stable insertion sort by key (the bucket holds its indices in increasing order).
+        for k in 1..part.len() {
+            let item = part[k];
+            let key = keys[item as usize];
+            let mut j = k;
+            while j > 0 && keys[part[j - 1] as usize] > key {
+                part[j] = part[j - 1];
+                j -= 1;
+            }
+            part[j] = item;
+        }
+    }
+    order
+}
+
 /// One constrained Delaunay triangulation of the whole box (the fallback when the pore space
 /// is not a set of simple pockets).
 fn triangulate(vb: &mut VertexBuilder, edges: &[[usize; 2]]) -> Result<Triangles, MeshError> {
@@ -503,6 +579,7 @@ fn assemble(
     owner_given: Option<Vec<u32>>,
     tri: Triangles,
     d_min: f64,
+    (adj_start, adj): (&[u32], &[u32]),
 ) -> Result<Mesh, MeshError> {
     let n = input.len();
     let nt = tri.v.len();
@@ -582,15 +659,29 @@ fn assemble(
     solid_faces.v0.reserve(n_face);
     solid_faces.v1.reserve(n_face);
     solid_faces.contact.reserve(n_face);
+    // A VP has at most three grain edges (two is typical of a pocket between grains).
     for v in [
         &mut grain_seg.vp,
         &mut grain_seg.grain,
         &mut grain_seg.solid,
+        &mut grain_seg.v0,
+        &mut grain_seg.v1,
     ] {
-        v.reserve(n_vp);
+        v.reserve(2 * n_vp);
     }
-    grain_seg.v0.reserve(n_vp);
-    grain_seg.v1.reserve(n_vp);
+    // At most 3·n_vp/2 T2T channels (three edges per VP, two VPs per channel).
+    let n_t2t = 3 * n_vp / 2 + 1;
+    for v in [&mut t2t.vp_a, &mut t2t.vp_b, &mut t2t.v0, &mut t2t.v1] {
+        v.reserve(n_t2t);
+    }
+    for v in [
+        &mut t2t.length,
+        &mut t2t.edge,
+        &mut t2t.omega,
+        &mut t2t.aperture,
+    ] {
+        v.reserve(n_t2t);
+    }
     let (slo, shi) = params.slot.extent();
     let wall_of = |a: u32, b: u32| -> Option<Wall> {
         let m = vb.walls[a as usize] & vb.walls[b as usize];
@@ -662,9 +753,17 @@ fn assemble(
                         solid_faces.v1.push(b);
                         let (ga, gb) = (owner[k], owner[nb]);
                         let c = if ga != gb {
-                            contacts
-                                .find(ga.min(gb), Partner::Grain(ga.max(gb)))
-                                .map(|c| c as u32)
+                            // The contact (lo, Grain(hi)) among lo's few contacts: what
+                            // `contacts.find` returns, without the binary search.
+                            let (lo, hi) = (ga.min(gb), ga.max(gb));
+                            adj[adj_start[lo as usize] as usize
+                                ..adj_start[lo as usize + 1] as usize]
+                                .iter()
+                                .copied()
+                                .find(|&c| {
+                                    contacts.a[c as usize] == lo
+                                        && contacts.partner[c as usize] == Partner::Grain(hi)
+                                })
                                 .unwrap_or(NONE)
                         } else {
                             NONE
@@ -702,6 +801,18 @@ fn assemble(
         }
     }
     let mut s2s = S2sChannels::default();
+    let nc = contacts.len();
+    for v in [
+        &mut s2s.contact,
+        &mut s2s.v0,
+        &mut s2s.v1,
+        &mut s2s.vp_a,
+        &mut s2s.vp_b,
+        &mut s2s.vp_fallback,
+    ] {
+        v.reserve(nc);
+    }
+    s2s.length.reserve(nc);
     let mut contact_s2s = vec![NONE; contacts.len()];
     let mut without_line = 0usize;
     for c in 0..contacts.len() {
@@ -828,17 +939,34 @@ fn find_line(region: &Region, c: u32, vb: &VertexBuilder) -> Option<(u32, u32)> 
 /// without any end VP a fallback VP (one bordering its grains) to load it under pressure.
 fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSegments, n: usize) {
     let ns = s2s.contact.len();
-    let mut ends: Vec<(u32, u32)> = Vec::with_capacity(2 * ns);
+    // The (vertex, channel) pairs sorted, by a counting sort on the vertex (channels are
+    // visited in increasing order, so each vertex's entries come out sorted too: the array
+    // `sort_unstable` gave, without the comparison sort).
+    let nv = s2s
+        .v0
+        .iter()
+        .chain(&s2s.v1)
+        .map(|&v| v as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut vstart = vec![0u32; nv + 1];
     for s in 0..ns {
-        ends.push((s2s.v0[s], s as u32));
-        ends.push((s2s.v1[s], s as u32));
+        vstart[s2s.v0[s] as usize + 1] += 1;
+        vstart[s2s.v1[s] as usize + 1] += 1;
     }
-    ends.sort_unstable();
-    let lookup = |v: u32| {
-        let lo = ends.partition_point(|e| e.0 < v);
-        let hi = ends.partition_point(|e| e.0 <= v);
-        lo..hi
-    };
+    for v in 0..nv {
+        vstart[v + 1] += vstart[v];
+    }
+    let mut fill = vstart.clone();
+    let mut ends: Vec<(u32, u32)> = vec![(0, 0); 2 * ns];
+    for s in 0..ns {
+        for v in [s2s.v0[s], s2s.v1[s]] {
+            let slot = &mut fill[v as usize];
+            ends[*slot as usize] = (v, s as u32);
+            *slot += 1;
+        }
+    }
+    let lookup = |v: u32| vstart[v as usize] as usize..vstart[v as usize + 1] as usize;
     let (a0, b0) = (s2s.vp_a.clone(), s2s.vp_b.clone());
     for s in 0..ns {
         for end in 0..2 {
@@ -878,8 +1006,10 @@ fn resolve_s2s_ends(s2s: &mut S2sChannels, contacts: &ContactList, seg: &GrainSe
             first_vp[g] = seg.vp[k];
         }
     }
-    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for c in 0..contacts.len() {
+    // The contact graph, built only if some channel needs it.
+    let needed = (0..ns).any(|s| s2s.vp_a[s] == NONE && s2s.vp_b[s] == NONE);
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); if needed { n } else { 0 }];
+    for c in (0..contacts.len()).filter(|_| needed) {
         if let Partner::Grain(b) = contacts.partner[c] {
             adj[contacts.a[c] as usize].push(b);
             adj[b as usize].push(contacts.a[c]);
@@ -958,5 +1088,38 @@ impl UnionFind {
             out[i] = label[r];
         }
         (out, k as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The bucket sort of the twin sweep gives exactly the comparison sort's order by
+    /// (x in `total_cmp` order, index): spread coordinates, repeated values (vertices on a
+    /// wall), a crowded bucket (> 32 equal values), ±0 and a lone outlier.
+    #[test]
+    fn bucket_order_matches_the_comparison_sort() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let key = |x: f64| {
+            let b = x.to_bits() as i64;
+            ((b ^ (((b >> 63) as u64) >> 1) as i64) as u64) ^ (1u64 << 63)
+        };
+        for case in 0..40 {
+            let n = 1 + case * 37;
+            let mut x: Vec<f64> = (0..n).map(|_| 0.03 * rng.random::<f64>()).collect();
+            for k in (0..n).step_by(7) {
+                x[k] = 0.0; // a wall
+            }
+            if case % 3 == 0 {
+                x[0] = -0.0;
+                x[n - 1] = 1e3; // outlier: most values share a few buckets
+            }
+            let keys: Vec<u64> = x.iter().map(|&v| key(v)).collect();
+            let mut want: Vec<u32> = (0..n as u32).collect();
+            want.sort_by(|&a, &b| x[a as usize].total_cmp(&x[b as usize]).then(a.cmp(&b)));
+            assert_eq!(bucket_order(&x, &keys), want, "case {case}");
+        }
     }
 }

@@ -117,11 +117,10 @@ pub(crate) fn contact_line(input: &MeshInput<'_>, a: u32, partner: Partner) -> C
     }
 }
 
-/// Radical line of grains `i < j` as `(n, d)`, `n·p = d`, with `n` from `i` to `j`; defined even
-/// when the circles do not cut each other.
-fn pair_line(input: &MeshInput<'_>, i: usize, j: usize) -> ([f64; 2], f64) {
-    let (xi, yi, ri) = (input.x[i], input.y[i], input.radius[i]);
-    let (xj, yj, rj) = (input.x[j], input.y[j], input.radius[j]);
+/// Radical line of grains `i < j` (centres and radii) as `(n, d)`, `n·p = d`, with `n` from
+/// `i` to `j`; defined even when the circles do not cut each other.
+#[inline]
+fn pair_line_xy(xi: f64, yi: f64, ri: f64, xj: f64, yj: f64, rj: f64) -> ([f64; 2], f64) {
     let dx = xj - xi;
     let dy = yj - yi;
     let d2 = (dx * dx + dy * dy).max(1e-300);
@@ -134,17 +133,6 @@ fn pair_line(input: &MeshInput<'_>, i: usize, j: usize) -> ([f64; 2], f64) {
 
 fn wall_line(walls: &Walls, w: Wall) -> ([f64; 2], f64) {
     walls.halfplane(w)
-}
-
-fn line_of_code(input: &MeshInput<'_>, g: u32, code: u32) -> ([f64; 2], f64) {
-    if code >= u32::MAX - 3 {
-        wall_line(
-            &input.walls,
-            Wall::from_index((code - (u32::MAX - 3)) as usize),
-        )
-    } else {
-        pair_line(input, g as usize, code as usize)
-    }
 }
 
 fn intersect_lines(l1: ([f64; 2], f64), l2: ([f64; 2], f64), fallback: [f64; 2]) -> [f64; 2] {
@@ -163,6 +151,19 @@ pub(crate) fn triple_position(
     gens: [u32; 3],
     fallback: [f64; 2],
 ) -> [f64; 2] {
+    triple_position_moved(input, gens, fallback, (usize::MAX, 0.0, 0.0))
+}
+
+/// [`triple_position`] with grain `moved.0`'s centre at `(moved.1, moved.2)` instead of its
+/// input position: the virtual work's central differences perturb one centre without copying
+/// the centre arrays, and get bit for bit what a perturbed input would give.
+#[inline]
+pub(crate) fn triple_position_moved(
+    input: &MeshInput<'_>,
+    gens: [u32; 3],
+    fallback: [f64; 2],
+    moved: (usize, f64, f64),
+) -> [f64; 2] {
     let wall_base = u32::MAX - 3;
     let [g1, g2, g3] = gens;
     if g2 >= wall_base {
@@ -171,8 +172,22 @@ pub(crate) fn triple_position(
         let w2 = Wall::from_index((g3 - wall_base) as usize);
         return corner_position(&input.walls, w1 as u8, w2 as u8);
     }
-    let l1 = pair_line(input, g1 as usize, g2 as usize);
-    let l2 = line_of_code(input, g1, g3);
+    let at = |i: u32| {
+        let i = i as usize;
+        if i == moved.0 {
+            (moved.1, moved.2, input.radius[i])
+        } else {
+            (input.x[i], input.y[i], input.radius[i])
+        }
+    };
+    let (c1, c2) = (at(g1), at(g2));
+    let l1 = pair_line_xy(c1.0, c1.1, c1.2, c2.0, c2.1, c2.2);
+    let l2 = if g3 >= wall_base {
+        wall_line(&input.walls, Wall::from_index((g3 - wall_base) as usize))
+    } else {
+        let c3 = at(g3);
+        pair_line_xy(c1.0, c1.1, c1.2, c3.0, c3.1, c3.2)
+    };
     intersect_lines(l1, l2, fallback)
 }
 
@@ -201,6 +216,27 @@ fn vert_angle(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     match region.ang.get(k) {
         Some(&a) if region.ang.len() == region.verts.len() => a,
         _ => angle_from(c, region.verts[k].p),
+    }
+}
+
+/// `x.rem_euclid(2π)`, bit for bit, without `fmod` for |x| < 4π (all differences of two polar
+/// angles and of an angle and an orientation in (−π, π]): there `x ∓ 2π` is exact (Sterbenz),
+/// as `fmod` is, and `fmod` itself is a slow library call.
+#[inline]
+fn rem_tau(x: f64) -> f64 {
+    let r = if x > -TAU && x < TAU {
+        x
+    } else if (TAU..2.0 * TAU).contains(&x) {
+        x - TAU
+    } else if x > -2.0 * TAU && x < -TAU {
+        x + TAU
+    } else {
+        x % TAU
+    };
+    if r < 0.0 {
+        r + TAU
+    } else {
+        r
     }
 }
 
@@ -247,7 +283,7 @@ pub(crate) fn arc_span(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     let m = region.verts.len();
     let a = region.verts[k].p;
     let b = region.verts[(k + 1) % m].p;
-    let span = (vert_angle(region, (k + 1) % m, c) - vert_angle(region, k, c)).rem_euclid(TAU);
+    let span = rem_tau(vert_angle(region, (k + 1) % m, c) - vert_angle(region, k, c));
     if span > ANG_TOL && span < TAU - ANG_TOL {
         return span;
     }
@@ -261,6 +297,15 @@ pub(crate) fn arc_span(region: &Region, k: usize, c: [f64; 2]) -> f64 {
     0.0
 }
 
+/// Working buffers of [`clip_grain_with`], reused from grain to grain (the clipper's
+/// temporaries were two allocations per grain, plus regrowth).
+#[derive(Default)]
+pub(crate) struct ClipScratch {
+    verts: Vec<RVert>,
+    out: Vec<RVert>,
+    s: Vec<f64>,
+}
+
 /// Clips grain `g`'s disc by the lines of its contacts `cs` (indices into `contacts`).
 pub(crate) fn clip_grain(
     input: &MeshInput<'_>,
@@ -269,16 +314,29 @@ pub(crate) fn clip_grain(
     g: u32,
     cs: &[u32],
 ) -> Region {
+    clip_grain_with(input, contacts, lines, g, cs, &mut ClipScratch::default())
+}
+
+/// [`clip_grain`] with caller-owned working buffers.
+pub(crate) fn clip_grain_with(
+    input: &MeshInput<'_>,
+    contacts: &ContactList,
+    lines: &[ContactLine],
+    g: u32,
+    cs: &[u32],
+    scratch: &mut ClipScratch,
+) -> Region {
     let gi = g as usize;
     let c = [input.x[gi], input.y[gi]];
     let r = input.radius[gi];
     let mut region = Region {
         full: true,
-        verts: Vec::new(),
+        verts: std::mem::take(&mut scratch.verts),
         ang: Vec::new(),
     };
-    let mut out: Vec<RVert> = Vec::with_capacity(16);
-    let mut s: Vec<f64> = Vec::with_capacity(16);
+    region.verts.clear();
+    let mut out = std::mem::take(&mut scratch.out);
+    let s = &mut scratch.s;
     for &ci in cs {
         let cl = &lines[ci as usize];
         if !cl.ok {
@@ -330,12 +388,19 @@ pub(crate) fn clip_grain(
                 .iter()
                 .map(|v| n[0] * v.p[0] + n[1] * v.p[1] - d),
         );
-        if s.iter().all(|&v| v <= 0.0)
-            && !region.verts.iter().enumerate().any(|(k, v)| {
-                v.edge == EdgeKind::Arc && on_arc(c, v.p, region.verts[(k + 1) % m].p, pm.p)
-            })
-        {
-            continue; // nothing cut off
+        // With every vertex inside, the chord can only cut into an arc: the first arc holding
+        // `pm` is remembered, so the loop below does not test `pm` on it and the arcs before
+        // it again (the same test on the same points).
+        let all_in = s.iter().all(|&v| v <= 0.0);
+        let mut hit = usize::MAX;
+        if all_in {
+            match (0..m).find(|&k| {
+                region.verts[k].edge == EdgeKind::Arc
+                    && on_arc(c, region.verts[k].p, region.verts[(k + 1) % m].p, pm.p)
+            }) {
+                Some(k) => hit = k,
+                None => continue, // nothing cut off
+            }
         }
         out.clear();
         for k in 0..m {
@@ -376,7 +441,12 @@ pub(crate) fn clip_grain(
                     (true, false) => out.push(pm),
                     (false, true) => out.push(pp),
                     (true, true) => {
-                        if on_arc(c, a.p, b.p, pm.p) && on_arc(c, a.p, b.p, pp.p) {
+                        let pm_on = if all_in && k <= hit {
+                            k == hit
+                        } else {
+                            on_arc(c, a.p, b.p, pm.p)
+                        };
+                        if pm_on && on_arc(c, a.p, b.p, pp.p) {
                             out.push(pm);
                             out.push(pp);
                         }
@@ -397,7 +467,23 @@ pub(crate) fn clip_grain(
         }
     }
     let _ = r;
-    region.ang = region.verts.iter().map(|v| angle_from(c, v.p)).collect();
+    // The result gets exactly sized vectors; the working ones go back to the scratch.
+    let verts = region.verts.to_vec();
+    scratch.verts = std::mem::replace(&mut region.verts, verts);
+    scratch.out = out;
+    // Polar angles are read only at the ends of arc edges (`arc_span`, `polygonise`): other
+    // vertices (between two lines, most of them at low porosity) skip the `atan2` and hold NaN.
+    let m = region.verts.len();
+    region.ang = (0..m)
+        .map(|k| {
+            let v = &region.verts[k];
+            if v.edge == EdgeKind::Arc || region.verts[(k + m - 1) % m].edge == EdgeKind::Arc {
+                angle_from(c, v.p)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
     region
 }
 
@@ -497,7 +583,7 @@ pub(crate) fn polygonise(
             EdgeKind::Arc => {
                 let alpha = vert_angle(region, k, c);
                 let span = arc_span(region, k, c);
-                let rel = (alpha - th).rem_euclid(TAU);
+                let rel = rem_tau(alpha - th);
                 let k_lo = ((rel + delta) / step).floor() as i64 + 1;
                 let k_hi = ((rel + span - delta) / step).ceil() as i64 - 1;
                 for kk in k_lo..=k_hi {
