@@ -125,6 +125,8 @@ pub struct Wall {
     pub(crate) force: f64,
     /// Sum of the stiffnesses of its grain contacts \[N/m\].
     pub(crate) stiffness: f64,
+    /// Normal load from outside the DEM (the pore fluid), pushing the wall outward \[N\].
+    pub(crate) external_force: f64,
     /// Position at the last neighbour rebuild \[m\].
     pub(crate) ref_position: f64,
     /// Per grain, the wall overlap at bonding (`U0` of the wall contact) \[m\]; empty if none.
@@ -146,6 +148,7 @@ impl Wall {
             velocity: 0.0,
             force: 0.0,
             stiffness: 0.0,
+            external_force: 0.0,
             ref_position: position,
             u0: Vec::new(),
             candidates: Vec::new(),
@@ -184,6 +187,10 @@ impl Wall {
     pub fn force(&self) -> f64 {
         self.force
     }
+    /// Normal load from outside the DEM (the pore fluid), pushing the wall outward \[N\].
+    pub fn external_force(&self) -> f64 {
+        self.external_force
+    }
     /// Overlap at bonding of grain `i` with this wall (0 if none) \[m\].
     pub fn u0(&self, i: usize) -> f64 {
         self.u0.get(i).copied().unwrap_or(0.0)
@@ -220,6 +227,18 @@ impl crate::world::World {
         };
         w.control = control;
         w.velocity = 0.0;
+        Ok(())
+    }
+
+    /// Sets the normal load from outside the DEM on the wall on `side` (the pore fluid's push),
+    /// outward positive \[N\]. A servo wall holds its target stress against the grains' force
+    /// plus this one, so its target is a total stress and the grains carry the effective one.
+    pub fn set_wall_external_force(&mut self, side: WallSide, force: f64) -> Result<(), DemError> {
+        finite(&format!("walls.{}.external_force", side.name()), force)?;
+        let Some(w) = self.walls.iter_mut().find(|w| w.side == side) else {
+            return Err(DemError::Walls(format!("there is no {} wall", side.name())));
+        };
+        w.external_force = force;
         Ok(())
     }
 
@@ -271,10 +290,11 @@ impl crate::world::World {
         mx - mn
     }
 
-    /// Normal stress on the wall on `side`, `force / (length · t)`, compression positive \[Pa\].
+    /// Normal stress on the wall on `side`, `(grain force + external force) / (length · t)`,
+    /// compression positive \[Pa\]: the total stress a servo wall holds.
     pub fn wall_stress(&self, side: WallSide) -> Option<f64> {
         let w = self.wall(side)?;
-        Some(w.force / (self.wall_length(side) * self.thickness))
+        Some((w.force + w.external_force) / (self.wall_length(side) * self.thickness))
     }
 
     /// The box `[xmin, ymin, xmax, ymax]` of the four walls, if all four exist.
@@ -332,7 +352,7 @@ impl crate::world::World {
                 WallControl::Servo { target_stress } => {
                     let area = self.wall_length(side) * self.thickness;
                     let w = &self.walls[k];
-                    let df = target_stress * area - w.force;
+                    let df = target_stress * area - w.force - w.external_force;
                     let v = if w.stiffness > 0.0 {
                         servo.gain * df / (w.stiffness * dt)
                     } else if df > 0.0 {

@@ -100,3 +100,37 @@ fn inconsistent_walls_are_refused() {
     let e = World::new(p, m, walls).unwrap_err().to_string();
     assert!(e.contains("left wall at 1 m"), "{e}");
 }
+
+/// A servo wall holds a total stress: with an external (fluid) load of 6 N pushing it out, the
+/// top platen at 10 MPa settles where the grain carries only the rest, 10 N − 6 N = 4 N
+/// (Terzaghi's effective stress), and `wall_stress` reports the total. Same damped system and
+/// tolerance as `servo_wall_reaches_its_stress`. A non-finite load is refused by name.
+#[test]
+fn servo_wall_holds_grains_plus_external_load() {
+    let mut w = grain_between_platens(0.7);
+    let target = 10e6;
+    w.set_wall_control(
+        WallSide::Top,
+        WallControl::Servo {
+            target_stress: target,
+        },
+    )
+    .unwrap();
+    let f_total = target * (2.0 * R) * (2.0 * R);
+    let f_ext = 0.6 * f_total;
+    w.set_wall_external_force(WallSide::Top, f_ext).unwrap();
+    w.run(20_000).unwrap();
+    let grain = w.wall(WallSide::Top).unwrap().force();
+    assert!(
+        (grain - (f_total - f_ext)).abs() < 1e-6 * f_total,
+        "grain force {grain} N"
+    );
+    let s = w.wall_stress(WallSide::Top).unwrap();
+    assert!((s - target).abs() < 1e-6 * target, "total stress {s}");
+    let e = w
+        .set_wall_external_force(WallSide::Top, f64::NAN)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("walls.top.external_force"), "{e}");
+    assert!(w.set_wall_external_force(WallSide::Left, 1.0).is_err());
+}

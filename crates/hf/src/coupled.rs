@@ -4,7 +4,7 @@
 //! With `physics.heat` the heat stage ([`crate::coupled_heat::HeatStage`], heat after the flow,
 //! thermal expansion with it) is built and run; without, it is neither allocated nor run.
 
-use dem::World;
+use dem::{WallSide, World};
 use flow::{
     ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver, Reservoir,
 };
@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::coupled_heat::HeatStage;
 use crate::error::HfError;
+use crate::force_cells::ForceCells;
 use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
 use crate::fracture::{Breakthrough, FractureTracker};
 use crate::permeability::{mesh_params, mesh_walls};
@@ -122,6 +123,20 @@ pub struct Coupled {
     volume_change: Vec<f64>,
     /// Heat and thermal expansion (`physics.heat`).
     heat: Option<HeatStage>,
+    /// The fluid pushes the walls (`walls.total_stress`).
+    walls_take_fluid_load: bool,
+    /// The fluid's load on each wall as the servos see it (relaxed) [N], and whether it has
+    /// been set (the first step takes the load as it is: the start is in equilibrium).
+    wall_load: [f64; 4],
+    wall_load_started: bool,
+    /// Sub-steps of the last explicit flow step and the VP that limited it.
+    last_flow: (usize, usize),
+    /// VP clusters whose mean pressure loads the grains, and `(K [Pa], dt [s], m_min [kg])`
+    /// they were sized for.
+    force_cells: ForceCells,
+    cell_params: (f64, f64, f64),
+    /// The pressures the fluid forces use (scratch) [Pa].
+    force_pressure: Vec<f64>,
 }
 
 fn input_of<'a>(world: &'a World, walls: Walls) -> MeshInput<'a> {
@@ -197,6 +212,19 @@ impl Coupled {
             .liquid
             .density(2.0 * inj.pressure, tf, flow::Branch::Liquid)?;
         let fracture = FractureTracker::new(world, &mesh, &walls, scene.specimen.d_max);
+        let k_liquid = fluids.liquid.bulk_modulus(density_cap, tf);
+        let m_min = world
+            .particles()
+            .radius()
+            .iter()
+            .map(|&r| world.material().mass(r))
+            .fold(f64::INFINITY, f64::min);
+        let cell_params = (k_liquid, world.time_step(), m_min);
+        let force_cells = if scene.network.sliver_clusters {
+            ForceCells::new(&mesh, cell_params.0, cell_params.1, cell_params.2)
+        } else {
+            ForceCells::none(mesh.n_vp())
+        };
         let heat = if scene.physics.heat {
             let t_rock = initial.rock_temperature;
             Some(HeatStage::new(
@@ -227,7 +255,20 @@ impl Coupled {
             virtual_work,
             volume_change: vec![0.0; n],
             heat,
+            walls_take_fluid_load: scene.walls_take_fluid_load(),
+            force_cells,
+            cell_params,
+            force_pressure: Vec::new(),
+            wall_load: [0.0; 4],
+            wall_load_started: false,
+            last_flow: (0, 0),
         })
+    }
+
+    /// Sub-steps of the last explicit flow step and the VP whose limit set them (`(0, 0)` for
+    /// the implicit scheme).
+    pub fn last_flow_substeps(&self) -> (usize, usize) {
+        self.last_flow
     }
 
     /// The stages of the coupled step, in order.
@@ -291,14 +332,35 @@ impl Coupled {
     /// coupling conserves energy (docs/coupling.md, "Energy-consistent fluid forces").
     fn apply_fluid_forces(&mut self, world: &mut World) -> Result<(), HfError> {
         let input = input_of(world, self.walls);
+        self.force_cells
+            .pressures(&self.state.pressure, &self.state.volume, &mut self.force_pressure);
         self.virtual_work.forces(
             &self.mesh,
             &input,
-            &self.state.pressure,
+            &self.force_pressure,
             Some(self.slot_pressure),
             &mut self.forces,
         )?;
         world.set_external_loads(&self.forces.fx, &self.forces.fy, &self.forces.moment)?;
+        if self.walls_take_fluid_load {
+            // The servo sees the fluid's load relaxed over WALL_LOAD_RELAXATION_STEPS: the
+            // fluid next to a wall is a far stiffer spring than the grains the servo gain is
+            // sized for (K·(L·t)²/V), and fed back step by step its pressure fluctuations
+            // drive the servo unstable (measured: side walls at 0.6 m/s within 100 steps).
+            let a = 1.0 / WALL_LOAD_RELAXATION_STEPS;
+            for k in 0..4 {
+                let f = self.forces.wall_force[k];
+                self.wall_load[k] = match self.wall_load_started {
+                    true => self.wall_load[k] + a * (f - self.wall_load[k]),
+                    false => f,
+                };
+            }
+            self.wall_load_started = true;
+            // porenet's wall order (left, right, bottom, top) is dem's `WallSide::ALL`.
+            for (side, f) in WallSide::ALL.into_iter().zip(self.wall_load) {
+                world.set_wall_external_force(side, f)?;
+            }
+        }
         Ok(())
     }
 
@@ -322,12 +384,30 @@ impl Coupled {
                 .update_apertures(&self.mesh, &self.contacts, &law)?;
             self.virtual_work
                 .volume_change(&self.mesh, &mut self.volume_change);
+            self.force_cells
+                .spread_volume_change(&self.mesh.vp_volume, &mut self.volume_change);
             // The state still holds last step's fluid volumes: the finite difference makes the
             // flow's V + dV/dt·dt land on this step's fluid volume.
             let inv_dt = 1.0 / dt;
             for (i, d) in self.state.dvdt.iter_mut().enumerate() {
                 *d = (self.mesh.vp_volume[i] + self.volume_change[i] - self.state.volume[i])
                     * inv_dt;
+            }
+        }
+        // Clusters of slivers are one well-mixed pore (crate::force_cells).
+        {
+            let v_next: Vec<f64> = self
+                .mesh
+                .vp_volume
+                .iter()
+                .zip(&self.volume_change)
+                .map(|(v, d)| v + d)
+                .collect();
+            if self
+                .force_cells
+                .mix_masses(&v_next, &mut self.state.m_q, &mut self.state.m_p)
+            {
+                self.state.update_eos(&self.fluids)?;
             }
         }
         // (5) flow over the mechanical step. The state's volumes are those at the start of the
@@ -337,7 +417,8 @@ impl Coupled {
                 s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
             }
             Solver::Explicit(s, o) => {
-                s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
+                let r = s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
+                self.last_flow = (r.substeps, r.limiting_vp);
             }
         }
         // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift (masses,
@@ -374,6 +455,12 @@ impl Coupled {
         self.remeshes += 1;
         // The new mesh is its own reference: its fluid volumes start at the mesh volumes.
         self.virtual_work = porenet::VirtualWork::new(&self.mesh);
+        let (k, dt, m) = self.cell_params;
+        self.force_cells = if scene.network.sliver_clusters {
+            ForceCells::new(&self.mesh, k, dt, m)
+        } else {
+            ForceCells::none(self.mesh.n_vp())
+        };
         self.volume_change.clear();
         self.volume_change.resize(self.mesh.n_vp(), 0.0);
         let law = scene.network.aperture_law();
@@ -419,6 +506,9 @@ impl Coupled {
         Ok(())
     }
 }
+
+/// Steps over which the servos' view of the fluid's wall load relaxes to the current one.
+const WALL_LOAD_RELAXATION_STEPS: f64 = 1000.0;
 
 /// After a transfer, mass whose old pore area became solid lands in the new VPs of the same pore
 /// region (porenet); when a pocket closes, that can pack more liquid into a sliver than the

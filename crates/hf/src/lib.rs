@@ -11,6 +11,7 @@ pub mod coupled;
 pub mod coupled_heat;
 pub mod error;
 pub mod flow_network;
+pub mod force_cells;
 pub mod fracture;
 pub mod heat_graph;
 pub mod permeability;

@@ -487,6 +487,23 @@ impl Simulation {
             StageKind::Hold | StageKind::Permeability => {}
             StageKind::Inject => {
                 self.coupled = Some(Box::new(Coupled::new(&self.world, &self.scene)?));
+                if self.scene.walls_take_fluid_load() {
+                    // The fluid now pushes the walls: the servos hold the total stresses.
+                    let w = &self.scene.walls;
+                    for (side, p) in [
+                        (WallSide::Left, w.p1),
+                        (WallSide::Right, w.p1),
+                        (WallSide::Bottom, w.p2),
+                        (WallSide::Top, w.p2),
+                    ] {
+                        if let Some(WallControl::Servo { .. }) =
+                            self.world.wall(side).map(|w| w.control())
+                        {
+                            self.world
+                                .set_wall_control(side, WallControl::Servo { target_stress: p })?;
+                        }
+                    }
+                }
             }
         }
         Ok(())
@@ -729,7 +746,8 @@ fn set_walls(world: &mut World, scene: &Scene) -> Result<(), HfError> {
                 world.set_wall_control(side, WallControl::Fixed)?;
             }
             WallMode::Servo => {
-                world.set_wall_control(side, WallControl::Servo { target_stress: p })?;
+                let target_stress = scene.dry_confinement(p);
+                world.set_wall_control(side, WallControl::Servo { target_stress })?;
             }
         }
     }

@@ -19,6 +19,7 @@ mod pockets;
 mod solid_region;
 mod transfer;
 mod virtual_work;
+mod wall_work;
 
 pub use build::{build_mesh, exact_solid_areas};
 pub use clip::{clip_triangles, polygon_area};

@@ -167,9 +167,10 @@ impl VirtualWork {
 
     /// Fluid force and moment per grain, `F = Σ_p P_p·∂V_p/∂q` (module doc), plus the injection
     /// slot: the reservoir pressure replaces the VP pressure on the part of a bottom-wall cut
-    /// inside the slot, as in [`crate::fluid_forces`]. `out.wall_force` is left at zero (the
-    /// walls take their load from the grains). Accumulation is serial in mesh order. Reusing
-    /// `out` between calls reuses its per-vertex working buffer (no allocation per call).
+    /// inside the slot, as in [`crate::fluid_forces`]; `out.wall_force` is the same virtual work
+    /// on each wall's outward displacement (`crate::wall_work`), plus the slot's reaction on the
+    /// bottom wall. Accumulation is serial in mesh order. Reusing `out` between calls reuses its
+    /// per-vertex working buffer (no allocation per call).
     pub fn forces(
         &self,
         mesh: &Mesh,
@@ -333,6 +334,7 @@ impl VirtualWork {
                 fy[g] += grad[1];
             }
         }
+        out.wall_force = crate::wall_work::wall_forces(mesh, input, f);
         out.scratch.0 = fbuf;
         if let Some(ps) = slot_pressure {
             slot_correction(mesh, input, vp_pressure, ps, out);
@@ -389,5 +391,6 @@ fn slot_correction(
         let xm = 0.5 * (ol + oh);
         out.fy[ga] += fy;
         out.moment[ga] += (xm - input.x[ga]) * fy;
+        out.wall_force[Wall::Bottom as usize] += fy;
     }
 }

@@ -163,3 +163,93 @@ fn total_fluid_volume_is_invariant_under_grain_motion() {
         "the motion must change the geometric volume for the test to mean anything"
     );
 }
+
+/// Fluid volumes with wall `w` moved outward by `d` [m] (grains where they are).
+fn volumes_wall_moved(mesh: &Mesh, vw: &VirtualWork, p: &Packing, w: usize, d: f64) -> Vec<f64> {
+    let mut walls = p.walls;
+    match w {
+        0 => walls.x_min -= d,
+        1 => walls.x_max += d,
+        2 => walls.y_min -= d,
+        _ => walls.y_max += d,
+    }
+    let inp = MeshInput {
+        x: &p.x,
+        y: &p.y,
+        radius: &p.radius,
+        theta: &p.theta,
+        walls,
+    };
+    let mut m = mesh.clone();
+    move_mesh(&mut m, &inp, 1.0).unwrap();
+    let mut dv = Vec::new();
+    vw.volume_change(&m, &mut dv);
+    m.vp_volume.iter().zip(&dv).map(|(v, d)| v + d).collect()
+}
+
+/// A uniform pressure pushes each wall out with `P·L·t`, `L` the wall's length: the fluid volume
+/// is the box minus the grains' fixed polygon areas, so `∂V/∂s = L·t` exactly. This is what makes
+/// a servo wall's target a total stress (Terzaghi). Tolerance 1e-10 relative: round-off of the
+/// vertex-force sums, which are of the size of the result.
+#[test]
+fn uniform_pressure_pushes_each_wall_with_p_times_its_length() {
+    for (name, p) in set() {
+        let m = build_mesh(&p.input(), &params(&p, 16)).unwrap();
+        let vw = VirtualWork::new(&m);
+        let pres = 15e6;
+        let mut f = FluidForces::default();
+        vw.forces(&m, &p.input(), &vec![pres; m.n_vp()], Some(pres), &mut f)
+            .unwrap();
+        let t = m.params.thickness;
+        let w = &p.walls;
+        let len = [
+            w.y_max - w.y_min,
+            w.y_max - w.y_min,
+            w.x_max - w.x_min,
+            w.x_max - w.x_min,
+        ];
+        for k in 0..4 {
+            let want = pres * len[k] * t;
+            assert!(
+                (f.wall_force[k] - want).abs() < 1e-10 * want,
+                "{name}: wall {k}: {:e} N vs P·L·t = {want:e} N",
+                f.wall_force[k]
+            );
+        }
+    }
+}
+
+/// Under a non-uniform pressure each wall's force equals `Σ P·∂V/∂s` by central differences of
+/// the fluid volumes in the wall's outward displacement (step 1e-9 m). Tolerance 1e-6 of
+/// `P_max·L·t`, as for the grains (truncation ~(step/R)², round-off ~1e-16·V/step).
+#[test]
+fn wall_forces_are_the_virtual_work_of_the_pressures() {
+    for (name, p) in set() {
+        let m = build_mesh(&p.input(), &params(&p, 16)).unwrap();
+        let vw = VirtualWork::new(&m);
+        let n = m.n_vp();
+        let pres: Vec<f64> = (0..n)
+            .map(|i| 1e7 * (1.0 + ((i * 7919) % 13) as f64 / 13.0))
+            .collect();
+        let mut f = FluidForces::default();
+        vw.forces(&m, &p.input(), &pres, None, &mut f).unwrap();
+        let t = m.params.thickness;
+        let h = 1e-9;
+        for k in 0..4 {
+            let work = |d: f64| -> f64 {
+                volumes_wall_moved(&m, &vw, &p, k, d)
+                    .iter()
+                    .zip(&pres)
+                    .map(|(v, q)| v * q)
+                    .sum()
+            };
+            let num = (work(h) - work(-h)) / (2.0 * h);
+            let scale = 2e7 * (p.walls.x_max - p.walls.x_min) * t;
+            assert!(
+                (num - f.wall_force[k]).abs() < 1e-6 * scale,
+                "{name}: wall {k}: force {:e} vs virtual work {num:e}",
+                f.wall_force[k]
+            );
+        }
+    }
+}

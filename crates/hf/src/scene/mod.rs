@@ -91,6 +91,29 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The initial pore pressure of an injection run [Pa] (`initial.pore_pressure`, default
+    /// 15 MPa as in spec §6).
+    pub fn initial_pore_pressure(&self) -> f64 {
+        self.initial.as_ref().map_or(15e6, |i| i.pore_pressure)
+    }
+
+    /// Whether the pore fluid loads the walls, so that `p1`, `p2` are total stresses: an
+    /// injection scene with `walls.total_stress` (the default).
+    pub fn walls_take_fluid_load(&self) -> bool {
+        self.injection.is_some() && self.walls.total_stress
+    }
+
+    /// The stress the grains carry before the fluid enters for a total confinement `p` [Pa]:
+    /// `p − initial pore pressure` when the walls take the fluid load (a drained start in
+    /// equilibrium), else `p`.
+    pub fn dry_confinement(&self, p: f64) -> f64 {
+        if self.walls_take_fluid_load() {
+            p - self.initial_pore_pressure()
+        } else {
+            p
+        }
+    }
+
     /// Read, parse and validate a scene file.
     pub fn from_file(path: &Path) -> Result<Scene, HfError> {
         let text = std::fs::read_to_string(path).map_err(|source| HfError::SceneRead {
@@ -148,11 +171,7 @@ impl Scene {
         }
         if let Some(inj) = &self.injection {
             inj.validate(self.specimen.extent().0)?;
-            let p0 = self
-                .initial
-                .as_ref()
-                .map(|i| i.pore_pressure)
-                .unwrap_or(15e6);
+            let p0 = self.initial_pore_pressure();
             if inj.pressure <= p0 {
                 return Err(HfError::invalid(
                     "injection.pressure",
@@ -174,6 +193,27 @@ impl Scene {
                         "\"free\"",
                         "an injection run needs all four walls (the pore mesh is bounded by them)",
                     ));
+                }
+            }
+            if self.walls.total_stress {
+                for (f, m) in self.walls.modes() {
+                    let p = if f == "walls.left" || f == "walls.right" {
+                        ("walls.p1", self.walls.p1)
+                    } else {
+                        ("walls.p2", self.walls.p2)
+                    };
+                    if m == WallMode::Servo && p.1 <= p0 {
+                        return Err(HfError::invalid(
+                            "initial.pore_pressure",
+                            p0,
+                            format!(
+                                "must be below the total confinement {} = {} Pa of the servo \
+                                 {f}: the grains would carry zero or tensile effective stress \
+                                 (walls.total_stress = true)",
+                                p.0, p.1
+                            ),
+                        ));
+                    }
                 }
             }
         }

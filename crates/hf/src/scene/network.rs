@@ -28,6 +28,11 @@ pub struct NetworkSection {
     /// (spec §2's motion trigger; default 0.05, in (0, 1]).
     #[serde(default = "d_remesh_motion")]
     pub remesh_motion: f64,
+    /// Merge VPs below their fluid-spring stability volume into clusters that share one mean
+    /// pressure for the grain forces and are mixed each step (`hf::force_cells`; default
+    /// `false`, experimental: docs/coupling.md, "Sliver clusters").
+    #[serde(default)]
+    pub sliver_clusters: bool,
 }
 
 fn d_h_inf() -> f64 {
@@ -58,6 +63,7 @@ impl Default for NetworkSection {
             gamma: d_gamma(),
             n_seg: d_n_seg(),
             remesh_motion: d_remesh_motion(),
+            sliver_clusters: false,
         }
     }
 }

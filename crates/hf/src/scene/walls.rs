@@ -53,6 +53,14 @@ pub struct WallsSection {
     /// Bottom wall (default `fixed`, spec §1).
     #[serde(default = "fixed")]
     pub bottom: WallMode,
+    /// `p1`, `p2` are total stresses (default `true`): in an injection scene the pore fluid
+    /// pushes the walls and a servo wall holds grains + fluid at its target, so the grains
+    /// carry the effective stress `p − pore pressure` (Terzaghi); the dry specimen is confined
+    /// to `p − initial.pore_pressure` so it is in equilibrium when the fluid enters.
+    /// `false` (the default until the coupled run is stable with it, docs/coupling.md):
+    /// the grains carry `p` whatever the pore pressure (the walls ignore the fluid).
+    #[serde(default)]
+    pub total_stress: bool,
 }
 
 fn servo() -> WallMode {
@@ -71,6 +79,7 @@ impl Default for WallsSection {
             right: servo(),
             top: servo(),
             bottom: fixed(),
+            total_stress: false,
         }
     }
 }
