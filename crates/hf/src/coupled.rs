@@ -13,8 +13,8 @@ use serde::Serialize;
 
 use crate::coupled_heat::HeatStage;
 use crate::error::HfError;
-use crate::force_cells::ForceCells;
 use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
+use crate::force_cells::ForceCells;
 use crate::fracture::{Breakthrough, FractureTracker};
 use crate::permeability::{mesh_params, mesh_walls};
 use crate::scene::{FlowScheme, InitialSection, Scene};
@@ -332,8 +332,11 @@ impl Coupled {
     /// coupling conserves energy (docs/coupling.md, "Energy-consistent fluid forces").
     fn apply_fluid_forces(&mut self, world: &mut World) -> Result<(), HfError> {
         let input = input_of(world, self.walls);
-        self.force_cells
-            .pressures(&self.state.pressure, &self.state.volume, &mut self.force_pressure);
+        self.force_cells.pressures(
+            &self.state.pressure,
+            &self.state.volume,
+            &mut self.force_pressure,
+        );
         self.virtual_work.forces(
             &self.mesh,
             &input,

@@ -361,3 +361,26 @@ fn injection_with_a_loading_test() {
         "{m}"
     );
 }
+
+/// With `walls.total_stress` the grains carry `p − pore pressure`: a pore pressure at or above
+/// a servo wall's total confinement is refused, naming the pore pressure and the wall.
+#[test]
+fn pore_pressure_above_total_confinement() {
+    let inj = "[injection]\npressure = 90e6\n[initial]\npore_pressure = 25e6\n";
+    let m = bad(
+        "p2 = 20e6\n",
+        &format!("p2 = 20e6\ntotal_stress = true\n{inj}"),
+    );
+    assert_names(
+        &m,
+        &[
+            "initial.pore_pressure",
+            "25000000",
+            "walls.p1",
+            "total_stress",
+        ],
+    );
+    // Without total_stress the same scene is valid (the grains carry p whatever the fluid).
+    let text = GOOD.replacen("p2 = 20e6\n", &format!("p2 = 20e6\n{inj}"), 1);
+    parse(&text).unwrap();
+}
