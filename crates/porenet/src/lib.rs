@@ -19,6 +19,7 @@ mod pockets;
 mod solid_region;
 mod transfer;
 mod virtual_work;
+mod volume_rates;
 mod wall_work;
 
 pub use build::{build_mesh, exact_solid_areas};
@@ -33,3 +34,4 @@ pub use transfer::{
     remesh_and_transfer, transfer_fields, transfer_map, TransferMap, TransferReport,
 };
 pub use virtual_work::VirtualWork;
+pub use volume_rates::{segment_volume_changes, Displacements};
