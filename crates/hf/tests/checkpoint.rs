@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use hf::checkpoint::{decode_checkpoint, encode_checkpoint};
+use hf::checkpoint::{decode_checkpoint, encode_checkpoint, CHECKPOINT_VERSION};
 use hf::{read_checkpoint, write_checkpoint, HfError, Scene, Simulation, StageKind, Stop};
 
 /// The small coupled scene of tests/coupled.rs: 10 × 10 mm (124 grains), confined to 20 MPa,
@@ -404,7 +404,7 @@ fn bad_checkpoints_are_clear_errors() {
     v[14 + vlen - 1] = b'9';
     let (e, msg) = err(&write("other.ckpt", &v));
     assert!(
-        matches!(e, HfError::CheckpointVersion { format: 1, .. }),
+        matches!(e, HfError::CheckpointVersion { format, .. } if format == CHECKPOINT_VERSION),
         "{msg}"
     );
 
