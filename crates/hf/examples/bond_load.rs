@@ -120,6 +120,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             println!("  step {taken}: vmax {vmax:.3e} m/s grain {at} at ({:.2},{:.2}) walls v {wv:?} pmax {pmax:.3e} at VP {imax}", p.x()[at]*1e3, p.y()[at]*1e3);
         }
+        if let (Some(c), Ok(vp)) = (sim.coupled(), std::env::var("PF_TRACE")) {
+            let vp: usize = vp.parse()?;
+            let st = c.flow_state();
+            if vp < st.volume.len() {
+                println!(
+                    "  step {taken}: VP {vp} V={:e} mesh V={:e} P={:e} dvdt={:e} remeshes={}",
+                    st.volume[vp],
+                    c.mesh().vp_volume[vp],
+                    st.pressure[vp],
+                    st.dvdt[vp],
+                    c.remeshes()
+                );
+            }
+        }
         match sim.step() {
             Ok(Some(_)) => {}
             Ok(None) => break,

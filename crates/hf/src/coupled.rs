@@ -17,7 +17,7 @@ use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
 use crate::force_cells::ForceCells;
 use crate::fracture::{Breakthrough, FractureTracker};
 use crate::permeability::{mesh_params, mesh_walls};
-use crate::scene::{FlowScheme, InitialSection, Scene};
+use crate::scene::{FlowScheme, ForceRule, InitialSection, Scene};
 
 /// A stage of the coupled step, in the order of Fig. 5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -131,6 +131,13 @@ pub struct Coupled {
     wall_load_started: bool,
     /// Sub-steps of the last explicit flow step and the VP that limited it.
     last_flow: (usize, usize),
+    /// `network.force_rule`.
+    force_rule: ForceRule,
+    /// Segment rule: grain positions before the step (x, y, θ) and the VP volume changes [m³].
+    #[serde(skip)]
+    before: (Vec<f64>, Vec<f64>, Vec<f64>),
+    #[serde(skip)]
+    segment_dv: Vec<f64>,
     /// VP clusters whose mean pressure loads the grains, and `(K [Pa], dt [s], m_min [kg])`
     /// they were sized for.
     force_cells: ForceCells,
@@ -262,6 +269,9 @@ impl Coupled {
             wall_load: [0.0; 4],
             wall_load_started: false,
             last_flow: (0, 0),
+            force_rule: scene.network.force_rule,
+            before: Default::default(),
+            segment_dv: Vec::new(),
         })
     }
 
@@ -337,13 +347,25 @@ impl Coupled {
             &self.state.volume,
             &mut self.force_pressure,
         );
-        self.virtual_work.forces(
-            &self.mesh,
-            &input,
-            &self.force_pressure,
-            Some(self.slot_pressure),
-            &mut self.forces,
-        )?;
+        match self.force_rule {
+            ForceRule::VirtualWork => self.virtual_work.forces(
+                &self.mesh,
+                &input,
+                &self.force_pressure,
+                Some(self.slot_pressure),
+                &mut self.forces,
+            )?,
+            ForceRule::Segment => {
+                let loads = porenet::FluidLoads {
+                    vp_pressure: &self.force_pressure,
+                    s2s_pressure: None,
+                    slot_pressure: Some(self.slot_pressure),
+                    t2t_shear: None,
+                    s2s_shear: None,
+                };
+                porenet::fluid_forces(&self.mesh, &input, &loads, &mut self.forces)?;
+            }
+        }
         world.set_external_loads(&self.forces.fx, &self.forces.fy, &self.forces.moment)?;
         if self.walls_take_fluid_load {
             // The servo sees the fluid's load relaxed over WALL_LOAD_RELAXATION_STEPS: the
@@ -372,7 +394,58 @@ impl Coupled {
         let dt = world.time_step();
         // (1) mechanics with the fluid forces of the current pressures.
         self.apply_fluid_forces(world)?;
+        if self.force_rule == ForceRule::Segment {
+            let p = world.particles();
+            self.before.0.clear();
+            self.before.0.extend_from_slice(p.x());
+            self.before.1.clear();
+            self.before.1.extend_from_slice(p.y());
+            self.before.2.clear();
+            self.before.2.extend_from_slice(p.theta());
+        }
+        let walls_before = self.walls;
         world.step()?;
+        if self.force_rule == ForceRule::Segment {
+            // The segment rule's own volume changes over this step, on the geometry its forces
+            // were computed on (porenet::segment_volume_changes): Σ P·ΔV = the forces' work.
+            let p = world.particles();
+            let (b0, b1, b2) = &self.before;
+            let d: Vec<[f64; 3]> = (0..p.len())
+                .map(|i| [p.x()[i] - b0[i], p.y()[i] - b1[i], p.theta()[i] - b2[i]])
+                .collect();
+            let (dx, dy, dth): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+                d.iter().map(|v| v[0]).collect(),
+                d.iter().map(|v| v[1]).collect(),
+                d.iter().map(|v| v[2]).collect(),
+            );
+            let now = mesh_walls(world)?;
+            let ds = [
+                walls_before.x_min - now.x_min,
+                now.x_max - walls_before.x_max,
+                walls_before.y_min - now.y_min,
+                now.y_max - walls_before.y_max,
+            ];
+            let input_before = MeshInput {
+                x: b0,
+                y: b1,
+                radius: world.particles().radius(),
+                theta: b2,
+                walls: walls_before,
+            };
+            let disp = porenet::Displacements {
+                dx: &dx,
+                dy: &dy,
+                dtheta: &dth,
+                walls: self.walls_take_fluid_load.then_some(ds),
+            };
+            porenet::segment_volume_changes(
+                &self.mesh,
+                &input_before,
+                &disp,
+                true,
+                &mut self.segment_dv,
+            )?;
+        }
         // (3) mesh motion; remesh + transfer when triggered.
         self.walls = mesh_walls(world)?;
         let input = input_of(world, self.walls);
@@ -385,8 +458,19 @@ impl Coupled {
             // (4) apertures from the contact stresses.
             self.net
                 .update_apertures(&self.mesh, &self.contacts, &law)?;
-            self.virtual_work
-                .volume_change(&self.mesh, &mut self.volume_change);
+            match self.force_rule {
+                ForceRule::VirtualWork => self
+                    .virtual_work
+                    .volume_change(&self.mesh, &mut self.volume_change),
+                ForceRule::Segment => {
+                    // Fluid volume = last step's + the segment rule's change; kept as the
+                    // difference to the mesh volume, as for the virtual work.
+                    for i in 0..self.volume_change.len() {
+                        self.volume_change[i] =
+                            self.state.volume[i] + self.segment_dv[i] - self.mesh.vp_volume[i];
+                    }
+                }
+            }
             self.force_cells
                 .spread_volume_change(&self.mesh.vp_volume, &mut self.volume_change);
             // The state still holds last step's fluid volumes: the finite difference makes the
@@ -481,6 +565,13 @@ impl Coupled {
         let mut m_q = fields.pop().expect("two fields");
         self.equalised_regions +=
             equalise_overfilled(&self.mesh, &mut m_q, &mut m_p, self.density_cap);
+        self.equalised_regions += overflow_to_neighbours(
+            &self.mesh,
+            &self.mesh.vp_volume,
+            &mut m_q,
+            &mut m_p,
+            self.density_cap,
+        );
         self.state = FlowState::from_masses(
             &self.net.network,
             &self.fluids,
@@ -551,6 +642,67 @@ fn equalise_overfilled(mesh: &Mesh, m_q: &mut [f64], m_p: &mut [f64], cap: f64) 
         }
     }
     over.iter().filter(|&&o| o).count() as u64
+}
+
+/// When a whole pore region is still above `cap` after [`equalise_overfilled`] (a pocket that
+/// closed onto a sliver), pass each overfilled VP's excess mass to its T2T and S2S neighbours in
+/// proportion to their volumes, pass after pass (at most 64), until no VP is above the cap.
+/// Conservative (mass only moves); the liquid/gas split of the moved mass is the VP's. Returns
+/// the VPs that overflowed.
+fn overflow_to_neighbours(
+    mesh: &Mesh,
+    volume: &[f64],
+    m_q: &mut [f64],
+    m_p: &mut [f64],
+    cap: f64,
+) -> u64 {
+    let n = volume.len();
+    let over = |i: usize, m_q: &[f64], m_p: &[f64]| m_q[i] + m_p[i] > cap * volume[i];
+    if !(0..n).any(|i| over(i, m_q, m_p)) {
+        return 0;
+    }
+    let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut link = |a: u32, b: u32| {
+        if a != porenet::NONE && b != porenet::NONE && a != b {
+            nb[a as usize].push(b);
+            nb[b as usize].push(a);
+        }
+    };
+    for k in 0..mesh.t2t.vp_a.len() {
+        link(mesh.t2t.vp_a[k], mesh.t2t.vp_b[k]);
+    }
+    for k in 0..mesh.s2s.vp_a.len() {
+        link(mesh.s2s.vp_a[k], mesh.s2s.vp_b[k]);
+    }
+    let mut moved = 0;
+    for _ in 0..64 {
+        let mut any = false;
+        for i in 0..n {
+            if !over(i, m_q, m_p) || nb[i].is_empty() {
+                continue;
+            }
+            let m = m_q[i] + m_p[i];
+            let excess = m - 0.999 * cap * volume[i];
+            let (fq, fp) = (m_q[i] / m, m_p[i] / m);
+            let vn: f64 = nb[i].iter().map(|&j| volume[j as usize]).sum();
+            if vn <= 0.0 {
+                continue;
+            }
+            for &j in &nb[i] {
+                let share = excess * volume[j as usize] / vn;
+                m_q[j as usize] += share * fq;
+                m_p[j as usize] += share * fp;
+            }
+            m_q[i] -= excess * fq;
+            m_p[i] -= excess * fp;
+            moved += 1;
+            any = true;
+        }
+        if !any {
+            break;
+        }
+    }
+    moved
 }
 
 /// Sum in index order (deterministic).

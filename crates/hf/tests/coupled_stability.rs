@@ -17,11 +17,24 @@ use hf::{Scene, Simulation};
 /// the spread stays near 1.2 MPa (docs/coupling.md, "Energy-consistent fluid forces").
 #[test]
 fn undriven_pore_pressure_stays_near_uniform() {
-    let text =
+    undriven_spread_stays_small("");
+}
+
+/// The same with the spec's segment-rule forces and the VP volumes moved by their transpose
+/// (`network.force_rule = "segment"`): with mesh volumes this rule blew up (session 2); with
+/// the dual volumes the fluid's work balances the grains' and the spread stays as small.
+#[test]
+fn undriven_pore_pressure_stays_near_uniform_with_segment_forces() {
+    undriven_spread_stays_small("[network]\nforce_rule = \"segment\"\n");
+}
+
+fn undriven_spread_stays_small(extra: &str) {
+    let text = format!(
         "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6\n\
                 [injection]\npressure = 15.1e6\n[initial]\npore_pressure = 15e6\n\
-                [time]\nflow_scheme = \"explicit\"\n[run]\ndt = 1e-8\n";
-    let s = Scene::from_toml(text, "undriven.toml", Path::new(".")).unwrap();
+                [time]\nflow_scheme = \"explicit\"\n[run]\ndt = 1e-8\n{extra}"
+    );
+    let s = Scene::from_toml(&text, "undriven.toml", Path::new(".")).unwrap();
     let mut sim = Simulation::from_scene(&s).unwrap();
     while sim.coupled().is_none() {
         sim.step().unwrap();

@@ -29,7 +29,7 @@ pub use initial::InitialSection;
 pub use injection::InjectionSection;
 pub use loading::{LoadingKind, LoadingSection};
 pub use material::MaterialSection;
-pub use network::NetworkSection;
+pub use network::{ForceRule, NetworkSection};
 pub use permeability::PermeabilitySection;
 pub use physics::{HeatScheme, PhysicsSection};
 pub use run::RunSection;

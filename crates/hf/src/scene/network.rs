@@ -5,6 +5,19 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::HfError;
 
+/// How the pore pressures load the grains (docs/coupling.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ForceRule {
+    /// `porenet::VirtualWork`: the exact gradient of `Σ P·V` on the mesh's fluid volumes.
+    #[default]
+    VirtualWork,
+    /// The spec's segment rule (`porenet::fluid_forces`: VP pressure on grain segments, S2S mean
+    /// pressure on contact lines), with the VP volumes moved by its transpose
+    /// (`porenet::segment_volume_changes`) so the fluid's work balances the grains'.
+    Segment,
+}
+
 /// `[network]` section; every key defaults to Table 1 (and porenet's `n_seg = 16`).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -33,6 +46,9 @@ pub struct NetworkSection {
     /// `false`, experimental: docs/coupling.md, "Sliver clusters").
     #[serde(default)]
     pub sliver_clusters: bool,
+    /// `"virtual_work"` (default) or `"segment"`: how the pore pressures load the grains.
+    #[serde(default)]
+    pub force_rule: ForceRule,
 }
 
 fn d_h_inf() -> f64 {
@@ -64,6 +80,7 @@ impl Default for NetworkSection {
             n_seg: d_n_seg(),
             remesh_motion: d_remesh_motion(),
             sliver_clusters: false,
+            force_rule: ForceRule::VirtualWork,
         }
     }
 }
