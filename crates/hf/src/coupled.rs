@@ -481,19 +481,16 @@ impl Coupled {
                     * inv_dt;
             }
         }
-        // Clusters of slivers are one well-mixed pore (crate::force_cells).
+        // Clusters of slivers are one well-mixed pore (crate::force_cells), mixed over the
+        // volumes the flow starts the step from (mixing over the end-of-step volumes overfilled
+        // a sliver whose volume was to grow eightfold within the step).
         {
-            let v_next: Vec<f64> = self
-                .mesh
-                .vp_volume
-                .iter()
-                .zip(&self.volume_change)
-                .map(|(v, d)| v + d)
-                .collect();
-            if self
-                .force_cells
-                .mix_masses(&v_next, &mut self.state.m_q, &mut self.state.m_p)
-            {
+            let mixed = self.force_cells.mix_masses(
+                &self.state.volume,
+                &mut self.state.m_q,
+                &mut self.state.m_p,
+            );
+            if mixed {
                 self.state.update_eos(&self.fluids)?;
             }
         }
@@ -673,6 +670,28 @@ fn overflow_to_neighbours(
     }
     for k in 0..mesh.s2s.vp_a.len() {
         link(mesh.s2s.vp_a[k], mesh.s2s.vp_b[k]);
+    }
+    // A VP with no channel (a sliver fed only by the slot) overflows into the VPs it shares a
+    // mesh vertex with.
+    if (0..n).any(|i| nb[i].is_empty() && over(i, m_q, m_p)) {
+        let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); mesh.vx.len()];
+        for (i, tri) in mesh.vp_tri.iter().enumerate() {
+            for &v in tri {
+                at_vertex[v as usize].push(i as u32);
+            }
+        }
+        for i in 0..n {
+            if nb[i].is_empty() {
+                let mut near: Vec<u32> = mesh.vp_tri[i]
+                    .iter()
+                    .flat_map(|&v| at_vertex[v as usize].iter().copied())
+                    .filter(|&j| j as usize != i)
+                    .collect();
+                near.sort_unstable();
+                near.dedup();
+                nb[i] = near;
+            }
+        }
     }
     let mut moved = 0;
     for _ in 0..64 {

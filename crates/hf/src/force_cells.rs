@@ -94,6 +94,12 @@ impl ForceCells {
                 s2s_nb[b as usize].push((a, 0.0));
             }
         }
+        let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); mesh.vx.len()];
+        for (i, tri) in mesh.vp_tri.iter().enumerate() {
+            for &v in tri {
+                at_vertex[v as usize].push(i as u32);
+            }
+        }
         let mut order: Vec<u32> = (0..n as u32).collect();
         order.sort_by(|&a, &b| {
             mesh.vp_volume[a as usize]
@@ -115,6 +121,17 @@ impl ForceCells {
                     .then(x.0.cmp(&y.0))
             });
             cand.extend(across);
+            // Last, the VPs it shares a mesh vertex with (a sliver under a grain lifted off the
+            // slot has no channel at all).
+            let mut touch: Vec<(u32, f64)> = mesh.vp_tri[p as usize]
+                .iter()
+                .flat_map(|&v| at_vertex[v as usize].iter().copied())
+                .filter(|&q| q != p)
+                .map(|q| (q, 0.0))
+                .collect();
+            touch.sort_by(|x, y| x.0.cmp(&y.0));
+            touch.dedup_by(|x, y| x.0 == y.0);
+            cand.extend(touch);
             for (q, _) in cand {
                 if vol[r as usize] >= v_min[p as usize] {
                     break;
@@ -172,7 +189,7 @@ impl ForceCells {
     }
 
     /// Spreads each cluster's liquid and gas masses over its VPs in proportion to `volume`
-    /// [m³] (the volumes at the end of the coming step), so a cluster is one well-mixed pore
+    /// [m³] (the volumes the coming flow step starts from), so a cluster is one well-mixed pore
     /// for the flow as well: a sliver squeezed by the grains passes its fluid to the rest of
     /// the cluster instead of being compressed past the covolume. Conservative: each cluster's
     /// totals are kept (to round-off). Returns whether anything changed.
