@@ -562,13 +562,17 @@ impl Coupled {
         let mut m_q = fields.pop().expect("two fields");
         self.equalised_regions +=
             equalise_overfilled(&self.mesh, &mut m_q, &mut m_p, self.density_cap);
-        self.equalised_regions += overflow_to_neighbours(
-            &self.mesh,
-            &self.mesh.vp_volume,
-            &mut m_q,
-            &mut m_p,
-            self.density_cap,
-        );
+        // Not with heat: the heat stage moves a region's energy with its masses only inside
+        // the region (measured: energy balance 1.5e-6 instead of 1e-15 with it on).
+        if self.heat.is_none() {
+            self.equalised_regions += overflow_to_neighbours(
+                &self.mesh,
+                &self.mesh.vp_volume,
+                &mut m_q,
+                &mut m_p,
+                self.density_cap,
+            );
+        }
         self.state = FlowState::from_masses(
             &self.net.network,
             &self.fluids,

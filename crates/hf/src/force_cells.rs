@@ -129,7 +129,7 @@ impl ForceCells {
                 .filter(|&q| q != p)
                 .map(|q| (q, 0.0))
                 .collect();
-            touch.sort_by(|x, y| x.0.cmp(&y.0));
+            touch.sort_by_key(|x| x.0);
             touch.dedup_by(|x, y| x.0 == y.0);
             cand.extend(touch);
             for (q, _) in cand {
