@@ -7,7 +7,16 @@ use common::*;
 use porenet::packing::Packing;
 use porenet::{build_mesh, move_mesh, FluidForces, Mesh, MeshInput, VirtualWork};
 
-/// Fluid volume of every VP at grain positions `(x, y, theta)` on `mesh`'s topology [m³].
+/// Fluid volume of every VP with the grains and walls of `inp`, on `mesh`'s topology [m³].
+fn fluid_volumes(mesh: &Mesh, vw: &VirtualWork, inp: &MeshInput<'_>) -> Vec<f64> {
+    let mut m = mesh.clone();
+    move_mesh(&mut m, inp, 1.0).unwrap();
+    let mut dv = Vec::new();
+    vw.volume_change(&m, &mut dv);
+    m.vp_volume.iter().zip(&dv).map(|(v, d)| v + d).collect()
+}
+
+/// Fluid volumes at grain positions `(x, y, theta)`, walls where they are [m³].
 fn volumes(
     mesh: &Mesh,
     vw: &VirtualWork,
@@ -23,11 +32,7 @@ fn volumes(
         theta: th,
         walls: p.walls,
     };
-    let mut m = mesh.clone();
-    move_mesh(&mut m, &inp, 1.0).unwrap();
-    let mut dv = Vec::new();
-    vw.volume_change(&m, &mut dv);
-    m.vp_volume.iter().zip(&dv).map(|(v, d)| v + d).collect()
+    fluid_volumes(mesh, vw, &inp)
 }
 
 fn set() -> Vec<(&'static str, Packing)> {
@@ -173,18 +178,7 @@ fn volumes_wall_moved(mesh: &Mesh, vw: &VirtualWork, p: &Packing, w: usize, d: f
         2 => walls.y_min -= d,
         _ => walls.y_max += d,
     }
-    let inp = MeshInput {
-        x: &p.x,
-        y: &p.y,
-        radius: &p.radius,
-        theta: &p.theta,
-        walls,
-    };
-    let mut m = mesh.clone();
-    move_mesh(&mut m, &inp, 1.0).unwrap();
-    let mut dv = Vec::new();
-    vw.volume_change(&m, &mut dv);
-    m.vp_volume.iter().zip(&dv).map(|(v, d)| v + d).collect()
+    fluid_volumes(mesh, vw, &MeshInput { walls, ..p.input() })
 }
 
 /// A uniform pressure pushes each wall out with `P·L·t`, `L` the wall's length: the fluid volume
