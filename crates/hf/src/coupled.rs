@@ -138,6 +138,9 @@ pub struct Coupled {
     before: (Vec<f64>, Vec<f64>, Vec<f64>),
     #[serde(skip)]
     segment_dv: Vec<f64>,
+    /// Segment rule: grain displacements over the step (Δx, Δy, Δθ), scratch.
+    #[serde(skip)]
+    displacement: (Vec<f64>, Vec<f64>, Vec<f64>),
     /// VP clusters whose mean pressure loads the grains, and `(K [Pa], dt [s], m_min [kg])`
     /// they were sized for.
     force_cells: ForceCells,
@@ -272,6 +275,7 @@ impl Coupled {
             force_rule: scene.network.force_rule,
             before: Default::default(),
             segment_dv: Vec::new(),
+            displacement: Default::default(),
         })
     }
 
@@ -410,14 +414,12 @@ impl Coupled {
             // were computed on (porenet::segment_volume_changes): Σ P·ΔV = the forces' work.
             let p = world.particles();
             let (b0, b1, b2) = &self.before;
-            let d: Vec<[f64; 3]> = (0..p.len())
-                .map(|i| [p.x()[i] - b0[i], p.y()[i] - b1[i], p.theta()[i] - b2[i]])
-                .collect();
-            let (dx, dy, dth): (Vec<f64>, Vec<f64>, Vec<f64>) = (
-                d.iter().map(|v| v[0]).collect(),
-                d.iter().map(|v| v[1]).collect(),
-                d.iter().map(|v| v[2]).collect(),
-            );
+            let (dx, dy, dth) = &mut self.displacement;
+            for (out, now, was) in [(dx, p.x(), b0), (dy, p.y(), b1), (dth, p.theta(), b2)] {
+                out.clear();
+                out.extend(now.iter().zip(was).map(|(a, b)| a - b));
+            }
+            let (dx, dy, dth) = &self.displacement;
             let now = mesh_walls(world)?;
             let ds = [
                 walls_before.x_min - now.x_min,
@@ -433,9 +435,9 @@ impl Coupled {
                 walls: walls_before,
             };
             let disp = porenet::Displacements {
-                dx: &dx,
-                dy: &dy,
-                dtheta: &dth,
+                dx,
+                dy,
+                dtheta: dth,
                 walls: self.walls_take_fluid_load.then_some(ds),
             };
             porenet::segment_volume_changes(
@@ -678,22 +680,10 @@ fn overflow_to_neighbours(
     // A VP with no channel (a sliver fed only by the slot) overflows into the VPs it shares a
     // mesh vertex with.
     if (0..n).any(|i| nb[i].is_empty() && over(i, m_q, m_p)) {
-        let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); mesh.vx.len()];
-        for (i, tri) in mesh.vp_tri.iter().enumerate() {
-            for &v in tri {
-                at_vertex[v as usize].push(i as u32);
-            }
-        }
-        for i in 0..n {
-            if nb[i].is_empty() {
-                let mut near: Vec<u32> = mesh.vp_tri[i]
-                    .iter()
-                    .flat_map(|&v| at_vertex[v as usize].iter().copied())
-                    .filter(|&j| j as usize != i)
-                    .collect();
-                near.sort_unstable();
-                near.dedup();
-                nb[i] = near;
+        let touch = crate::vp_touch::VpTouch::new(mesh);
+        for (i, list) in nb.iter_mut().enumerate() {
+            if list.is_empty() {
+                *list = touch.of(mesh, i);
             }
         }
     }

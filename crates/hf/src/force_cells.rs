@@ -94,12 +94,7 @@ impl ForceCells {
                 s2s_nb[b as usize].push((a, 0.0));
             }
         }
-        let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); mesh.vx.len()];
-        for (i, tri) in mesh.vp_tri.iter().enumerate() {
-            for &v in tri {
-                at_vertex[v as usize].push(i as u32);
-            }
-        }
+        let touch = crate::vp_touch::VpTouch::new(mesh);
         let mut order: Vec<u32> = (0..n as u32).collect();
         order.sort_by(|&a, &b| {
             mesh.vp_volume[a as usize]
@@ -123,15 +118,7 @@ impl ForceCells {
             cand.extend(across);
             // Last, the VPs it shares a mesh vertex with (a sliver under a grain lifted off the
             // slot has no channel at all).
-            let mut touch: Vec<(u32, f64)> = mesh.vp_tri[p as usize]
-                .iter()
-                .flat_map(|&v| at_vertex[v as usize].iter().copied())
-                .filter(|&q| q != p)
-                .map(|q| (q, 0.0))
-                .collect();
-            touch.sort_by_key(|x| x.0);
-            touch.dedup_by(|x, y| x.0 == y.0);
-            cand.extend(touch);
+            cand.extend(touch.of(mesh, p as usize).into_iter().map(|q| (q, 0.0)));
             for (q, _) in cand {
                 if vol[r as usize] >= v_min[p as usize] {
                     break;

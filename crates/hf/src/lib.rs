@@ -25,6 +25,7 @@ pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;
 pub mod thermal_expansion;
+mod vp_touch;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint};
 pub use error::HfError;
