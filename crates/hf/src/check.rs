@@ -246,7 +246,7 @@ pub fn explicit_limit(world: &World, scene: &Scene) -> Result<FlowLimit, HfError
         },
         site: ReservoirSite::Slot,
     }];
-    let law = scene.network.aperture_law();
+    let law = scene.network.s2s_aperture();
     let net = PoreNetwork::build(&mesh, &walls, &world.contacts(), &law, t, &reservoirs)?;
     let n = mesh.n_vp();
     let mut state = FlowState::from_pressure(

@@ -109,6 +109,9 @@ pub struct Coupled {
     remeshes: u64,
     fluid_temperature: f64,
     slot_pressure: f64,
+    /// The slot's ramp: `(initial pore pressure [Pa], target [Pa], ramp time [s], start time
+    /// [s] once the first coupled step has run)`.
+    slot_ramp: (f64, f64, f64, Option<f64>),
     fracture: FractureTracker,
     contacts: Vec<dem::Contact>,
     /// Liquid density above which a VP counts as overfilled after a transfer, kg/m³.
@@ -133,6 +136,9 @@ pub struct Coupled {
     last_flow: (usize, usize),
     /// `network.force_rule`.
     force_rule: ForceRule,
+    /// Segment rule: the fraction of the fluid volume's offset from the mesh volume kept each
+    /// step, `1 − 1/network.volume_relaxation_steps`.
+    volume_keep: f64,
     /// Segment rule: grain positions before the step (x, y, θ) and the VP volume changes [m³].
     #[serde(skip)]
     before: (Vec<f64>, Vec<f64>, Vec<f64>),
@@ -182,13 +188,17 @@ impl Coupled {
         let contacts = world.contacts();
         let reservoirs = vec![SiteReservoir {
             reservoir: Reservoir {
-                pressure: inj.pressure,
+                pressure: if inj.ramp_time > 0.0 {
+                    initial.pore_pressure
+                } else {
+                    inj.pressure
+                },
                 temperature: inj.temperature,
                 alpha_q: 1.0,
             },
             site: ReservoirSite::Slot,
         }];
-        let law = scene.network.aperture_law();
+        let law = scene.network.s2s_aperture();
         let net = PoreNetwork::build(&mesh, &walls, &contacts, &law, t, &reservoirs)?;
         let n = mesh.n_vp();
         let tf = initial.fluid_temperature();
@@ -257,7 +267,12 @@ impl Coupled {
             initial_mass,
             remeshes: 0,
             fluid_temperature: tf,
-            slot_pressure: inj.pressure,
+            slot_pressure: if inj.ramp_time > 0.0 {
+                initial.pore_pressure
+            } else {
+                inj.pressure
+            },
+            slot_ramp: (initial.pore_pressure, inj.pressure, inj.ramp_time, None),
             fracture,
             contacts,
             density_cap,
@@ -273,6 +288,7 @@ impl Coupled {
             wall_load_started: false,
             last_flow: (0, 0),
             force_rule: scene.network.force_rule,
+            volume_keep: 1.0 - 1.0 / scene.network.volume_relaxation_steps,
             before: Default::default(),
             segment_dv: Vec::new(),
             displacement: Default::default(),
@@ -310,6 +326,18 @@ impl Coupled {
         self.heat.as_ref()
     }
 
+    /// Per VP, the fluid volume the flow uses minus the mesh volume \[m³\] (virtual work: the
+    /// grain area kept since the last remesh; segment rule: the dual volume's relaxed drift,
+    /// carried through remeshes).
+    pub fn fluid_volume_offset(&self) -> &[f64] {
+        &self.volume_change
+    }
+
+    /// The slot pressure the last step used \[Pa\] (on its ramp, `injection.ramp_time`).
+    pub fn slot_pressure(&self) -> f64 {
+        self.slot_pressure
+    }
+
     /// Remeshes so far.
     pub fn remeshes(&self) -> u64 {
         self.remeshes
@@ -339,6 +367,25 @@ impl Coupled {
             injected_kg: injected,
             rel_error: if scale > 0.0 { err.abs() / scale } else { 0.0 },
         }
+    }
+
+    /// The slot pressure at `time` [s] on its ramp (`injection.ramp_time`), in the forces and
+    /// in the flow's reservoir.
+    fn ramp_slot(&mut self, time: f64) -> Result<(), HfError> {
+        let (p0, p1, ramp, _) = self.slot_ramp;
+        if ramp <= 0.0 {
+            return Ok(());
+        }
+        let t0 = *self.slot_ramp.3.get_or_insert(time);
+        let p = p0 + (p1 - p0) * ((time - t0) / ramp).clamp(0.0, 1.0);
+        if p != self.slot_pressure {
+            self.slot_pressure = p;
+            self.reservoirs[0].reservoir.pressure = p;
+            self.net
+                .network
+                .set_reservoir(0, self.reservoirs[0].reservoir)?;
+        }
+        Ok(())
     }
 
     /// Sets the DEM external loads from the current pore pressures (stage 1's input): the exact
@@ -396,6 +443,7 @@ impl Coupled {
     /// One coupled step of `dt` = the DEM step (spec §5).
     pub fn step(&mut self, world: &mut World, scene: &Scene, time: f64) -> Result<(), HfError> {
         let dt = world.time_step();
+        self.ramp_slot(time)?;
         // (1) mechanics with the fluid forces of the current pressures.
         self.apply_fluid_forces(world)?;
         if self.force_rule == ForceRule::Segment {
@@ -451,9 +499,22 @@ impl Coupled {
         // (3) mesh motion; remesh + transfer when triggered.
         self.walls = mesh_walls(world)?;
         let input = input_of(world, self.walls);
-        let law = scene.network.aperture_law();
+        let law = scene.network.s2s_aperture();
         porenet::move_mesh(&mut self.mesh, &input, dt)?;
         world.contacts_into(&mut self.contacts);
+        if self.force_rule == ForceRule::Segment {
+            // Fluid volume = last step's + the segment rule's change, kept as the offset from
+            // the moved mesh's volume (a remesh below carries it). The dual volume drifts from
+            // the mesh's (it is the film model's volume, not the overlapping discs'): beside a
+            // closing contact by ~3 % of the VP per 1000 steps, without bound. The offset
+            // therefore decays over `volume_relaxation_steps`, bounding the drift at rate × N;
+            // the decay is volume change without grain work, an energy error of P·ΔV per step.
+            let keep = self.volume_keep;
+            for i in 0..self.volume_change.len() {
+                self.volume_change[i] =
+                    (self.state.volume[i] + self.segment_dv[i] - self.mesh.vp_volume[i]) * keep;
+            }
+        }
         if let Some(reason) = porenet::needs_remesh(&self.mesh, &input)? {
             self.remesh(world, scene, Some(reason))?;
         } else {
@@ -464,14 +525,8 @@ impl Coupled {
                 ForceRule::VirtualWork => self
                     .virtual_work
                     .volume_change(&self.mesh, &mut self.volume_change),
-                ForceRule::Segment => {
-                    // Fluid volume = last step's + the segment rule's change; kept as the
-                    // difference to the mesh volume, as for the virtual work.
-                    for i in 0..self.volume_change.len() {
-                        self.volume_change[i] =
-                            self.state.volume[i] + self.segment_dv[i] - self.mesh.vp_volume[i];
-                    }
-                }
+                // Set above, before the remesh check.
+                ForceRule::Segment => {}
             }
             self.force_cells
                 .spread_volume_change(&self.mesh.vp_volume, &mut self.volume_change);
@@ -529,7 +584,15 @@ impl Coupled {
         reason: Option<porenet::RemeshReason>,
     ) -> Result<(), HfError> {
         let input = input_of(world, self.walls);
+        // The segment rule's fluid volumes are carried through the remesh as an offset from
+        // the mesh volume (an extensive field, moved like the masses), so the pressures do not
+        // jump: resetting them to the new mesh volumes turned 66 MPa into 170 MPa in a slot VP.
+        let carry = self.force_rule == ForceRule::Segment;
         let mut fields = vec![self.state.m_q.clone(), self.state.m_p.clone()];
+        if carry {
+            fields.push(self.volume_change.clone());
+        }
+        let n_moved = fields.len();
         let mut heat_moved = match &mut self.heat {
             Some(h) => h.before_remesh(&self.mesh, &self.net, &mut self.state, &self.fluids)?,
             None => Default::default(),
@@ -537,7 +600,7 @@ impl Coupled {
         fields.append(&mut heat_moved.vp);
         let solid = &mut heat_moved.solid;
         porenet::remesh_and_transfer(&mut self.mesh, &input, reason, &mut fields, solid)?;
-        heat_moved.vp = fields.split_off(2);
+        heat_moved.vp = fields.split_off(n_moved);
         self.remeshes += 1;
         // The new mesh is its own reference: its fluid volumes start at the mesh volumes.
         self.virtual_work = porenet::VirtualWork::new(&self.mesh);
@@ -547,9 +610,22 @@ impl Coupled {
         } else {
             ForceCells::none(self.mesh.n_vp())
         };
+        let offset = if carry { fields.pop() } else { None };
         self.volume_change.clear();
         self.volume_change.resize(self.mesh.n_vp(), 0.0);
-        let law = scene.network.aperture_law();
+        if let Some(offset) = offset {
+            // A transfer can hand a sliver more negative offset than it has volume (its old
+            // neighbour was shrinking); bound the fluid volume to [½, 2]× the mesh volume.
+            for ((d, o), &v) in self
+                .volume_change
+                .iter_mut()
+                .zip(offset)
+                .zip(&self.mesh.vp_volume)
+            {
+                *d = o.clamp(-0.5 * v, v);
+            }
+        }
+        let law = scene.network.s2s_aperture();
         self.net = PoreNetwork::build(
             &self.mesh,
             &self.walls,
@@ -562,14 +638,26 @@ impl Coupled {
         let n = self.mesh.n_vp();
         let mut m_p = fields.pop().expect("two fields");
         let mut m_q = fields.pop().expect("two fields");
-        self.equalised_regions +=
-            equalise_overfilled(&self.mesh, &mut m_q, &mut m_p, self.density_cap);
+        let fluid_volume: Vec<f64> = self
+            .mesh
+            .vp_volume
+            .iter()
+            .zip(&self.volume_change)
+            .map(|(v, d)| v + d)
+            .collect();
+        self.equalised_regions += equalise_overfilled(
+            &self.mesh,
+            &fluid_volume,
+            &mut m_q,
+            &mut m_p,
+            self.density_cap,
+        );
         // Not with heat: the heat stage moves a region's energy with its masses only inside
         // the region (measured: energy balance 1.5e-6 instead of 1e-15 with it on).
         if self.heat.is_none() {
             self.equalised_regions += overflow_to_neighbours(
                 &self.mesh,
-                &self.mesh.vp_volume,
+                &fluid_volume,
                 &mut m_q,
                 &mut m_p,
                 self.density_cap,
@@ -578,7 +666,7 @@ impl Coupled {
         self.state = FlowState::from_masses(
             &self.net.network,
             &self.fluids,
-            self.mesh.vp_volume.clone(),
+            fluid_volume,
             vec![0.0; n],
             m_q,
             m_p,
@@ -611,13 +699,20 @@ const WALL_LOAD_RELAXATION_STEPS: f64 = 1000.0;
 /// region (porenet); when a pocket closes, that can pack more liquid into a sliver than the
 /// Peng–Robinson covolume allows. For every region with a VP above `cap` (liquid density,
 /// kg/m³, or gas filling a VP past the same mass per volume), spread the region's liquid and gas
-/// masses over its VPs in proportion to their volumes: conservative (the region total is kept to
-/// round-off) and local (the region is one connected pore). Returns the regions changed.
-fn equalise_overfilled(mesh: &Mesh, m_q: &mut [f64], m_p: &mut [f64], cap: f64) -> u64 {
+/// masses over its VPs in proportion to their fluid volumes `volume` (m³): conservative (the
+/// region total is kept to round-off) and local (the region is one connected pore). Returns the
+/// regions changed.
+fn equalise_overfilled(
+    mesh: &Mesh,
+    volume: &[f64],
+    m_q: &mut [f64],
+    m_p: &mut [f64],
+    cap: f64,
+) -> u64 {
     let nr = mesh.n_regions;
     let mut over = vec![false; nr];
     for i in 0..mesh.n_vp() {
-        let v = mesh.vp_volume[i];
+        let v = volume[i];
         if (m_q[i] + m_p[i]) > cap * v {
             over[mesh.vp_region[i] as usize] = true;
         }
@@ -631,7 +726,7 @@ fn equalise_overfilled(mesh: &Mesh, m_q: &mut [f64], m_p: &mut [f64], cap: f64) 
     for i in 0..mesh.n_vp() {
         let r = mesh.vp_region[i] as usize;
         if over[r] {
-            vol[r] += mesh.vp_volume[i];
+            vol[r] += volume[i];
             mq[r] += m_q[i];
             mp[r] += m_p[i];
         }
@@ -639,7 +734,7 @@ fn equalise_overfilled(mesh: &Mesh, m_q: &mut [f64], m_p: &mut [f64], cap: f64) 
     for i in 0..mesh.n_vp() {
         let r = mesh.vp_region[i] as usize;
         if over[r] && vol[r] > 0.0 {
-            let f = mesh.vp_volume[i] / vol[r];
+            let f = volume[i] / vol[r];
             m_q[i] = mq[r] * f;
             m_p[i] = mp[r] * f;
         }

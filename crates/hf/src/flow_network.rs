@@ -12,15 +12,18 @@
 //!   wall as the length (`ω = 90°`, `h = γ·e`, `L = d`). The injection slot feeds the VP
 //!   segments inside it the same way, and the S2S channels of bottom-wall contacts that cover it
 //!   (porenet's `slot_s2s`) through half their length, with their Eq. 8 aperture.
+//! - With `network.crack_opening`, a broken pair's S2S aperture is `max(Eq. 8, U0 − U)`
+//!   (`crate::s2s_aperture`).
 //!
 //! Every aperture is linear in `γ` or `β`, so doubling both doubles every aperture exactly (a
 //! test relies on it).
 
 use dem::{Contact, ContactPartner, WallSide};
-use flow::{ApertureLaw, Channels, Links, Network, Reservoir};
+use flow::{Channels, Links, Network, Reservoir};
 use porenet::{Mesh, Partner, Wall, Walls, NONE};
 
 use crate::error::HfError;
+use crate::s2s_aperture::{contact_opening, S2sAperture};
 
 /// Where a reservoir is connected to the pore space.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -60,11 +63,13 @@ pub struct PoreNetwork {
     pub s2s_of_channel: Vec<u32>,
     /// Normal stress `σn` of each mesh contact, Pa (compressive positive), at the last update.
     pub contact_stress: Vec<f64>,
+    /// Opening `U0 − U` of each broken mesh contact, m (0 for the rest), at the last update.
+    pub contact_opening: Vec<f64>,
     link_source: Vec<LinkSource>,
 }
 
 /// The mesh contact matching a DEM contact's pair, if the mesh has it.
-fn mesh_contact(mesh: &Mesh, c: &Contact) -> Option<usize> {
+pub(crate) fn mesh_contact(mesh: &Mesh, c: &Contact) -> Option<usize> {
     let partner = match c.b {
         ContactPartner::Particle(j) => Partner::Grain(j as u32),
         ContactPartner::Wall(side) => Partner::Wall(match side {
@@ -103,18 +108,21 @@ fn wall_distance(walls: &Walls, w: Wall, p: [f64; 2]) -> f64 {
 }
 
 impl PoreNetwork {
-    /// Builds the network of `mesh` (whose T2T apertures were made with `law.gamma`) with the
-    /// S2S apertures from the DEM `contacts`, thickness `t` [m], and the `reservoirs`.
+    /// Builds the network of `mesh` (whose T2T apertures were made with `aperture.law.gamma`)
+    /// with the S2S apertures from the DEM `contacts`, thickness `t` [m], and the `reservoirs`.
     pub fn build(
         mesh: &Mesh,
         walls: &Walls,
         contacts: &[Contact],
-        law: &ApertureLaw,
+        aperture: &S2sAperture,
         thickness: f64,
         reservoirs: &[SiteReservoir],
     ) -> Result<PoreNetwork, HfError> {
+        let law = &aperture.law;
         law.validate()?;
         let sigma = contact_normal_stress(mesh, contacts, thickness);
+        let opening = contact_opening(mesh, contacts);
+        let s2s_h = |c: u32| aperture.of(sigma[c as usize], opening[c as usize]);
         let t2t = &mesh.t2t;
         let n_t2t = t2t.vp_a.len();
         let mut ch = Channels {
@@ -133,7 +141,7 @@ impl PoreNetwork {
             ch.vp_a.push(a);
             ch.vp_b.push(b);
             ch.length.push(s2s.length[k]);
-            ch.aperture.push(law.s2s(sigma[s2s.contact[k] as usize]));
+            ch.aperture.push(s2s_h(s2s.contact[k]));
         }
         let mut links = Links::default();
         let mut link_source = Vec::new();
@@ -162,7 +170,7 @@ impl PoreNetwork {
             if sr.site == ReservoirSite::Slot {
                 for &k in &mesh.slot_s2s {
                     let ku = k as usize;
-                    let h = law.s2s(sigma[s2s.contact[ku] as usize]);
+                    let h = s2s_h(s2s.contact[ku]);
                     for vp in [s2s.vp_a[ku], s2s.vp_b[ku]] {
                         if vp == NONE || s2s.length[ku] <= 0.0 {
                             continue;
@@ -188,6 +196,7 @@ impl PoreNetwork {
             n_t2t,
             s2s_of_channel,
             contact_stress: sigma,
+            contact_opening: opening,
             link_source,
         })
     }
@@ -198,23 +207,26 @@ impl PoreNetwork {
         &mut self,
         mesh: &Mesh,
         contacts: &[Contact],
-        law: &ApertureLaw,
+        aperture: &S2sAperture,
     ) -> Result<(), HfError> {
         let t = self.network.thickness();
         self.contact_stress = contact_normal_stress(mesh, contacts, t);
+        self.contact_opening = contact_opening(mesh, contacts);
+        let (sigma, opening) = (&self.contact_stress, &self.contact_opening);
+        let s2s_h = |c: u32| aperture.of(sigma[c as usize], opening[c as usize]);
         let mut h = self.network.apertures().to_vec();
         h[..self.n_t2t].copy_from_slice(&mesh.t2t.aperture);
         for (i, &k) in self.s2s_of_channel.iter().enumerate() {
-            let c = mesh.s2s.contact[k as usize] as usize;
-            h[self.n_t2t + i] = law.s2s(self.contact_stress[c]);
+            let c = mesh.s2s.contact[k as usize];
+            h[self.n_t2t + i] = s2s_h(c);
         }
         self.network.set_apertures(&h)?;
         let mut lh = self.network.link_apertures().to_vec();
         let mut changed = false;
         for (l, src) in self.link_source.iter().enumerate() {
             if let LinkSource::S2s(k) = *src {
-                let c = mesh.s2s.contact[k as usize] as usize;
-                let v = law.s2s(self.contact_stress[c]);
+                let c = mesh.s2s.contact[k as usize];
+                let v = s2s_h(c);
                 if v != lh[l] {
                     lh[l] = v;
                     changed = true;

@@ -19,6 +19,7 @@ pub mod progress;
 pub mod run_files;
 pub mod run_loop;
 pub mod run_output;
+pub mod s2s_aperture;
 pub mod scene;
 pub mod simulation;
 pub mod steady_refine;

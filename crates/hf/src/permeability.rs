@@ -99,7 +99,7 @@ pub fn permeability_test(world: &World, scene: &Scene) -> Result<PermeabilityRes
     };
     let mesh = porenet::build_mesh(&input, &mesh_params(scene, &walls, t))?;
     let contacts = world.contacts();
-    let law = scene.network.aperture_law();
+    let law = scene.network.s2s_aperture();
     let res = |pressure, w| SiteReservoir {
         reservoir: Reservoir {
             pressure,

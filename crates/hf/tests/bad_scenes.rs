@@ -308,6 +308,21 @@ fn aperture_law_h0_below_h_inf() {
 }
 
 #[test]
+fn negative_injection_ramp() {
+    let m = bad_inj(
+        "temperature = 277.15",
+        "temperature = 277.15\nramp_time = -1e-4",
+    );
+    assert_names(&m, &["injection.ramp_time = -0.0001", "s, >= 0"]);
+}
+
+#[test]
+fn volume_relaxation_below_one_step() {
+    let m = bad_inj("[time]", "[network]\nvolume_relaxation_steps = 0.5\n[time]");
+    assert_names(&m, &["network.volume_relaxation_steps = 0.5", ">= 1"]);
+}
+
+#[test]
 fn permeability_test_with_equal_pressures() {
     let m = bad(
         "p2 = 20e6",

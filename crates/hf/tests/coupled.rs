@@ -145,7 +145,9 @@ fn injection_conserves_mass_through_remeshes() {
 /// came from the non-conservative coupling (docs/coupling.md, "Energy-consistent fluid
 /// forces"); with the virtual-work forces no bond breaks at all in this run (none by 3.5 ms of
 /// injection), so the test fails on "bonds break within 90 µs". Kept as an ignored test that
-/// states the requirement until a run cracks (docs/coupling.md, "Known problems").
+/// states the requirement for the default model (docs/coupling.md, "Known problems"); with the
+/// session-4 drive switches the fracture does start at the slot on the same rock
+/// (tests/fracture_drive.rs, `fracture_starts_at_the_slot_with_the_drive`).
 #[test]
 #[ignore = "fails: no bond breaks in this run yet (see doc comment)"]
 fn fracture_starts_at_the_slot() {

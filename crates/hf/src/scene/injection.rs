@@ -18,6 +18,12 @@ pub struct InjectionSection {
     /// Slot width, centred on the bottom wall, m (paper: 0.5 mm).
     #[serde(default = "d_width")]
     pub slot_width: f64,
+    /// Time over which the slot pressure rises linearly from the initial pore pressure to
+    /// `pressure`, s (default 0: a step, as in the paper). A pump pressurises over a finite
+    /// time; a step load sends a stress wave through the specimen (docs/coupling.md,
+    /// "Session 4").
+    #[serde(default)]
+    pub ramp_time: f64,
 }
 
 fn d_pressure() -> f64 {
@@ -45,6 +51,13 @@ impl InjectionSection {
                 "injection.temperature",
                 self.temperature,
                 "must be an absolute temperature in K, > 0",
+            ));
+        }
+        if !self.ramp_time.is_finite() || self.ramp_time < 0.0 {
+            return Err(HfError::invalid(
+                "injection.ramp_time",
+                self.ramp_time,
+                "must be a time in s, >= 0",
             ));
         }
         if !self.slot_width.is_finite() || self.slot_width <= 0.0 || self.slot_width >= width {

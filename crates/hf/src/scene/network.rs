@@ -49,6 +49,22 @@ pub struct NetworkSection {
     /// `"virtual_work"` (default) or `"segment"`: how the pore pressures load the grains.
     #[serde(default)]
     pub force_rule: ForceRule,
+    /// Segment rule: mechanical steps over which each VP's fluid volume relaxes towards its mesh
+    /// volume (the offset decays by `1/N` per step and is carried through remeshes with the
+    /// masses, so the pressure neither drifts nor jumps at a remesh; docs/coupling.md,
+    /// "Session 4"). Default 2000, `>= 1`; 1 resets the fluid volume to the mesh every step.
+    #[serde(default = "d_volume_relaxation_steps")]
+    pub volume_relaxation_steps: f64,
+    /// A broken pair's S2S aperture follows its opening, `h = max(Eq. 8, U0 − U)` (spec §2's
+    /// optional switch; default `false`, as in the paper; docs/coupling.md, "Session 4").
+    #[serde(default)]
+    pub crack_opening: bool,
+    /// Largest crack-opening aperture, m (default 3e-6). Openings reach the bonded overlap
+    /// `U0` (up to ~70 µm); uncapped, the measured runs stopped within 1.6 ms (the implicit
+    /// flow did not converge, or a VP beside a 10 µm channel was overfilled); at 3e-6 m they
+    /// ran (docs/coupling.md, "Session 4").
+    #[serde(default = "d_crack_opening_max")]
+    pub crack_opening_max: f64,
 }
 
 fn d_h_inf() -> f64 {
@@ -69,6 +85,12 @@ fn d_n_seg() -> usize {
 fn d_remesh_motion() -> f64 {
     0.05
 }
+fn d_crack_opening_max() -> f64 {
+    3e-6
+}
+fn d_volume_relaxation_steps() -> f64 {
+    2000.0
+}
 
 impl Default for NetworkSection {
     fn default() -> Self {
@@ -81,6 +103,9 @@ impl Default for NetworkSection {
             remesh_motion: d_remesh_motion(),
             sliver_clusters: false,
             force_rule: ForceRule::VirtualWork,
+            volume_relaxation_steps: d_volume_relaxation_steps(),
+            crack_opening: false,
+            crack_opening_max: d_crack_opening_max(),
         }
     }
 }
@@ -93,6 +118,11 @@ impl NetworkSection {
             ("network.h0", self.h0, "an aperture in m, > 0"),
             ("network.beta", self.beta, "a factor, > 0"),
             ("network.gamma", self.gamma, "a factor, > 0"),
+            (
+                "network.crack_opening_max",
+                self.crack_opening_max,
+                "an aperture in m, > 0",
+            ),
         ] {
             if !v.is_finite() || v <= 0.0 {
                 return Err(HfError::invalid(f, v, format!("must be {what}")));
@@ -118,6 +148,13 @@ impl NetworkSection {
                 "must be a fraction of d_min in (0, 1]",
             ));
         }
+        if !(self.volume_relaxation_steps.is_finite() && self.volume_relaxation_steps >= 1.0) {
+            return Err(HfError::invalid(
+                "network.volume_relaxation_steps",
+                self.volume_relaxation_steps,
+                "must be a number of mechanical steps, >= 1",
+            ));
+        }
         if !(3..=4096).contains(&self.n_seg) {
             return Err(HfError::invalid(
                 "network.n_seg",
@@ -126,6 +163,15 @@ impl NetworkSection {
             ));
         }
         Ok(())
+    }
+
+    /// The S2S aperture rule: [`Self::aperture_law`] and `crack_opening`.
+    pub fn s2s_aperture(&self) -> crate::s2s_aperture::S2sAperture {
+        crate::s2s_aperture::S2sAperture {
+            law: self.aperture_law(),
+            crack_opening: self.crack_opening,
+            opening_max: self.crack_opening_max,
+        }
     }
 
     /// The flow crate's aperture laws with these constants.

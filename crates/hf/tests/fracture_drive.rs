@@ -1,0 +1,167 @@
+//! What lets the slot's fluid drive a fracture (docs/coupling.md, "Session 4"): the slot's
+//! pressure ramp, the broken pairs' crack opening as S2S aperture (spec §2's optional switch),
+//! and the segment rule's fluid volumes, relaxed towards the mesh and carried through remeshes.
+
+use std::path::Path;
+
+use dem::ContactPartner;
+use hf::s2s_aperture::{contact_opening, S2sAperture};
+use hf::{Scene, Simulation, Stop};
+
+/// The 10 × 10 mm Table 1 specimen of tests/coupled.rs (124 grains, 20 MPa, 15 MPa water,
+/// 90 MPa slot, dt = 1e-8 s), with `extra` appended.
+fn scene(extra: &str) -> Scene {
+    let text = format!(
+        "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6\n\
+         {extra}\n[run]\ndt = 1e-8\n"
+    );
+    Scene::from_toml(&text, "drive.toml", Path::new(".")).unwrap()
+}
+
+/// The switches of docs/coupling.md's fracturing runs: total stress on the walls, segment
+/// forces with relaxed dual volumes, sliver clusters, crack opening, implicit flow.
+const DRIVE: &str = "total_stress = true\n[injection]\npressure = 90e6\nramp_time = RAMP\n\
+     [initial]\npore_pressure = 15e6\n[network]\nforce_rule = \"segment\"\n\
+     sliver_clusters = true\ncrack_opening = true\n[time]\nflow_scheme = \"implicit\"\n";
+
+fn drive(ramp: &str) -> String {
+    DRIVE.replace("RAMP", ramp)
+}
+
+/// The slot pressure rises linearly from the pore pressure to the injection pressure over
+/// `injection.ramp_time` and then stays: checked at every step to 1e-9 relative (the step's
+/// time is a sum of 1e-8 s steps, so the ramp's fraction carries ~1e-12 of round-off).
+#[test]
+fn slot_pressure_follows_its_ramp() {
+    let s = scene(&drive("2e-6"));
+    let mut sim = Simulation::from_scene(&s).unwrap();
+    while sim.coupled().is_none() {
+        sim.step().unwrap();
+    }
+    let t0 = sim.time();
+    for _ in 0..300 {
+        let t = sim.time();
+        sim.step().unwrap();
+        let f = ((t - t0) / 2e-6).clamp(0.0, 1.0);
+        let want = 15e6 + (90e6 - 15e6) * f;
+        let got = sim.coupled().unwrap().slot_pressure();
+        assert!(
+            (got - want).abs() <= 1e-9 * want,
+            "t - t0 = {:e}: slot {got:e} Pa, ramp {want:e} Pa",
+            t - t0
+        );
+    }
+    assert_eq!(sim.coupled().unwrap().slot_pressure(), 90e6);
+}
+
+/// `network.volume_relaxation_steps = 1` keeps no offset: the flow's fluid volumes are the mesh
+/// volumes after every step (exactly: the offset is multiplied by 0), while the default keeps
+/// a non-zero one (the dual volumes differ from the mesh's as soon as grains move).
+#[test]
+fn fluid_volume_offset_relaxes_to_the_mesh() {
+    for (n, expect_zero) in [("1", true), ("2000", false)] {
+        let extra = drive("0").replace(
+            "force_rule = \"segment\"\n",
+            &format!("force_rule = \"segment\"\nvolume_relaxation_steps = {n}\n"),
+        );
+        let mut sim = Simulation::from_scene(&scene(&extra)).unwrap();
+        while sim.coupled().is_none() {
+            sim.step().unwrap();
+        }
+        let mut largest = 0.0f64;
+        for _ in 0..200 {
+            sim.step().unwrap();
+            let c = sim.coupled().unwrap();
+            let v = &c.flow_state().volume;
+            for (i, d) in c.fluid_volume_offset().iter().enumerate() {
+                largest = largest.max(d.abs() / c.mesh().vp_volume[i]);
+                assert!(v[i] > 0.0, "VP {i}: fluid volume {:e}", v[i]);
+            }
+        }
+        if expect_zero {
+            assert_eq!(largest, 0.0, "N = 1 keeps no offset");
+        } else {
+            assert!(
+                largest > 0.0,
+                "N = {n}: the dual volumes move off the mesh's"
+            );
+            // Bounded: the clamp after a remesh is [-1/2, 1]× the mesh volume, and 200 steps
+            // of drift at a few % per 1000 steps stay well inside it.
+            assert!(largest < 0.5, "N = {n}: offset {largest} of a VP's volume");
+        }
+    }
+}
+
+/// The crack-opening aperture (spec §2): a broken pair whose overlap fell below its bonded
+/// overlap `U0` opens by `U0 − U`; the rule takes the larger of that and Eq. 8, and only with
+/// the switch on. Checked on the confined specimen's real contacts with one pair broken by hand.
+#[test]
+fn broken_pairs_open_by_their_lost_overlap() {
+    let mut sim = Simulation::from_scene(&scene(&drive("0"))).unwrap();
+    while sim.coupled().is_none() {
+        sim.step().unwrap();
+    }
+    let mesh = sim.coupled().unwrap().mesh();
+    let mut contacts = sim.world().contacts();
+    let k = contacts
+        .iter()
+        .position(|c| c.bonded && matches!(c.b, ContactPartner::Particle(_)) && c.u0 > 1e-5)
+        .expect("a bonded grain pair");
+    assert!(
+        contact_opening(mesh, &contacts).iter().all(|&o| o == 0.0),
+        "nothing is broken yet, nothing opens"
+    );
+    let c = &mut contacts[k];
+    c.bonded = false;
+    c.broken = true;
+    c.overlap = c.u0 - 4e-6;
+    let opening = contact_opening(mesh, &contacts);
+    let open: Vec<f64> = opening.iter().copied().filter(|&o| o > 0.0).collect();
+    assert_eq!(open.len(), 1, "exactly the broken pair opens");
+    assert!((open[0] - 4e-6).abs() <= 1e-12, "opening {:e} m", open[0]);
+    let law = scene("").network.aperture_law();
+    let on = S2sAperture {
+        law,
+        crack_opening: true,
+        opening_max: 3e-6,
+    };
+    let off = S2sAperture {
+        crack_opening: false,
+        ..on
+    };
+    // At 5 MPa Eq. 8 gives ~8e-8 m (Table 1), so the opening wins, up to its cap; at no
+    // opening Eq. 8 stays.
+    assert_eq!(on.of(5e6, 2e-6), 2e-6);
+    assert_eq!(on.of(5e6, 4e-6), 3e-6);
+    assert_eq!(on.of(5e6, 0.0), law.s2s(5e6));
+    assert_eq!(off.of(5e6, 4e-6), law.s2s(5e6));
+}
+
+/// Spec §5: the fracture starts at the slot. With the drive above, on Table 1 rock, the first
+/// bond to break is within two maximum diameters of the slot centre (measured: pair 49–87 at
+/// (5.13, 0.45) mm, ~95 µs after injection started, docs/coupling.md "Session 4").
+#[test]
+fn fracture_starts_at_the_slot_with_the_drive() {
+    let s = scene(&drive("1e-4"));
+    let mut sim = Simulation::from_scene(&s).unwrap();
+    let mut first = None;
+    for _ in 0..40 {
+        sim.run_until(Stop::Steps(1000)).unwrap();
+        if let Some(b) = sim.coupled().and_then(|c| c.first_break()) {
+            first = Some(b);
+            break;
+        }
+    }
+    let (i, j) = first.expect("a bond breaks within 40 000 steps (0.4 ms)");
+    let p = sim.world().particles();
+    let walls = sim.world().wall_box().unwrap();
+    let xc = 0.5 * (walls[0] + walls[2]);
+    let near = |g: usize| {
+        ((p.x()[g] - xc).powi(2) + (p.y()[g] - walls[1]).powi(2)).sqrt()
+            <= 2.0 * 1.3e-3 + p.radius()[g]
+    };
+    assert!(
+        near(i) || near(j),
+        "first break ({i}, {j}) is not at the slot"
+    );
+}
