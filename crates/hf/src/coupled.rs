@@ -116,6 +116,8 @@ pub struct Coupled {
     contacts: Vec<dem::Contact>,
     /// Liquid density above which a VP counts as overfilled after a transfer, kg/m³.
     density_cap: f64,
+    /// Fluid volumes raised to their mass at the density cap (see `step`), count.
+    volume_clamps: u64,
     /// Pore regions whose masses were spread evenly after a transfer (see
     /// [`equalise_overfilled`]).
     equalised_regions: u64,
@@ -276,6 +278,7 @@ impl Coupled {
             fracture,
             contacts,
             density_cap,
+            volume_clamps: 0,
             equalised_regions: 0,
             virtual_work,
             volume_change: vec![0.0; n],
@@ -311,6 +314,11 @@ impl Coupled {
         &self.mesh
     }
 
+    /// The flow network built from the mesh (channels, apertures, reservoir links).
+    pub fn network(&self) -> &PoreNetwork {
+        &self.net
+    }
+
     /// The flow state.
     pub fn flow_state(&self) -> &FlowState {
         &self.state
@@ -336,6 +344,12 @@ impl Coupled {
     /// The slot pressure the last step used \[Pa\] (on its ramp, `injection.ramp_time`).
     pub fn slot_pressure(&self) -> f64 {
         self.slot_pressure
+    }
+
+    /// VP fluid volumes raised so far to hold their mass at the density cap (twice the
+    /// injection pressure): the coupling's guard against a squeeze within one DEM step.
+    pub fn volume_clamps(&self) -> u64 {
+        self.volume_clamps
     }
 
     /// Remeshes so far.
@@ -530,6 +544,20 @@ impl Coupled {
             }
             self.force_cells
                 .spread_volume_change(&self.mesh.vp_volume, &mut self.volume_change);
+            // A VP's fluid volume may not fall below what its mass fills at the density cap
+            // (twice the injection pressure): the grains move on last step's pressures, and
+            // beside a sliver the fluid is a far stiffer spring than one DEM step resolves, so
+            // it can be squeezed past the Peng–Robinson covolume within a step (measured: VP
+            // 283, 1.27e-14 m³ at 1157 kg/m³, stopped a run). The clamp keeps the volume
+            // where the fluid would push back; each use is counted (`volume_clamps`).
+            let cap = self.density_cap;
+            for (i, d) in self.volume_change.iter_mut().enumerate() {
+                let v_min = (self.state.m_q[i] + self.state.m_p[i]) / cap;
+                if self.mesh.vp_volume[i] + *d < v_min {
+                    *d = v_min - self.mesh.vp_volume[i];
+                    self.volume_clamps += 1;
+                }
+            }
             // The state still holds last step's fluid volumes: the finite difference makes the
             // flow's V + dV/dt·dt land on this step's fluid volume.
             let inv_dt = 1.0 / dt;

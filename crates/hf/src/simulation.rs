@@ -379,6 +379,8 @@ impl Simulation {
                 .as_ref()
                 .and_then(|c| c.breakthrough().map(|b| b.l_rel)),
             remeshes: self.coupled.as_ref().map(|c| c.remeshes()).unwrap_or(0),
+            remesh_reasons: self.coupled.as_ref().map(|c| c.mesh().counters),
+            volume_clamps: self.coupled.as_ref().map(|c| c.volume_clamps()),
             mass_balance_rel_error: self.coupled.as_ref().map(|c| c.mass_balance().rel_error),
             mass: self.coupled.as_ref().map(|c| c.mass_balance()),
             energy_balance_rel_error: self

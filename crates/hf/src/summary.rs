@@ -66,6 +66,12 @@ pub struct Summary {
     pub l_rel: Option<f64>,
     /// Remeshes of the pore mesh.
     pub remeshes: u64,
+    /// Injection runs: the remeshes by trigger (porenet's counters).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remesh_reasons: Option<porenet::RemeshCounters>,
+    /// Injection runs: VP fluid volumes held at the density cap (`Coupled::volume_clamps`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub volume_clamps: Option<u64>,
     /// Pore mass balance `|now − initial − injected| / max(initial, injected)` (`null` without
     /// a pore fluid).
     pub mass_balance_rel_error: Option<f64>,
