@@ -2,7 +2,8 @@
 //! step on `reference_like(84, 84, 1)`) `REPS` times each from the same state, for instruction
 //! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
 //! target/release/examples/profile_bench` and divide by `REPS`.
-//! `MODE=explicit|implicit`, `AQ=1|0.6`, `REPS=n`.
+//! `MODE=explicit|implicit`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
+//! threshold), `PC=ic0|mic0|jacobi` (implicit preconditioner).
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
 use std::time::Instant;
@@ -76,7 +77,17 @@ fn main() {
             iters as f64 / n as f64,
         );
     } else {
-        let opt = ImplicitOptions::default();
+        // `PRED=inf` disables the Newton predictor (the previous algorithm), for A/B counts.
+        let opt = ImplicitOptions {
+            predictor_threshold: env("PRED", ImplicitOptions::default().predictor_threshold),
+            preconditioner: match env("PC", String::new()).as_str() {
+                "ic0" => flow::Preconditioner::Ic0,
+                "mic0" => flow::Preconditioner::Mic0,
+                "jacobi" => flow::Preconditioner::Jacobi,
+                _ => ImplicitOptions::default().preconditioner,
+            },
+            ..Default::default()
+        };
         let mut im = ImplicitSolver::new();
         let mut warm = st.clone();
         im.step(net, &mut warm, &fl, 1e-7, &opt).unwrap();

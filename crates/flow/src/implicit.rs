@@ -11,7 +11,11 @@
 //! exact for a single phase whatever the upstream/local density ratio:
 //!
 //! 1. Linear backward Euler: `(diag(c) + L_W) δ = Σ_c M_c(P^n) − (K_i/s_i)·dV_i/dt`,
-//!    `P¹ = P^n + δ`.
+//!    `P¹ = P^n + δ`. Newton predictor: at a VP whose Jacobi estimate `|rhs_i/A_ii|` of the
+//!    change exceeds [`ImplicitOptions::predictor_threshold`] (the injection VP's jump of tens
+//!    of MPa) the level-n tangent `c_i` is replaced by the secant of a local nonlinear
+//!    prediction (neighbours held at level n, EOS phase split per Newton step), so the first
+//!    iterate already carries the EOS curvature over the jump.
 //! 2. EOS correction: masses `m^{n+1} = m^n + Δt·Σ M(P^k)` from the channel mass fluxes at the
 //!    iterate (each flux once, antisymmetric, so mass is conserved exactly whatever the
 //!    iterate), `P_eos = split(m^{n+1}, V^{n+1}, T)`, residual `r = P_eos − P^k`; stop when
@@ -80,6 +84,19 @@ pub struct ImplicitOptions {
     /// PCG iteration cap per solve (an unconverged solve is still used as the Newton
     /// correction; the EOS residual decides acceptance).
     pub pcg_max_iterations: usize,
+    /// Newton predictor threshold [Pa]: a VP whose linear (Jacobi) estimate of the step's
+    /// pressure change `|rhs_i/A_ii|` exceeds it gets, in the first solve, the secant capacity
+    /// of a local nonlinear prediction instead of the level-n tangent (the injection VP's jump
+    /// of tens of MPa). `f64::INFINITY` disables it. Changes only the Jacobian, never the
+    /// acceptance test.
+    #[serde(default = "default_predictor_threshold")]
+    pub predictor_threshold: f64,
+}
+
+/// 1 MPa: water's tangent capacity changes by ≈ 0.2 % per MPa, a gas's by several %, so below
+/// this the tangent is already a good secant; the benchmark selects only the injection VP.
+fn default_predictor_threshold() -> f64 {
+    1e6
 }
 
 impl Default for ImplicitOptions {
@@ -98,6 +115,7 @@ impl Default for ImplicitOptions {
             // solve, below the Jacobian's own error; tighter only costs CG iterations.
             pcg_rel_tol: 1e-4,
             pcg_max_iterations: 2000,
+            predictor_threshold: default_predictor_threshold(),
         }
     }
 }
@@ -123,6 +141,9 @@ pub struct ImplicitReport {
     pub linear_iterations: usize,
     /// PCG solves that stopped at the iteration cap before reaching their tolerance.
     pub linear_unconverged: usize,
+    /// VPs whose first-solve capacity came from the Newton predictor
+    /// ([`ImplicitOptions::predictor_threshold`]), summed over attempts.
+    pub predicted: usize,
 }
 
 /// Buffers and the cached symbolic factorisation of the implicit scheme.
@@ -246,6 +267,13 @@ impl ImplicitSolver {
                 field: "implicit.pcg_rel_tol".into(),
                 value: opt.pcg_rel_tol,
                 reason: "must be in (0, 1)",
+            });
+        }
+        if !(opt.predictor_threshold > 0.0) {
+            return Err(FlowError::InvalidInput {
+                field: "implicit.predictor_threshold".into(),
+                value: opt.predictor_threshold,
+                reason: "must be > 0 (f64::INFINITY disables the predictor)",
             });
         }
         let reused = self.ensure(net)?;
@@ -433,6 +461,83 @@ impl ImplicitSolver {
         d.max(st.gas_rt_over_w(i) * 1e-6)
     }
 
+    /// Secant capacity [kg/(s·Pa)] of VP i over its locally predicted pressure change δ: with
+    /// the neighbours (and reservoirs) held at level n every flux of phase k changes by
+    /// `−w_k·δ`, so δ solves the scalar equation
+    /// `P_eos(m_q^n + Δt(M_q − W_q δ), m_p^n + Δt(M_p − W_p δ), V^{n+1}) = P^n + δ`
+    /// (`M_k` the level-n net inflow, `W_k` the summed conductances; Newton from the linear
+    /// estimate `dj`, one phase split per iteration, monotone because P rises with mass).
+    /// Returns `c` such that the linear row `(c + W)·δ = rhs` reproduces that δ. `None` (keep
+    /// the tangent) if a phase would empty, the split fails, Newton does not converge, or the
+    /// change is below 1000 × the absolute EOS tolerance (no secant needed).
+    #[allow(clippy::too_many_arguments)]
+    fn local_secant(
+        &self,
+        net: &Network,
+        st: &FlowState,
+        fl: &Fluids,
+        i: usize,
+        dt: f64,
+        dj: f64,
+        opt: &ImplicitOptions,
+    ) -> Option<f64> {
+        let (wq, wp) = (self.out_q[i], self.out_p[i]);
+        let w = wq + wp;
+        if !(w > 0.0) {
+            return None;
+        }
+        let v1 = self.v1[i];
+        let p_n = st.pressure[i];
+        // Level-n net inflow per phase [kg/s] through VP i's channels and links, with the
+        // frozen conductances of the assembly; each flux changes by −w_k·δ with the
+        // neighbours held at level n.
+        let (mut m0q, mut m0p) = (0.0, 0.0);
+        let (ptr, adj) = net.adjacency();
+        let (a, b) = (net.vp_a(), net.vp_b());
+        for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+            let c = (e >> 1) as usize;
+            let dp = st.pressure[a[c] as usize] - st.pressure[b[c] as usize];
+            let k = if dp >= 0.0 { 0 } else { 2 };
+            let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
+            m0q += sign * self.wc[c][k] * dp;
+            m0p += sign * self.wc[c][k + 1] * dp;
+        }
+        let (lptr, lidx) = net.vp_links();
+        for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+            let l = l as usize;
+            let r = &self.res[net.link_reservoir()[l] as usize];
+            let dp = r.pressure - p_n;
+            let (aq, ap, rq, rp) = r.upwind(st, i, dp);
+            let (cq, cp) = layer_conductances(net.link_apertures()[l], aq, ap, fl.mu_q, fl.mu_p);
+            let tl = net.link_t_over_l()[l];
+            m0q += rq * cq * tl * dp;
+            m0p += rp * cp * tl * dp;
+        }
+        let mut delta = dj;
+        let mut converged = false;
+        for _ in 0..30 {
+            let mq = st.m_q[i] + dt * (m0q - wq * delta);
+            let mp = st.m_p[i] + dt * (m0p - wp * delta);
+            if mq < 0.0 || mp < 0.0 {
+                return None;
+            }
+            let s = st.split_at(i, mq, mp, v1).ok()?;
+            let h = s.pressure - p_n - delta;
+            let dq = if s.rho_q > 0.0 { s.dp_dm_q } else { 0.0 };
+            let dp = if s.rho_p > 0.0 { s.dp_dm_p } else { 0.0 };
+            let dh = -dt * (dq * wq + dp * wp) / v1 - 1.0;
+            let step = -h / dh;
+            delta += step;
+            // 1e-3 of the EOS tolerance: the prediction is only a Jacobian, but a converged one.
+            if step.abs() <= 1e-3 * opt.abs_tol {
+                converged = true;
+                break;
+            }
+        }
+        let c = self.rhs[i] / delta - w;
+        (converged && c > 0.0 && c.is_finite() && delta.abs() > 1e3 * opt.abs_tol).then_some(c)
+    }
+
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
     fn linear_solve(&mut self, opt: &ImplicitOptions, rep: &mut ImplicitReport) {
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
@@ -548,6 +653,24 @@ impl ImplicitSolver {
         }
         self.swq.clone_from(&self.net_q);
         self.swp.clone_from(&self.net_p);
+        // Newton predictor: where the linear estimate of the step's pressure change is large
+        // (the injection VP jumps by tens of MPa), the level-n tangent capacity is far from the
+        // EOS's secant over the step, and the first solve lands far off (two-phase benchmark:
+        // 21.7 MPa EOS residual, 5 EOS iterations). Replace it by the secant of a local
+        // nonlinear prediction (3 EOS iterations). Only the Jacobian changes; the answer is still
+        // decided by the EOS residual.
+        for i in 0..n {
+            // |rhs/A_ii| > threshold, without a division per VP.
+            let a_ii = self.cap[i] + self.out_q[i] + self.out_p[i];
+            if self.rhs[i].abs() > opt.predictor_threshold * a_ii {
+                let dj = self.rhs[i] / a_ii;
+                if let Some(c) = self.local_secant(net, st, fl, i, dt, dj, opt) {
+                    self.diag[i] += c - self.cap[i];
+                    self.cap[i] = c;
+                    rep.predicted += 1;
+                }
+            }
+        }
         let pcg = opt.linear_solver == LinearSolver::Pcg;
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
         let reuse = !pcg
