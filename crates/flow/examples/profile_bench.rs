@@ -3,7 +3,7 @@
 //! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
 //! target/release/examples/profile_bench` and divide by `REPS`.
 //! `MODE=explicit|implicit`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
-//! threshold), `PC=ic0|mic0|jacobi` (implicit preconditioner).
+//! threshold), `PC=ic0|jacobi` (implicit preconditioner).
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
 use std::time::Instant;
@@ -82,7 +82,6 @@ fn main() {
             predictor_threshold: env("PRED", ImplicitOptions::default().predictor_threshold),
             preconditioner: match env("PC", String::new()).as_str() {
                 "ic0" => flow::Preconditioner::Ic0,
-                "mic0" => flow::Preconditioner::Mic0,
                 "jacobi" => flow::Preconditioner::Jacobi,
                 _ => ImplicitOptions::default().preconditioner,
             },

@@ -20,15 +20,7 @@ pub enum Preconditioner {
     /// Incomplete Cholesky without fill, IC(0), in natural ordering.
     #[default]
     Ic0,
-    /// Modified IC(0) (Gustafsson 1978): the fill IC(0) drops is added to the two diagonals
-    /// it would have coupled (scaled by [`MIC_OMEGA`]), so the factor keeps the matrix's row
-    /// sums on smooth vectors — where IC(0) is weakest on a graph Laplacian.
-    Mic0,
 }
-
-/// Relaxation of the modified IC(0): 1 keeps the row sums exactly; slightly below 1 keeps
-/// the pivots away from zero where the capacity (the diagonal excess) is tiny.
-pub(crate) const MIC_OMEGA: f64 = 0.95;
 
 /// Outcome of one PCG solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,11 +130,6 @@ pub(crate) struct Ic0Symbolic {
     target: Vec<usize>,
     p: Vec<usize>,
     q: Vec<usize>,
-    /// Dropped fill of column j (`drop_ptr[j]..drop_ptr[j+1]`): the pair of slots (p, q)
-    /// and the diagonal slots of their two rows, for the modified IC(0).
-    drop_ptr: Vec<usize>,
-    drop_pq: Vec<(usize, usize)>,
-    drop_diag: Vec<(usize, usize)>,
 }
 
 impl Ic0Symbolic {
@@ -153,7 +140,6 @@ impl Ic0Symbolic {
             ..Default::default()
         };
         sym.ptr.push(0);
-        sym.drop_ptr.push(0);
         for j in 0..n {
             let (s, e) = (col_ptr[j], col_ptr[j + 1]);
             for p in s + 1..e {
@@ -169,14 +155,10 @@ impl Ic0Symbolic {
                         sym.target.push(si + 1 + pos);
                         sym.p.push(p);
                         sym.q.push(q);
-                    } else {
-                        sym.drop_pq.push((p, q));
-                        sym.drop_diag.push((si, col_ptr[k]));
                     }
                 }
             }
             sym.ptr.push(sym.target.len());
-            sym.drop_ptr.push(sym.drop_pq.len());
         }
         sym
     }
@@ -256,10 +238,6 @@ impl Pcg {
         for j in 0..n {
             let (s, e) = (a.col_ptr[j], a.col_ptr[j + 1]);
             if !(l[s] > 0.0) {
-                if kind == Preconditioner::Mic0 {
-                    // The compensated diagonal lost a pivot: plain IC(0) always exists here.
-                    return self.prepare(a, Preconditioner::Ic0);
-                }
                 return Err(FlowError::Solver(format!(
                     "IC(0) breakdown at unknown {j} (pivot {:e}): matrix not an M-matrix",
                     l[s]
@@ -277,16 +255,6 @@ impl Pcg {
                 .zip(&sym.q[us..ue])
             {
                 l[t] -= l[q] * l[p];
-            }
-            if kind == Preconditioner::Mic0 {
-                // The dropped fill l_ij·l_kj would have been subtracted from entry (i, k);
-                // subtract it from both diagonals instead (rows i, k > j: not yet pivoted).
-                let (ds, de) = (sym.drop_ptr[j], sym.drop_ptr[j + 1]);
-                for (&(p, q), &(di, dk)) in sym.drop_pq[ds..de].iter().zip(&sym.drop_diag[ds..de]) {
-                    let f = MIC_OMEGA * l[p] * l[q];
-                    l[di] -= f;
-                    l[dk] -= f;
-                }
             }
         }
         self.inv_l.clear();
@@ -400,7 +368,7 @@ impl Pcg {
     /// `z = M⁻¹ r`.
     fn apply(&self, a: LowerCsc<'_>, r: &[f64], z: &mut [f64]) {
         match self.kind {
-            Some(Preconditioner::Ic0 | Preconditioner::Mic0) if a.ell.is_some() => {
+            Some(Preconditioner::Ic0) if a.ell.is_some() => {
                 let e = a.ell.unwrap();
                 match e.k {
                     2 => self.ic0_ell::<2>(e, r, z),
@@ -409,7 +377,7 @@ impl Pcg {
                     _ => self.ic0_ell::<ELL_MAX>(e, r, z),
                 }
             }
-            Some(Preconditioner::Ic0 | Preconditioner::Mic0) => {
+            Some(Preconditioner::Ic0) => {
                 let n = a.n();
                 // Forward L y = r, row-wise (gathers over the row index).
                 for i in 0..n {
@@ -572,11 +540,7 @@ mod tests {
         let mut exact = b.clone();
         pat.solve(&mut exact);
         let scale = exact.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        for kind in [
-            Preconditioner::Jacobi,
-            Preconditioner::Ic0,
-            Preconditioner::Mic0,
-        ] {
+        for kind in [Preconditioner::Jacobi, Preconditioner::Ic0] {
             let mut pcg = Pcg::default();
             pcg.prepare(pat.lower(), kind).unwrap();
             let mut x = vec![0.0; n];
