@@ -3,7 +3,8 @@
 //! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
 //! target/release/examples/profile_bench` and divide by `REPS`.
 //! `MODE=explicit|implicit`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
-//! threshold), `PC=ic0|jacobi` (implicit preconditioner).
+//! threshold), `PC=ic0|jacobi` (implicit preconditioner),
+//! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
 use std::time::Instant;
@@ -80,6 +81,7 @@ fn main() {
         // `PRED=inf` disables the Newton predictor (the previous algorithm), for A/B counts.
         let opt = ImplicitOptions {
             predictor_threshold: env("PRED", ImplicitOptions::default().predictor_threshold),
+            pcg_rel_tol: env("PCG_REL", ImplicitOptions::default().pcg_rel_tol),
             preconditioner: match env("PC", String::new()).as_str() {
                 "ic0" => flow::Preconditioner::Ic0,
                 "jacobi" => flow::Preconditioner::Jacobi,
