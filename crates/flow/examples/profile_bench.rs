@@ -2,7 +2,7 @@
 //! step on `reference_like(84, 84, 1)`) `REPS` times each from the same state, for instruction
 //! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
 //! target/release/examples/profile_bench` and divide by `REPS`.
-//! `MODE=explicit|implicit`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
+//! `MODE=explicit|implicit|sequence`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
 //! threshold), `PC=ic0|jacobi` (implicit preconditioner),
 //! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
 use flow::synthetic::reference_like;
@@ -46,6 +46,23 @@ fn main() {
             keep += c.pressure[0];
         }
         println!("clone: {keep}");
+    } else if mode == "sequence" {
+        // A running simulation: REPS consecutive implicit 1e-7 s steps from the benchmark state,
+        // each step's report printed (how the first, transient step compares with later ones).
+        let opt = ImplicitOptions::default();
+        let mut im = ImplicitSolver::new();
+        for k in 0..reps {
+            let t = Instant::now();
+            let r = im.step(net, &mut st, &fl, 1e-7, &opt).unwrap();
+            println!(
+                "step {k}: {:.3} ms, EOS iterations {}, CG {}, sub-steps {}, predicted {}",
+                t.elapsed().as_secs_f64() * 1e3,
+                r.iterations,
+                r.linear_iterations,
+                r.substeps,
+                r.predicted
+            );
+        }
     } else if mode == "explicit" {
         let mut ex = ExplicitSolver::new(net);
         let opt = ExplicitOptions::default();
