@@ -1,5 +1,5 @@
 //! Runs one operation on the reference specimen for instruction counting:
-//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwf|vwv|vwnew|needs> [n_seg] [reps]`
+//! `valgrind --tool=callgrind target/release/examples/profile <build|move|remesh|vw|vwf|vwv|vwnew|needs|large|large_remesh|large_move> [n_seg] [reps]`
 //! (one rayon thread is set by `RAYON_NUM_THREADS=1`). Deterministic nudge as in the benches.
 
 use porenet::packing::read_packing_csv;
@@ -146,6 +146,33 @@ fn main() {
             let t1 = std::time::Instant::now();
             let rep = remesh_and_transfer(&mut m, &q.input(), None, &mut vp, &mut solid).unwrap();
             eprintln!("large remesh: {:?}, {rep:?}", t1.elapsed());
+        }
+        "large_move" => {
+            // The per-step motion update on the 15 000-grain specimen (as the bench).
+            let w = Walls {
+                x_min: 0.0,
+                x_max: 0.115,
+                y_min: 0.0,
+                y_max: 0.115,
+            };
+            let p = porenet::packing::grown_overlapping(15, w, 0.7e-3, 1.3e-3, 0.05, 0.35, 400)
+                .expect("large packing");
+            let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
+            prm.n_seg = n_seg;
+            let mut q = p.clone();
+            for g in 0..q.len() {
+                let s = (g as f64 * 0.618).fract() - 0.5;
+                q.x[g] += 4e-6 * s;
+                q.y[g] -= 3e-6 * s;
+                q.theta[g] += 4e-3 * s;
+            }
+            let mut m = build_mesh(&p.input(), &prm).unwrap();
+            let t1 = std::time::Instant::now();
+            for k in 0..reps {
+                let inp = if k % 2 == 0 { q.input() } else { p.input() };
+                move_mesh(&mut m, &inp, 1e-8).unwrap();
+            }
+            eprintln!("large move only: {:?}/rep", t1.elapsed() / reps as u32);
         }
         _ => panic!("unknown operation {what}"),
     }

@@ -912,6 +912,7 @@ fn assemble(
             d_min,
         },
         lost_contact: false,
+        motion_split: None,
         vx: vb.x,
         vy: vb.y,
         vp_tri,

@@ -14,6 +14,7 @@ mod forces;
 mod input;
 mod mesh;
 mod motion;
+mod motion_split;
 pub mod packing;
 mod pockets;
 mod solid_region;

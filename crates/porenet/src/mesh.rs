@@ -306,6 +306,10 @@ pub struct Mesh {
     pub(crate) build: BuildState,
     /// Set by the last move if a contact chord vanished.
     pub(crate) lost_contact: bool,
+    /// The motion rules split into vertex ranges for the parallel update, built at the first
+    /// move (a cache of `motion`, so not serialised).
+    #[serde(skip)]
+    pub(crate) motion_split: Option<Vec<crate::motion_split::MotionPart>>,
 }
 
 impl Mesh {

@@ -6,12 +6,10 @@
 //! wall vertices with their walls. The topology is frozen until [`needs_remesh`] says otherwise.
 
 use crate::contact::Partner;
-use crate::contact::{pair_chord, wall_chord};
 use crate::error::MeshError;
 use crate::input::{MeshInput, Wall};
-use crate::mesh::NONE;
 use crate::mesh::{tri_area, Mesh};
-use crate::solid_region::{contact_line, corner_position, triple_position, VKey};
+use crate::solid_region::contact_line;
 use serde::{Deserialize, Serialize};
 
 /// Why the mesh must be rebuilt.
@@ -66,110 +64,11 @@ fn check_len(mesh: &Mesh, input: &MeshInput<'_>) -> Result<(), MeshError> {
     Ok(())
 }
 
-/// `(sin x, cos x)`; a Taylor series for the small rotations between remeshes (error below
-/// 1e-18 for |x| < 0.1, several times cheaper than `sin_cos`), `sin_cos` otherwise.
-#[inline]
-fn small_sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() < 0.1 {
-        let x2 = x * x;
-        // Reciprocal constants: multiplications instead of nine divisions (the relative
-        // round-off of 1/6 etc. is 1e-16, far below the series' truncation error).
-        const R6: f64 = 1.0 / 6.0;
-        const R20: f64 = 1.0 / 20.0;
-        const R42: f64 = 1.0 / 42.0;
-        const R72: f64 = 1.0 / 72.0;
-        const R12: f64 = 1.0 / 12.0;
-        const R30: f64 = 1.0 / 30.0;
-        const R56: f64 = 1.0 / 56.0;
-        const R90: f64 = 1.0 / 90.0;
-        let s = x * (1.0 - x2 * R6 * (1.0 - x2 * R20 * (1.0 - x2 * R42 * (1.0 - x2 * R72))));
-        let c = 1.0
-            - x2 * 0.5 * (1.0 - x2 * R12 * (1.0 - x2 * R30 * (1.0 - x2 * R56 * (1.0 - x2 * R90))));
-        (s, c)
-    } else {
-        x.sin_cos()
-    }
-}
-
-/// Moves every vertex to the current grain and wall state (positions only).
+/// Moves every vertex to the current grain and wall state (positions only; in parallel over
+/// vertex ranges, see [`crate::motion_split`]).
 pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result<(), MeshError> {
     check_len(mesh, input)?;
-    let n = mesh.n_grains;
-    let mo = &mesh.motion;
-    // Equal lengths let one bounds check per index cover both coordinate arrays.
-    let nv = mesh.vx.len();
-    let (vx, vy) = (&mut mesh.vx[..nv], &mut mesh.vy[..nv]);
-    // Arc vertices, grain by grain: one rotation (since the build, scaled by the current radius)
-    // per grain, then a contiguous loop over its vertices.
-    let th0 = &mesh.build.theta[..n];
-    let (gx, gy, gr, gt) = (
-        &input.x[..n],
-        &input.y[..n],
-        &input.radius[..n],
-        &input.theta[..n],
-    );
-    for g in 0..n {
-        let (s, c) = small_sin_cos(gt[g] - th0[g]);
-        let r = gr[g];
-        let (rc, rs) = (r * c, r * s);
-        let (x0, y0) = (gx[g], gy[g]);
-        let (lo, hi) = (mo.arc_start[g] as usize, mo.arc_start[g + 1] as usize);
-        for ((&v, &u0), &u1) in mo.arc_v[lo..hi]
-            .iter()
-            .zip(&mo.arc_ux[lo..hi])
-            .zip(&mo.arc_uy[lo..hi])
-        {
-            vx[v as usize] = x0 + rc * u0 - rs * u1;
-            vy[v as usize] = y0 + rs * u0 + rc * u1;
-        }
-    }
-    for &(v, g) in &mo.centre {
-        vx[v as usize] = input.x[g as usize];
-        vy[v as usize] = input.y[g as usize];
-    }
-    // Chord ends: one circle–circle (or circle–wall) intersection per contact gives both, by
-    // the build's formulas (`pair_chord`, `wall_chord`, `ContactLine::end`), so a vertex shared
-    // with a rebuild is bit-identical.
-    let mut lost = false;
-    let mut put = |v: u32, p: [f64; 2]| {
-        if v != NONE {
-            vx[v as usize] = p[0];
-            vy[v as usize] = p[1];
-        }
-    };
-    for &[a, b, v0, v1] in &mo.pair {
-        let (a, b) = (a as usize, b as usize);
-        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-            Some((f, nn, h)) => {
-                put(v0, [f[0] + h * nn[1], f[1] - h * nn[0]]);
-                put(v1, [f[0] - h * nn[1], f[1] + h * nn[0]]);
-            }
-            None => lost = true,
-        }
-    }
-    for &(a, w, [v0, v1]) in &mo.wall {
-        let a = a as usize;
-        match wall_chord(gx[a], gy[a], gr[a], w, input.walls.position(w)) {
-            Some((f, nn, h)) => {
-                put(v0, [f[0] + h * nn[1], f[1] - h * nn[0]]);
-                put(v1, [f[0] - h * nn[1], f[1] + h * nn[0]]);
-            }
-            None => lost = true,
-        }
-    }
-    mesh.lost_contact = lost;
-    let (slo, shi) = mesh.params.slot.extent();
-    for &v in &mo.other {
-        let v = v as usize;
-        let p = match mo.key[v] {
-            VKey::Triple(gs) => triple_position(input, gs, [vx[v], vy[v]]),
-            VKey::Corner(a, b) => corner_position(&input.walls, a, b),
-            VKey::SlotEnd(s) => [if s == 0 { slo } else { shi }, input.walls.y_min],
-            _ => [vx[v], vy[v]],
-        };
-        vx[v] = p[0];
-        vy[v] = p[1];
-    }
+    crate::motion_split::update_positions_split(mesh, input);
     Ok(())
 }
 
@@ -184,24 +83,8 @@ pub fn move_mesh(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) -> Result<(), 
             reason: "time step must be finite and > 0",
         });
     }
-    update_positions(mesh, input)?;
-    let t = mesh.params.thickness;
-    let inv_dt = 1.0 / dt;
-    let nv = mesh.vx.len();
-    let (vx, vy) = (&mesh.vx[..nv], &mesh.vy[..nv]);
-    for (((&tv, dvdt), vol), area) in mesh
-        .vp_tri
-        .iter()
-        .zip(mesh.vp_dvdt.iter_mut())
-        .zip(mesh.vp_volume.iter_mut())
-        .zip(mesh.vp_area.iter_mut())
-    {
-        let a = tri_area(vx, vy, tv);
-        let v = a * t;
-        *dvdt = (v - *vol) * inv_dt;
-        *vol = v;
-        *area = a;
-    }
+    check_len(mesh, input)?;
+    crate::motion_split::move_split(mesh, input, dt);
     Ok(())
 }
 

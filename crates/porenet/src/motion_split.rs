@@ -1,0 +1,478 @@
+//! The per-step vertex motion split into contiguous vertex ranges ("parts") that rayon updates
+//! in parallel, then the VP areas, volumes and `dV/dt` over VP ranges (spec §2, Eq. 25).
+//!
+//! Every vertex is moved by the same formula as in [`crate::mesh::VertexMotion`] (one rotation
+//! per grain for arc vertices, one circle–circle or circle–wall intersection per contact for the
+//! chord ends, the radical centre for triple points), and every VP area by the same `tri_area`,
+//! so the result is bit for bit that of a serial update, whatever the number of parts or
+//! threads: each part writes only its own vertex range, each VP chunk only its own VPs, and the
+//! only reduction (the "a chord vanished" flag) is a logical or.
+//!
+//! The split is built lazily at the first move after a (re)build (so the build does not pay for
+//! it) and cached in the mesh; a contact whose two chord ends fall into different parts is
+//! intersected in both (a few per cut).
+
+use crate::contact::{pair_chord, wall_chord};
+use crate::input::{MeshInput, Wall};
+use crate::mesh::{tri_area, Mesh, VertexMotion, NONE};
+use crate::solid_region::{corner_position, triple_position, VKey};
+
+/// Below this many vertices the update runs as one part. Measured on the shared 2-core machine
+/// (load 2–4): the reference specimen (10 k vertices, ≈ 40 µs serial) took 70–90 µs on two
+/// threads — the two hand-offs to a worker that must first be scheduled cost more than the half
+/// of the work they move — while on large15k (96 k vertices, ≈ 0.8 ms) two threads were on par
+/// with one, and can only gain where a core is free.
+const MIN_PART_VERTICES: usize = 50_000;
+/// At most this many parts (the rotation and chord set-up per part is duplicated at the cuts).
+const MAX_PARTS: usize = 8;
+
+/// The motion rules of the vertices in `lo..hi`, with vertex indices local to the range.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct MotionPart {
+    /// First vertex of the range.
+    lo: u32,
+    /// Grains with arc vertices in the range; grain `arc_grain[i]`'s are entries
+    /// `arc_start[i]..arc_start[i + 1]`.
+    arc_grain: Vec<u32>,
+    arc_start: Vec<u32>,
+    /// Arc vertex (local index) and its build-time unit offset from the grain centre.
+    arc_v: Vec<u32>,
+    arc_ux: Vec<f64>,
+    arc_uy: Vec<f64>,
+    /// Grain centres: local vertex, grain.
+    centre: Vec<(u32, u32)>,
+    /// Grain pairs with both chord ends in the range: `[a, b, v0, v1]` (local vertices).
+    pair2: Vec<[u32; 4]>,
+    /// Grain pairs with one chord end in the range: `[a, b, v, side]`.
+    pair1: Vec<[u32; 4]>,
+    /// Grain–wall contacts: grain, wall, chord ends (local, [`NONE`] if absent or outside).
+    wall: Vec<(u32, Wall, [u32; 2])>,
+    /// Triple points, corners, slot ends (local vertex).
+    other: Vec<u32>,
+}
+
+/// Relative cost of moving a vertex of each kind, to balance the parts (measured roughly:
+/// a chord end is half an intersection with a square root and two divisions each, a triple
+/// point two radical lines and a 2 × 2 solve).
+fn weight(k: &VKey) -> usize {
+    match k {
+        VKey::Arc(..) | VKey::ArcMid(..) | VKey::Centre(_) => 2,
+        VKey::Chord(..) => 5,
+        VKey::Triple(_) => 8,
+        _ => 1,
+    }
+}
+
+/// Splits the vertices into `n_parts` contiguous ranges of about equal weight and sorts the
+/// motion rules of `mo` into them.
+pub(crate) fn split_motion(mo: &VertexMotion, n_parts: usize) -> Vec<MotionPart> {
+    let nv = mo.key.len();
+    let n_parts = n_parts.clamp(1, MAX_PARTS);
+    let total: usize = mo.key.iter().map(weight).sum();
+    // Part boundaries: the first vertex at which the running weight reaches k/n of the total.
+    let mut cuts = vec![0u32; n_parts + 1];
+    cuts[n_parts] = nv as u32;
+    let mut acc = 0usize;
+    let mut k = 1;
+    for (v, key) in mo.key.iter().enumerate() {
+        while k < n_parts && acc * n_parts >= k * total {
+            cuts[k] = v as u32;
+            k += 1;
+        }
+        acc += weight(key);
+    }
+    while k < n_parts {
+        cuts[k] = nv as u32;
+        k += 1;
+    }
+    let part_of = |v: u32| cuts[1..].partition_point(|&c| c <= v);
+    let mut parts: Vec<MotionPart> = (0..n_parts)
+        .map(|p| MotionPart {
+            lo: cuts[p],
+            arc_start: vec![0],
+            ..Default::default()
+        })
+        .collect();
+    let n = mo.arc_start.len().saturating_sub(1);
+    for g in 0..n {
+        for i in mo.arc_start[g] as usize..mo.arc_start[g + 1] as usize {
+            let v = mo.arc_v[i];
+            let part = &mut parts[part_of(v)];
+            if part.arc_grain.last() != Some(&(g as u32)) {
+                if !part.arc_grain.is_empty() {
+                    part.arc_start.push(part.arc_v.len() as u32);
+                }
+                part.arc_grain.push(g as u32);
+            }
+            part.arc_v.push(v - part.lo);
+            part.arc_ux.push(mo.arc_ux[i]);
+            part.arc_uy.push(mo.arc_uy[i]);
+        }
+    }
+    for part in &mut parts {
+        if !part.arc_grain.is_empty() {
+            part.arc_start.push(part.arc_v.len() as u32);
+        }
+    }
+    for &(v, g) in &mo.centre {
+        let part = &mut parts[part_of(v)];
+        part.centre.push((v - part.lo, g));
+    }
+    for &[a, b, v0, v1] in &mo.pair {
+        let (p0, p1) = (
+            (v0 != NONE).then(|| part_of(v0)),
+            (v1 != NONE).then(|| part_of(v1)),
+        );
+        match (p0, p1) {
+            (Some(p), Some(q)) if p == q => {
+                let lo = parts[p].lo;
+                parts[p].pair2.push([a, b, v0 - lo, v1 - lo]);
+            }
+            _ => {
+                for (side, (v, p)) in [(v0, p0), (v1, p1)].into_iter().enumerate() {
+                    if let Some(p) = p {
+                        let lo = parts[p].lo;
+                        parts[p].pair1.push([a, b, v - lo, side as u32]);
+                    }
+                }
+            }
+        }
+    }
+    for &(a, w, ends) in &mo.wall {
+        for (p, part) in parts.iter_mut().enumerate() {
+            let local = ends.map(|v| {
+                if v != NONE && part_of(v) == p {
+                    v - part.lo
+                } else {
+                    NONE
+                }
+            });
+            if local != [NONE; 2] {
+                part.wall.push((a, w, local));
+            }
+        }
+    }
+    for &v in &mo.other {
+        let part = &mut parts[part_of(v)];
+        part.other.push(v - part.lo);
+    }
+    parts
+}
+
+/// How many parts a mesh of `nv` vertices is split into: one per rayon thread, one for small
+/// meshes.
+pub(crate) fn n_parts(nv: usize) -> usize {
+    if nv < MIN_PART_VERTICES {
+        1
+    } else {
+        rayon::current_num_threads().clamp(1, MAX_PARTS)
+    }
+}
+
+/// `(sin x, cos x)`; a Taylor series for the small rotations between remeshes (error below
+/// 1e-18 for |x| < 0.1, several times cheaper than `sin_cos`), `sin_cos` otherwise.
+#[inline]
+pub(crate) fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < 0.1 {
+        let x2 = x * x;
+        // Reciprocal constants: multiplications instead of nine divisions (the relative
+        // round-off of 1/6 etc. is 1e-16, far below the series' truncation error).
+        const R6: f64 = 1.0 / 6.0;
+        const R20: f64 = 1.0 / 20.0;
+        const R42: f64 = 1.0 / 42.0;
+        const R72: f64 = 1.0 / 72.0;
+        const R12: f64 = 1.0 / 12.0;
+        const R30: f64 = 1.0 / 30.0;
+        const R56: f64 = 1.0 / 56.0;
+        const R90: f64 = 1.0 / 90.0;
+        let s = x * (1.0 - x2 * R6 * (1.0 - x2 * R20 * (1.0 - x2 * R42 * (1.0 - x2 * R72))));
+        let c = 1.0
+            - x2 * 0.5 * (1.0 - x2 * R12 * (1.0 - x2 * R30 * (1.0 - x2 * R56 * (1.0 - x2 * R90))));
+        (s, c)
+    } else {
+        x.sin_cos()
+    }
+}
+
+/// Moves the vertices of one part (`vx`, `vy` are the part's range). Returns `true` if a
+/// contact chord vanished.
+fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]) -> bool {
+    let (input, key) = (cx.input, cx.key);
+    let n = input.x.len();
+    let th0 = &cx.th0[..n];
+    let (gx, gy, gr, gt) = (
+        &input.x[..n],
+        &input.y[..n],
+        &input.radius[..n],
+        &input.theta[..n],
+    );
+    // Equal lengths let one bounds check per index cover both coordinate arrays.
+    let nv = vx.len();
+    let vy = &mut vy[..nv];
+    for (i, &g) in part.arc_grain.iter().enumerate() {
+        let g = g as usize;
+        let (s, c) = small_sin_cos(gt[g] - th0[g]);
+        let r = gr[g];
+        let (rc, rs) = (r * c, r * s);
+        let (x0, y0) = (gx[g], gy[g]);
+        let (lo, hi) = (part.arc_start[i] as usize, part.arc_start[i + 1] as usize);
+        for ((&v, &u0), &u1) in part.arc_v[lo..hi]
+            .iter()
+            .zip(&part.arc_ux[lo..hi])
+            .zip(&part.arc_uy[lo..hi])
+        {
+            vx[v as usize] = x0 + rc * u0 - rs * u1;
+            vy[v as usize] = y0 + rs * u0 + rc * u1;
+        }
+    }
+    for &(v, g) in &part.centre {
+        vx[v as usize] = gx[g as usize];
+        vy[v as usize] = gy[g as usize];
+    }
+    // Chord ends by the build's formulas (`pair_chord`, `wall_chord`, `ContactLine::end`), so a
+    // vertex shared with a rebuild is bit-identical.
+    let mut lost = false;
+    for &[a, b, v0, v1] in &part.pair2 {
+        let (a, b) = (a as usize, b as usize);
+        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, nn, h)) => {
+                let (v0, v1) = (v0 as usize, v1 as usize);
+                vx[v0] = f[0] + h * nn[1];
+                vy[v0] = f[1] - h * nn[0];
+                vx[v1] = f[0] - h * nn[1];
+                vy[v1] = f[1] + h * nn[0];
+            }
+            None => lost = true,
+        }
+    }
+    for &[a, b, v, side] in &part.pair1 {
+        let (a, b) = (a as usize, b as usize);
+        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, nn, h)) => {
+                let v = v as usize;
+                if side == 0 {
+                    vx[v] = f[0] + h * nn[1];
+                    vy[v] = f[1] - h * nn[0];
+                } else {
+                    vx[v] = f[0] - h * nn[1];
+                    vy[v] = f[1] + h * nn[0];
+                }
+            }
+            None => lost = true,
+        }
+    }
+    for &(a, w, [v0, v1]) in &part.wall {
+        let a = a as usize;
+        match wall_chord(gx[a], gy[a], gr[a], w, input.walls.position(w)) {
+            Some((f, nn, h)) => {
+                if v0 != NONE {
+                    vx[v0 as usize] = f[0] + h * nn[1];
+                    vy[v0 as usize] = f[1] - h * nn[0];
+                }
+                if v1 != NONE {
+                    vx[v1 as usize] = f[0] - h * nn[1];
+                    vy[v1 as usize] = f[1] + h * nn[0];
+                }
+            }
+            None => lost = true,
+        }
+    }
+    let (slo, shi) = cx.slot;
+    for &v in &part.other {
+        let v = v as usize;
+        let p = match key[part.lo as usize + v] {
+            VKey::Triple(gs) => triple_position(input, gs, [vx[v], vy[v]]),
+            VKey::Corner(a, b) => corner_position(&input.walls, a, b),
+            VKey::SlotEnd(s) => [if s == 0 { slo } else { shi }, input.walls.y_min],
+            _ => [vx[v], vy[v]],
+        };
+        vx[v] = p[0];
+        vy[v] = p[1];
+    }
+    lost
+}
+
+/// What every part reads.
+struct Ctx<'m, 'i> {
+    key: &'m [VKey],
+    /// Grain orientations at the build [rad].
+    th0: &'m [f64],
+    input: &'m MeshInput<'i>,
+    /// Injection slot extent in x [m].
+    slot: (f64, f64),
+}
+
+/// Moves the parts `parts` (covering vertices `parts[0].lo..`, the ranges `vx`, `vy`), halving
+/// the list over `rayon::join`. Returns `true` if a contact chord vanished in any part.
+fn move_parts(parts: &[MotionPart], cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]) -> bool {
+    match parts {
+        [] => false,
+        [one] => move_part(one, cx, vx, vy),
+        _ => {
+            let mid = parts.len() / 2;
+            let at = (parts[mid].lo - parts[0].lo) as usize;
+            let (xa, xb) = vx.split_at_mut(at);
+            let (ya, yb) = vy.split_at_mut(at);
+            let (la, lb) = rayon::join(
+                || move_parts(&parts[..mid], cx, xa, ya),
+                || move_parts(&parts[mid..], cx, xb, yb),
+            );
+            la || lb
+        }
+    }
+}
+
+/// Per-VP outputs of one move.
+struct VpOut<'a> {
+    dvdt: &'a mut [f64],
+    volume: &'a mut [f64],
+    area: &'a mut [f64],
+}
+
+/// VP areas, volumes `V = area·t` and `dV/dt = (V_new − V_old)/dt` (Eq. 25) of the VPs `tri`,
+/// split into `parts` chunks over `rayon::join` (each VP is written by its own chunk only).
+fn vp_update(
+    tri: &[[u32; 3]],
+    vx: &[f64],
+    vy: &[f64],
+    out: VpOut<'_>,
+    (t, inv_dt): (f64, f64),
+    parts: usize,
+) {
+    if parts <= 1 {
+        // Equal lengths let one bounds check per index cover both coordinate arrays.
+        let vy = &vy[..vx.len()];
+        for (((&tv, dvdt), vol), area) in tri
+            .iter()
+            .zip(out.dvdt.iter_mut())
+            .zip(out.volume.iter_mut())
+            .zip(out.area.iter_mut())
+        {
+            let a = tri_area(vx, vy, tv);
+            let v = a * t;
+            *dvdt = (v - *vol) * inv_dt;
+            *vol = v;
+            *area = a;
+        }
+        return;
+    }
+    let half = parts / 2;
+    let at = tri.len() * half / parts;
+    let (ta, tb) = tri.split_at(at);
+    let (da, db) = out.dvdt.split_at_mut(at);
+    let (va, vb) = out.volume.split_at_mut(at);
+    let (aa, ab) = out.area.split_at_mut(at);
+    rayon::join(
+        || {
+            let o = VpOut {
+                dvdt: da,
+                volume: va,
+                area: aa,
+            };
+            vp_update(ta, vx, vy, o, (t, inv_dt), half)
+        },
+        || {
+            let o = VpOut {
+                dvdt: db,
+                volume: vb,
+                area: ab,
+            };
+            vp_update(tb, vx, vy, o, (t, inv_dt), parts - half)
+        },
+    );
+}
+
+/// Moves every vertex to the current grain and wall state (positions only), in parallel over
+/// the cached split (built here if the mesh has none yet). Sets `mesh.lost_contact`.
+pub(crate) fn update_positions_split(mesh: &mut Mesh, input: &MeshInput<'_>) {
+    if mesh.motion_split.is_none() {
+        mesh.motion_split = Some(split_motion(&mesh.motion, n_parts(mesh.vx.len())));
+    }
+    let parts = mesh.motion_split.as_deref().unwrap_or(&[]);
+    let cx = Ctx {
+        key: &mesh.motion.key,
+        th0: &mesh.build.theta,
+        input,
+        slot: mesh.params.slot.extent(),
+    };
+    mesh.lost_contact = move_parts(parts, &cx, &mut mesh.vx, &mut mesh.vy);
+}
+
+/// [`update_positions_split`], then the VP areas, volumes and `dV/dt` (over as many chunks as
+/// the split has parts).
+pub(crate) fn move_split(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) {
+    update_positions_split(mesh, input);
+    let parts = mesh.motion_split.as_ref().map_or(1, Vec::len);
+    let out = VpOut {
+        dvdt: &mut mesh.vp_dvdt,
+        volume: &mut mesh.vp_volume,
+        area: &mut mesh.vp_area,
+    };
+    vp_update(
+        &mesh.vp_tri,
+        &mesh.vx,
+        &mesh.vy,
+        out,
+        (mesh.params.thickness, 1.0 / dt),
+        parts,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::{MeshParams, Walls};
+    use crate::packing::grown_overlapping;
+
+    /// The split update is exact, not approximate: any number of parts (cuts through grains'
+    /// arcs, chords with ends in two parts, wall contacts, corners) gives bit for bit the
+    /// vertices and VP areas, volumes and `dV/dt` of one part, on a moved dense packing (walls
+    /// and slot included), run serially and inside a 3-thread pool.
+    #[test]
+    fn any_split_gives_the_same_bits() {
+        let w = Walls {
+            x_min: 0.0,
+            x_max: 8e-3,
+            y_min: 0.0,
+            y_max: 8e-3,
+        };
+        let p = grown_overlapping(412, w, 0.7e-3, 1.3e-3, 0.05, 0.35, 400).unwrap();
+        let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
+        prm.n_seg = 16;
+        let base = crate::build_mesh(&p.input(), &prm).unwrap();
+        let mut q = p.clone();
+        for g in 0..q.len() {
+            let s = (g as f64 * 0.618).fract() - 0.5;
+            q.x[g] += 2e-6 * s;
+            q.y[g] -= 1.5e-6 * s;
+            q.theta[g] += 2e-3 * s;
+        }
+        // Bit patterns of the moved vertices and VP arrays, and the lost-chord flag.
+        let run = |parts: usize| {
+            let mut m = base.clone();
+            m.motion_split = Some(split_motion(&m.motion, parts));
+            move_split(&mut m, &q.input(), 1e-8);
+            let f = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+            let arrays = [&m.vx, &m.vy, &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(|v| f(v));
+            (arrays, m.lost_contact)
+        };
+        // The cuts do split contacts across parts (the one-end path is exercised).
+        assert!(split_motion(&base.motion, 5)
+            .iter()
+            .any(|part| !part.pair1.is_empty()));
+        let one = run(1);
+        // The move really moved the vertices (so the comparison is not of unchanged arrays).
+        assert!(one.0[0]
+            .iter()
+            .zip(&base.vx)
+            .any(|(a, b)| *a != b.to_bits()));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        for parts in [2, 3, 5, MAX_PARTS] {
+            assert_eq!(run(parts), one, "{parts} parts");
+            assert_eq!(pool.install(|| run(parts)), one, "{parts} parts, 3 threads");
+        }
+    }
+}
