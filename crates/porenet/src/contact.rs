@@ -192,7 +192,15 @@ pub fn detect_contacts(
                         continue;
                     }
                     let (xj, yj, rj) = (input.x[j], input.y[j], input.radius[j]);
-                    let d = ((xj - xi).powi(2) + (yj - yi).powi(2)).sqrt();
+                    let d2 = (xj - xi).powi(2) + (yj - yi).powi(2);
+                    // Most candidates of the 3 × 3 cells are far: this test without the square
+                    // root drops only pairs that fail both tests below by a relative 5e-11, far
+                    // above their round-off (1e-16), so the same pairs are kept.
+                    let reach = ri + rj + margin;
+                    if d2 > reach * reach * (1.0 + 1e-10) {
+                        continue;
+                    }
+                    let d = d2.sqrt();
                     let overlap = ri + rj - d;
                     if overlap > 0.0 {
                         if d <= (ri - rj).abs() {

@@ -32,6 +32,8 @@ pub(crate) fn triangulate_pockets(
     // About two triangles per vertex (Euler); reserved to avoid regrowth.
     let mut tv: Vec<[u32; 3]> = Vec::with_capacity(2 * nv + 8);
     let mut owner: Vec<u32> = Vec::with_capacity(2 * nv + 8);
+    // Centre fans: first triangle and triangle count (their inner edges are paired directly).
+    let mut fans: Vec<(u32, u32)> = Vec::with_capacity(polys.len());
     // Solid cells: fans of the convex polygons, from the centre if it is a vertex, else from a
     // vertex off the walls (the bottom wall edge may hold collinear slot ends).
     for (g, ids) in polys.iter().enumerate() {
@@ -40,6 +42,7 @@ pub(crate) fn triangulate_pockets(
             continue;
         }
         if centre_id[g] != NONE {
+            fans.push((tv.len() as u32, m as u32));
             for k in 0..m {
                 tv.push([centre_id[g], ids[k], ids[(k + 1) % m]]);
                 owner.push(g as u32);
@@ -159,65 +162,146 @@ pub(crate) fn triangulate_pockets(
             owner.push(NONE);
         }
     }
-    // Adjacency through directed edges (CSR by start vertex; an entry holds the edge's end
-    // vertex and `3·triangle + edge`).
+    // Adjacency. The inner edges of a centre fan `[c, p_k, p_k+1]` pair triangle k's edge
+    // `c → p_k` with triangle k − 1's `p_k → c` directly, if the centre is in no other triangle
+    // and no `p_k` repeats (so no other triangle holds such an edge; a repeat is an edge used
+    // twice, `None`, as below). The other edges are grouped by their lower vertex (CSR; an
+    // entry holds the higher vertex and `2·(3·triangle + edge) + direction`, direction 1 for
+    // lower → higher) and matched within each vertex's short list, scanned in vertex order
+    // (cache-friendly: the earlier search of each partner's out-edges read a random list per
+    // edge). An undirected edge used in both directions must be used exactly once in each
+    // (else the pockets overlap: `None`, as an edge used twice in one direction, or a partner
+    // claimed twice, was before); used in one direction only it is a boundary edge (`NONE`).
     let nt = tv.len();
+    // `centre[c]`: 1 if c is the centre of exactly one fan and in no other triangle (its
+    // edges are then all inner edges of that fan). The triangles' vertices are the centres, the
+    // polygon vertices and the wall-chain vertices (pocket loops run along polygon and chain
+    // edges), so such a c is none of the latter and the centre of no other fan.
+    let mut centre = vec![0u8; nv];
+    for &(t0, _) in &fans {
+        let c = &mut centre[tv[t0 as usize][0] as usize];
+        *c = (*c + 1).min(2);
+    }
+    for &v in polys
+        .iter()
+        .flat_map(|p| p.iter())
+        .chain(chains.iter().flatten())
+    {
+        centre[v as usize] = 2;
+    }
+    let exclusive = |t0: u32| centre[tv[t0 as usize][0] as usize] == 1;
     let mut start = vec![0u32; nv + 1];
-    for t in &tv {
-        for &a in t {
-            start[a as usize + 1] += 1;
-        }
+    let mut degenerate = false;
+    matched_edges(&tv, &fans, exclusive, |ti, k| {
+        let (a, b) = (tv[ti][k], tv[ti][(k + 1) % 3]);
+        degenerate |= a == b;
+        start[a.min(b) as usize + 1] += 1;
+    });
+    if degenerate {
+        return None;
     }
     for v in 0..nv {
         start[v + 1] += start[v];
     }
     let mut fill = start.clone();
-    let mut out = vec![(0u32, 0u32); start[nv] as usize];
-    for (ti, t) in tv.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            out[fill[a as usize] as usize] = (b, 3 * ti as u32 + k as u32);
-            fill[a as usize] += 1;
+    let mut ent = vec![(0u32, 0u32); start[nv] as usize];
+    matched_edges(&tv, &fans, exclusive, |ti, k| {
+        let (a, b) = (tv[ti][k], tv[ti][(k + 1) % 3]);
+        let lo = a.min(b) as usize;
+        ent[fill[lo] as usize] = (a.max(b), 2 * (3 * ti as u32 + k as u32) + (a < b) as u32);
+        fill[lo] += 1;
+    });
+    drop(fill);
+    let mut nbr = vec![[NONE; 3]; nt];
+    // Repeated rim vertices of one fan: `seen[p]` holds the last fan (index + 1) that had `p`.
+    let mut seen = vec![0u32; nv];
+    for (f, &(t0, m)) in fans.iter().enumerate() {
+        let (t0, m) = (t0 as usize, m as usize);
+        if !exclusive(t0 as u32) {
+            continue;
+        }
+        for k in 0..m {
+            let p = tv[t0 + k][1] as usize;
+            if seen[p] == f as u32 + 1 {
+                return None; // `c → p` used twice
+            }
+            seen[p] = f as u32 + 1;
+            let prev = t0 + (k + m - 1) % m;
+            nbr[t0 + k][0] = prev as u32;
+            nbr[prev][2] = (t0 + k) as u32;
         }
     }
-    // Each edge a → b finds the triangle holding b → a by scanning b's out-edges, and sets
-    // that triangle's edge too (the value its own scan would give), so every shared edge is
-    // scanned once, not twice. An edge used twice in one direction is caught either by the
-    // scan (two entries) or by a second claim on the partner edge, in any processing order.
-    // Triangles are visited last to first so that in a fan `[c, p_k, p_k+1]` the edge
-    // `c → p_k+1` of triangle k + 1 (scanning p_k+1's few out-edges) comes before the edge
-    // `p_k+1 → c` of triangle k (which would scan all of the centre's).
-    const UNSET: u32 = NONE - 1;
-    let mut nbr = vec![[UNSET; 3]; nt];
-    for (ti, t) in tv.iter().enumerate().rev() {
-        for k in 0..3 {
-            if nbr[ti][k] != UNSET {
-                continue;
+    drop(seen);
+    for v in 0..nv {
+        let list = &mut ent[start[v] as usize..start[v + 1] as usize];
+        // Entries of one undirected edge next to each other (by higher vertex).
+        // Insertion sort: the lists hold a few entries (a library sort's set-up cost more).
+        for i in 1..list.len() {
+            let x = list[i];
+            let mut j = i;
+            while j > 0 && list[j - 1].0 > x.0 {
+                list[j] = list[j - 1];
+                j -= 1;
             }
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let list = &out[start[b as usize] as usize..start[b as usize + 1] as usize];
-            let mut found = NONE;
-            for &(to, e) in list {
-                if to == a {
-                    if found != NONE {
-                        return None; // an edge used twice in one direction
-                    }
-                    found = e;
+            list[j] = x;
+        }
+        let mut i = 0;
+        while i < list.len() {
+            let hi = list[i].0;
+            let mut j = i + 1;
+            while j < list.len() && list[j].0 == hi {
+                j += 1;
+            }
+            let group = &list[i..j];
+            let up = group.iter().filter(|e| e.1 & 1 == 1).count();
+            let down = group.len() - up;
+            if up > 0 && down > 0 {
+                if up != 1 || down != 1 {
+                    return None;
                 }
+                let (e0, e1) = (group[0].1 >> 1, group[1].1 >> 1);
+                let (t0, k0) = ((e0 / 3) as usize, (e0 % 3) as usize);
+                let (t1, k1) = ((e1 / 3) as usize, (e1 % 3) as usize);
+                nbr[t0][k0] = t1 as u32;
+                nbr[t1][k1] = t0 as u32;
             }
-            if found == NONE {
-                nbr[ti][k] = NONE;
-                continue;
-            }
-            let (tj, f) = ((found / 3) as usize, (found % 3) as usize);
-            nbr[ti][k] = tj as u32;
-            if nbr[tj][f] != UNSET {
-                return None; // its partner edge is claimed twice
-            }
-            nbr[tj][f] = ti as u32;
+            i = j;
         }
     }
     Some((Triangles { v: tv, nbr }, owner))
+}
+
+/// Calls `f(triangle, edge)` for every triangle edge that the adjacency matches through its
+/// CSR: all but the inner edges of the fans (`fans`: first triangle, count) for which
+/// `exclusive` holds, of which only edge 1 (the rim) is matched.
+fn matched_edges(
+    tv: &[[u32; 3]],
+    fans: &[(u32, u32)],
+    exclusive: impl Fn(u32) -> bool,
+    mut f: impl FnMut(usize, usize),
+) {
+    #[inline(always)]
+    fn all(lo: usize, hi: usize, f: &mut impl FnMut(usize, usize)) {
+        for ti in lo..hi {
+            for k in 0..3 {
+                f(ti, k);
+            }
+        }
+    }
+    let mut cursor = 0;
+    for &(t0, m) in fans {
+        let (lo, hi) = (t0 as usize, (t0 + m) as usize);
+        all(cursor, lo, &mut f);
+        if exclusive(t0) {
+            for ti in lo..hi {
+                f(ti, 1);
+            }
+        } else {
+            all(lo, hi, &mut f);
+        }
+        cursor = hi;
+    }
+    all(cursor, tv.len(), &mut f);
 }
 
 /// CDT of one pocket (a CCW simple polygon of global vertex ids): appends the triangles inside
