@@ -57,7 +57,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
         .map(|k| (k as f64 * step).sin_cos())
         .collect();
     // One clipper scratch per rayon task (temporaries only: the results do not depend on it).
-    let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
+    let mut per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
         .with_min_len(256)
         .map_init(ClipScratch::default, |scratch, g| {
@@ -103,6 +103,12 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
             vb.add_owner(id, g as u32);
             centre_id[g] = id;
         }
+    }
+    // The polygons are in `poly_ids` now: freed before the pockets and the assembly allocate
+    // theirs (≈ 1 MB at n_seg = 16 on the reference specimen), a smaller peak and fewer fresh
+    // pages to fault in.
+    for p in per_grain.iter_mut() {
+        p.2 = Vec::new();
     }
     let w = &input.walls;
     for (a, b) in [(0u8, 2u8), (1, 2), (0, 3), (1, 3)] {
@@ -575,7 +581,7 @@ fn assemble(
     near: crate::contact::NearPairs,
     lines: &[crate::solid_region::ContactLine],
     per_grain: Vec<(Region, f64, Vec<PVert>)>,
-    vb: VertexBuilder,
+    mut vb: VertexBuilder,
     owner_given: Option<Vec<u32>>,
     tri: Triangles,
     d_min: f64,
@@ -775,6 +781,9 @@ fn assemble(
             }
         }
     }
+    // The triangles and their classification are in the cell arrays now: freed before the
+    // channel and motion arrays below allocate (smaller peak, fewer fresh pages).
+    drop((tri, owner, cell, vp_cen));
     let (vp_region, n_regions) = union.labels();
     let mut vp_seg_start = vec![0u32; n_vp + 1];
     for &v in &grain_seg.vp {
@@ -855,7 +864,7 @@ fn assemble(
         .count();
 
     let motion = VertexMotion::new(
-        vb.key.clone(),
+        std::mem::take(&mut vb.key),
         &contacts,
         vx,
         vy,
