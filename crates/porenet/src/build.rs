@@ -824,12 +824,27 @@ fn assemble(
     s2s.length.reserve(nc);
     let mut contact_s2s = vec![NONE; contacts.len()];
     let mut without_line = 0usize;
+    // Where each contact's line starts in its first grain's region and in its partner's: one
+    // pass over the regions instead of a search of the region per contact.
+    let mut line_at = vec![[NONE; 2]; nc];
+    for (g, pg) in per_grain.iter().enumerate() {
+        for (k, v) in pg.0.verts.iter().enumerate() {
+            if let EdgeKind::Line(c) = v.edge {
+                let side = usize::from(contacts.a[c as usize] as usize != g);
+                let at = &mut line_at[c as usize][side];
+                if *at == NONE {
+                    *at = k as u32;
+                }
+            }
+        }
+    }
     for c in 0..contacts.len() {
         let a = contacts.a[c] as usize;
-        let mut found = find_line(&per_grain[a].0, c as u32, &vb);
+        let mut found = line_ends(&per_grain[a].0, line_at[c][0], &vb);
         if found.is_none() {
             if let Partner::Grain(b) = contacts.partner[c] {
-                found = find_line(&per_grain[b as usize].0, c as u32, &vb).map(|(p, q)| (q, p));
+                found =
+                    line_ends(&per_grain[b as usize].0, line_at[c][1], &vb).map(|(p, q)| (q, p));
             }
         }
         match found {
@@ -931,16 +946,16 @@ fn assemble(
     })
 }
 
-/// End vertices of contact `c`'s line in a grain's region (CCW around that grain).
-fn find_line(region: &Region, c: u32, vb: &VertexBuilder) -> Option<(u32, u32)> {
+/// End vertices of the contact line that starts at region vertex `k` (CCW around the region's
+/// grain), `None` if `k` is [`NONE`] (the contact has no line in this region).
+fn line_ends(region: &Region, k: u32, vb: &VertexBuilder) -> Option<(u32, u32)> {
     let m = region.verts.len();
-    (0..m).find_map(|k| {
-        (region.verts[k].edge == EdgeKind::Line(c)).then(|| {
-            (
-                vb.id_of(region.verts[k].key),
-                vb.id_of(region.verts[(k + 1) % m].key),
-            )
-        })
+    (k != NONE).then(|| {
+        let k = k as usize;
+        (
+            vb.id_of(region.verts[k].key),
+            vb.id_of(region.verts[(k + 1) % m].key),
+        )
     })
 }
 
