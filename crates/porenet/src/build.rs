@@ -57,7 +57,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
         .map(|k| (k as f64 * step).sin_cos())
         .collect();
     // One clipper scratch per rayon task (temporaries only: the results do not depend on it).
-    let mut per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
+    let per_grain: Vec<(Region, f64, Vec<PVert>)> = (0..n)
         .into_par_iter()
         .with_min_len(256)
         .map_init(ClipScratch::default, |scratch, g| {
@@ -103,12 +103,6 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
             vb.add_owner(id, g as u32);
             centre_id[g] = id;
         }
-    }
-    // The polygons are in `poly_ids` now: freed before the pockets and the assembly allocate
-    // theirs (≈ 1 MB at n_seg = 16 on the reference specimen), a smaller peak and fewer fresh
-    // pages to fault in.
-    for p in per_grain.iter_mut() {
-        p.2 = Vec::new();
     }
     let w = &input.walls;
     for (a, b) in [(0u8, 2u8), (1, 2), (0, 3), (1, 3)] {

@@ -156,8 +156,6 @@ pub(crate) fn triangulate_pockets(
             Some(out)
         })
         .collect();
-    // The loops are triangulated: freed before the adjacency arrays allocate.
-    drop((next, visited, loop_v, loop_start, ids));
     for p in pocket_tris {
         for t in p? {
             tv.push(t);
