@@ -232,7 +232,57 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
     // Chord ends by the build's formulas (`pair_chord`, `wall_chord`, `ContactLine::end`), so a
     // vertex shared with a rebuild is bit-identical.
     let mut lost = false;
-    for &[a, b, v0, v1] in &part.pair2 {
+    // Two contacts per iteration, lane by lane with `pair_chord`'s operations in its order (so
+    // the same bits), which lets the compiler pair the square roots, divisions and products in
+    // SSE2 registers; a pair with a vanished chord falls back to `pair_chord` for both.
+    let mut pairs = part.pair2.chunks_exact(2);
+    for ch in &mut pairs {
+        let ([a0, b0, p0, q0], [a1, b1, p1, q1]) = (ch[0], ch[1]);
+        let (a0, b0, a1, b1) = (a0 as usize, b0 as usize, a1 as usize, b1 as usize);
+        let (xi, yi, ri) = ([gx[a0], gx[a1]], [gy[a0], gy[a1]], [gr[a0], gr[a1]]);
+        let (xj, yj, rj) = ([gx[b0], gx[b1]], [gy[b0], gy[b1]], [gr[b0], gr[b1]]);
+        let dx = [xj[0] - xi[0], xj[1] - xi[1]];
+        let dy = [yj[0] - yi[0], yj[1] - yi[1]];
+        let d2 = [dx[0] * dx[0] + dy[0] * dy[0], dx[1] * dx[1] + dy[1] * dy[1]];
+        let d = [d2[0].sqrt(), d2[1].sqrt()];
+        let al = [
+            (d2[0] + ri[0] * ri[0] - rj[0] * rj[0]) / (2.0 * d[0]),
+            (d2[1] + ri[1] * ri[1] - rj[1] * rj[1]) / (2.0 * d[1]),
+        ];
+        let h2 = [ri[0] * ri[0] - al[0] * al[0], ri[1] * ri[1] - al[1] * al[1]];
+        // `!(x > 0)` also catches NaN, as `pair_chord`'s `x <= 0` tests return before it.
+        if !(d2[0] > 0.0 && d2[1] > 0.0 && h2[0] > 0.0 && h2[1] > 0.0) {
+            for &[a, b, v0, v1] in ch {
+                let (a, b) = (a as usize, b as usize);
+                match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+                    Some((f, nn, h)) => {
+                        let (v0, v1) = (v0 as usize, v1 as usize);
+                        vx[v0] = f[0] + h * nn[1];
+                        vy[v0] = f[1] - h * nn[0];
+                        vx[v1] = f[0] - h * nn[1];
+                        vy[v1] = f[1] + h * nn[0];
+                    }
+                    None => lost = true,
+                }
+            }
+            continue;
+        }
+        let nx = [dx[0] / d[0], dx[1] / d[1]];
+        let ny = [dy[0] / d[0], dy[1] / d[1]];
+        let fx = [xi[0] + al[0] * nx[0], xi[1] + al[1] * nx[1]];
+        let fy = [yi[0] + al[0] * ny[0], yi[1] + al[1] * ny[1]];
+        let h = [h2[0].sqrt(), h2[1].sqrt()];
+        let (p0, q0, p1, q1) = (p0 as usize, q0 as usize, p1 as usize, q1 as usize);
+        vx[p0] = fx[0] + h[0] * ny[0];
+        vy[p0] = fy[0] - h[0] * nx[0];
+        vx[q0] = fx[0] - h[0] * ny[0];
+        vy[q0] = fy[0] + h[0] * nx[0];
+        vx[p1] = fx[1] + h[1] * ny[1];
+        vy[p1] = fy[1] - h[1] * nx[1];
+        vx[q1] = fx[1] - h[1] * ny[1];
+        vy[q1] = fy[1] + h[1] * nx[1];
+    }
+    for &[a, b, v0, v1] in pairs.remainder() {
         let (a, b) = (a as usize, b as usize);
         match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
             Some((f, nn, h)) => {
@@ -473,6 +523,58 @@ mod tests {
         for parts in [2, 3, 5, MAX_PARTS] {
             assert_eq!(run(parts), one, "{parts} parts");
             assert_eq!(pool.install(|| run(parts)), one, "{parts} parts, 3 threads");
+        }
+    }
+
+    /// The two-lane chord loop gives `pair_chord`'s bits for every grain pair, and a pair whose
+    /// chord vanished (a contact pulled 1 µm apart) sets the lost flag and leaves the other lane
+    /// exact (the fallback).
+    #[test]
+    fn paired_chords_are_pair_chord_bit_for_bit() {
+        let w = Walls {
+            x_min: 0.0,
+            x_max: 8e-3,
+            y_min: 0.0,
+            y_max: 8e-3,
+        };
+        let p = grown_overlapping(413, w, 0.7e-3, 1.3e-3, 0.05, 0.35, 400).unwrap();
+        let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
+        prm.n_seg = 16;
+        let base = crate::build_mesh(&p.input(), &prm).unwrap();
+        let split = split_motion(&base.motion, 1);
+        let pairs = &split[0].pair2;
+        assert!(pairs.len() > 10);
+        for pull in [false, true] {
+            let mut q = p.clone();
+            for g in 0..q.len() {
+                let s = (g as f64 * 0.618).fract() - 0.5;
+                q.x[g] += 2e-6 * s;
+                q.theta[g] += 2e-3 * s;
+            }
+            // Pull the second grain of the first pair (lane 1 of the first two) out of contact.
+            let [a, b, ..] = pairs[1].map(|i| i as usize);
+            if pull {
+                let (dx, dy) = (q.x[b] - q.x[a], q.y[b] - q.y[a]);
+                let d = (dx * dx + dy * dy).sqrt();
+                let shift = q.radius[a] + q.radius[b] - d + 1e-6;
+                q.x[b] += dx / d * shift;
+                q.y[b] += dy / d * shift;
+            }
+            let mut m = base.clone();
+            m.motion_split = Some(split.clone());
+            move_split(&mut m, &q.input(), 1e-8);
+            assert_eq!(m.lost_contact, pull);
+            let (x, y, r) = (&q.x, &q.y, &q.radius);
+            for &[a, b, v0, v1] in pairs {
+                let (a, b) = (a as usize, b as usize);
+                if let Some((f, nn, h)) = pair_chord(x[a], y[a], r[a], x[b], y[b], r[b]) {
+                    let (v0, v1) = (v0 as usize, v1 as usize);
+                    assert_eq!(m.vx[v0].to_bits(), (f[0] + h * nn[1]).to_bits());
+                    assert_eq!(m.vy[v0].to_bits(), (f[1] - h * nn[0]).to_bits());
+                    assert_eq!(m.vx[v1].to_bits(), (f[0] - h * nn[1]).to_bits());
+                    assert_eq!(m.vy[v1].to_bits(), (f[1] + h * nn[0]).to_bits());
+                }
+            }
         }
     }
 }
