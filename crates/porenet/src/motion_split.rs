@@ -392,11 +392,38 @@ fn vp_update(
     if parts <= 1 {
         // Equal lengths let one bounds check per index cover both coordinate arrays.
         let vy = &vy[..vx.len()];
-        for (((&tv, dvdt), vol), area) in tri
+        let n = tri.len();
+        let (dv, vo, ar) = (&mut out.dvdt[..n], &mut out.volume[..n], &mut out.area[..n]);
+        // Two VPs per iteration, lane by lane with `tri_area`'s operations in its order (the
+        // same bits), which lets the compiler pair the arithmetic in SSE2 registers.
+        let pairs = n / 2;
+        for (((t2, d2), v2), a2) in tri[..2 * pairs]
+            .chunks_exact(2)
+            .zip(dv.chunks_exact_mut(2))
+            .zip(vo.chunks_exact_mut(2))
+            .zip(ar.chunks_exact_mut(2))
+        {
+            let (p, q) = (t2[0].map(|i| i as usize), t2[1].map(|i| i as usize));
+            let (x0, y0) = ([vx[p[0]], vx[q[0]]], [vy[p[0]], vy[q[0]]]);
+            let (xb, yb) = ([vx[p[1]], vx[q[1]]], [vy[p[1]], vy[q[1]]]);
+            let (xc, yc) = ([vx[p[2]], vx[q[2]]], [vy[p[2]], vy[q[2]]]);
+            let a = [
+                0.5 * ((xb[0] - x0[0]) * (yc[0] - y0[0]) - (xc[0] - x0[0]) * (yb[0] - y0[0])),
+                0.5 * ((xb[1] - x0[1]) * (yc[1] - y0[1]) - (xc[1] - x0[1]) * (yb[1] - y0[1])),
+            ];
+            let v = [a[0] * t, a[1] * t];
+            d2[0] = (v[0] - v2[0]) * inv_dt;
+            d2[1] = (v[1] - v2[1]) * inv_dt;
+            v2[0] = v[0];
+            v2[1] = v[1];
+            a2[0] = a[0];
+            a2[1] = a[1];
+        }
+        for (((&tv, dvdt), vol), area) in tri[2 * pairs..]
             .iter()
-            .zip(out.dvdt.iter_mut())
-            .zip(out.volume.iter_mut())
-            .zip(out.area.iter_mut())
+            .zip(dv[2 * pairs..].iter_mut())
+            .zip(vo[2 * pairs..].iter_mut())
+            .zip(ar[2 * pairs..].iter_mut())
         {
             let a = tri_area(vx, vy, tv);
             let v = a * t;
