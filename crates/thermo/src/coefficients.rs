@@ -91,6 +91,15 @@ pub(crate) fn upwind(f: f64, a: usize, b: usize) -> (usize, usize) {
     (ends[pos], ends[1 - pos])
 }
 
+/// `a` and `b` hold the same bits (a branch-free fold that vectorises; `==` on `f64` slices
+/// compares element by element with two branches each, for NaN).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(true, |same, (x, y)| same & (x.to_bits() == y.to_bits()))
+}
+
 /// Size `v` to `n` zeros (`fill` compiles to a memset; `clear` + `resize` writes element-wise).
 fn refill(v: &mut Vec<f64>, n: usize) {
     v.resize(n, 0.0);
@@ -144,7 +153,7 @@ impl Coefficients {
         // between two flow updates of α_q, a benchmark); recomputed otherwise.
         let reuse_g = constant
             && self.cached_conductances == Some(graph_id.0)
-            && self.cached_alpha.as_slice() == fluxes.liquid_fraction;
+            && same_bits(&self.cached_alpha, fluxes.liquid_fraction);
         if reuse_g {
             return Ok(());
         }

@@ -186,7 +186,16 @@ pub(crate) fn vp_limits(
     }
 }
 
-/// [`vp_limits`] over the VPs `lo..hi`.
+/// VPs per block of the limit screen: a block is swept exactly only when one of its VPs would
+/// change a running maximum or fails a check (a few dozen blocks of the reference specimen's
+/// ~240: the maxima are records, and records are rare).
+const SCREEN_BLOCK: usize = 32;
+
+/// [`vp_limits`] over the VPs `lo..hi`, block by block: a branch-free screen of each block
+/// against the running maxima at its start, and the exact sweep only where the screen fires.
+/// Exact: when no VP of a block beats the maxima at the block's start (the same comparisons as
+/// [`LimitAccumulator::offer_fluid`]), the exact sweep would change nothing, and the screen's
+/// mass and flux tests are the negations of the exact sweep's.
 fn vp_limits_range(
     graph: &ThermalGraph,
     coef: &Coefficients,
@@ -195,28 +204,81 @@ fn vp_limits_range(
     lo: usize,
     hi: usize,
 ) -> VpLimits {
-    let (cq, cp) = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
+    let cp = (graph.fluid_material.cp_liquid, graph.fluid_material.cp_gas);
     let (acc, gsum) = (&coef.acc[lo..hi], &coef.gsum_fluid[lo..hi]);
-    let (mq0, mp0) = (&state.liquid_mass[lo..hi], &state.gas_mass[lo..hi]);
-    let mut lim = LimitAccumulator::default();
-    let (mut negative, mut finite) = (false, true);
-    for i in 0..hi - lo {
-        let a = &acc[i];
-        let (mq, mp) = (mq0[i], mp0[i]);
-        let mq_end = mq + dt * a.dm_liquid;
-        let mp_end = mp + dt * a.dm_gas;
-        // Round-off allowance: a flow step that drains a VP exactly leaves |m_end| ≲ 1e-15 m.
-        negative |= (mq_end < -1e-12 * mq) | (mp_end < -1e-12 * mp);
-        // A NaN or infinite flux makes both its VPs' mass rates non-finite.
-        finite &= (a.dm_liquid + a.dm_gas).is_finite();
-        let c0 = mq * cq + mp * cp;
-        let c1 = (mq_end * cq + mp_end * cp).max(0.0);
-        lim.offer_fluid(c0, c1, a.out, a.inn, gsum[i], lo + i);
+    let (mq, mp) = (&state.liquid_mass[lo..hi], &state.gas_mass[lo..hi]);
+    let mut out = VpLimits {
+        limits: LimitAccumulator::default(),
+        negative: false,
+        finite: true,
+    };
+    let n = hi - lo;
+    let mut start = 0;
+    while start < n {
+        let end = (start + SCREEN_BLOCK).min(n);
+        let b = VpBlock {
+            acc: &acc[start..end],
+            gsum: &gsum[start..end],
+            mq: &mq[start..end],
+            mp: &mp[start..end],
+        };
+        if screen_fires(&out.limits, cp, dt, &b) {
+            sweep_exact(&mut out, cp, dt, &b, lo + start);
+        }
+        start = end;
     }
-    VpLimits {
-        limits: lim,
-        negative,
-        finite,
+    out
+}
+
+/// One block of VPs for the limit sweep.
+struct VpBlock<'a> {
+    acc: &'a [VpAccumulator],
+    gsum: &'a [f64],
+    mq: &'a [f64],
+    mp: &'a [f64],
+}
+
+/// A VP's masses at the step end, and its capacities at the start and end (`c1 ≥ 0`).
+#[inline]
+fn vp_ends(a: &VpAccumulator, mq: f64, mp: f64, (cq, cp): (f64, f64), dt: f64) -> [f64; 4] {
+    let mq_end = mq + dt * a.dm_liquid;
+    let mp_end = mp + dt * a.dm_gas;
+    let c0 = mq * cq + mp * cp;
+    let c1 = (mq_end * cq + mp_end * cp).max(0.0);
+    [mq_end, mp_end, c0, c1]
+}
+
+/// Whether some VP of the block would change a maximum of `lim`, or may fail the mass or flux
+/// check (no branch per VP).
+fn screen_fires(lim: &LimitAccumulator, cp: (f64, f64), dt: f64, b: &VpBlock<'_>) -> bool {
+    let n = b.acc.len();
+    let (gsum, mq, mp) = (&b.gsum[..n], &b.mq[..n], &b.mp[..n]);
+    let mut fires = false;
+    for i in 0..n {
+        let a = &b.acc[i];
+        let [mq_end, mp_end, c0, c1] = vp_ends(a, mq[i], mp[i], cp, dt);
+        // The negations of the exact sweep's tests (NaN fails them too).
+        let ok = (mq_end >= -1e-12 * mq[i])
+            & (mp_end >= -1e-12 * mp[i])
+            & (a.dm_liquid + a.dm_gas).is_finite();
+        fires |= !ok | lim.beaten_by_fluid(c0, c1, a.out, a.inn, gsum[i]);
+    }
+    fires
+}
+
+/// The exact sweep over one block starting at VP `first`: limits, mass and flux checks.
+fn sweep_exact(out: &mut VpLimits, cp: (f64, f64), dt: f64, b: &VpBlock<'_>, first: usize) {
+    let n = b.acc.len();
+    let (gsum, mq, mp) = (&b.gsum[..n], &b.mq[..n], &b.mp[..n]);
+    for i in 0..n {
+        let a = &b.acc[i];
+        let [mq_end, mp_end, c0, c1] = vp_ends(a, mq[i], mp[i], cp, dt);
+        // Round-off allowance: a flow step that drains a VP exactly leaves |m_end| ≲ 1e-15 m.
+        out.negative |= (mq_end < -1e-12 * mq[i]) | (mp_end < -1e-12 * mp[i]);
+        // A NaN or infinite flux makes both its VPs' mass rates non-finite.
+        out.finite &= (a.dm_liquid + a.dm_gas).is_finite();
+        out.limits
+            .offer_fluid(c0, c1, a.out, a.inn, gsum[i], first + i);
     }
 }
 

@@ -63,10 +63,17 @@ impl Default for InverseMax {
 }
 
 impl InverseMax {
+    /// Whether offering `rate/cap` would replace the maximum (the exact test of
+    /// [`InverseMax::offer`], for screens that must agree with it bit for bit).
+    #[inline]
+    pub fn beaten_by(&self, rate: f64, cap: f64) -> bool {
+        rate * self.cap > self.rate * cap
+    }
+
     /// Offer the inverse limit `rate/cap` of `cell`.
     #[inline]
     pub fn offer(&mut self, rate: f64, cap: f64, cell: CellId) {
-        if rate * self.cap > self.rate * cap {
+        if self.beaten_by(rate, cap) {
             *self = Self {
                 rate,
                 cap,
@@ -109,6 +116,17 @@ impl LimitAccumulator {
         self.advection.offer(inn, c1, cell);
         self.combined.offer(out + g, c0, cell);
         self.combined.offer(inn + g, c1, cell);
+    }
+
+    /// Whether [`LimitAccumulator::offer_fluid`] with these arguments would change any maximum
+    /// (the same comparisons, combined without branches).
+    #[inline]
+    pub fn beaten_by_fluid(&self, c0: f64, c1: f64, out: f64, inn: f64, g: f64) -> bool {
+        self.diffusion.beaten_by(g, c0.min(c1))
+            | self.advection.beaten_by(out, c0)
+            | self.advection.beaten_by(inn, c1)
+            | self.combined.beaten_by(out + g, c0)
+            | self.combined.beaten_by(inn + g, c1)
     }
 
     /// The limits.
