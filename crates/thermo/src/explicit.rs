@@ -249,21 +249,31 @@ fn vp_ends(a: &VpAccumulator, mq: f64, mp: f64, (cq, cp): (f64, f64), dt: f64) -
 }
 
 /// Whether some VP of the block would change a maximum of `lim`, or may fail the mass or flux
-/// check (no branch per VP).
+/// check (no branch per VP; two VPs per iteration, lane by lane, so that both share SSE2
+/// registers).
 fn screen_fires(lim: &LimitAccumulator, cp: (f64, f64), dt: f64, b: &VpBlock<'_>) -> bool {
     let n = b.acc.len();
-    let (gsum, mq, mp) = (&b.gsum[..n], &b.mq[..n], &b.mp[..n]);
-    let mut fires = false;
-    for i in 0..n {
-        let a = &b.acc[i];
+    let (acc, gsum, mq, mp) = (&b.acc[..n], &b.gsum[..n], &b.mq[..n], &b.mp[..n]);
+    let lane = |i: usize| {
+        let a = &acc[i];
         let [mq_end, mp_end, c0, c1] = vp_ends(a, mq[i], mp[i], cp, dt);
         // The negations of the exact sweep's tests (NaN fails them too).
         let ok = (mq_end >= -1e-12 * mq[i])
             & (mp_end >= -1e-12 * mp[i])
             & (a.dm_liquid + a.dm_gas).is_finite();
-        fires |= !ok | lim.beaten_by_fluid(c0, c1, a.out, a.inn, gsum[i]);
+        !ok | lim.beaten_by_fluid(c0, c1, a.out, a.inn, gsum[i])
+    };
+    let mut fires = [false; 2];
+    let pairs = n / 2;
+    for p in 0..pairs {
+        for l in 0..2 {
+            fires[l] |= lane(2 * p + l);
+        }
     }
-    fires
+    if n % 2 == 1 {
+        fires[0] |= lane(n - 1);
+    }
+    fires[0] | fires[1]
 }
 
 /// The exact sweep over one block starting at VP `first`: limits, mass and flux checks.
@@ -396,31 +406,92 @@ struct SolidSlices<'a> {
     temperature: &'a mut [f64],
 }
 
-/// The VP update over one run (see [`update`]); whether the temperatures are finite.
+/// The VP update over one run (see [`update`]); whether the temperatures are finite. Two VPs
+/// per iteration, written lane by lane so that the compiler packs both lanes into one SSE2
+/// register (one `divpd` for two temperatures: the division is the loop's bottleneck); every
+/// lane computes exactly the scalar expression, so the bits do not depend on the pairing.
 fn vp_update(k: &VpConstants, v: VpSlices<'_>) -> bool {
     let n = v.acc.len();
-    let (cq, cp, tr, dt) = (k.cq, k.cp, k.tr, k.dt);
     let (exch, mq, mp) = (&v.exch[..n], &mut v.mq[..n], &mut v.mp[..n]);
     let (e, tf) = (&mut v.energy[..n], &mut v.temperature[..n]);
     let (adv, cond) = (&mut v.adv[..n], &mut v.cond[..n]);
-    let mut finite = true;
-    for i in 0..n {
-        let a = std::mem::take(&mut v.acc[i]);
-        let c0 = mq[i] * cq + mp[i] * cp;
-        mq[i] += dt * a.dm_liquid;
-        mp[i] += dt * a.dm_gas;
-        e[i] += dt * (a.adv + a.cond + exch[i]);
-        let cap = mq[i] * cq + mp[i] * cp;
-        // A VP drained to round-off has no meaningful temperature: keep the old one (its
-        // residual energy is round-off of the throughput and stays in the balance).
-        if cap > 1e-12 * (c0 + dt * (a.inn + a.out)) {
-            tf[i] = tr + e[i] / cap;
+    let acc = &mut v.acc[..n];
+    let mut finite = [true; 2];
+    let pairs = n / 2;
+    for p in 0..pairs {
+        let i = 2 * p;
+        let a = [std::mem::take(&mut acc[i]), std::mem::take(&mut acc[i + 1])];
+        let mut out = [VpUpdate::default(); 2];
+        for l in 0..2 {
+            out[l] = vp_lane(
+                k,
+                &a[l],
+                mq[i + l],
+                mp[i + l],
+                e[i + l],
+                tf[i + l],
+                exch[i + l],
+            );
         }
-        finite &= tf[i].is_finite();
+        for l in 0..2 {
+            let o = &out[l];
+            mq[i + l] = o.mq;
+            mp[i + l] = o.mp;
+            e[i + l] = o.e;
+            tf[i + l] = o.t;
+            finite[l] &= o.t.is_finite();
+            adv[i + l] = a[l].adv;
+            cond[i + l] = a[l].cond;
+        }
+    }
+    for i in 2 * pairs..n {
+        let a = std::mem::take(&mut acc[i]);
+        let o = vp_lane(k, &a, mq[i], mp[i], e[i], tf[i], exch[i]);
+        (mq[i], mp[i], e[i], tf[i]) = (o.mq, o.mp, o.e, o.t);
+        finite[0] &= o.t.is_finite();
         adv[i] = a.adv;
         cond[i] = a.cond;
     }
-    finite
+    finite[0] & finite[1]
+}
+
+/// One VP's new masses, energy and temperature.
+#[derive(Debug, Clone, Copy, Default)]
+struct VpUpdate {
+    mq: f64,
+    mp: f64,
+    e: f64,
+    t: f64,
+}
+
+/// [`vp_update`] for one VP: masses and energy advanced by `dt`, the temperature recovered with
+/// the end-of-step capacity (evaluated always, selected only where the capacity is meaningful:
+/// no branch, so two lanes can share the division).
+#[inline(always)]
+fn vp_lane(
+    k: &VpConstants,
+    a: &VpAccumulator,
+    mq: f64,
+    mp: f64,
+    e: f64,
+    t: f64,
+    exch: f64,
+) -> VpUpdate {
+    let (cq, cp, tr, dt) = (k.cq, k.cp, k.tr, k.dt);
+    let c0 = mq * cq + mp * cp;
+    let mq = mq + dt * a.dm_liquid;
+    let mp = mp + dt * a.dm_gas;
+    let e = e + dt * (a.adv + a.cond + exch);
+    let cap = mq * cq + mp * cp;
+    let t_new = tr + e / cap;
+    // A VP drained to round-off has no meaningful temperature: keep the old one (its residual
+    // energy is round-off of the throughput and stays in the balance).
+    let t = if cap > 1e-12 * (c0 + dt * (a.inn + a.out)) {
+        t_new
+    } else {
+        t
+    };
+    VpUpdate { mq, mp, e, t }
 }
 
 /// The solid update (see [`update`]); whether the temperatures are finite.
