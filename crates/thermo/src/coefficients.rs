@@ -35,9 +35,8 @@ pub(crate) struct Coefficients {
     /// Net liquid and gas mass inflow rate per VP [kg/s].
     pub dm_liquid: Vec<f64>,
     pub dm_gas: Vec<f64>,
-    /// Σ of heat-capacity rates `|ṁ| c_p` leaving / entering each VP [W/K].
-    pub out_rate: Vec<f64>,
-    pub in_rate: Vec<f64>,
+    /// Σ of heat-capacity rates `|ṁ| c_p` leaving and entering each VP [W/K].
+    pub throughput: Vec<f64>,
     /// Σ of conductances at each VP / solid cell, Dirichlet faces included [W/K].
     pub gsum_fluid: Vec<f64>,
     pub gsum_solid: Vec<f64>,
@@ -77,10 +76,31 @@ pub(crate) struct Coefficients {
 pub(crate) struct VpAccumulator {
     pub dm_liquid: f64,
     pub dm_gas: f64,
-    pub out: f64,
-    pub inn: f64,
+    /// Σ |ṁ| c_p over the VP's channels and links, both directions [W/K].
+    pub thr: f64,
+    /// Σ ṁ c_p into the VP (signed) [W/K].
+    pub net: f64,
     pub adv: f64,
     pub cond: f64,
+}
+
+impl VpAccumulator {
+    /// The heat-capacity rates leaving and entering the VP [W/K], `(thr ∓ net)/2`. Summing
+    /// `|p|` and `p` per face is cheaper than splitting every face's rate into its leaving and
+    /// entering parts; both are ≥ 0 (`thr ≥ |net|` holds in floating point too: the two sums
+    /// add `|p|` and `p` in the same order and rounding is monotone), and a VP that only
+    /// receives gets exactly 0 leaving (`net` and `thr` then add the same numbers).
+    #[inline]
+    pub fn out_in(&self) -> (f64, f64) {
+        (0.5 * (self.thr - self.net), 0.5 * (self.thr + self.net))
+    }
+
+    /// Add a face's heat-capacity rate `p = ṁ c_p` into the VP [W/K].
+    #[inline]
+    pub fn add_capacity_rate(&mut self, p: f64) {
+        self.thr += p.abs();
+        self.net += p;
+    }
 }
 
 /// `(upstream, downstream)` cells of a channel `a → b` carrying mass flux `f`, without a branch.
@@ -320,11 +340,8 @@ impl Coefficients {
             acc.dm_liquid += fq;
             acc.dm_gas += fp;
             for (f, c_res, c_vp) in [(fq, cq, self.cp_liquid[v]), (fp, cp, self.cp_gas[v])] {
-                if f >= 0.0 {
-                    acc.inn += f * c_res;
-                } else {
-                    acc.out -= f * c_vp;
-                }
+                // Inflow at the reservoir's c_p, outflow at the VP's.
+                acc.add_capacity_rate(f * if f >= 0.0 { c_res } else { c_vp });
             }
             if first != FirstRates::None {
                 let tres = res.temperature[r];
@@ -345,8 +362,7 @@ impl Coefficients {
         for v in [
             &mut self.dm_liquid,
             &mut self.dm_gas,
-            &mut self.out_rate,
-            &mut self.in_rate,
+            &mut self.throughput,
             &mut self.cap_fluid_start,
             &mut self.cap_fluid_end,
         ] {
@@ -363,7 +379,7 @@ impl Coefficients {
                 &self.gsum_fluid[..nf],
             );
             let (dml, dmg) = (&mut self.dm_liquid[..nf], &mut self.dm_gas[..nf]);
-            let (outr, inr) = (&mut self.out_rate[..nf], &mut self.in_rate[..nf]);
+            let thr = &mut self.throughput[..nf];
             let (cs, ce) = (
                 &mut self.cap_fluid_start[..nf],
                 &mut self.cap_fluid_end[..nf],
@@ -383,9 +399,9 @@ impl Coefficients {
                 ce[i] = c1;
                 dml[i] = a.dm_liquid;
                 dmg[i] = a.dm_gas;
-                outr[i] = a.out;
-                inr[i] = a.inn;
-                lim.offer_fluid(c0, c1, a.out, a.inn, gsum[i], i);
+                thr[i] = a.thr;
+                let (out, inn) = a.out_in();
+                lim.offer_fluid(c0, c1, out, inn, gsum[i], i);
             }
             if first != FirstRates::None {
                 let (adv, cond) = (&mut rates.adv_fluid[..nf], &mut rates.cond_fluid[..nf]);
@@ -590,28 +606,26 @@ pub(crate) fn channel_scatter<const CP: bool, const ALL: bool>(
         let tq = if fq >= 0.0 { ta } else { tb };
         let tp = if fp >= 0.0 { ta } else { tb };
         let w = channel_advection(fq, cq, tq, fp, cp, tp, tr);
-        // Heat-capacity rates leaving a (entering b) and leaving b (entering a): the
-        // positive and negative parts of `pq`, `pp` (`|f|·c_p` on the upwind side, +0
-        // elsewhere).
-        let pos = |x: f64| if x > 0.0 { x } else { 0.0 };
-        let from_a = pos(pq) + pos(pp);
-        let from_b = pos(-pq) + pos(-pp);
+        // Heat-capacity rates: the channel's throughput `|pq| + |pp|` at both ends, its net
+        // rate `pq + pp` out of a and into b (see [`VpAccumulator::out_in`]).
+        let thr = pq.abs() + pp.abs();
+        let net = pq + pp;
         let q = if ALL { g * (ta - tb) } else { 0.0 };
         let ea = &mut acc[a];
         ea.dm_liquid -= fq;
         ea.dm_gas -= fp;
+        ea.thr += thr;
+        ea.net -= net;
         ea.adv -= w;
-        ea.out += from_a;
-        ea.inn += from_b;
         if ALL {
             ea.cond -= q;
         }
         let eb = &mut acc[b];
         eb.dm_liquid += fq;
         eb.dm_gas += fp;
+        eb.thr += thr;
+        eb.net += net;
         eb.adv += w;
-        eb.out += from_b;
-        eb.inn += from_a;
         if ALL {
             eb.cond += q;
         }

@@ -110,13 +110,8 @@ pub(crate) fn face_rates(
             let a = &mut acc[v];
             a.dm_liquid += fq;
             a.dm_gas += fp;
-            for (f, c) in [(fq, cq), (fp, cp)] {
-                if f >= 0.0 {
-                    a.inn += f * c;
-                } else {
-                    a.out -= f * c;
-                }
-            }
+            a.add_capacity_rate(fq * cq);
+            a.add_capacity_rate(fp * cp);
             let tres = res.temperature[r];
             let w = reservoir_advection(fq, cq, tres, cq, tf[v], tr)
                 + reservoir_advection(fp, cp, tres, cp, tf[v], tr);
@@ -193,9 +188,9 @@ const SCREEN_BLOCK: usize = 32;
 
 /// [`vp_limits`] over the VPs `lo..hi`, block by block: a branch-free screen of each block
 /// against the running maxima at its start, and the exact sweep only where the screen fires.
-/// Exact: when no VP of a block beats the maxima at the block's start (the same comparisons as
-/// [`LimitAccumulator::offer_fluid`]), the exact sweep would change nothing, and the screen's
-/// mass and flux tests are the negations of the exact sweep's.
+/// Exact: when no VP of a block can beat the maxima at the block's start (comparisons that
+/// over-estimate [`LimitAccumulator::offer_fluid`]'s), the exact sweep would change nothing, and
+/// the screen's mass and flux tests are the negations of the exact sweep's.
 fn vp_limits_range(
     graph: &ThermalGraph,
     coef: &Coefficients,
@@ -248,9 +243,9 @@ fn vp_ends(a: &VpAccumulator, mq: f64, mp: f64, (cq, cp): (f64, f64), dt: f64) -
     [mq_end, mp_end, c0, c1]
 }
 
-/// Whether some VP of the block would change a maximum of `lim`, or may fail the mass or flux
-/// check (no branch per VP; two VPs per iteration, lane by lane, so that both share SSE2
-/// registers).
+/// Whether some VP of the block may change a maximum of `lim` (a sound over-estimate, see
+/// [`LimitAccumulator::may_be_beaten`]), or may fail the mass or flux check (no branch per VP;
+/// two VPs per iteration, lane by lane, so that both share SSE2 registers).
 fn screen_fires(lim: &LimitAccumulator, cp: (f64, f64), dt: f64, b: &VpBlock<'_>) -> bool {
     let n = b.acc.len();
     let (acc, gsum, mq, mp) = (&b.acc[..n], &b.gsum[..n], &b.mq[..n], &b.mp[..n]);
@@ -261,8 +256,14 @@ fn screen_fires(lim: &LimitAccumulator, cp: (f64, f64), dt: f64, b: &VpBlock<'_>
         let ok = (mq_end >= -1e-12 * mq[i])
             & (mp_end >= -1e-12 * mp[i])
             & (a.dm_liquid + a.dm_gas).is_finite();
-        !ok | lim.beaten_by_fluid(c0, c1, a.out, a.inn, gsum[i])
+        // Bounds of the offers' arguments: `max(out, inn) = (thr + |net|)/2` (≥ both, by
+        // monotone rounding) and `min(c0, c1)`.
+        let m = 0.5 * (a.thr + a.net.abs());
+        !ok | lim.may_be_beaten(c0.min(c1), m, gsum[i])
     };
+    if !lim.screenable() {
+        return true;
+    }
     let mut fires = [false; 2];
     let pairs = n / 2;
     for p in 0..pairs {
@@ -287,8 +288,9 @@ fn sweep_exact(out: &mut VpLimits, cp: (f64, f64), dt: f64, b: &VpBlock<'_>, fir
         out.negative |= (mq_end < -1e-12 * mq[i]) | (mp_end < -1e-12 * mp[i]);
         // A NaN or infinite flux makes both its VPs' mass rates non-finite.
         out.finite &= (a.dm_liquid + a.dm_gas).is_finite();
+        let (rate_out, rate_in) = a.out_in();
         out.limits
-            .offer_fluid(c0, c1, a.out, a.inn, gsum[i], first + i);
+            .offer_fluid(c0, c1, rate_out, rate_in, gsum[i], first + i);
     }
 }
 
@@ -486,7 +488,7 @@ fn vp_lane(
     let t_new = tr + e / cap;
     // A VP drained to round-off has no meaningful temperature: keep the old one (its residual
     // energy is round-off of the throughput and stays in the balance).
-    let t = if cap > 1e-12 * (c0 + dt * (a.inn + a.out)) {
+    let t = if cap > 1e-12 * (c0 + dt * a.thr) {
         t_new
     } else {
         t

@@ -118,15 +118,26 @@ impl LimitAccumulator {
         self.combined.offer(inn + g, c1, cell);
     }
 
-    /// Whether [`LimitAccumulator::offer_fluid`] with these arguments would change any maximum
-    /// (the same comparisons, combined without branches).
+    /// A cheap screen for [`LimitAccumulator::offer_fluid`]: false only if that offer, for any
+    /// `c0, c1 ≥ cmin` and `out, inn ≤ m`, would change no maximum. Sound because the offers'
+    /// comparisons `r·cap_max > rate_max·C` are monotone in `r` and `C` when the maxima's rates
+    /// and capacities are ≥ 0 (see [`LimitAccumulator::screenable`]): rounding is monotone,
+    /// so `m·cap_max ≥ out·cap_max` and `rate_max·cmin ≤ rate_max·c0` hold in floating point.
     #[inline]
-    pub fn beaten_by_fluid(&self, c0: f64, c1: f64, out: f64, inn: f64, g: f64) -> bool {
-        self.diffusion.beaten_by(g, c0.min(c1))
-            | self.advection.beaten_by(out, c0)
-            | self.advection.beaten_by(inn, c1)
-            | self.combined.beaten_by(out + g, c0)
-            | self.combined.beaten_by(inn + g, c1)
+    pub fn may_be_beaten(&self, cmin: f64, m: f64, g: f64) -> bool {
+        self.diffusion.beaten_by(g, cmin)
+            | self.advection.beaten_by(m, cmin)
+            | self.combined.beaten_by(m + g, cmin)
+    }
+
+    /// Whether every maximum has a rate and a capacity ≥ 0, which
+    /// [`LimitAccumulator::may_be_beaten`] needs (a VP whose mass went below zero by round-off
+    /// can offer a negative capacity).
+    #[inline]
+    pub fn screenable(&self) -> bool {
+        [self.diffusion, self.advection, self.combined]
+            .iter()
+            .all(|m| m.rate >= 0.0 && m.cap >= 0.0)
     }
 
     /// The limits.

@@ -440,11 +440,7 @@ impl HeatSolver {
         );
         let (dml, dmg) = (&c.dm_liquid[..nf], &c.dm_gas[..nf]);
         let (cpl, cpg) = (&c.cp_liquid[..nf], &c.cp_gas[..nf]);
-        let (c0, inr, outr) = (
-            &c.cap_fluid_start[..nf],
-            &c.in_rate[..nf],
-            &c.out_rate[..nf],
-        );
+        let (c0, thr) = (&c.cap_fluid_start[..nf], &c.throughput[..nf]);
         let (adv, cond, exch) = (&r.adv_fluid[..nf], &r.cond_fluid[..nf], &r.exch_fluid[..nf]);
         for i in 0..nf {
             mq[i] += dt_sub * dml[i];
@@ -453,7 +449,7 @@ impl HeatSolver {
             let cap = mq[i] * cpl[i] + mp[i] * cpg[i];
             // A VP drained to round-off has no meaningful temperature: keep the old one (its
             // residual energy is round-off of the throughput and stays in the balance).
-            let scale = c0[i] + dt * (inr[i] + outr[i]);
+            let scale = c0[i] + dt * thr[i];
             if cap > 1e-12 * scale {
                 tf[i] = tr + e[i] / cap;
             }
@@ -483,7 +479,7 @@ impl HeatSolver {
             let cap = work.liquid_mass[i] * c.cp_liquid[i] + work.gas_mass[i] * c.cp_gas[i];
             // A VP drained to round-off has no meaningful temperature: keep the old one (its
             // residual energy is round-off of the throughput and stays in the balance).
-            let scale = c.cap_fluid_start[i] + dt * (c.in_rate[i] + c.out_rate[i]);
+            let scale = c.cap_fluid_start[i] + dt * c.throughput[i];
             if cap > 1e-12 * scale {
                 work.fluid_temperature[i] = tr + work.fluid_energy[i] / cap;
             }
