@@ -61,7 +61,11 @@ fn main() {
     .unwrap();
     let start = std::time::Instant::now();
     let mut substeps = 0;
+    // Per-step wall times: on a shared machine the minimum and the lower quartile are the
+    // steps that ran undisturbed.
+    let mut times = Vec::with_capacity(n);
     for i in 0..n {
+        let t0 = std::time::Instant::now();
         if vary {
             // A different (but physically negligible) liquid fraction every step.
             fl.liquid_fraction.fill(0.6 + 1e-6 * (i % 2) as f64);
@@ -70,8 +74,17 @@ fn main() {
             .step(g, &ConstantProperties, &mut st, &fl.view(), dt)
             .unwrap()
             .substeps;
+        times.push(t0.elapsed().as_secs_f64() * 1e6);
     }
     let el = start.elapsed().as_secs_f64();
+    times.sort_by(f64::total_cmp);
+    let q = |f: f64| times[((times.len() - 1) as f64 * f) as usize];
+    println!(
+        "per step [µs]: min {:.1}, lower quartile {:.1}, median {:.1}",
+        q(0.0),
+        q(0.25),
+        q(0.5)
+    );
     let cells = g.n_fluid + g.n_solid();
     let us = el / n as f64 * 1e6;
     // A fingerprint of every bit of the final state and powers (to check that a faster kernel
