@@ -70,13 +70,14 @@ fn zeroed(v: &mut Vec<f64>, n: usize) {
 }
 
 /// Step 1: every face's rate at the state's temperatures, into `coef.acc` (channels, reservoir
-/// links, Dirichlet conduction of VPs) and the solid and exchange powers.
+/// links, Dirichlet conduction of VPs) and, with `powers`, the solid and exchange powers (see
+/// [`solid_rates`]; the two sides run as two tasks when `par`).
 pub(crate) fn face_rates(
     graph: &ThermalGraph,
     coef: &mut Coefficients,
     state: &ThermalState,
     fluxes: &FluidFluxes<'_>,
-    powers: &mut CellPowers,
+    powers: Option<&mut CellPowers>,
     par: bool,
 ) -> BoundaryRates {
     let nf = graph.n_fluid;
@@ -96,8 +97,6 @@ pub(crate) fn face_rates(
     let mut acc = std::mem::take(&mut coef.acc);
     let c: &Coefficients = coef;
     let d = &graph.dirichlet;
-    let (exch_f, exch_s) = (&mut powers.fluid_exchange, &mut powers.solid_exchange);
-    let cond_s = &mut powers.solid_conduction;
     let fluid_side = || {
         channel_scatter::<true, true>(graph, fluxes, tf, &c.g_channel, &[], &[], &mut acc);
         // Reservoir links after the channels, in link order. Constant c_p: the reservoir's is
@@ -128,17 +127,8 @@ pub(crate) fn face_rates(
         reservoir
     };
     let solid_side = || {
-        zeroed(exch_f, nf);
-        zeroed(exch_s, ns);
-        zeroed(cond_s, ns);
-        scatter_solid_faces(graph, &c.g_solid_face, ts, cond_s);
-        scatter_exchange(graph, &c.g_exchange, tf, ts, exch_f, exch_s);
-        // Dirichlet faces after the solid faces.
-        for k in 0..d.cell.len() {
-            if d.side[k] == CellSide::Solid {
-                let j = d.cell[k] as usize;
-                cond_s[j] += dirichlet_flux(c.g_dirichlet[k], d.temperature[k], ts[j]);
-            }
+        if let Some(p) = powers {
+            solid_rates(graph, c, state, p);
         }
     };
     let (reservoir, ()) = join(par, fluid_side, solid_side);
@@ -155,6 +145,37 @@ pub(crate) fn face_rates(
     BoundaryRates {
         reservoir,
         boundary,
+    }
+}
+
+/// The solid side of step 1: solid-face and exchange conduction and the solid cells' Dirichlet
+/// faces at the state's temperatures, into the exchange and solid-conduction arrays of `powers`.
+pub(crate) fn solid_rates(
+    graph: &ThermalGraph,
+    c: &Coefficients,
+    state: &ThermalState,
+    powers: &mut CellPowers,
+) {
+    let nf = graph.n_fluid;
+    let ns = graph.n_solid();
+    let (tf, ts) = (
+        &state.fluid_temperature[..nf],
+        &state.solid_temperature[..ns],
+    );
+    let d = &graph.dirichlet;
+    let (exch_f, exch_s) = (&mut powers.fluid_exchange, &mut powers.solid_exchange);
+    let cond_s = &mut powers.solid_conduction;
+    zeroed(exch_f, nf);
+    zeroed(exch_s, ns);
+    zeroed(cond_s, ns);
+    scatter_solid_faces(graph, &c.g_solid_face, ts, cond_s);
+    scatter_exchange(graph, &c.g_exchange, tf, ts, exch_f, exch_s);
+    // Dirichlet faces after the solid faces.
+    for k in 0..d.cell.len() {
+        if d.side[k] == CellSide::Solid {
+            let j = d.cell[k] as usize;
+            cond_s[j] += dirichlet_flux(c.g_dirichlet[k], d.temperature[k], ts[j]);
+        }
     }
 }
 

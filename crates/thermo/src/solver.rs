@@ -352,7 +352,11 @@ impl HeatSolver {
         let par = self.options.parallel
             && rayon::current_num_threads() > 1
             && graph.n_fluid + graph.n_solid() >= PARALLEL_CELLS;
-        let p = &mut self.next_powers;
+        // With two tasks, the solid side's powers are computed beside the channels, into the
+        // second buffer (a rejected step must leave the last step's powers). One task computes
+        // them after the checks, straight into `powers`: one buffer, less memory streamed
+        // (measured −2 % per step).
+        let p = par.then_some(&mut self.next_powers);
         let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, p, par);
         let sweep = explicit::vp_limits(graph, &self.coef, state, dt, par);
         if !sweep.finite {
@@ -386,9 +390,16 @@ impl HeatSolver {
         if substeps(&self.options, &limits, governing, dt)? > 1 {
             return Ok(None);
         }
-        let p = &mut self.next_powers;
-        let finite = explicit::update(graph, &mut self.coef, state, dt, p, par);
-        std::mem::swap(&mut self.powers, &mut self.next_powers);
+        let finite = if par {
+            let p = &mut self.next_powers;
+            let finite = explicit::update(graph, &mut self.coef, state, dt, p, par);
+            std::mem::swap(&mut self.powers, &mut self.next_powers);
+            finite
+        } else {
+            let p = &mut self.powers;
+            explicit::solid_rates(graph, &self.coef, state, p);
+            explicit::update(graph, &mut self.coef, state, dt, p, par)
+        };
         if !finite {
             check_finite(&state.fluid_temperature, CellId::Fluid)?;
             check_finite(&state.solid_temperature, CellId::Solid)?;

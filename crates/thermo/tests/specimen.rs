@@ -544,3 +544,64 @@ fn heat_every_k_dem_steps_with_averaged_fluxes_matches_k_single_steps() {
         "k = {k}: change {change:.3e} K, long-step difference {diff:.3e} K, bound {bound:.3e} K"
     );
 }
+
+#[test]
+fn rejected_steps_leave_state_and_powers_with_one_task_or_two() {
+    // The single-step path writes the solid side's powers after its checks with one task and
+    // into a second buffer with two: either way a step rejected by a check (a NaN flux, a VP
+    // drained below zero) leaves the state and the last step's powers exactly as they were.
+    let sp = synthetic_specimen(&SpecimenSpec {
+        grid: 50,
+        grains_per_side: 15,
+        side: 0.015,
+        ..SpecimenSpec::reference()
+    });
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
+    let (mq, mp) = masses(&sp, 0.6);
+    let st0 = ThermalState::uniform(g, &ConstantProperties, mq, mp, T_INJ, T_ROCK).unwrap();
+    let fl = random_fluxes(&sp, 1e-8);
+    for parallel in [false, true] {
+        let mut solver = HeatSolver::new(HeatOptions {
+            parallel,
+            ..HeatOptions::default()
+        })
+        .unwrap();
+        let mut st = st0.clone();
+        solver
+            .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
+            .unwrap();
+        let (st_before, powers_before) = (st.clone(), solver.powers().clone());
+        // Not idle: the exchange powers that a clobbered buffer would change are non-zero.
+        assert!(powers_before.solid_exchange.iter().any(|&q| q != 0.0));
+        let mut nan = fl.clone();
+        nan.channel_gas[5] = f64::NAN;
+        let err = solver.step(g, &ConstantProperties, &mut st, &nan.view(), 1e-4);
+        assert!(err
+            .unwrap_err()
+            .to_string()
+            .contains("fluxes.channel_gas[5]"));
+        // 1 kg/s out of the first VP of channel 0 drains it within the step.
+        let mut drain = fl.clone();
+        drain.channel_liquid[0] = 1.0;
+        let err = solver.step(g, &ConstantProperties, &mut st, &drain.view(), 1e-4);
+        assert!(
+            matches!(err, Err(ThermoError::NegativeMass { .. })),
+            "{err:?}"
+        );
+        assert_eq!(st, st_before, "parallel {parallel}");
+        assert_eq!(solver.powers(), &powers_before, "parallel {parallel}");
+        // And the solver goes on as if the rejected steps had not been asked for.
+        let mut fresh = HeatSolver::new(HeatOptions::default()).unwrap();
+        let mut st_ref = st0.clone();
+        for _ in 0..2 {
+            fresh
+                .step(g, &ConstantProperties, &mut st_ref, &fl.view(), 1e-4)
+                .unwrap();
+        }
+        solver
+            .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-4)
+            .unwrap();
+        assert_eq!(st, st_ref, "parallel {parallel}");
+        assert_eq!(solver.powers(), fresh.powers(), "parallel {parallel}");
+    }
+}
