@@ -456,16 +456,16 @@ fn vp_update(k: &VpConstants, v: VpSlices<'_>) -> bool {
                 exch[i + l],
             );
         }
-        for l in 0..2 {
-            let o = &out[l];
-            mq[i + l] = o.mq;
-            mp[i + l] = o.mp;
-            e[i + l] = o.e;
-            tf[i + l] = o.t;
-            finite[l] &= o.t.is_finite();
-            adv[i + l] = a[l].adv;
-            cond[i + l] = a[l].cond;
-        }
+        // Stores of both lanes at once (one 16-byte store per array).
+        let [o0, o1] = out;
+        mq[i..i + 2].copy_from_slice(&[o0.mq, o1.mq]);
+        mp[i..i + 2].copy_from_slice(&[o0.mp, o1.mp]);
+        e[i..i + 2].copy_from_slice(&[o0.e, o1.e]);
+        tf[i..i + 2].copy_from_slice(&[o0.t, o1.t]);
+        adv[i..i + 2].copy_from_slice(&[a[0].adv, a[1].adv]);
+        cond[i..i + 2].copy_from_slice(&[a[0].cond, a[1].cond]);
+        finite[0] &= o0.t.is_finite();
+        finite[1] &= o1.t.is_finite();
     }
     for i in 2 * pairs..n {
         let a = std::mem::take(&mut acc[i]);
