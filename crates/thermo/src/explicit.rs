@@ -2,11 +2,14 @@
 //! specimen's limit is ~6e-3 s against a 1e-8 s DEM step), with no pass the step does not need:
 //!
 //! 1. [`face_rates`]: the face scatters (channels and reservoir links into the per-VP
-//!    accumulators; exchange and solid faces into the powers; Dirichlet faces), at the old
-//!    temperatures, into solver buffers only;
-//! 2. [`vp_limits`]: the limits, the mass check and the flux check per VP — the state is still
-//!    untouched, so a step that must be sub-cycled, refused or rejected leaves it as it was;
-//! 3. [`vp_update`] and [`solid_update`]: masses, energies and temperatures in place.
+//!    accumulators; Dirichlet faces; with two tasks also the exchange and solid faces, into a
+//!    second powers buffer), at the old temperatures, into solver buffers only;
+//! 2. [`vp_limits`]: the limits, the mass check and the flux check per VP (screened block by
+//!    block) — the state is still untouched, so a step that must be sub-cycled, refused or
+//!    rejected leaves it as it was;
+//! 3. with one task, [`solid_rates`]: the exchange and solid faces straight into the powers (the
+//!    step is known to be admissible: one powers buffer is enough);
+//! 4. [`update`]: masses, energies and temperatures in place.
 //!
 //! With more than one thread in the rayon pool, each step runs as two tasks over fixed halves of
 //! the work (`rayon::join`): channels and reservoir links ∥ solid and exchange faces; the limits
