@@ -213,7 +213,24 @@ pub(crate) fn scatter_solid_faces(graph: &ThermalGraph, g: &[f64], ts: &[f64], c
     // Equal lengths: one bounds check per face end covers both arrays.
     let ns = graph.n_solid();
     let (ts, cond) = (&ts[..ns], &mut cond[..ns]);
-    for k in 0..n {
+    // Two faces per iteration: both fluxes in one packed multiply, then the four updates in face
+    // order (the same sums, bit for bit, as one face at a time).
+    for p in 0..n / 2 {
+        let k = 2 * p;
+        let (a0, b0, a1, b1) = (
+            fa[k] as usize,
+            fb[k] as usize,
+            fa[k + 1] as usize,
+            fb[k + 1] as usize,
+        );
+        let (q0, q1) = (g[k] * (ts[a0] - ts[b0]), g[k + 1] * (ts[a1] - ts[b1]));
+        cond[a0] -= q0;
+        cond[b0] += q0;
+        cond[a1] -= q1;
+        cond[b1] += q1;
+    }
+    if n % 2 == 1 {
+        let k = n - 1;
         let (a, b) = (fa[k] as usize, fb[k] as usize);
         let q = g[k] * (ts[a] - ts[b]);
         cond[a] -= q;
@@ -238,7 +255,23 @@ pub(crate) fn scatter_exchange(
     let (nf, ns) = (graph.n_fluid, graph.n_solid());
     let (tf, exch_fluid) = (&tf[..nf], &mut exch_fluid[..nf]);
     let (ts, exch_solid) = (&ts[..ns], &mut exch_solid[..ns]);
-    for k in 0..n {
+    // Two faces per iteration, as in `scatter_solid_faces`.
+    for p in 0..n / 2 {
+        let k = 2 * p;
+        let (s0, f0, s1, f1) = (
+            es[k] as usize,
+            ef[k] as usize,
+            es[k + 1] as usize,
+            ef[k + 1] as usize,
+        );
+        let (q0, q1) = (g[k] * (ts[s0] - tf[f0]), g[k + 1] * (ts[s1] - tf[f1]));
+        exch_solid[s0] -= q0;
+        exch_fluid[f0] += q0;
+        exch_solid[s1] -= q1;
+        exch_fluid[f1] += q1;
+    }
+    if n % 2 == 1 {
+        let k = n - 1;
         let (s, f) = (es[k] as usize, ef[k] as usize);
         let q = g[k] * (ts[s] - tf[f]);
         exch_solid[s] -= q;
