@@ -63,10 +63,17 @@ impl Default for InverseMax {
 }
 
 impl InverseMax {
+    /// Whether offering `rate/cap` would replace the maximum (the exact test of
+    /// [`InverseMax::offer`], for screens that must agree with it bit for bit).
+    #[inline]
+    pub fn beaten_by(&self, rate: f64, cap: f64) -> bool {
+        rate * self.cap > self.rate * cap
+    }
+
     /// Offer the inverse limit `rate/cap` of `cell`.
     #[inline]
     pub fn offer(&mut self, rate: f64, cap: f64, cell: CellId) {
-        if rate * self.cap > self.rate * cap {
+        if self.beaten_by(rate, cap) {
             *self = Self {
                 rate,
                 cap,
@@ -109,6 +116,28 @@ impl LimitAccumulator {
         self.advection.offer(inn, c1, cell);
         self.combined.offer(out + g, c0, cell);
         self.combined.offer(inn + g, c1, cell);
+    }
+
+    /// A cheap screen for [`LimitAccumulator::offer_fluid`]: false only if that offer, for any
+    /// `c0, c1 ≥ cmin` and `out, inn ≤ m`, would change no maximum. Sound because the offers'
+    /// comparisons `r·cap_max > rate_max·C` are monotone in `r` and `C` when the maxima's rates
+    /// and capacities are ≥ 0 (see [`LimitAccumulator::screenable`]): rounding is monotone,
+    /// so `m·cap_max ≥ out·cap_max` and `rate_max·cmin ≤ rate_max·c0` hold in floating point.
+    #[inline]
+    pub fn may_be_beaten(&self, cmin: f64, m: f64, g: f64) -> bool {
+        self.diffusion.beaten_by(g, cmin)
+            | self.advection.beaten_by(m, cmin)
+            | self.combined.beaten_by(m + g, cmin)
+    }
+
+    /// Whether every maximum has a rate and a capacity ≥ 0, which
+    /// [`LimitAccumulator::may_be_beaten`] needs (a VP whose mass went below zero by round-off
+    /// can offer a negative capacity).
+    #[inline]
+    pub fn screenable(&self) -> bool {
+        [self.diffusion, self.advection, self.combined]
+            .iter()
+            .all(|m| m.rate >= 0.0 && m.cap >= 0.0)
     }
 
     /// The limits.

@@ -352,7 +352,11 @@ impl HeatSolver {
         let par = self.options.parallel
             && rayon::current_num_threads() > 1
             && graph.n_fluid + graph.n_solid() >= PARALLEL_CELLS;
-        let p = &mut self.next_powers;
+        // With two tasks, the solid side's powers are computed beside the channels, into the
+        // second buffer (a rejected step must leave the last step's powers). One task computes
+        // them after the checks, straight into `powers`: one buffer, less memory streamed
+        // (measured −2 % per step).
+        let p = par.then_some(&mut self.next_powers);
         let rates = explicit::face_rates(graph, &mut self.coef, state, fluxes, p, par);
         let sweep = explicit::vp_limits(graph, &self.coef, state, dt, par);
         if !sweep.finite {
@@ -386,9 +390,16 @@ impl HeatSolver {
         if substeps(&self.options, &limits, governing, dt)? > 1 {
             return Ok(None);
         }
-        let p = &mut self.next_powers;
-        let finite = explicit::update(graph, &mut self.coef, state, dt, p, par);
-        std::mem::swap(&mut self.powers, &mut self.next_powers);
+        let finite = if par {
+            let p = &mut self.next_powers;
+            let finite = explicit::update(graph, &mut self.coef, state, dt, p, par);
+            std::mem::swap(&mut self.powers, &mut self.next_powers);
+            finite
+        } else {
+            let p = &mut self.powers;
+            explicit::solid_rates(graph, &self.coef, state, p);
+            explicit::update(graph, &mut self.coef, state, dt, p, par)
+        };
         if !finite {
             check_finite(&state.fluid_temperature, CellId::Fluid)?;
             check_finite(&state.solid_temperature, CellId::Solid)?;
@@ -440,11 +451,7 @@ impl HeatSolver {
         );
         let (dml, dmg) = (&c.dm_liquid[..nf], &c.dm_gas[..nf]);
         let (cpl, cpg) = (&c.cp_liquid[..nf], &c.cp_gas[..nf]);
-        let (c0, inr, outr) = (
-            &c.cap_fluid_start[..nf],
-            &c.in_rate[..nf],
-            &c.out_rate[..nf],
-        );
+        let (c0, thr) = (&c.cap_fluid_start[..nf], &c.throughput[..nf]);
         let (adv, cond, exch) = (&r.adv_fluid[..nf], &r.cond_fluid[..nf], &r.exch_fluid[..nf]);
         for i in 0..nf {
             mq[i] += dt_sub * dml[i];
@@ -453,7 +460,7 @@ impl HeatSolver {
             let cap = mq[i] * cpl[i] + mp[i] * cpg[i];
             // A VP drained to round-off has no meaningful temperature: keep the old one (its
             // residual energy is round-off of the throughput and stays in the balance).
-            let scale = c0[i] + dt * (inr[i] + outr[i]);
+            let scale = c0[i] + dt * thr[i];
             if cap > 1e-12 * scale {
                 tf[i] = tr + e[i] / cap;
             }
@@ -483,7 +490,7 @@ impl HeatSolver {
             let cap = work.liquid_mass[i] * c.cp_liquid[i] + work.gas_mass[i] * c.cp_gas[i];
             // A VP drained to round-off has no meaningful temperature: keep the old one (its
             // residual energy is round-off of the throughput and stays in the balance).
-            let scale = c.cap_fluid_start[i] + dt * (c.in_rate[i] + c.out_rate[i]);
+            let scale = c.cap_fluid_start[i] + dt * c.throughput[i];
             if cap > 1e-12 * scale {
                 work.fluid_temperature[i] = tr + work.fluid_energy[i] / cap;
             }
