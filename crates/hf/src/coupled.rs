@@ -680,17 +680,17 @@ impl Coupled {
             &mut m_p,
             self.density_cap,
         );
-        // Not with heat: the heat stage moves a region's energy with its masses only inside
-        // the region (measured: energy balance 1.5e-6 instead of 1e-15 with it on).
-        if self.heat.is_none() {
-            self.equalised_regions += overflow_to_neighbours(
-                &self.mesh,
-                &fluid_volume,
-                &mut m_q,
-                &mut m_p,
-                self.density_cap,
-            );
-        }
+        // Mass may cross pore regions here, so the heat stage's fields (fluid energy and its
+        // copies of the masses) move with it, in proportion (re-deriving energy region by
+        // region broke the energy balance: 1.5e-6 instead of 1e-15).
+        self.equalised_regions += overflow_to_neighbours(
+            &self.mesh,
+            &fluid_volume,
+            &mut m_q,
+            &mut m_p,
+            self.density_cap,
+            &mut heat_moved.vp,
+        );
         self.state = FlowState::from_masses(
             &self.net.network,
             &self.fluids,
@@ -774,13 +774,15 @@ fn equalise_overfilled(
 /// closed onto a sliver), pass each overfilled VP's excess mass to its T2T and S2S neighbours in
 /// proportion to their volumes, pass after pass (at most 64), until no VP is above the cap.
 /// Conservative (mass only moves); the liquid/gas split of the moved mass is the VP's. Returns
-/// the VPs that overflowed.
+/// the VPs that overflowed. Each of `carried` (per-VP extensive fields that belong to the mass,
+/// e.g. the heat stage's fluid energy) moves in the same proportion as the mass it leaves.
 fn overflow_to_neighbours(
     mesh: &Mesh,
     volume: &[f64],
     m_q: &mut [f64],
     m_p: &mut [f64],
     cap: f64,
+    carried: &mut [Vec<f64>],
 ) -> u64 {
     let n = volume.len();
     let over = |i: usize, m_q: &[f64], m_p: &[f64]| m_q[i] + m_p[i] > cap * volume[i];
@@ -828,9 +830,15 @@ fn overflow_to_neighbours(
                 let share = excess * volume[j as usize] / vn;
                 m_q[j as usize] += share * fq;
                 m_p[j as usize] += share * fp;
+                for f in carried.iter_mut() {
+                    f[j as usize] += f[i] * (share / m);
+                }
             }
             m_q[i] -= excess * fq;
             m_p[i] -= excess * fp;
+            for f in carried.iter_mut() {
+                f[i] -= f[i] * (excess / m);
+            }
             moved += 1;
             any = true;
         }
