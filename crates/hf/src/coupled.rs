@@ -662,6 +662,10 @@ impl Coupled {
             world.thickness(),
             &self.reservoirs,
         )?;
+        if law.crack_opening {
+            self.net
+                .open_crack_gaps(&self.mesh, &broken_bonds(world), &law)?;
+        }
         self.injected_before += self.state.injected_q + self.state.injected_p;
         let n = self.mesh.n_vp();
         let mut m_p = fields.pop().expect("two fields");
@@ -850,6 +854,16 @@ fn overflow_to_neighbours(
 }
 
 /// Sum in index order (deterministic).
+/// The broken bonds `(i, j, U0 [m])` of `world`.
+fn broken_bonds(world: &World) -> Vec<(usize, usize, f64)> {
+    world
+        .bonds()
+        .into_iter()
+        .filter(|b| b.broken)
+        .map(|b| (b.i, b.j, b.u0))
+        .collect()
+}
+
 fn total(v: &[f64]) -> f64 {
     v.iter().sum()
 }

@@ -65,6 +65,10 @@ pub struct PoreNetwork {
     pub contact_stress: Vec<f64>,
     /// Opening `U0 − U` of each broken mesh contact, m (0 for the rest), at the last update.
     pub contact_opening: Vec<f64>,
+    /// T2T channels along a separated crack and their crack aperture, m
+    /// ([`PoreNetwork::open_crack_gaps`]); the channel's aperture is the larger of it and
+    /// Eq. 9's.
+    pub t2t_crack: Vec<(u32, f64)>,
     link_source: Vec<LinkSource>,
 }
 
@@ -197,8 +201,36 @@ impl PoreNetwork {
             s2s_of_channel,
             contact_stress: sigma,
             contact_opening: opening,
+            t2t_crack: Vec::new(),
             link_source,
         })
+    }
+
+    /// With `network.crack_opening`: the T2T channels along the gap of a separated broken pair
+    /// take the crack aperture (`crate::s2s_aperture::crack_gap_channels`; `broken` lists the
+    /// broken bonds `(i, j, U0 [m])`). Call after [`PoreNetwork::build`]; kept until the next
+    /// build (the T2T topology changes only at a remesh, and a pair separates only through
+    /// one).
+    pub fn open_crack_gaps(
+        &mut self,
+        mesh: &Mesh,
+        broken: &[(usize, usize, f64)],
+        aperture: &S2sAperture,
+    ) -> Result<(), HfError> {
+        if !aperture.crack_opening {
+            return Ok(());
+        }
+        self.t2t_crack =
+            crate::s2s_aperture::crack_gap_channels(mesh, broken, aperture.opening_max);
+        if self.t2t_crack.is_empty() {
+            return Ok(());
+        }
+        let mut h = self.network.apertures().to_vec();
+        for &(k, hc) in &self.t2t_crack {
+            h[k as usize] = h[k as usize].max(hc);
+        }
+        self.network.set_apertures(&h)?;
+        Ok(())
     }
 
     /// Refreshes the S2S apertures (channels and slot links) from new DEM contact forces on the
@@ -216,6 +248,9 @@ impl PoreNetwork {
         let s2s_h = |c: u32| aperture.of(sigma[c as usize], opening[c as usize]);
         let mut h = self.network.apertures().to_vec();
         h[..self.n_t2t].copy_from_slice(&mesh.t2t.aperture);
+        for &(k, hc) in &self.t2t_crack {
+            h[k as usize] = h[k as usize].max(hc);
+        }
         for (i, &k) in self.s2s_of_channel.iter().enumerate() {
             let c = mesh.s2s.contact[k as usize];
             h[self.n_t2t + i] = s2s_h(c);

@@ -165,3 +165,56 @@ fn fracture_starts_at_the_slot_with_the_drive() {
         "first break ({i}, {j}) is not at the slot"
     );
 }
+
+/// Crack gaps: on a 5 %-porosity packing, take the closest pair of grains that do not touch as
+/// a separated broken pair. Exactly the T2T channels whose shared edge runs from one of the two
+/// grains to the other take `min(U0 + e·sin ω, cap)`; with no broken pair nothing changes.
+#[test]
+fn separated_broken_pairs_keep_a_crack_aperture() {
+    use hf::s2s_aperture::crack_gap_channels;
+    use porenet::packing::grown_overlapping;
+    use porenet::{build_mesh, MeshParams, Walls};
+    let walls = Walls {
+        x_min: 0.0,
+        x_max: 6e-3,
+        y_min: 0.0,
+        y_max: 6e-3,
+    };
+    let p = grown_overlapping(7, walls, 0.7e-3, 1.3e-3, 0.05, 0.35, 400).unwrap();
+    let mut params = MeshParams::new(&p.walls, 2.0 * p.r_max());
+    params.n_seg = 16;
+    let mesh = build_mesh(&p.input(), &params).unwrap();
+    let n = p.x.len();
+    let gap = |i: usize, j: usize| {
+        ((p.x[i] - p.x[j]).powi(2) + (p.y[i] - p.y[j]).powi(2)).sqrt() - p.radius[i] - p.radius[j]
+    };
+    let (a, b) = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+        .filter(|&(i, j)| gap(i, j) > 0.0)
+        .min_by(|&(i, j), &(k, l)| gap(i, j).total_cmp(&gap(k, l)))
+        .unwrap();
+    assert!(crack_gap_channels(&mesh, &[], 3e-6).is_empty());
+    let (u0, cap) = (1e-6, 3e-6);
+    let crack = crack_gap_channels(&mesh, &[(b, a, u0)], cap);
+    assert!(
+        !crack.is_empty(),
+        "the gap between {a} and {b} has T2T edges"
+    );
+    // The grains each vertex lies on, from the grain segments.
+    let gs = &mesh.grain_seg;
+    let on = |v: u32, g: usize| {
+        (0..gs.grain.len()).any(|s| gs.grain[s] as usize == g && (gs.v0[s] == v || gs.v1[s] == v))
+    };
+    let t2t = &mesh.t2t;
+    for k in 0..t2t.vp_a.len() {
+        let (v0, v1) = (t2t.v0[k], t2t.v1[k]);
+        let spans = (on(v0, a) && on(v1, b)) || (on(v0, b) && on(v1, a));
+        let found = crack.iter().find(|c| c.0 as usize == k);
+        assert_eq!(spans, found.is_some(), "T2T {k}");
+        if let Some(&(_, h)) = found {
+            let want = (u0 + t2t.edge[k] * t2t.omega[k].sin()).min(cap);
+            assert_eq!(h, want, "T2T {k}");
+            assert!(h > t2t.aperture[k], "the crack aperture exceeds Eq. 9's");
+        }
+    }
+}
