@@ -118,6 +118,8 @@ pub struct Coupled {
     density_cap: f64,
     /// Fluid volumes raised to their mass at the density cap (see `step`), count.
     volume_clamps: u64,
+    /// Smallest fluid volume of a VP, m³: 1e-6 of the initial mesh's median VP volume.
+    volume_floor: f64,
     /// Pore regions whose masses were spread evenly after a transfer (see
     /// [`equalise_overfilled`]).
     equalised_regions: u64,
@@ -228,6 +230,11 @@ impl Coupled {
             ),
         };
         let initial_mass = total(&state.m_q) + total(&state.m_p);
+        let volume_floor = {
+            let mut v = mesh.vp_volume.clone();
+            v.sort_by(f64::total_cmp);
+            1e-6 * v.get(v.len() / 2).copied().unwrap_or(0.0)
+        };
         // Twice the injection pressure: no VP should get there by flow; past it, a transfer
         // has packed a closing pocket's mass into a sliver.
         let density_cap = fluids
@@ -279,6 +286,7 @@ impl Coupled {
             contacts,
             density_cap,
             volume_clamps: 0,
+            volume_floor,
             equalised_regions: 0,
             virtual_work,
             volume_change: vec![0.0; n],
@@ -552,7 +560,7 @@ impl Coupled {
             // where the fluid would push back; each use is counted (`volume_clamps`).
             let cap = self.density_cap;
             for (i, d) in self.volume_change.iter_mut().enumerate() {
-                let v_min = (self.state.m_q[i] + self.state.m_p[i]) / cap;
+                let v_min = ((self.state.m_q[i] + self.state.m_p[i]) / cap).max(self.volume_floor);
                 if self.mesh.vp_volume[i] + *d < v_min {
                     *d = v_min - self.mesh.vp_volume[i];
                     self.volume_clamps += 1;
@@ -670,6 +678,14 @@ impl Coupled {
         let n = self.mesh.n_vp();
         let mut m_p = fields.pop().expect("two fields");
         let mut m_q = fields.pop().expect("two fields");
+        // A remesh can make near-degenerate VPs (measured down to 7e-25 m³): their capacity is
+        // below the round-off of the fluxes through them, and the flow overfills them. Their
+        // fluid volume gets a floor (`volume_floor`, 1e-6 of the median VP: ~1e-17 m³ each, a
+        // 1e-9 share of the pore volume).
+        let floor = self.volume_floor;
+        for (d, &v) in self.volume_change.iter_mut().zip(&self.mesh.vp_volume) {
+            *d = (v + *d).max(floor) - v;
+        }
         let fluid_volume: Vec<f64> = self
             .mesh
             .vp_volume
