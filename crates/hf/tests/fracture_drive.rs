@@ -218,3 +218,43 @@ fn separated_broken_pairs_keep_a_crack_aperture() {
         }
     }
 }
+
+/// Issue 6's end-to-end run, isothermal: the 10 × 10 mm Table 1 specimen with the drive and
+/// T2T apertures ×10 (`network.gamma = 0.08`; with Table 1's 0.008 the crack arrests,
+/// docs/coupling.md "Session 4"), from preparation to breakthrough. Measured on main: the first
+/// bond breaks beside the slot, breakthrough at 0.36 ms with l_rel 1.92 after ~36 000 steps
+/// (43 s release on the shared machine). Asserted: breakthrough within 60 000 steps, a chain
+/// at least the specimen's height (l_rel ≥ 1), the first break at the slot, and pore mass
+/// conserved to 1e-10 (issue 6; measured 2e-15) through the fracture's remeshes. Not asserted:
+/// the energy balance, since the drive with `physics.heat` still stops on an overfilled VP
+/// (docs/coupling.md).
+#[test]
+fn small_scene_breaks_through_from_the_slot() {
+    let extra = drive("1e-4").replace(
+        "crack_opening = true\n",
+        "crack_opening = true\ngamma = 0.08\n",
+    );
+    let mut sim = Simulation::from_scene(&scene(&extra)).unwrap();
+    sim.run_until(Stop::StagesDone { max_steps: 60_000 })
+        .unwrap();
+    let c = sim.coupled().expect("injection started");
+    let b = c.breakthrough().expect("breakthrough within 60 000 steps");
+    assert!(b.l_rel >= 1.0, "l_rel {}", b.l_rel);
+    let m = c.mass_balance();
+    assert!(m.rel_error <= 1e-10, "mass balance {:e}", m.rel_error);
+    assert!(c.remeshes() > 10, "the fracture remeshed the pores");
+    let (i, j) = c.first_break().expect("a first break");
+    let p = sim.world().particles();
+    let walls = sim.world().wall_box().unwrap();
+    let xc = 0.5 * (walls[0] + walls[2]);
+    let near = |g: usize| {
+        ((p.x()[g] - xc).powi(2) + (p.y()[g] - walls[1]).powi(2)).sqrt()
+            <= 2.0 * 1.3e-3 + p.radius()[g]
+    };
+    assert!(
+        near(i) || near(j),
+        "first break ({i}, {j}) is not at the slot"
+    );
+    let s = sim.summary();
+    assert_eq!(s.breakthrough_time_s, Some(b.time_s));
+}
