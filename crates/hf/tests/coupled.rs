@@ -1,7 +1,11 @@
 //! The coupled hydro-mechanical run (spec §5) on a small specimen: stage composition, mass
 //! conservation through remeshes, and where the fracture starts.
 
+mod coupled_common;
+
 use std::path::Path;
+
+use coupled_common::near_slot;
 
 use hf::coupled::CoupledStage;
 use hf::{Scene, Simulation, StageKind, Stop};
@@ -157,16 +161,8 @@ fn fracture_starts_at_the_slot() {
         .unwrap();
     let c = sim.coupled().expect("injection started");
     let (i, j) = c.first_break().expect("bonds break within 90 µs");
-    let p = sim.world().particles();
-    let walls = sim.world().wall_box().unwrap();
-    let xc = 0.5 * (walls[0] + walls[2]);
-    // Within two maximum diameters of the slot centre.
-    let near = |g: usize| {
-        ((p.x()[g] - xc).powi(2) + (p.y()[g] - walls[1]).powi(2)).sqrt()
-            <= 2.0 * 1.3e-3 + p.radius()[g]
-    };
     assert!(
-        near(i) || near(j),
+        near_slot(&sim, i) || near_slot(&sim, j),
         "first break ({i}, {j}) is not at the slot"
     );
 }

@@ -2,21 +2,12 @@
 //! spreading volume changes keep every cluster's totals, a uniform pressure passes through, and
 //! slivers end in clusters at least as large as their stability volume where neighbours allow.
 
+mod coupled_common;
+
 use hf::force_cells::ForceCells;
-use porenet::packing::grown_overlapping;
-use porenet::{build_mesh, MeshParams, Walls};
 
 fn mesh() -> porenet::Mesh {
-    let walls = Walls {
-        x_min: 0.0,
-        x_max: 6e-3,
-        y_min: 0.0,
-        y_max: 6e-3,
-    };
-    let p = grown_overlapping(7, walls, 0.7e-3, 1.3e-3, 0.05, 0.35, 400).unwrap();
-    let mut params = MeshParams::new(&p.walls, 2.0 * p.r_max());
-    params.n_seg = 16;
-    build_mesh(&p.input(), &params).unwrap()
+    coupled_common::packing_mesh().1
 }
 
 /// Table 1 liquid stiffness (PR water ~7 GPa), the paper's 1e-8 s step, a 0.35 mm grain.

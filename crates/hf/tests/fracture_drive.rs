@@ -4,6 +4,9 @@
 
 use std::path::Path;
 
+mod coupled_common;
+
+use coupled_common::near_slot;
 use dem::ContactPartner;
 use hf::s2s_aperture::{contact_opening, S2sAperture};
 use hf::{Scene, Simulation, Stop};
@@ -153,15 +156,8 @@ fn fracture_starts_at_the_slot_with_the_drive() {
         }
     }
     let (i, j) = first.expect("a bond breaks within 40 000 steps (0.4 ms)");
-    let p = sim.world().particles();
-    let walls = sim.world().wall_box().unwrap();
-    let xc = 0.5 * (walls[0] + walls[2]);
-    let near = |g: usize| {
-        ((p.x()[g] - xc).powi(2) + (p.y()[g] - walls[1]).powi(2)).sqrt()
-            <= 2.0 * 1.3e-3 + p.radius()[g]
-    };
     assert!(
-        near(i) || near(j),
+        near_slot(&sim, i) || near_slot(&sim, j),
         "first break ({i}, {j}) is not at the slot"
     );
 }
@@ -172,18 +168,7 @@ fn fracture_starts_at_the_slot_with_the_drive() {
 #[test]
 fn separated_broken_pairs_keep_a_crack_aperture() {
     use hf::s2s_aperture::crack_gap_channels;
-    use porenet::packing::grown_overlapping;
-    use porenet::{build_mesh, MeshParams, Walls};
-    let walls = Walls {
-        x_min: 0.0,
-        x_max: 6e-3,
-        y_min: 0.0,
-        y_max: 6e-3,
-    };
-    let p = grown_overlapping(7, walls, 0.7e-3, 1.3e-3, 0.05, 0.35, 400).unwrap();
-    let mut params = MeshParams::new(&p.walls, 2.0 * p.r_max());
-    params.n_seg = 16;
-    let mesh = build_mesh(&p.input(), &params).unwrap();
+    let (p, mesh) = coupled_common::packing_mesh();
     let n = p.x.len();
     let gap = |i: usize, j: usize| {
         ((p.x[i] - p.x[j]).powi(2) + (p.y[i] - p.y[j]).powi(2)).sqrt() - p.radius[i] - p.radius[j]
@@ -244,15 +229,8 @@ fn small_scene_breaks_through_from_the_slot() {
     assert!(m.rel_error <= 1e-10, "mass balance {:e}", m.rel_error);
     assert!(c.remeshes() > 10, "the fracture remeshed the pores");
     let (i, j) = c.first_break().expect("a first break");
-    let p = sim.world().particles();
-    let walls = sim.world().wall_box().unwrap();
-    let xc = 0.5 * (walls[0] + walls[2]);
-    let near = |g: usize| {
-        ((p.x()[g] - xc).powi(2) + (p.y()[g] - walls[1]).powi(2)).sqrt()
-            <= 2.0 * 1.3e-3 + p.radius()[g]
-    };
     assert!(
-        near(i) || near(j),
+        near_slot(&sim, i) || near_slot(&sim, j),
         "first break ({i}, {j}) is not at the slot"
     );
     let s = sim.summary();
