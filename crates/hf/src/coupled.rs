@@ -237,9 +237,13 @@ impl Coupled {
         };
         // Twice the injection pressure: no VP should get there by flow; past it, a transfer
         // has packed a closing pocket's mass into a sliver.
-        let density_cap = fluids
-            .liquid
-            .density(2.0 * inj.pressure, tf, flow::Branch::Liquid)?;
+        // At the coldest temperature the pores can see (the injected fluid is colder than the
+        // rock in the paper's runs, and denser).
+        let density_cap = fluids.liquid.density(
+            2.0 * inj.pressure,
+            tf.min(inj.temperature),
+            flow::Branch::Liquid,
+        )?;
         let fracture = FractureTracker::new(world, &mesh, &walls, scene.specimen.d_max);
         let k_liquid = fluids.liquid.bulk_modulus(density_cap, tf);
         let m_min = world
@@ -577,14 +581,24 @@ impl Coupled {
         // Clusters of slivers are one well-mixed pore (crate::force_cells), mixed over the
         // volumes the flow starts the step from (mixing over the end-of-step volumes overfilled
         // a sliver whose volume was to grow eightfold within the step).
-        {
+        // With heat, the energy is mixed with the masses (`HeatStage::mix_clusters`), after a
+        // heat step over the transport so far: mixing the masses alone left the heat stage's
+        // masses behind the flow's (a VP "would become −5e-16 kg").
+        if self.force_cells.merged() {
+            if let Some(h) = &mut self.heat {
+                h.flush(&self.mesh, &self.net, &mut self.state, &self.fluids)?;
+            }
             let mixed = self.force_cells.mix_masses(
                 &self.state.volume,
                 &mut self.state.m_q,
                 &mut self.state.m_p,
             );
-            if mixed {
-                self.state.update_eos(&self.fluids)?;
+            match (&mut self.heat, mixed) {
+                (Some(h), true) => {
+                    h.mix_clusters(&self.force_cells, &mut self.state, &self.fluids)?
+                }
+                (None, true) => self.state.update_eos(&self.fluids)?,
+                _ => {}
             }
         }
         // (5) flow over the mechanical step. The state's volumes are those at the start of the
@@ -701,8 +715,12 @@ impl Coupled {
             self.density_cap,
         );
         // Mass may cross pore regions here, so the heat stage's fields (fluid energy and its
-        // copies of the masses) move with it, in proportion (re-deriving energy region by
-        // region broke the energy balance: 1.5e-6 instead of 1e-15).
+        // copies of the masses) first follow the equalised masses region by region, then move
+        // with the overflow in proportion (re-deriving energy region by region after a move
+        // across regions broke the energy balance: 1.5e-6, then 3.5e-6 with the drive).
+        if let Some(h) = &self.heat {
+            h.follow_region_masses(&self.mesh, &mut heat_moved, &m_q, &m_p)?;
+        }
         self.equalised_regions += overflow_to_neighbours(
             &self.mesh,
             &fluid_volume,

@@ -45,6 +45,7 @@ use thermo::{
 
 use crate::error::HfError;
 use crate::flow_network::PoreNetwork;
+use crate::force_cells::ForceCells;
 use crate::heat_graph::{build_heat_graph, HeatGraphParams};
 use crate::scene::{HeatScheme, Scene};
 use crate::thermal_expansion::ThermalExpansion;
@@ -335,6 +336,48 @@ impl HeatStage {
         Ok(())
     }
 
+    /// Before the sliver clusters mix the flow's masses: one heat step over the transport so
+    /// far, so the heat stage's masses are the flow's (`crate::force_cells`).
+    pub fn flush(
+        &mut self,
+        mesh: &Mesh,
+        net: &PoreNetwork,
+        flow: &mut FlowState,
+        fluids: &Fluids,
+    ) -> Result<(), HfError> {
+        self.advance(mesh, net, flow, fluids)
+    }
+
+    /// After the clusters mixed the flow's masses (right after [`HeatStage::flush`]): the fluid
+    /// energy is mixed the same way, each cluster at its capacity-weighted mean temperature, so
+    /// the energy total is exact (re-deriving it from the old temperatures would book the
+    /// difference as an adjustment); the temperatures go to the flow state.
+    pub fn mix_clusters(
+        &mut self,
+        cells: &ForceCells,
+        flow: &mut FlowState,
+        fluids: &Fluids,
+    ) -> Result<(), HfError> {
+        let fm = self.graph.graph().fluid_material;
+        let cap: Vec<f64> = flow
+            .m_q
+            .iter()
+            .zip(&flow.m_p)
+            .map(|(q, p)| q * fm.cp_liquid + p * fm.cp_gas)
+            .collect();
+        let s = &mut self.state;
+        cells.mix_field(&cap, &mut s.fluid_energy);
+        s.liquid_mass.copy_from_slice(&flow.m_q);
+        s.gas_mass.copy_from_slice(&flow.m_p);
+        let t_ref = self.graph.graph().t_ref;
+        for (i, t) in s.fluid_temperature.iter_mut().enumerate() {
+            if cap[i] > 0.0 {
+                *t = t_ref + s.fluid_energy[i] / cap[i];
+            }
+        }
+        feed_temperatures(flow, fluids, &s.fluid_temperature)
+    }
+
     /// One heat step over everything the flow has transported since the last one.
     fn advance(
         &mut self,
@@ -410,6 +453,55 @@ impl HeatStage {
             ],
             solid: vec![s.solid_energy.clone(), cap],
         })
+    }
+
+    /// Between the coupling's mass fixes after a remesh transfer (before the overflow moves mass
+    /// across regions): every region whose masses `m_q`, `m_p` [kg] differ from the transferred
+    /// ones in `moved` gets its fluid energy re-derived at the region's mean temperature, and
+    /// `moved`'s mass copies become `m_q`, `m_p`. Exact when the fix kept the region's totals
+    /// (`equalise_overfilled` does); the overflow then moves energy and copies together.
+    pub fn follow_region_masses(
+        &self,
+        mesh: &Mesh,
+        moved: &mut HeatTransfer,
+        m_q: &[f64],
+        m_p: &[f64],
+    ) -> Result<(), HfError> {
+        let [e_f, mq_t, mp_t] = moved.vp.as_mut_slice() else {
+            return Err(HfError::invalid(
+                "heat transfer VP fields",
+                moved.vp.len(),
+                "must be 3",
+            ));
+        };
+        let fm = self.graph.graph().fluid_material;
+        let cap = |mq: f64, mp: f64| mq * fm.cp_liquid + mp * fm.cp_gas;
+        let (n, nr) = (mesh.n_vp(), mesh.n_regions);
+        let mut changed = vec![false; nr];
+        for i in 0..n {
+            if mq_t[i] != m_q[i] || mp_t[i] != m_p[i] {
+                changed[mesh.vp_region[i] as usize] = true;
+            }
+        }
+        if changed.iter().any(|&c| c) {
+            let (mut er, mut cr) = (vec![0.0; nr], vec![0.0; nr]);
+            for i in 0..n {
+                let r = mesh.vp_region[i] as usize;
+                if changed[r] {
+                    er[r] += e_f[i];
+                    cr[r] += cap(mq_t[i], mp_t[i]);
+                }
+            }
+            for i in 0..n {
+                let r = mesh.vp_region[i] as usize;
+                if changed[r] && cr[r] > 0.0 {
+                    e_f[i] = er[r] / cr[r] * cap(m_q[i], m_p[i]);
+                }
+            }
+        }
+        mq_t.copy_from_slice(m_q);
+        mp_t.copy_from_slice(m_p);
+        Ok(())
     }
 
     /// After the transfer and the new flow state: the graph of the new mesh, the energies

@@ -203,6 +203,34 @@ impl ForceCells {
         true
     }
 
+    /// Whether any VP is clustered.
+    pub fn merged(&self) -> bool {
+        self.merged
+    }
+
+    /// Spreads each cluster's total of `field` (an extensive quantity, e.g. fluid energy [J])
+    /// over its VPs in proportion to `weight` (e.g. their heat capacities after the masses were
+    /// mixed), so the cluster is at one intensive value; totals kept to round-off. A cluster
+    /// whose weights sum to zero is left as it is.
+    pub fn mix_field(&self, weight: &[f64], field: &mut [f64]) {
+        if !self.merged {
+            return;
+        }
+        let n = weight.len();
+        let (mut w, mut f) = (vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            let c = self.cell[i] as usize;
+            w[c] += weight[i];
+            f[c] += field[i];
+        }
+        for i in 0..n {
+            let c = self.cell[i] as usize;
+            if self.size[c] > 1 && w[c] > 0.0 {
+                field[i] = f[c] * weight[i] / w[c];
+            }
+        }
+    }
+
     /// The pressure each VP's fluid force uses: its cluster's volume-weighted mean of
     /// `pressure` [Pa] over `volume` [m³], written into `out`.
     pub fn pressures(&self, pressure: &[f64], volume: &[f64], out: &mut Vec<f64>) {

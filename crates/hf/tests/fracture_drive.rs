@@ -204,21 +204,21 @@ fn separated_broken_pairs_keep_a_crack_aperture() {
     }
 }
 
-/// Issue 6's end-to-end run, isothermal: the 10 × 10 mm Table 1 specimen with the drive and
-/// T2T apertures ×10 (`network.gamma = 0.08`; with Table 1's 0.008 the crack arrests,
-/// docs/coupling.md "Session 4"), from preparation to breakthrough. Measured on main: the first
-/// bond breaks beside the slot, breakthrough at 0.36 ms with l_rel 1.92 after ~36 000 steps
-/// (43 s release on the shared machine). Asserted: breakthrough within 60 000 steps, a chain
-/// at least the specimen's height (l_rel ≥ 1), the first break at the slot, and pore mass
-/// conserved to 1e-10 (issue 6; measured 2e-15) through the fracture's remeshes. Not asserted:
-/// the energy balance, since the drive with `physics.heat` still stops on an overfilled VP
-/// (docs/coupling.md).
+/// Issue 6's end-to-end run with heat: the 10 × 10 mm Table 1 specimen (rock 343.15 K, water
+/// injected at 277.15 K) with the drive and T2T apertures ×10 (`network.gamma = 0.08`; with
+/// Table 1's 0.008 the crack arrests, docs/coupling.md "Session 4"), from preparation to
+/// breakthrough (`examples/diagnostics/breakthrough_small.toml`). Measured on main: the first
+/// bond breaks beside the slot, breakthrough at 0.37 ms with l_rel 1.90 after ~36 800 steps
+/// (91 s release on the shared machine), mass balance 1.0e-15, energy balance 3.5e-15.
+/// Asserted: breakthrough within 60 000 steps, a chain at least the specimen's height
+/// (l_rel ≥ 1), the first break at the slot, pore mass conserved to 1e-10 and energy to 1e-8
+/// (issue 6's bounds; round-off of ~1e5 conservative updates is ~1e-14) through the fracture's
+/// remeshes, cluster mixing and overflows.
 #[test]
 fn small_scene_breaks_through_from_the_slot() {
-    let extra = drive("1e-4").replace(
-        "crack_opening = true\n",
-        "crack_opening = true\ngamma = 0.08\n",
-    );
+    let extra = drive("1e-4")
+        .replace("crack_opening = true\n", "crack_opening = true\ngamma = 0.08\n")
+        .replace("[time]", "[physics]\nheat = true\n[time]");
     let mut sim = Simulation::from_scene(&scene(&extra)).unwrap();
     sim.run_until(Stop::StagesDone { max_steps: 60_000 })
         .unwrap();
@@ -227,6 +227,9 @@ fn small_scene_breaks_through_from_the_slot() {
     assert!(b.l_rel >= 1.0, "l_rel {}", b.l_rel);
     let m = c.mass_balance();
     assert!(m.rel_error <= 1e-10, "mass balance {:e}", m.rel_error);
+    let e = c.heat().expect("heat stage").energy_balance();
+    assert!(e.rel_error <= 1e-8, "energy balance {e:?}");
+    assert!(e.injected_enthalpy_j != 0.0, "the slot brought enthalpy");
     assert!(c.remeshes() > 10, "the fracture remeshed the pores");
     let (i, j) = c.first_break().expect("a first break");
     assert!(
