@@ -217,7 +217,10 @@ fn separated_broken_pairs_keep_a_crack_aperture() {
 #[test]
 fn small_scene_breaks_through_from_the_slot() {
     let extra = drive("1e-4")
-        .replace("crack_opening = true\n", "crack_opening = true\ngamma = 0.08\n")
+        .replace(
+            "crack_opening = true\n",
+            "crack_opening = true\ngamma = 0.08\n",
+        )
         .replace("[time]", "[physics]\nheat = true\n[time]");
     let mut sim = Simulation::from_scene(&scene(&extra)).unwrap();
     sim.run_until(Stop::StagesDone { max_steps: 60_000 })
