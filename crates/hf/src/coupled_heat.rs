@@ -195,6 +195,45 @@ fn feed_temperatures(flow: &mut FlowState, fluids: &Fluids, t: &[f64]) -> Result
     Ok(())
 }
 
+/// Every pore region whose VP masses `m_q`, `m_p` [kg] differ from `mq_t`, `mp_t` (the masses
+/// `e_f` [J] belongs to) gets its fluid energy re-derived for the new masses at the region's
+/// capacity-weighted mean temperature; the region's energy is kept when its capacity is.
+fn energy_follows_region_masses(
+    mesh: &Mesh,
+    fm: thermo::FluidMaterial,
+    e_f: &mut [f64],
+    mq_t: &[f64],
+    mp_t: &[f64],
+    m_q: &[f64],
+    m_p: &[f64],
+) {
+    let cap = |mq: f64, mp: f64| mq * fm.cp_liquid + mp * fm.cp_gas;
+    let (n, nr) = (mesh.n_vp(), mesh.n_regions);
+    let mut changed = vec![false; nr];
+    for i in 0..n {
+        if mq_t[i] != m_q[i] || mp_t[i] != m_p[i] {
+            changed[mesh.vp_region[i] as usize] = true;
+        }
+    }
+    if !changed.iter().any(|&c| c) {
+        return;
+    }
+    let (mut er, mut cr) = (vec![0.0; nr], vec![0.0; nr]);
+    for i in 0..n {
+        let r = mesh.vp_region[i] as usize;
+        if changed[r] {
+            er[r] += e_f[i];
+            cr[r] += cap(mq_t[i], mp_t[i]);
+        }
+    }
+    for i in 0..n {
+        let r = mesh.vp_region[i] as usize;
+        if changed[r] && cr[r] > 0.0 {
+            e_f[i] = er[r] / cr[r] * cap(m_q[i], m_p[i]);
+        }
+    }
+}
+
 fn heat_options(scheme: HeatScheme) -> HeatOptions {
     HeatOptions {
         scheme: match scheme {
@@ -475,30 +514,7 @@ impl HeatStage {
             ));
         };
         let fm = self.graph.graph().fluid_material;
-        let cap = |mq: f64, mp: f64| mq * fm.cp_liquid + mp * fm.cp_gas;
-        let (n, nr) = (mesh.n_vp(), mesh.n_regions);
-        let mut changed = vec![false; nr];
-        for i in 0..n {
-            if mq_t[i] != m_q[i] || mp_t[i] != m_p[i] {
-                changed[mesh.vp_region[i] as usize] = true;
-            }
-        }
-        if changed.iter().any(|&c| c) {
-            let (mut er, mut cr) = (vec![0.0; nr], vec![0.0; nr]);
-            for i in 0..n {
-                let r = mesh.vp_region[i] as usize;
-                if changed[r] {
-                    er[r] += e_f[i];
-                    cr[r] += cap(mq_t[i], mp_t[i]);
-                }
-            }
-            for i in 0..n {
-                let r = mesh.vp_region[i] as usize;
-                if changed[r] && cr[r] > 0.0 {
-                    e_f[i] = er[r] / cr[r] * cap(m_q[i], m_p[i]);
-                }
-            }
-        }
+        energy_follows_region_masses(mesh, fm, e_f, mq_t, mp_t, m_q, m_p);
         mq_t.copy_from_slice(m_q);
         mp_t.copy_from_slice(m_p);
         Ok(())
@@ -523,7 +539,6 @@ impl HeatStage {
         })?;
         let graph = graph_of(mesh, net, self.params_t_ref)?;
         let fm = graph.fluid_material;
-        let cap = |mq: f64, mp: f64| mq * fm.cp_liquid + mp * fm.cp_gas;
         let n = mesh.n_vp();
         for (name, len) in [
             ("flow.m_q", flow.m_q.len()),
@@ -537,30 +552,8 @@ impl HeatStage {
         }
         // Regions whose masses the coupling changed after the transfer: energy follows the masses
         // at the region's mean temperature.
-        let nr = mesh.n_regions;
-        let mut changed = vec![false; nr];
-        for i in 0..n {
-            if mq_t[i] != flow.m_q[i] || mp_t[i] != flow.m_p[i] {
-                changed[mesh.vp_region[i] as usize] = true;
-            }
-        }
         let mut e_fluid = e_f;
-        if changed.iter().any(|&c| c) {
-            let (mut er, mut cr) = (vec![0.0; nr], vec![0.0; nr]);
-            for i in 0..n {
-                let r = mesh.vp_region[i] as usize;
-                if changed[r] {
-                    er[r] += e_fluid[i];
-                    cr[r] += cap(mq_t[i], mp_t[i]);
-                }
-            }
-            for i in 0..n {
-                let r = mesh.vp_region[i] as usize;
-                if changed[r] && cr[r] > 0.0 {
-                    e_fluid[i] = er[r] / cr[r] * cap(flow.m_q[i], flow.m_p[i]);
-                }
-            }
-        }
+        energy_follows_region_masses(mesh, fm, &mut e_fluid, &mq_t, &mp_t, &flow.m_q, &flow.m_p);
         // Solid: capacity-weighted mean temperature of the old cells, then each grain's energy
         // restored by a uniform shift over its cells.
         let ns = graph.n_solid();
