@@ -157,22 +157,7 @@ impl ForceCells {
     /// whole film's change (comparable to a normal VP) and its fluid volume could reach zero;
     /// the cluster totals, hence the forces and the work, are unchanged.
     pub fn spread_volume_change(&self, mesh_volume: &[f64], change: &mut [f64]) {
-        if !self.merged {
-            return;
-        }
-        let n = mesh_volume.len();
-        let (mut v, mut d) = (vec![0.0; n], vec![0.0; n]);
-        for i in 0..n {
-            let c = self.cell[i] as usize;
-            v[c] += mesh_volume[i];
-            d[c] += change[i];
-        }
-        for i in 0..n {
-            let c = self.cell[i] as usize;
-            if self.size[c] > 1 && v[c] > 0.0 {
-                change[i] = d[c] * mesh_volume[i] / v[c];
-            }
-        }
+        self.mix_field(mesh_volume, change);
     }
 
     /// Spreads each cluster's liquid and gas masses over its VPs in proportion to `volume`
