@@ -74,6 +74,7 @@ pub fn mesh_params(scene: &Scene, walls: &Walls, thickness: f64) -> MeshParams {
     p.n_seg = scene.network.n_seg;
     p.gamma = scene.network.gamma;
     p.motion_fraction = scene.network.remesh_motion;
+    p.contact_appear_fraction = scene.network.contact_appear;
     p
 }
 

@@ -323,6 +323,13 @@ fn volume_relaxation_below_one_step() {
 }
 
 #[test]
+fn contact_appear_written_as_percent() {
+    // A fraction of d_min, not a percentage: 5 (five diameters) is refused.
+    let m = bad_inj("[time]", "[network]\ncontact_appear = 5\n[time]");
+    assert_names(&m, &["network.contact_appear = 5", "[0, 0.1]"]);
+}
+
+#[test]
 fn permeability_test_with_equal_pressures() {
     let m = bad(
         "p2 = 20e6",

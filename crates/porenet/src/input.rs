@@ -209,6 +209,15 @@ pub struct MeshParams {
     /// A triangle counts as degenerate when its area falls below this fraction of its area at
     /// build time [-].
     pub degenerate_fraction: f64,
+    /// A near pair (grain–grain or grain–wall) counts as a new contact, and triggers a remesh,
+    /// only once its overlap exceeds `contact_appear_fraction · d_min` [-] (default 0: at first
+    /// overlap). A lost contact still triggers at zero overlap, so the band in between is a
+    /// hysteresis: a pair whose overlap chatters around zero remeshes once, not every
+    /// crossing. The polygonal arcs sit inside the discs by the chord sagitta
+    /// (`R·(1 − cos(π/n_seg))`, ~10 µm for R = 0.5 mm at n_seg = 16), so an overlap below it
+    /// leaves the mesh valid.
+    #[serde(default)]
+    pub contact_appear_fraction: f64,
 }
 
 impl MeshParams {
@@ -222,6 +231,7 @@ impl MeshParams {
             slot: InjectionSlot::centred(walls, 5e-4),
             motion_fraction: 0.05,
             degenerate_fraction: 0.01,
+            contact_appear_fraction: 0.0,
         }
     }
 
@@ -252,6 +262,15 @@ impl MeshParams {
                 field: "degenerate_fraction",
                 value: self.degenerate_fraction,
                 reason: "must be in [0, 1)",
+            });
+        }
+        if !(self.contact_appear_fraction.is_finite()
+            && (0.0..=0.1).contains(&self.contact_appear_fraction))
+        {
+            return Err(MeshError::BadParameter {
+                field: "contact_appear_fraction",
+                value: self.contact_appear_fraction,
+                reason: "must be in [0, 0.1] (a fraction of d_min)",
             });
         }
         let (lo, hi) = self.slot.extent();

@@ -15,7 +15,8 @@ use serde::{Deserialize, Serialize};
 /// Why the mesh must be rebuilt.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum RemeshReason {
-    /// A near pair started to overlap.
+    /// A near pair started to overlap (by more than
+    /// [`MeshParams::contact_appear_fraction`](crate::MeshParams)·d_min).
     ContactAppeared {
         /// Grain.
         a: u32,
@@ -132,8 +133,9 @@ pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshR
         }
     }
     let near = &mesh.build.near;
+    let appear = mesh.params.contact_appear_fraction * mesh.build.d_min;
     for k in 0..near.a.len() {
-        if overlap(near.a[k], near.partner[k]) > 0.0 {
+        if overlap(near.a[k], near.partner[k]) > appear {
             return Ok(Some(RemeshReason::ContactAppeared {
                 a: near.a[k],
                 partner: near.partner[k],

@@ -364,3 +364,79 @@ fn moved_vertices_match_a_rebuild() {
         }
     }
 }
+
+/// Two free grains 1e-7 m apart in a box (no contact at build time).
+fn near_pair(r: f64) -> Packing {
+    let gap = 1e-7;
+    Packing {
+        x: vec![2.5e-3 - r - 0.5 * gap, 2.5e-3 + r + 0.5 * gap],
+        y: vec![2.5e-3, 2.5e-3],
+        radius: vec![r, r],
+        theta: vec![0.3, 1.1],
+        walls: walls(5e-3, 5e-3),
+    }
+}
+
+/// Moves grain 1 along x so the pair overlaps by `overlap` m.
+fn set_overlap(p: &mut Packing, overlap: f64) {
+    p.x[1] = p.x[0] + p.radius[0] + p.radius[1] - overlap;
+}
+
+#[test]
+fn contact_appearance_has_hysteresis() {
+    let r = 0.5e-3;
+    let mut p = near_pair(r);
+    let mut prm = params(&p, 16);
+    // Threshold 2e-3·d_min = 2 µm (d_min = 2r) of overlap; the chord sagitta r·(1 − cos(π/16)) = 9.6 µm, so
+    // a 1 µm overlap of the discs leaves the polygonal mesh valid.
+    prm.contact_appear_fraction = 2e-3;
+    let mut m = build_mesh(&p.input(), &prm).unwrap();
+    assert_eq!(m.contacts.len(), 0);
+    // Inside the band: the discs overlap by 1 µm, no trigger and every VP keeps positive area.
+    set_overlap(&mut p, 1e-6);
+    move_mesh(&mut m, &p.input(), 1e-8).unwrap();
+    assert_eq!(needs_remesh(&m, &p.input()).unwrap(), None);
+    assert!(m.vp_area.iter().all(|&a| a > 0.0));
+    // The same overlap without the band is a new contact.
+    let mut m0 = build_mesh(&near_pair(r).input(), &params(&p, 16)).unwrap();
+    move_mesh(&mut m0, &p.input(), 1e-8).unwrap();
+    assert!(matches!(
+        needs_remesh(&m0, &p.input()).unwrap(),
+        Some(RemeshReason::ContactAppeared { a: 0, .. })
+    ));
+    // Past the band (3 µm > 2 µm): a new contact.
+    set_overlap(&mut p, 3e-6);
+    move_mesh(&mut m, &p.input(), 1e-8).unwrap();
+    let reason = needs_remesh(&m, &p.input()).unwrap();
+    assert!(
+        matches!(reason, Some(RemeshReason::ContactAppeared { a: 0, .. })),
+        "{reason:?}"
+    );
+    // Built as a contact, it is lost at zero overlap (the band is one-sided), and a pair that
+    // then chatters inside the band does not rebuild again.
+    m = build_mesh(&p.input(), &prm).unwrap();
+    assert_eq!(m.contacts.len(), 1);
+    set_overlap(&mut p, -1e-8);
+    move_mesh(&mut m, &p.input(), 1e-8).unwrap();
+    assert!(matches!(
+        needs_remesh(&m, &p.input()).unwrap(),
+        Some(RemeshReason::ContactLost { contact: 0 })
+    ));
+    m = build_mesh(&p.input(), &prm).unwrap();
+    for overlap in [1e-6, -1e-8, 1.5e-6, 5e-7] {
+        set_overlap(&mut p, overlap);
+        move_mesh(&mut m, &p.input(), 1e-8).unwrap();
+        assert_eq!(needs_remesh(&m, &p.input()).unwrap(), None, "{overlap}");
+    }
+}
+
+#[test]
+fn contact_appear_fraction_out_of_range_is_an_error() {
+    let p = near_pair(0.5e-3);
+    for bad in [-1e-3, 0.2, f64::NAN] {
+        let mut prm = params(&p, 16);
+        prm.contact_appear_fraction = bad;
+        let e = build_mesh(&p.input(), &prm).unwrap_err().to_string();
+        assert!(e.contains("contact_appear_fraction"), "{e}");
+    }
+}

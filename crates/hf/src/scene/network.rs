@@ -41,6 +41,13 @@ pub struct NetworkSection {
     /// (spec §2's motion trigger; default 0.05, in (0, 1]).
     #[serde(default = "d_remesh_motion")]
     pub remesh_motion: f64,
+    /// A near pair becomes a contact (and the mesh is rebuilt) only once it overlaps by this
+    /// fraction of `d_min`; a contact is still lost at zero overlap, so pairs whose overlap
+    /// chatters around zero stop rebuilding the mesh every crossing (porenet's
+    /// `MeshParams::contact_appear_fraction`; default 0, in [0, 0.1]; docs/coupling.md,
+    /// "Session 5").
+    #[serde(default)]
+    pub contact_appear: f64,
     /// Merge VPs below their fluid-spring stability volume into clusters that share one mean
     /// pressure for the grain forces and are mixed each step (`hf::force_cells`; default
     /// `false`, experimental: docs/coupling.md, "Sliver clusters").
@@ -101,6 +108,7 @@ impl Default for NetworkSection {
             gamma: d_gamma(),
             n_seg: d_n_seg(),
             remesh_motion: d_remesh_motion(),
+            contact_appear: 0.0,
             sliver_clusters: false,
             force_rule: ForceRule::VirtualWork,
             volume_relaxation_steps: d_volume_relaxation_steps(),
@@ -146,6 +154,13 @@ impl NetworkSection {
                 "network.remesh_motion",
                 self.remesh_motion,
                 "must be a fraction of d_min in (0, 1]",
+            ));
+        }
+        if !(self.contact_appear.is_finite() && (0.0..=0.1).contains(&self.contact_appear)) {
+            return Err(HfError::invalid(
+                "network.contact_appear",
+                self.contact_appear,
+                "must be a fraction of d_min in [0, 0.1]",
             ));
         }
         if !(self.volume_relaxation_steps.is_finite() && self.volume_relaxation_steps >= 1.0) {
