@@ -17,7 +17,7 @@ use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
 use crate::force_cells::ForceCells;
 use crate::fracture::{Breakthrough, FractureTracker};
 use crate::permeability::{mesh_params, mesh_walls};
-use crate::scene::{FlowScheme, ForceRule, InitialSection, Scene};
+use crate::scene::{FlowScheme, ForceRule, InitialSection, LinearSolverChoice, Scene};
 
 /// A stage of the coupled step, in the order of Fig. 5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -217,9 +217,16 @@ impl Coupled {
             vec![tf; n],
         )?;
         let solver = match scene.time.flow_scheme {
-            FlowScheme::Implicit => {
-                Solver::Implicit(Box::new(ImplicitSolver::new()), ImplicitOptions::default())
-            }
+            FlowScheme::Implicit => Solver::Implicit(
+                Box::new(ImplicitSolver::new()),
+                ImplicitOptions {
+                    linear_solver: match scene.time.linear_solver {
+                        LinearSolverChoice::Pcg => flow::LinearSolver::Pcg,
+                        LinearSolverChoice::Cholesky => flow::LinearSolver::Cholesky,
+                    },
+                    ..ImplicitOptions::default()
+                },
+            ),
             FlowScheme::Explicit => Solver::Explicit(
                 Box::new(ExplicitSolver::new(&net.network)),
                 ExplicitOptions {

@@ -242,3 +242,55 @@ fn small_scene_breaks_through_from_the_slot() {
     let s = sim.summary();
     assert_eq!(s.breakthrough_time_s, Some(b.time_s));
 }
+
+/// `time.linear_solver = "cholesky"` solves the same backward-Euler steps as the default PCG:
+/// both stop on the same exact EOS residual (≤ 10 Pa + 1e-5·P), so over 300 steps of the
+/// ramp the VP pressures agree to 1e-4 of the slot pressure (two tolerances per step,
+/// accumulated, well below the 90 MPa scale) and the masses injected to 1e-4 relative.
+#[test]
+fn cholesky_and_pcg_solve_the_same_steps() {
+    let run = |solver: &str| {
+        let extra = drive("1e-5").replace(
+            "flow_scheme = \"implicit\"\n",
+            &format!("flow_scheme = \"implicit\"\nlinear_solver = \"{solver}\"\n"),
+        );
+        let mut sim = Simulation::from_scene(&scene(&extra)).unwrap();
+        while sim.coupled().is_none() {
+            sim.step().unwrap();
+        }
+        for _ in 0..300 {
+            sim.step().unwrap();
+        }
+        let c = sim.coupled().unwrap();
+        let st = c.flow_state();
+        (
+            st.pressure.clone(),
+            st.injected_q + st.injected_p,
+            c.remeshes(),
+        )
+    };
+    let (p_pcg, inj_pcg, r_pcg) = run("pcg");
+    let (p_chol, inj_chol, r_chol) = run("cholesky");
+    assert_eq!(r_pcg, r_chol, "remeshes");
+    assert_eq!(p_pcg.len(), p_chol.len());
+    let worst = p_pcg
+        .iter()
+        .zip(&p_chol)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f64, f64::max);
+    assert!(
+        worst <= 1e-4 * 90e6,
+        "largest pressure difference {worst:e} Pa"
+    );
+    // Different solvers stop at different iterates: bit-identical results would mean the key
+    // was ignored.
+    assert!(
+        worst > 0.0,
+        "bit-identical pressures: linear_solver ignored?"
+    );
+    assert!(inj_pcg > 0.0);
+    assert!(
+        ((inj_chol - inj_pcg) / inj_pcg).abs() <= 1e-4,
+        "injected {inj_pcg:e} vs {inj_chol:e} kg"
+    );
+}

@@ -34,7 +34,7 @@ pub use permeability::PermeabilitySection;
 pub use physics::{HeatScheme, PhysicsSection};
 pub use run::RunSection;
 pub use specimen::{Shape, SpecimenSection};
-pub use time::{FlowScheme, TimeSection};
+pub use time::{FlowScheme, LinearSolverChoice, TimeSection};
 pub use walls::{WallMode, WallsSection};
 
 use crate::error::HfError;

@@ -15,6 +15,19 @@ pub enum FlowScheme {
     Explicit,
 }
 
+/// The implicit scheme's linear solver (flow's `LinearSolver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinearSolverChoice {
+    /// Preconditioned conjugate gradients with IC(0) (flow's default).
+    #[default]
+    Pcg,
+    /// Sparse Cholesky (faer), symbolic analysis reused until the next remesh: for networks
+    /// whose conductances span many decades (open cracks beside closed contacts), where CG
+    /// needs hundreds of iterations.
+    Cholesky,
+}
+
 /// `[time]` section.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -29,6 +42,9 @@ pub struct TimeSection {
     /// off, a step above the limit is an error.
     #[serde(default = "d_true")]
     pub subcycle: bool,
+    /// Implicit scheme: `"pcg"` (default) or `"cholesky"`.
+    #[serde(default)]
+    pub linear_solver: LinearSolverChoice,
 }
 
 fn d_scheme() -> FlowScheme {
@@ -47,6 +63,7 @@ impl Default for TimeSection {
             flow_scheme: d_scheme(),
             explicit_safety: d_safety(),
             subcycle: true,
+            linear_solver: LinearSolverChoice::Pcg,
         }
     }
 }
