@@ -153,6 +153,8 @@ pub struct ImplicitSolver {
     edges: Vec<(u32, u32)>,
     res: Vec<ReservoirFluid>,
     cap: Vec<f64>,
+    /// `1/cap`, the PCG stopping weights.
+    inv_cap: Vec<f64>,
     diag: Vec<f64>,
     w: Vec<f64>,
     p: Vec<f64>,
@@ -162,6 +164,10 @@ pub struct ImplicitSolver {
     fp: Vec<f64>,
     lfq: Vec<f64>,
     lfp: Vec<f64>,
+    /// Per link the mass conductances `[w_q, w_p]` at the iterate's flow direction.
+    lw: Vec<[f64; 2]>,
+    /// Per VP the summed link mass conductance of the current Jacobian (on its diagonal).
+    link_diag: Vec<f64>,
     out_q: Vec<f64>,
     out_p: Vec<f64>,
     lam_q: Vec<f64>,
@@ -207,6 +213,8 @@ impl ImplicitSolver {
         let nl = net.n_links();
         for v in [
             &mut self.cap,
+            &mut self.inv_cap,
+            &mut self.link_diag,
             &mut self.diag,
             &mut self.p,
             &mut self.rhs,
@@ -233,6 +241,7 @@ impl ImplicitSolver {
         }
         self.split.resize(n, None);
         self.wc.resize(nc, [0.0; 4]);
+        self.lw.resize(nl, [0.0; 2]);
         Ok(reuse)
     }
 
@@ -351,8 +360,9 @@ impl ImplicitSolver {
             let dp = r.pressure - self.p[i];
             let (aq, ap, rq, rp) = r.upwind(st, i, dp);
             let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
-            self.lfq[l] = rq * cq * ltl[l] * dp;
-            self.lfp[l] = rp * cp * ltl[l] * dp;
+            self.lw[l] = [rq * cq * ltl[l], rp * cp * ltl[l]];
+            self.lfq[l] = self.lw[l][0] * dp;
+            self.lfp[l] = self.lw[l][1] * dp;
             if dp < 0.0 {
                 self.out_q[i] += self.lfq[l].abs();
                 self.out_p[i] += self.lfp[l].abs();
@@ -409,6 +419,39 @@ impl ImplicitSolver {
             }
         }
         limited
+    }
+
+    /// The Jacobian's conductances at the iterate's flow directions (upwind by `self.p`, as
+    /// in [`Self::mass_fluxes`], which must have run at this iterate): channel weights `w`,
+    /// the per-VP link diagonal `link_diag` and the per-phase sums `swq, swp` that weight
+    /// `V·∂P/∂m`. Returns whether any channel weight changed (a flow reversed within the step).
+    fn iterate_conductances(&mut self, net: &Network) -> bool {
+        let (a, b) = (net.vp_a(), net.vp_b());
+        self.swq.iter_mut().for_each(|x| *x = 0.0);
+        self.swp.iter_mut().for_each(|x| *x = 0.0);
+        self.link_diag.iter_mut().for_each(|x| *x = 0.0);
+        let mut changed = false;
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let k = if self.p[ia] - self.p[ib] >= 0.0 { 0 } else { 2 };
+            let (wq, wp) = (self.wc[c][k], self.wc[c][k + 1]);
+            let w = wq + wp;
+            if w != self.w[c] {
+                changed = true;
+                self.w[c] = w;
+            }
+            self.swq[ia] += wq;
+            self.swq[ib] += wq;
+            self.swp[ia] += wp;
+            self.swp[ib] += wp;
+        }
+        for (l, &i) in net.link_vp().iter().enumerate() {
+            let (i, [wq, wp]) = (i as usize, self.lw[l]);
+            self.link_diag[i] += wq + wp;
+            self.swq[i] += wq;
+            self.swp[i] += wp;
+        }
+        changed
     }
 
     /// `V·∂P/∂m` seen by VP i for inflow with the phase mix of its conductances: the
@@ -545,7 +588,15 @@ impl ImplicitSolver {
             LinearSolver::Cholesky => pat.solve(&mut self.rhs),
             LinearSolver::Pcg => {
                 self.x.iter_mut().for_each(|v| *v = 0.0);
-                // Absolute floor 1 % of the EOS tolerance: solving further is wasted.
+                // Residual weighted by 1/c_i: with an exact Jacobian the next EOS residual is
+                // ρ_i/c_i (ρ the linear residual), whereas the Jacobi-scaled ρ_i/A_ii
+                // underestimates it by A_ii/c_i, which reaches 1e4–1e7 at a VP whose channels
+                // or slot link dominate its capacity; there the Jacobi test stopped CG with a
+                // zero correction while the EOS residual stood at 1.4 kPa (coupled run,
+                // tests/stiff_link.rs). Absolute floor 1 % of the EOS tolerance.
+                for (w, c) in self.inv_cap.iter_mut().zip(&self.cap) {
+                    *w = 1.0 / c;
+                }
                 let o = self.pcg.solve(
                     pat.lower(),
                     &self.rhs,
@@ -553,6 +604,7 @@ impl ImplicitSolver {
                     opt.pcg_rel_tol,
                     0.01 * opt.abs_tol,
                     opt.pcg_max_iterations,
+                    Some(&self.inv_cap),
                 );
                 rep.linear_iterations += o.iterations;
                 if !o.converged {
@@ -589,7 +641,7 @@ impl ImplicitSolver {
             self.v1[i] = v;
             self.out_q[i] = 0.0; // Σ liquid mass conductance around VP i
             self.out_p[i] = 0.0; // Σ gas mass conductance
-            self.diag[i] = 0.0;
+            self.link_diag[i] = 0.0;
             self.rhs[i] = 0.0;
         }
         // Frozen mass conductances (upwinding at level n): symmetric per channel, so the
@@ -639,13 +691,13 @@ impl ImplicitSolver {
             let (wq, wp) = (rq * cq * ltl[l], rp * cp * ltl[l]);
             self.out_q[i] += wq;
             self.out_p[i] += wp;
-            self.diag[i] += wq + wp;
+            self.link_diag[i] += wq + wp;
             self.rhs[i] += (wq + wp) * dp;
         }
         for i in 0..n {
             let d = Self::dp_dm_eff(fl, st, None, i, self.out_q[i], self.out_p[i]);
             self.cap[i] = self.v1[i] / (d * dt);
-            self.diag[i] += self.cap[i];
+            self.diag[i] = self.link_diag[i] + self.cap[i];
             // Volume change at fixed mass, in mass-equivalent units: −(K/(V∂P/∂m))·dV/dt.
             self.rhs[i] -= st.bulk_modulus[i] / d * st.dvdt[i];
             self.net_q[i] = self.out_q[i];
@@ -831,6 +883,13 @@ impl ImplicitSolver {
                 // compressed). Refresh the capacities with the iterate's modulus and refactor.
                 // With PCG this is done at every iteration (assembly and IC(0) are one pass
                 // over the pattern): Newton with the current diagonal converges faster.
+                // The conductances follow the iterate's flow directions too (those the
+                // fluxes use): a link or channel whose flow reversed within the step has
+                // another upwind composition, and with the level-n one the iteration only
+                // contracts by 1 − W_true/W_level-n per iteration (0.58 at the injection VP
+                // of tests/stiff_link.rs, whose slot link turned from two-phase outflow to
+                // liquid inflow) or diverges where the true conductance is twice or more.
+                let w_changed = self.iterate_conductances(net);
                 for i in 0..n {
                     let d = Self::dp_dm_eff(
                         fl,
@@ -841,15 +900,20 @@ impl ImplicitSolver {
                         self.swp[i],
                     );
                     let cap = self.v1[i] / (d * dt);
-                    self.diag[i] += cap - self.cap[i];
+                    self.diag[i] = self.link_diag[i] + cap;
                     self.rhs[i] *= cap / self.cap_f[i];
                     self.cap[i] = cap;
                 }
                 let pat = self.pattern.as_mut().expect("pattern built in ensure");
-                if pcg {
+                if pcg && !w_changed {
                     // Only the diagonal changed: re-sum it, keep the step's preconditioner.
                     pat.set_diagonal(&self.diag, &self.w);
                     self.pcg.refresh_diagonal(pat.lower())?;
+                } else if pcg {
+                    // Off-diagonals changed too; the step's IC(0) is still an SPD
+                    // preconditioner of the new matrix.
+                    pat.assemble(&self.diag, &self.w);
+                    self.pcg.refresh_values(pat.lower())?;
                 } else {
                     pat.assemble(&self.diag, &self.w);
                     pat.factorize()?;

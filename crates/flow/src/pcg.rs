@@ -293,6 +293,21 @@ impl Pcg {
         Ok(())
     }
 
+    /// Takes new matrix values on the same pattern (diagonal and off-diagonals) and keeps the
+    /// preconditioner built by [`Pcg::prepare`], which stays SPD and so still a valid
+    /// preconditioner (the implicit scheme's conductances change only where a flow reversed).
+    pub(crate) fn refresh_values(&mut self, a: LowerCsc<'_>) -> Result<(), FlowError> {
+        self.refresh_diagonal(a)?;
+        if let Some(e) = a.ell {
+            gather_ell(&mut self.e_alo, &e.lo_slot, a.values);
+            gather_ell(&mut self.e_aup, &e.up_slot, a.values);
+        } else {
+            self.at.clear();
+            self.at.extend(a.t_slot.iter().map(|&p| a.values[p]));
+        }
+        Ok(())
+    }
+
     /// `y = A x`, row by row (gathers only; fixed order).
     fn matvec(&self, a: LowerCsc<'_>, x: &[f64], y: &mut [f64]) {
         match a.ell.map(|e| e.k) {
@@ -407,16 +422,17 @@ impl Pcg {
     }
 
     fn scaled_max(&self, r: &[f64]) -> f64 {
-        r.iter()
-            .zip(&self.inv_diag)
-            .map(|(r, d)| (r * d).abs())
-            .fold(0.0, f64::max)
+        weighted_max(r, &self.inv_diag)
     }
 
     /// Solves `A x = b` from the initial guess in `x` (zero = warm start from the previous
-    /// pressure, as the unknown is a pressure increment). Stops when the Jacobi-scaled residual
-    /// `max_i |r_i|/A_ii` (a local imbalance in units of x) is at most
-    /// `max(rel_tol·max_i |b_i|/A_ii, abs_tol)`, or after `max_iterations`.
+    /// pressure, as the unknown is a pressure increment). Stops when the weighted residual
+    /// `max_i |r_i|·stop_weight_i` is at most `max(rel_tol·max_i |b_i|/A_ii, abs_tol)` (the
+    /// reference is the largest Jacobi estimate of x), or after `max_iterations`. With
+    /// `stop_weight = None` the weights are `1/A_ii` (the Jacobi-scaled residual, a local
+    /// imbalance in units of x); the implicit scheme passes `1/c_i`, the weights in which the
+    /// residual is the next EOS residual (see `implicit.rs`). Weights must be > 0.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
         a: LowerCsc<'_>,
@@ -425,7 +441,9 @@ impl Pcg {
         rel_tol: f64,
         abs_tol: f64,
         max_iterations: usize,
+        stop_weight: Option<&[f64]>,
     ) -> PcgOutcome {
+        let wts = stop_weight.unwrap_or(&self.inv_diag);
         let mut r = std::mem::take(&mut self.r);
         let mut z = std::mem::take(&mut self.z);
         let mut d = std::mem::take(&mut self.d);
@@ -435,7 +453,7 @@ impl Pcg {
             *r = b - q;
         }
         let tol = (rel_tol * self.scaled_max(b)).max(abs_tol);
-        let mut res = self.scaled_max(&r);
+        let mut res = weighted_max(&r, wts);
         let mut it = 0;
         if res > tol {
             self.apply(a, &r, &mut z);
@@ -450,12 +468,7 @@ impl Pcg {
                 }
                 let alpha = rz / dq;
                 res = 0.0;
-                for ((((x, r), d), q), w) in x
-                    .iter_mut()
-                    .zip(r.iter_mut())
-                    .zip(&d)
-                    .zip(&q)
-                    .zip(&self.inv_diag)
+                for ((((x, r), d), q), w) in x.iter_mut().zip(r.iter_mut()).zip(&d).zip(&q).zip(wts)
                 {
                     *x += alpha * d;
                     *r -= alpha * q;
@@ -483,6 +496,14 @@ impl Pcg {
             converged: res <= tol,
         }
     }
+}
+
+/// `max_i |r_i|·w_i`.
+fn weighted_max(r: &[f64], w: &[f64]) -> f64 {
+    r.iter()
+        .zip(w)
+        .map(|(r, w)| (r * w).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Dot product in index order (deterministic).
@@ -544,7 +565,7 @@ mod tests {
             let mut pcg = Pcg::default();
             pcg.prepare(pat.lower(), kind).unwrap();
             let mut x = vec![0.0; n];
-            let o = pcg.solve(pat.lower(), &b, &mut x, 1e-12, 0.0, 10_000);
+            let o = pcg.solve(pat.lower(), &b, &mut x, 1e-12, 0.0, 10_000, None);
             assert!(o.converged, "{kind:?}: {o:?}");
             let err = x
                 .iter()
