@@ -20,16 +20,25 @@
 //!    iterate (each flux once, antisymmetric, so mass is conserved exactly whatever the
 //!    iterate), `P_eos = split(m^{n+1}, V^{n+1}, T)`, residual `r = P_eos − P^k`; stop when
 //!    `|r| ≤ abs_tol + rel_tol·P` everywhere, else `(diag(c) + L_W) δ = c ⊙ r`,
-//!    `P^{k+1} = P^k + δ` — Newton with the approximate Jacobian `I + diag(Δt·s/V)·L_W`, whose
-//!    matrix is the one of step 1, so one numeric factorisation serves all iterations. If the
-//!    residual falls by less than 0.3 per iteration (a gas pocket whose modulus changes within
-//!    the step), the capacities are refreshed from the iterate and the matrix refactored.
+//!    `P^{k+1} = P^k + δ` — Newton with the approximate Jacobian `I + diag(Δt·s/V)·L_W`.
+//!    With PCG (default) the capacities and the conductances are refreshed at every iteration
+//!    from the iterate (its moduli, and the upwind side of each channel and link as the
+//!    fluxes use it); with Cholesky when the residual falls by less than 0.3 per iteration.
+//!    CG stops on the residual weighted by `1/c_i` — with an exact Jacobian the next EOS
+//!    residual is `ρ_i/c_i` — never on the Jacobi-scaled `ρ_i/A_ii`, which is smaller by
+//!    `A_ii/c_i` (up to 1e7 at a VP whose slot link or channels dominate its capacity).
+//! 3. Local projections (nonlinear Gauss–Seidel) between Newton steps: a VP whose iterate's
+//!    masses do not fit (Newton overshot where a gas pocket is squeezed out and the EOS
+//!    stiffens 10–1000×), or a VP out of tolerance whose conductance exceeds
+//!    `STIFF_RATIO` (100) × its capacity (its residual amplifies a relative pressure error by
+//!    `1 + W/c`), is set to the root of its own EOS residual with the neighbours held at the
+//!    iterate. This moves iterates only; the acceptance test is unchanged.
 //!
 //! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
-//! a donor's outgoing flux of a phase if it would remove more than the donor holds (counted).
-//! If the iteration fails (no convergence, an overfilled VP), the step is retried as two half
-//! steps, recursively.
+//! a donor's outgoing flux of a phase if it would remove more than the donor holds at level n
+//! plus what it receives within the step (counted). If the iteration fails (no convergence, an
+//! overfilled VP no pressure can empty), the step is retried as two half steps, recursively.
 
 use crate::channel_flow::layer_conductances;
 use crate::eos::Branch;
@@ -38,8 +47,17 @@ use crate::explicit::absent_dp_dm;
 use crate::fluids::Fluids;
 use crate::network::Network;
 use crate::pcg::{Pcg, Preconditioner};
-use crate::phase_split::PhaseSplit;
+use crate::phase_split::{PhaseSplit, SplitFailure};
 use crate::sparse::LaplacianPattern;
+
+/// Upper bound on the positivity limiter's sweeps per EOS iteration (each propagates the
+/// inflow credit one VP further along a chain of limited donors; any sweep is safe to stop at).
+const LIMITER_SWEEPS: usize = 16;
+
+/// Conductance-to-capacity ratio `W_i/c_i` above which a VP out of tolerance is re-solved
+/// locally before the next Newton step: at 100 its EOS residual amplifies a relative pressure
+/// error 100×, beyond what the Jacobian's kinks (limiter, upwinding) leave within tolerance.
+const STIFF_RATIO: f64 = 100.0;
 
 /// Linear solver of the implicit pressure system `(diag(c) + L_W) δ = rhs`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -141,6 +159,10 @@ pub struct ImplicitReport {
     pub linear_iterations: usize,
     /// PCG solves that stopped at the iteration cap before reaching their tolerance.
     pub linear_unconverged: usize,
+    /// Overfilled iterates re-solved locally: an EOS iteration whose masses did not fit in a
+    /// VP sets that VP's pressure to the root of its own EOS residual with the neighbours held
+    /// at the iterate (see `implicit.rs`), summed over attempts.
+    pub projected: usize,
     /// VPs whose first-solve capacity came from the Newton predictor
     /// ([`ImplicitOptions::predictor_threshold`]), summed over attempts.
     pub predicted: usize,
@@ -172,6 +194,12 @@ pub struct ImplicitSolver {
     out_p: Vec<f64>,
     lam_q: Vec<f64>,
     lam_p: Vec<f64>,
+    /// Per VP the phase inflows [kg/s] the positivity limiter credits (scaled by the donors'
+    /// factors), and the part from reservoirs (never limited).
+    in_q: Vec<f64>,
+    in_p: Vec<f64>,
+    res_in_q: Vec<f64>,
+    res_in_p: Vec<f64>,
     mq: Vec<f64>,
     mp: Vec<f64>,
     net_q: Vec<f64>,
@@ -185,6 +213,8 @@ pub struct ImplicitSolver {
     stale_used: bool,
     force_fresh: bool,
     split: Vec<Option<PhaseSplit>>,
+    /// Per VP whether the iterate's masses overfilled it (see [`ImplicitReport::projected`]).
+    overfilled: Vec<bool>,
     /// Per channel the mass conductances `[w_q, w_p]` with `vp_a` upwind, then with `vp_b`
     /// upwind (composition frozen at level n, so fixed for the attempt; the EOS iterations only
     /// pick the side by the iterate's pressure drop).
@@ -223,6 +253,10 @@ impl ImplicitSolver {
             &mut self.out_p,
             &mut self.lam_q,
             &mut self.lam_p,
+            &mut self.in_q,
+            &mut self.in_p,
+            &mut self.res_in_q,
+            &mut self.res_in_p,
             &mut self.mq,
             &mut self.mp,
             &mut self.net_q,
@@ -240,6 +274,7 @@ impl ImplicitSolver {
             v.resize(nl, 0.0);
         }
         self.split.resize(n, None);
+        self.overfilled.resize(n, false);
         self.wc.resize(nc, [0.0; 4]);
         self.lw.resize(nl, [0.0; 2]);
         Ok(reuse)
@@ -368,27 +403,92 @@ impl ImplicitSolver {
                 self.out_p[i] += self.lfp[l].abs();
             }
         }
-        // Positivity: a donor may give at most what it holds at level n.
-        let mut limited = 0u64;
-        let mut any = false;
+        // Positivity: a donor may give at most what it holds at level n plus what it receives
+        // within the step, `dt·λ_i·out_i ≤ m_i^n + dt·in_i(λ)`. Bounding the outflow by m^n
+        // alone (until session 5) throttled a flow-through VP — a 3 pl VP in a closing crack
+        // passing 1.5× its content per 1e-8 s step — while its inflow went on, so the limiter
+        // itself overfilled it and every attempt failed (coupled reference run, step
+        // ≈ 29 400; tests/stiff_link.rs). With unlimited inflows nothing may need limiting
+        // (the common case: no extra pass). Otherwise `λ` is found by monotone sweeps from the
+        // level-n bound (inflows from reservoirs only): each sweep recomputes `λ_i` with the
+        // inflows scaled by the donors' previous `λ`, which only grow, so every sweep's `λ`
+        // keeps every mass ≥ 0 and the sweeps can stop at any point (at the first sweep that
+        // changes nothing, or after `LIMITER_SWEEPS`).
         for i in 0..net.n_vp() {
-            self.lam_q[i] = if dt * self.out_q[i] > st.m_q[i] {
-                any = true;
-                st.m_q[i] / (dt * self.out_q[i])
-            } else {
-                1.0
-            };
-            self.lam_p[i] = if dt * self.out_p[i] > st.m_p[i] {
-                any = true;
-                st.m_p[i] / (dt * self.out_p[i])
-            } else {
-                1.0
-            };
+            self.in_q[i] = 0.0;
+            self.in_p[i] = 0.0;
         }
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            if self.lfq[l] > 0.0 {
+                self.in_q[i] += self.lfq[l];
+            }
+            if self.lfp[l] > 0.0 {
+                self.in_p[i] += self.lfp[l];
+            }
+        }
+        self.res_in_q.clone_from(&self.in_q);
+        self.res_in_p.clone_from(&self.in_p);
+        for c in 0..a.len() {
+            let dn = if self.p[a[c] as usize] - self.p[b[c] as usize] >= 0.0 {
+                b[c]
+            } else {
+                a[c]
+            } as usize;
+            self.in_q[dn] += self.fq[c].abs();
+            self.in_p[dn] += self.fp[c].abs();
+        }
+        let needs = |m: f64, out: f64, inflow: f64| dt * out > m + dt * inflow;
+        let any = (0..net.n_vp()).any(|i| {
+            needs(st.m_q[i], self.out_q[i], self.in_q[i])
+                || needs(st.m_p[i], self.out_p[i], self.in_p[i])
+        });
         if !any {
             // No donor is limited (the common case): skip the scaling passes.
             return 0;
         }
+        let lam = |m: f64, out: f64, inflow: f64| {
+            if needs(m, out, inflow) {
+                (m + dt * inflow) / (dt * out)
+            } else {
+                1.0
+            }
+        };
+        for i in 0..net.n_vp() {
+            self.lam_q[i] = lam(st.m_q[i], self.out_q[i], self.res_in_q[i]);
+            self.lam_p[i] = lam(st.m_p[i], self.out_p[i], self.res_in_p[i]);
+        }
+        for _ in 0..LIMITER_SWEEPS {
+            self.in_q.clone_from(&self.res_in_q);
+            self.in_p.clone_from(&self.res_in_p);
+            for c in 0..a.len() {
+                let (ia, ib) = (a[c] as usize, b[c] as usize);
+                let (up, dn) = if self.p[ia] - self.p[ib] >= 0.0 {
+                    (ia, ib)
+                } else {
+                    (ib, ia)
+                };
+                self.in_q[dn] += self.lam_q[up] * self.fq[c].abs();
+                self.in_p[dn] += self.lam_p[up] * self.fp[c].abs();
+            }
+            let mut changed = false;
+            for i in 0..net.n_vp() {
+                let (lq, lp) = (
+                    lam(st.m_q[i], self.out_q[i], self.in_q[i]),
+                    lam(st.m_p[i], self.out_p[i], self.in_p[i]),
+                );
+                // max: exact monotonicity, whatever the round-off of the inflow sums.
+                if lq > self.lam_q[i] || lp > self.lam_p[i] {
+                    changed = true;
+                    self.lam_q[i] = self.lam_q[i].max(lq);
+                    self.lam_p[i] = self.lam_p[i].max(lp);
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let mut limited = 0u64;
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
             let up = if self.p[ia] - self.p[ib] >= 0.0 {
@@ -581,6 +681,121 @@ impl ImplicitSolver {
         (converged && c > 0.0 && c.is_finite() && delta.abs() > 1e3 * opt.abs_tol).then_some(c)
     }
 
+    /// The pressure [Pa] of VP i at which its own EOS residual
+    /// `g(p) = P_eos(m(p), V^{n+1}) − p` vanishes, with every neighbour (and reservoir) held
+    /// at the iterate `self.p` and the fluxes upwinded and weighted as in
+    /// [`Self::mass_fluxes`] (the limiter only as far as it empties a phase of this VP).
+    /// `m(p) = m^n + Δt·Σ flux(p)` decreases with p and `P_eos` increases with m, so g is
+    /// decreasing: +∞ (overfilled) below the root, and below zero or drained above it. The root is bracketed by doubling steps up from the (overfilled) iterate and found
+    /// by bisection to 1e-6 of the EOS tolerance — a starting point for the next Newton
+    /// iteration, not an accepted answer. Errors (the overfill) if no pressure makes room
+    /// (no channel can carry the fluid out).
+    fn local_pressure(
+        &self,
+        net: &Network,
+        st: &FlowState,
+        fl: &Fluids,
+        i: usize,
+        dt: f64,
+    ) -> Result<f64, FlowError> {
+        let (a, b) = (net.vp_a(), net.vp_b());
+        let (ptr, adj) = net.adjacency();
+        let (lptr, lidx) = net.vp_links();
+        // true: g > 0 or overfilled (raise p); false: g ≤ 0 or a phase drained (lower p).
+        let raise = |p: f64| -> Result<bool, FlowError> {
+            let (mut nq, mut np) = (st.m_q[i], st.m_p[i]);
+            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                let c = (e >> 1) as usize;
+                let (pa, pb) = if e & 1 == 1 {
+                    (self.p[a[c] as usize], p)
+                } else {
+                    (p, self.p[b[c] as usize])
+                };
+                let k = if pa - pb >= 0.0 { 0 } else { 2 };
+                let sign = if e & 1 == 1 { dt } else { -dt };
+                nq += sign * self.wc[c][k] * (pa - pb);
+                np += sign * self.wc[c][k + 1] * (pa - pb);
+            }
+            for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                let l = l as usize;
+                let r = &self.res[net.link_reservoir()[l] as usize];
+                let dp = r.pressure - p;
+                let (aq, ap, rq, rp) = r.upwind(st, i, dp);
+                let (cq, cp) =
+                    layer_conductances(net.link_apertures()[l], aq, ap, fl.mu_q, fl.mu_p);
+                let tl = net.link_t_over_l()[l];
+                nq += dt * rq * cq * tl * dp;
+                np += dt * rp * cp * tl * dp;
+            }
+            // A phase that would more than drain is what the limiter scales to exactly
+            // empty; both drained: p is too high.
+            let (nq, np) = (nq.max(0.0), np.max(0.0));
+            if nq == 0.0 && np == 0.0 {
+                return Ok(false);
+            }
+            match st.split_at(i, nq, np, self.v1[i]) {
+                Ok(s) => Ok(s.pressure > p),
+                Err(FlowError::BadState { state, .. })
+                    if state == SplitFailure::Overfilled.describe() =>
+                {
+                    Ok(true)
+                }
+                Err(e) => Err(e),
+            }
+        };
+        let overfilled = || FlowError::Overfilled {
+            vp: i,
+            m_q: self.mq[i],
+            m_p: self.mp[i],
+            volume: self.v1[i],
+            temperature: st.temperature[i],
+        };
+        let p0 = self.p[i];
+        let mut step = (1e-3 * p0.abs()).max(1e3);
+        let (mut lo, mut hi) = (p0, p0);
+        let mut found = false;
+        // Doubling from 1e-3·p: 60 doublings span far beyond any pressure the EOS reaches.
+        if raise(p0)? {
+            for _ in 0..60 {
+                hi = lo + step;
+                if !raise(hi)? {
+                    found = true;
+                    break;
+                }
+                lo = hi;
+                step *= 2.0;
+            }
+        } else {
+            for _ in 0..60 {
+                lo = hi - step;
+                if raise(lo)? {
+                    found = true;
+                    break;
+                }
+                hi = lo;
+                step *= 2.0;
+            }
+        }
+        if !found {
+            return Err(overfilled());
+        }
+        // To the last bit: g falls by 1 + W/c per Pa of p (up to ~1e7), so any coarser stop
+        // would leave a residual above the EOS tolerance. ~45 halvings from a 10 kPa bracket.
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if !(mid > lo && mid < hi) {
+                break;
+            }
+            if raise(mid)? {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // hi: the side where the masses fit.
+        Ok(hi)
+    }
+
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
     fn linear_solve(&mut self, opt: &ImplicitOptions, rep: &mut ImplicitReport) {
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
@@ -752,6 +967,9 @@ impl ImplicitSolver {
             self.p[i] = st.pressure[i] + self.rhs[i];
         }
         let mut last_res = f64::INFINITY;
+        // Whether the previous pass was followed by local projections (then the next one is
+        // followed by a Newton step, so the two alternate).
+        let mut projected_last = false;
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
             let limited = self.mass_fluxes(net, st, fl, dt);
@@ -765,10 +983,14 @@ impl ImplicitSolver {
             let (p_it, v1, cap_f) = (&self.p, &self.v1, &self.cap_f);
             let (abs_tol, rel_tol) = (opt.abs_tol, opt.rel_tol);
             let st_ref: &FlowState = st;
-            type Chunk = (usize, Result<(f64, bool), FlowError>);
+            // Ok: (max |r| over the VPs that split, all within tolerance, overfilled VPs).
+            type Chunk = (usize, Result<(f64, bool, usize), FlowError>);
             let combine = |a: Chunk, b: Chunk| -> Chunk {
                 match (&a.1, &b.1) {
-                    (Ok((ra, oa)), Ok((rb, ob))) => (a.0.min(b.0), Ok((ra.max(*rb), *oa && *ob))),
+                    (Ok((ra, oa, na)), Ok((rb, ob, nb))) => (
+                        a.0.min(b.0),
+                        Ok((ra.max(*rb), *oa && *ob && na + nb == 0, na + nb)),
+                    ),
                     (Err(_), Err(_)) => {
                         if a.0 <= b.0 {
                             a
@@ -788,12 +1010,14 @@ impl ImplicitSolver {
                 .zip(self.mp.par_chunks_mut(VP_CHUNK))
                 .zip(self.rhs.par_chunks_mut(VP_CHUNK))
                 .zip(self.split.par_chunks_mut(VP_CHUNK))
+                .zip(self.overfilled.par_chunks_mut(VP_CHUNK))
                 .enumerate()
                 .map(
-                    |(k, (((((net_q, net_p), mq_out), mp_out), rhs), split))| -> Chunk {
+                    |(k, ((((((net_q, net_p), mq_out), mp_out), rhs), split), over))| -> Chunk {
                         let i0 = k * VP_CHUNK;
                         let mut max_res: f64 = 0.0;
                         let mut ok = true;
+                        let mut n_over = 0;
                         for m in 0..net_q.len() {
                             let i = i0 + m;
                             let (mut nq, mut np) = (0.0, 0.0);
@@ -813,14 +1037,28 @@ impl ImplicitSolver {
                             }
                             net_q[m] = nq;
                             net_p[m] = np;
-                            // The limiter bounds outflow by the level-n mass, so a negative value
-                            // here is round-off of a phase that fully left (|m| ~ 1 ulp of m^n).
+                            // The limiter bounds outflow by the level-n mass plus the credited
+                            // inflow, so a negative value here is round-off of a phase that fully
+                            // left (|m| ~ 1 ulp of m^n).
                             let mq = (st_ref.m_q[i] + dt * nq).max(0.0);
                             let mp = (st_ref.m_p[i] + dt * np).max(0.0);
                             mq_out[m] = mq;
                             mp_out[m] = mp;
+                            over[m] = false;
                             let s = match st_ref.split_at(i, mq, mp, v1[i]) {
                                 Ok(s) => s,
+                                Err(FlowError::BadState { state, .. })
+                                    if state == SplitFailure::Overfilled.describe() =>
+                                {
+                                    // An iterate whose outflow is too small to make room:
+                                    // re-solved locally below, not a failed attempt.
+                                    over[m] = true;
+                                    n_over += 1;
+                                    ok = false;
+                                    rhs[m] = 0.0;
+                                    split[m] = None;
+                                    continue;
+                                }
                                 Err(e) => return (i0, Err(e)),
                             };
                             let r = s.pressure - p_it[i];
@@ -832,11 +1070,46 @@ impl ImplicitSolver {
                             rhs[m] = cap_f[i] * r;
                             split[m] = Some(s);
                         }
-                        (i0, Ok((max_res, ok)))
+                        (i0, Ok((max_res, ok, n_over)))
                     },
                 )
-                .reduce(|| (usize::MAX, Ok((0.0, true))), combine);
-            let (max_res, ok) = res?;
+                .reduce(|| (usize::MAX, Ok((0.0, true, 0))), combine);
+            let (max_res, ok, n_over) = res?;
+            if n_over > 0 || (!ok && !projected_last) {
+                // Local projections (nonlinear Gauss–Seidel, in index order) of
+                // - VPs whose iterate overfilled them: Newton overshot (the EOS stiffens by
+                //   10–1000× where a gas pocket is squeezed out, so the tangent from the soft
+                //   side under-predicts the pressure that makes room);
+                // - "stiff" VPs out of tolerance whose conductance exceeds STIFF_RATIO × their
+                //   capacity: their EOS residual amplifies a pressure error relative to the
+                //   neighbours by 1 + W/c (5e4 for a squeezed liquid sliver), so a kink the
+                //   Jacobian cannot see (a limited phase, a reversed upwind) throws them
+                //   far off after every global step.
+                // Each is set to the root of its own EOS residual with the neighbours held at
+                // the iterate; then the pass is redone. The acceptance test is unchanged.
+                let mut any = false;
+                for i in 0..n {
+                    let project = self.overfilled[i]
+                        || match &self.split[i] {
+                            Some(s) if !projected_last => {
+                                let r = (s.pressure - self.p[i]).abs();
+                                r > opt.abs_tol + opt.rel_tol * s.pressure.abs()
+                                    && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i]
+                            }
+                            _ => false,
+                        };
+                    if project {
+                        self.p[i] = self.local_pressure(net, st, fl, i, dt)?;
+                        rep.projected += 1;
+                        any = true;
+                    }
+                }
+                if any {
+                    projected_last = true;
+                    continue;
+                }
+            }
+            projected_last = false;
             if !max_res.is_finite() {
                 return Err(FlowError::NotConverged {
                     dt,
