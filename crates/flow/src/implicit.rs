@@ -29,7 +29,7 @@
 //!    `A_ii/c_i` (up to 1e7 at a VP whose slot link or channels dominate its capacity).
 //! 3. Local projections (nonlinear Gauss–Seidel) between Newton steps: a VP whose iterate's
 //!    masses do not fit (Newton overshot where a gas pocket is squeezed out and the EOS
-//!    stiffens 10–1000×), or a VP out of tolerance whose conductance exceeds
+//!    stiffens 10–1000×), or a VP beyond 10× its tolerance whose conductance exceeds
 //!    `STIFF_RATIO` (100) × its capacity (its residual amplifies a relative pressure error by
 //!    `1 + W/c`), is set to the root of its own EOS residual with the neighbours held at the
 //!    iterate. This moves iterates only; the acceptance test is unchanged.
@@ -1080,11 +1080,11 @@ impl ImplicitSolver {
                 // - VPs whose iterate overfilled them: Newton overshot (the EOS stiffens by
                 //   10–1000× where a gas pocket is squeezed out, so the tangent from the soft
                 //   side under-predicts the pressure that makes room);
-                // - "stiff" VPs out of tolerance whose conductance exceeds STIFF_RATIO × their
-                //   capacity: their EOS residual amplifies a pressure error relative to the
-                //   neighbours by 1 + W/c (5e4 for a squeezed liquid sliver), so a kink the
-                //   Jacobian cannot see (a limited phase, a reversed upwind) throws them
-                //   far off after every global step.
+                // - "stiff" VPs beyond 10× their tolerance whose conductance exceeds
+                //   STIFF_RATIO × their capacity: their EOS residual amplifies a pressure
+                //   error relative to the neighbours by 1 + W/c (5e4 for a squeezed liquid
+                //   sliver), so a kink the Jacobian cannot see (a limited phase, a reversed
+                //   upwind) throws them far off after every global step.
                 // Each is set to the root of its own EOS residual with the neighbours held at
                 // the iterate; then the pass is redone. The acceptance test is unchanged.
                 let mut any = false;
@@ -1093,7 +1093,10 @@ impl ImplicitSolver {
                         || match &self.split[i] {
                             Some(s) if !projected_last => {
                                 let r = (s.pressure - self.p[i]).abs();
-                                r > opt.abs_tol + opt.rel_tol * s.pressure.abs()
+                                // 10×: a residual that Newton is about to remove
+                                // quadratically is not worth a pass (1× cost the liquid
+                                // benchmark 41 → 58 EOS iterations; 10×: 43).
+                                r > 10.0 * (opt.abs_tol + opt.rel_tol * s.pressure.abs())
                                     && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i]
                             }
                             _ => false,
