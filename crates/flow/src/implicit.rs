@@ -29,7 +29,8 @@
 //!    `A_ii/c_i` (up to 1e7 at a VP whose slot link or channels dominate its capacity).
 //! 3. Local projections (nonlinear Gauss–Seidel) between Newton steps: a VP whose iterate's
 //!    masses do not fit (Newton overshot where a gas pocket is squeezed out and the EOS
-//!    stiffens 10–1000×), or a VP beyond 10× its tolerance whose conductance exceeds
+//!    stiffens 10–1000×), or a VP beyond its tolerance (10× it while the residual falls by
+//!    0.3 or more per iteration) whose conductance exceeds
 //!    `STIFF_RATIO` (100) × its capacity (its residual amplifies a relative pressure error by
 //!    `1 + W/c`), is set to the root of its own EOS residual with the neighbours held at the
 //!    iterate. This moves iterates only; the acceptance test is unchanged.
@@ -53,6 +54,10 @@ use crate::sparse::LaplacianPattern;
 /// Upper bound on the positivity limiter's sweeps per EOS iteration (each propagates the
 /// inflow credit one VP further along a chain of limited donors; any sweep is safe to stop at).
 const LIMITER_SWEEPS: usize = 16;
+
+/// Relative margin of the positivity limiter (see `mass_fluxes`): far above the flux sums'
+/// round-off (~1e-15 of the throughput), far below anything physical.
+const LIMITER_MARGIN: f64 = 1e-10;
 
 /// Conductance-to-capacity ratio `W_i/c_i` above which a VP out of tolerance is re-solved
 /// locally before the next Newton step: at 100 its EOS residual amplifies a relative pressure
@@ -438,7 +443,8 @@ impl ImplicitSolver {
             self.in_q[dn] += self.fq[c].abs();
             self.in_p[dn] += self.fp[c].abs();
         }
-        let needs = |m: f64, out: f64, inflow: f64| dt * out > m + dt * inflow;
+        let needs =
+            |m: f64, out: f64, inflow: f64| dt * out > (1.0 - LIMITER_MARGIN) * (m + dt * inflow);
         let any = (0..net.n_vp()).any(|i| {
             needs(st.m_q[i], self.out_q[i], self.in_q[i])
                 || needs(st.m_p[i], self.out_p[i], self.in_p[i])
@@ -447,9 +453,14 @@ impl ImplicitSolver {
             // No donor is limited (the common case): skip the scaling passes.
             return 0;
         }
+        // The margin keeps a limited phase's new mass ≥ 1e-10 of its throughput instead of at
+        // a round-off zero: the flux sums (here, and wherever the transported masses are
+        // re-summed, e.g. by the heat stage) differ by a few ulps, and an emptied phase that
+        // received inflow within the step (m^n = 0, in > 0) came out at −5e-31 kg in the
+        // coupled run, which the heat stage rightly refused.
         let lam = |m: f64, out: f64, inflow: f64| {
             if needs(m, out, inflow) {
-                (m + dt * inflow) / (dt * out)
+                (1.0 - LIMITER_MARGIN) * (m + dt * inflow) / (dt * out)
             } else {
                 1.0
             }
@@ -1080,23 +1091,26 @@ impl ImplicitSolver {
                 // - VPs whose iterate overfilled them: Newton overshot (the EOS stiffens by
                 //   10–1000× where a gas pocket is squeezed out, so the tangent from the soft
                 //   side under-predicts the pressure that makes room);
-                // - "stiff" VPs beyond 10× their tolerance whose conductance exceeds
+                // - "stiff" VPs beyond (10×) their tolerance whose conductance exceeds
                 //   STIFF_RATIO × their capacity: their EOS residual amplifies a pressure
                 //   error relative to the neighbours by 1 + W/c (5e4 for a squeezed liquid
                 //   sliver), so a kink the Jacobian cannot see (a limited phase, a reversed
                 //   upwind) throws them far off after every global step.
                 // Each is set to the root of its own EOS residual with the neighbours held at
                 // the iterate; then the pass is redone. The acceptance test is unchanged.
+                // Beyond 10× the tolerance while Newton converges (a residual it is about to
+                // remove quadratically is not worth a pass: with 1× always, the liquid
+                // benchmark took 58 EOS iterations instead of 41, with 10× 43); beyond 1× once
+                // it stalls (the residual fell by less than 0.3: with 10× always, the coupled
+                // run stalled at 1.1–1.6 kPa, inside 10× its 210 Pa tolerance).
+                let stiff_factor = if max_res > 0.3 * last_res { 1.0 } else { 10.0 };
                 let mut any = false;
                 for i in 0..n {
                     let project = self.overfilled[i]
                         || match &self.split[i] {
                             Some(s) if !projected_last => {
                                 let r = (s.pressure - self.p[i]).abs();
-                                // 10×: a residual that Newton is about to remove
-                                // quadratically is not worth a pass (1× cost the liquid
-                                // benchmark 41 → 58 EOS iterations; 10×: 43).
-                                r > 10.0 * (opt.abs_tol + opt.rel_tol * s.pressure.abs())
+                                r > stiff_factor * (opt.abs_tol + opt.rel_tol * s.pressure.abs())
                                     && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i]
                             }
                             _ => false,
