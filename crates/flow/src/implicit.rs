@@ -55,6 +55,11 @@ use crate::sparse::LaplacianPattern;
 /// inflow credit one VP further along a chain of limited donors; any sweep is safe to stop at).
 const LIMITER_SWEEPS: usize = 16;
 
+/// Residual, in EOS tolerances, beyond which a VP of a stalled iteration is projected
+/// whatever its coupling: 1000 × (10 Pa + 1e-5·P) ≈ 0.2 MPa at 20 MPa, a residual no Newton
+/// step near convergence leaves.
+const FAR_OFF: f64 = 1000.0;
+
 /// Relative margin of the positivity limiter (see `mass_fluxes`): far above the flux sums'
 /// round-off (~1e-15 of the throughput), far below anything physical.
 const LIMITER_MARGIN: f64 = 1e-10;
@@ -1096,6 +1101,10 @@ impl ImplicitSolver {
                 //   error relative to the neighbours by 1 + W/c (5e4 for a squeezed liquid
                 //   sliver), so a kink the Jacobian cannot see (a limited phase, a reversed
                 //   upwind) throws them far off after every global step.
+                // - once the iteration stalls, any VP beyond FAR_OFF × its tolerance: Newton
+                //   oscillating between the soft and the stiff side of a gas pocket being
+                //   crushed (coupled run, step ≈ 42 950: a 5e-14 m³ VP losing 25 % of its
+                //   volume per step, residuals alternating −4 MPa / +2 GPa, W/c only 15).
                 // Each is set to the root of its own EOS residual with the neighbours held at
                 // the iterate; then the pass is redone. The acceptance test is unchanged.
                 // Beyond 10× the tolerance while Newton converges (a residual it is about to
@@ -1103,15 +1112,18 @@ impl ImplicitSolver {
                 // benchmark took 58 EOS iterations instead of 41, with 10× 43); beyond 1× once
                 // it stalls (the residual fell by less than 0.3: with 10× always, the coupled
                 // run stalled at 1.1–1.6 kPa, inside 10× its 210 Pa tolerance).
-                let stiff_factor = if max_res > 0.3 * last_res { 1.0 } else { 10.0 };
+                let stalled = max_res > 0.3 * last_res;
+                let stiff_factor = if stalled { 1.0 } else { 10.0 };
                 let mut any = false;
                 for i in 0..n {
                     let project = self.overfilled[i]
                         || match &self.split[i] {
                             Some(s) if !projected_last => {
                                 let r = (s.pressure - self.p[i]).abs();
-                                r > stiff_factor * (opt.abs_tol + opt.rel_tol * s.pressure.abs())
-                                    && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i]
+                                let tol = opt.abs_tol + opt.rel_tol * s.pressure.abs();
+                                (r > stiff_factor * tol
+                                    && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i])
+                                    || (stalled && r > FAR_OFF * tol)
                             }
                             _ => false,
                         };
