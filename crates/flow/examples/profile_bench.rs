@@ -130,8 +130,10 @@ fn main() {
             .zip(&warm.pressure)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
+        let (hits, misses) = st.split_memo_stats();
         println!(
-            "implicit aq {aq}: best {:.3} ms; {r:?}; max|P - P(first)| {dp:.2e}; hash {h:016x}",
+            "implicit aq {aq}: best {:.3} ms; {r:?}; max|P - P(first)| {dp:.2e}; hash {h:016x}; \
+             split memo hits {hits} misses {misses}",
             best * 1e3
         );
     }

@@ -17,6 +17,7 @@ pub mod channel_flow;
 pub mod explicit;
 pub mod network;
 pub mod phase_split;
+mod split_memo;
 pub mod state;
 
 pub use aperture::ApertureLaw;

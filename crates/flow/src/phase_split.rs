@@ -37,7 +37,7 @@ pub enum EdgeState {
 }
 
 /// Result of the phase split of one virtual pore.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PhaseSplit {
     /// Common pressure [Pa].
     pub pressure: f64,

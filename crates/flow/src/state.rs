@@ -7,6 +7,7 @@ use crate::error::{non_negative_f, positive_f, FlowError};
 use crate::fluids::{Fluids, SaturationPoint};
 use crate::network::{Network, Reservoir};
 use crate::phase_split::{split_with, EdgeState, PhaseSplit};
+use crate::split_memo::{Found, SplitMemo};
 
 /// Temperature-dependent EOS data of one VP, cached so the sub-step kernels do not recompute
 /// `a(T)` (square roots) and the saturation lookup (an exponential) while T is unchanged.
@@ -157,6 +158,8 @@ pub struct FlowState {
     pub injected_p: f64,
     coef: Vec<VpCoefficients>,
     coef_key: [f64; 10],
+    /// Last phase split per VP with what it is the split of ([`crate::split_memo`]).
+    memo: SplitMemo,
 }
 
 impl FlowState {
@@ -233,6 +236,7 @@ impl FlowState {
             injected_p: 0.0,
             coef: Vec::new(),
             coef_key: [f64::NAN; 10],
+            memo: SplitMemo::default(),
         };
         s.update_eos(fluids)?;
         Ok(s)
@@ -307,7 +311,8 @@ impl FlowState {
     pub fn update_eos(&mut self, fluids: &Fluids) -> Result<(), FlowError> {
         self.refresh_coefficients(fluids);
         for i in 0..self.n_vp() {
-            let s = self.split_vp(i)?;
+            // A VP whose masses, volume and temperature did not change keeps its split.
+            let s = self.split_at(i, self.m_q[i], self.m_p[i], self.volume[i])?;
             self.store(i, &s);
         }
         Ok(())
@@ -323,7 +328,12 @@ impl FlowState {
                 .map(|&t| VpCoefficients::new(fluids, t))
                 .collect();
             self.coef_key = key;
+            // New fluid constants: no stored split is valid (the key only has T).
+            self.memo.reset(self.n_vp());
             return;
+        }
+        if self.memo.len() != self.n_vp() {
+            self.memo.reset(self.n_vp());
         }
         for i in 0..self.n_vp() {
             if self.coef[i].t != self.temperature[i] {
@@ -332,11 +342,23 @@ impl FlowState {
         }
     }
 
+    /// `(hits, misses)` of the per-VP phase-split memo ([`FlowState::update_eos`] and the
+    /// implicit EOS iteration) since it was last emptied (by a change of the fluid constants or
+    /// of the VP count): how many splits were reused because the VP's masses, volume and
+    /// temperature were bit-identical to those of its last split.
+    pub fn split_memo_stats(&self) -> (u64, u64) {
+        self.memo.stats()
+    }
+
     /// Phase split of VP `i` at the given masses and volume with its cached coefficients,
     /// warm-started by a first-order prediction from its current (two-phase) state: the
     /// linearised pressure change `ΔP = (V∂P/∂m_q·Δm_q + V∂P/∂m_p·Δm_p − K·ΔV)/V` and the phase
     /// volumes `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`. Its error is second order in the change, so one
     /// Newton step usually lands within the split tolerance.
+    ///
+    /// Memoised per VP ([`crate::split_memo`]): called with the masses, volume and temperature
+    /// of the VP's last split, it returns that split (within one implicit step bit-identical to
+    /// solving again; otherwise within the split tolerance of it).
     #[inline]
     pub(crate) fn split_at(
         &self,
@@ -345,7 +367,30 @@ impl FlowState {
         m_p: f64,
         volume: f64,
     ) -> Result<PhaseSplit, FlowError> {
-        let prior = Prior {
+        let c = &self.coef[i];
+        let key = [
+            m_q.to_bits(),
+            m_p.to_bits(),
+            volume.to_bits(),
+            c.t.to_bits(),
+        ];
+        let slot = match self.memo.find(i, &key) {
+            Found::Hit(s) => return Ok(s),
+            Found::Vacant(slot) => Some(slot),
+            Found::Unavailable => None,
+        };
+        // One call site, so that the split stays inlined.
+        let s = predict_split(c, &self.prior(i), i, m_q, m_p, volume)?;
+        if let Some(slot) = slot {
+            slot.fill(&key, &s);
+        }
+        Ok(s)
+    }
+
+    /// The prior state of VP `i` (what the split predictor reads).
+    #[inline]
+    fn prior(&self, i: usize) -> Prior {
+        Prior {
             m_q: self.m_q[i],
             m_p: self.m_p[i],
             volume: self.volume[i],
@@ -358,8 +403,7 @@ impl FlowState {
             kp: self.bulk_modulus_p[i],
             dq: self.dp_dm_q[i],
             dp: self.dp_dm_p[i],
-        };
-        predict_split(&self.coef[i], &prior, i, m_q, m_p, volume)
+        }
     }
 
     /// The per-VP arrays as mutable rows, for kernels that update every VP independently
@@ -393,12 +437,6 @@ impl FlowState {
     pub(crate) fn gas_rt_over_w(&self, i: usize) -> f64 {
         let eg = &self.coef[i].eg;
         eg.rt / eg.w
-    }
-
-    /// Phase split of VP `i` from its current masses, volume and temperature (warm-started).
-    #[inline]
-    pub(crate) fn split_vp(&self, i: usize) -> Result<PhaseSplit, FlowError> {
-        self.split_at(i, self.m_q[i], self.m_p[i], self.volume[i])
     }
 
     /// Stores a phase split into VP `i` and counts its edge state.
