@@ -13,8 +13,11 @@
 //! constants change), solved to the split tolerance. The warm start it was solved from only
 //! decides which point within that tolerance of the root came out, so a hit may differ from a
 //! fresh solve by at most the split tolerance ([`crate::phase_split::SPLIT_REL_TOL`]), never
-//! more. Within one implicit step the warm start is the same for every iterate, so there a hit is
-//! bit-identical to a fresh solve.
+//! more. A miss warm-starts from the slot's split (same temperature): in the implicit EOS
+//! iteration the previous iterate's, which is closer to the new trial masses than the level-n
+//! state, so fewer Newton steps are needed.
+//!
+//! Single-phase splits (one closed-form EOS evaluation) bypass the memo.
 //!
 //! Determinism: a VP's memo only depends on the sequence of splits asked for that VP, which is
 //! fixed (each VP is handled by one rayon task per pass), so results stay independent of the
@@ -81,6 +84,12 @@ pub(crate) enum Found<'a> {
 pub(crate) struct Vacant<'a>(MutexGuard<'a, Slot>);
 
 impl Vacant<'_> {
+    /// The slot's previous split and its key, if any (a warm start for the new one).
+    #[inline]
+    pub fn last(&self) -> Option<(&MemoKey, &PhaseSplit)> {
+        self.0.valid.then_some((&self.0.key, &self.0.split))
+    }
+
     /// Stores `s` as the split of `key`.
     #[inline]
     pub fn fill(mut self, key: &MemoKey, s: &PhaseSplit) {

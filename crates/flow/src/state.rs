@@ -7,7 +7,7 @@ use crate::error::{non_negative_f, positive_f, FlowError};
 use crate::fluids::{Fluids, SaturationPoint};
 use crate::network::{Network, Reservoir};
 use crate::phase_split::{split_with, EdgeState, PhaseSplit};
-use crate::split_memo::{Found, SplitMemo};
+use crate::split_memo::{Found, MemoKey, SplitMemo};
 
 /// Temperature-dependent EOS data of one VP, cached so the sub-step kernels do not recompute
 /// `a(T)` (square roots) and the saturation lookup (an exponential) while T is unchanged.
@@ -356,9 +356,11 @@ impl FlowState {
     /// volumes `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`. Its error is second order in the change, so one
     /// Newton step usually lands within the split tolerance.
     ///
-    /// Memoised per VP ([`crate::split_memo`]): called with the masses, volume and temperature
-    /// of the VP's last split, it returns that split (within one implicit step bit-identical to
-    /// solving again; otherwise within the split tolerance of it).
+    /// Two-phase splits are memoised per VP ([`crate::split_memo`]): called with the masses,
+    /// volume and temperature of the VP's last split, it returns that split (a solve of the
+    /// same inputs from another warm start could differ only within the split tolerance); else
+    /// it warm-starts from that last split when its temperature is the same (the previous
+    /// iterate of the implicit EOS iteration), from the state otherwise.
     #[inline]
     pub(crate) fn split_at(
         &self,
@@ -368,6 +370,10 @@ impl FlowState {
         volume: f64,
     ) -> Result<PhaseSplit, FlowError> {
         let c = &self.coef[i];
+        if m_q == 0.0 || m_p == 0.0 {
+            // A single-phase split is one closed-form EOS evaluation, cheaper than the memo.
+            return predict_split(c, &self.prior(i), i, m_q, m_p, volume);
+        }
         let key = [
             m_q.to_bits(),
             m_p.to_bits(),
@@ -379,8 +385,16 @@ impl FlowState {
             Found::Vacant(slot) => Some(slot),
             Found::Unavailable => None,
         };
+        // Warm start from the VP's most recent split at the same temperature: in the implicit
+        // EOS iteration that is the previous iterate's, whose masses differ from these by the
+        // last correction only (the level-n state differs by the whole step). Any converged
+        // split is a valid start; only the iteration count depends on it.
+        let prior = match slot.as_ref().and_then(|s| s.last()) {
+            Some((k, s)) if k[3] == key[3] => Prior::of(k, s),
+            _ => self.prior(i),
+        };
         // One call site, so that the split stays inlined.
-        let s = predict_split(c, &self.prior(i), i, m_q, m_p, volume)?;
+        let s = predict_split(c, &prior, i, m_q, m_p, volume)?;
         if let Some(slot) = slot {
             slot.fill(&key, &s);
         }
@@ -589,6 +603,27 @@ pub(crate) struct Prior {
     pub kp: f64,
     pub dq: f64,
     pub dp: f64,
+}
+
+impl Prior {
+    /// The state of a stored split `s` of the masses and volume in `key` (a memo entry).
+    #[inline]
+    fn of(key: &MemoKey, s: &PhaseSplit) -> Self {
+        Self {
+            m_q: f64::from_bits(key[0]),
+            m_p: f64::from_bits(key[1]),
+            volume: f64::from_bits(key[2]),
+            alpha_q: s.alpha_q,
+            alpha_p: s.alpha_p,
+            rho_q: s.rho_q,
+            rho_p: s.rho_p,
+            k: s.bulk_modulus,
+            kq: s.bulk_modulus_q,
+            kp: s.bulk_modulus_p,
+            dq: s.dp_dm_q,
+            dp: s.dp_dm_p,
+        }
+    }
 }
 
 /// Phase split of VP `i` at new masses and volume, warm-started from its prior state (see
