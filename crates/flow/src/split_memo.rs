@@ -16,8 +16,7 @@
 //! more. A miss warm-starts from the slot's split (same temperature): in the implicit EOS
 //! iteration the previous iterate's, which is closer to the new trial masses than the level-n
 //! state, so fewer Newton steps are needed.
-//!
-//! Single-phase splits (one closed-form EOS evaluation) bypass the memo.
+
 //!
 //! Determinism: a VP's memo only depends on the sequence of splits asked for that VP, which is
 //! fixed (each VP is handled by one rayon task per pass), so results stay independent of the

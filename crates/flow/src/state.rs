@@ -356,7 +356,7 @@ impl FlowState {
     /// volumes `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`. Its error is second order in the change, so one
     /// Newton step usually lands within the split tolerance.
     ///
-    /// Two-phase splits are memoised per VP ([`crate::split_memo`]): called with the masses,
+    /// Memoised per VP ([`crate::split_memo`]): called with the masses,
     /// volume and temperature of the VP's last split, it returns that split (a solve of the
     /// same inputs from another warm start could differ only within the split tolerance); else
     /// it warm-starts from that last split when its temperature is the same (the previous
@@ -370,10 +370,6 @@ impl FlowState {
         volume: f64,
     ) -> Result<PhaseSplit, FlowError> {
         let c = &self.coef[i];
-        if m_q == 0.0 || m_p == 0.0 {
-            // A single-phase split is one closed-form EOS evaluation, cheaper than the memo.
-            return predict_split(c, &self.prior(i), i, m_q, m_p, volume);
-        }
         let key = [
             m_q.to_bits(),
             m_p.to_bits(),
@@ -393,7 +389,8 @@ impl FlowState {
             Some((k, s)) if k[3] == key[3] => Prior::of(k, s),
             _ => self.prior(i),
         };
-        // One call site, so that the split stays inlined.
+        // One call site, so that the split stays inlined (a second one, e.g. to bypass the
+        // memo for single-phase VPs, cost 13 % more instructions in the split).
         let s = predict_split(c, &prior, i, m_q, m_p, volume)?;
         if let Some(slot) = slot {
             slot.fill(&key, &s);

@@ -1,7 +1,6 @@
-//! The per-VP phase-split memo (`FlowState::split_memo_stats`): a two-phase VP whose masses,
-//! volume and temperature are bit-identical to those of its last split gets that split back,
-//! and that split is a phase split of its inputs to the split tolerance. Single-phase VPs
-//! bypass the memo (their split is one closed-form evaluation).
+//! The per-VP phase-split memo (`FlowState::split_memo_stats`): a VP whose masses, volume and
+//! temperature are bit-identical to those of its last split gets that split back, and that
+//! split is a phase split of its inputs to the split tolerance.
 
 use flow::phase_split::{SPLIT_ABS_TOL, SPLIT_REL_TOL};
 use flow::synthetic::reference_like;
@@ -24,16 +23,8 @@ fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowSta
     .unwrap()
 }
 
-/// VPs holding both phases (the memoised ones).
-fn two_phase_vps(st: &FlowState) -> u64 {
-    (0..st.n_vp())
-        .filter(|&i| st.m_q[i] > 0.0 && st.m_p[i] > 0.0)
-        .count() as u64
-}
-
-/// `update_eos` with nothing changed reuses every two-phase VP's split (one hit each, no new
-/// miss; none for a liquid fill) and leaves the state bit-identical; a changed temperature or
-/// mass re-solves exactly that VP.
+/// `update_eos` with nothing changed reuses every VP's split (one hit each, no new miss) and
+/// leaves the state bit-identical; a changed temperature or mass re-solves exactly that VP.
 #[test]
 fn update_eos_reuses_unchanged_splits() {
     let fl = Fluids::table1();
@@ -42,12 +33,11 @@ fn update_eos_reuses_unchanged_splits() {
     for aq in [1.0, 0.6] {
         let mut st = state(&fl, &s, aq);
         let before = st.clone();
-        let two_phase = two_phase_vps(&st);
-        assert_eq!(two_phase, if aq < 1.0 { n as u64 } else { 0 });
+        let all = n as u64;
         let (h0, m0) = st.split_memo_stats();
         st.update_eos(&fl).unwrap();
         let (h1, m1) = st.split_memo_stats();
-        assert_eq!((h1 - h0, m1 - m0), (two_phase, 0), "aq {aq}");
+        assert_eq!((h1 - h0, m1 - m0), (all, 0), "aq {aq}");
         let bits = |s: &FlowState| -> Vec<u64> {
             s.pressure
                 .iter()
@@ -60,17 +50,12 @@ fn update_eos_reuses_unchanged_splits() {
                 .collect()
         };
         assert_eq!(bits(&st), bits(&before), "aq {aq}: state changed");
-        // Changed inputs: exactly those (two-phase) VPs miss.
+        // Changed inputs: exactly those VPs miss.
         st.temperature[3] += 0.5;
         st.m_q[7] *= 1.0 + 1e-9;
         st.update_eos(&fl).unwrap();
         let (h2, m2) = st.split_memo_stats();
-        let changed = if aq < 1.0 { 2 } else { 0 };
-        assert_eq!(
-            (h2 - h1, m2 - m1),
-            (two_phase - changed, changed),
-            "aq {aq}"
-        );
+        assert_eq!((h2 - h1, m2 - m1), (all - 2, 2), "aq {aq}");
     }
 }
 
@@ -95,11 +80,7 @@ fn a_reused_split_is_a_split_of_its_inputs() {
         let (h0, _) = st.split_memo_stats();
         st.update_eos(&fl).unwrap();
         let (h1, _) = st.split_memo_stats();
-        assert_eq!(
-            h1 - h0,
-            two_phase_vps(&st),
-            "aq {aq}: every accepted two-phase split is reused"
-        );
+        assert_eq!(h1 - h0, n as u64, "aq {aq}: every accepted split is reused");
         for i in 0..n {
             let fresh = phase_split(
                 &fl,
