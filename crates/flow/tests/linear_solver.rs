@@ -7,22 +7,8 @@ use flow::{
     FlowError, FlowState, Fluids, ImplicitOptions, ImplicitSolver, LinearSolver, Preconditioner,
 };
 
-fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
-    let n = s.network.n_vp();
-    let p: Vec<f64> = (0..n)
-        .map(|i| 15e6 + 0.5e6 * ((i as f64) * 0.7).sin())
-        .collect();
-    FlowState::from_pressure(
-        &s.network,
-        fl,
-        s.volume.clone(),
-        vec![0.0; n],
-        &p,
-        &vec![aq; n],
-        vec![343.15; n],
-    )
-    .unwrap()
-}
+mod common;
+use common::synthetic_state as state;
 
 fn run(
     fl: &Fluids,

@@ -6,22 +6,8 @@ use flow::phase_split::{SPLIT_ABS_TOL, SPLIT_REL_TOL};
 use flow::synthetic::reference_like;
 use flow::{phase_split, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
 
-fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
-    let n = s.network.n_vp();
-    let p: Vec<f64> = (0..n)
-        .map(|i| 15e6 + 0.5e6 * ((i as f64) * 0.7).sin())
-        .collect();
-    FlowState::from_pressure(
-        &s.network,
-        fl,
-        s.volume.clone(),
-        vec![0.0; n],
-        &p,
-        &vec![aq; n],
-        vec![343.15; n],
-    )
-    .unwrap()
-}
+mod common;
+use common::synthetic_state as state;
 
 /// `update_eos` with nothing changed reuses every VP's split (one hit each, no new miss) and
 /// leaves the state bit-identical; a changed temperature or mass re-solves exactly that VP.

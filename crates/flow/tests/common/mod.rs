@@ -1,7 +1,7 @@
 //! Hand-built networks for the tests.
 #![allow(dead_code)]
 
-use flow::{Channels, Links, Network, Reservoir};
+use flow::{Channels, FlowState, Fluids, Links, Network, Reservoir};
 
 /// Typical reference-specimen geometry (spec §6): t = 2·R_max = 2.6 mm, VP area ≈ 6.5e-9 m²,
 /// T2T aperture h = γ·e·sin ω with γ = 0.008, e = 100 µm, ω = 53°, channel length 80 µm.
@@ -69,4 +69,23 @@ pub fn liquid_reservoir(p: f64, t: f64) -> Reservoir {
 
 pub fn closed(n: usize, channels: Channels) -> Network {
     Network::new(n, T, channels, vec![], Links::default()).unwrap()
+}
+
+/// A state on a synthetic reference-like network: 15 MPa ± 0.5 MPa (a fixed sine over the VP
+/// index, so neighbours differ), liquid fraction `aq`, 343.15 K, at rest.
+pub fn synthetic_state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
+    let n = s.network.n_vp();
+    let p: Vec<f64> = (0..n)
+        .map(|i| 15e6 + 0.5e6 * ((i as f64) * 0.7).sin())
+        .collect();
+    FlowState::from_pressure(
+        &s.network,
+        fl,
+        s.volume.clone(),
+        vec![0.0; n],
+        &p,
+        &vec![aq; n],
+        vec![343.15; n],
+    )
+    .unwrap()
 }
