@@ -729,6 +729,10 @@ fn load_packing(
 /// `moving` ones, servo the others to `p1` (left, right) or `p2` (bottom, top).
 fn set_walls(world: &mut World, scene: &Scene) -> Result<(), HfError> {
     let w = &scene.walls;
+    world.set_servo_params(dem::ServoParams {
+        max_speed: w.servo_max_speed,
+        ..world.servo_params()
+    })?;
     let sides = [
         (WallSide::Left, w.left, w.p1),
         (WallSide::Right, w.right, w.p1),

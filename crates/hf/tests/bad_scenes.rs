@@ -330,6 +330,25 @@ fn contact_appear_written_as_percent() {
 }
 
 #[test]
+fn servo_speed_zero() {
+    let m = bad("p2 = 20e6", "p2 = 20e6\nservo_max_speed = 0");
+    assert_names(&m, &["walls.servo_max_speed = 0", "m/s"]);
+}
+
+/// The scene's servo speed limit reaches the DEM world (default: dem's 2 m/s).
+#[test]
+fn servo_speed_reaches_the_world() {
+    for (extra, want) in [("", 2.0), ("\nservo_max_speed = 25.0", 25.0)] {
+        let text = format!(
+            "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6{extra}\n"
+        );
+        let s = Scene::from_toml(&text, "servo.toml", std::path::Path::new(".")).unwrap();
+        let sim = hf::Simulation::from_scene(&s).unwrap();
+        assert_eq!(sim.world().servo_params().max_speed, want);
+    }
+}
+
+#[test]
 fn permeability_test_with_equal_pressures() {
     let m = bad(
         "p2 = 20e6",

@@ -61,6 +61,15 @@ pub struct WallsSection {
     /// the grains carry `p` whatever the pore pressure (the walls ignore the fluid).
     #[serde(default)]
     pub total_stress: bool,
+    /// Speed limit of the servo walls, m/s (default 2, dem's `ServoParams`). A fluid layer
+    /// under the specimen lifts it faster than 2 m/s (docs/coupling.md, "Session 5"): capped,
+    /// the top wall lags and its stress rises far above the target.
+    #[serde(default = "d_servo_max_speed")]
+    pub servo_max_speed: f64,
+}
+
+fn d_servo_max_speed() -> f64 {
+    dem::ServoParams::default().max_speed
 }
 
 fn servo() -> WallMode {
@@ -80,6 +89,7 @@ impl Default for WallsSection {
             top: servo(),
             bottom: fixed(),
             total_stress: false,
+            servo_max_speed: d_servo_max_speed(),
         }
     }
 }
@@ -106,6 +116,13 @@ impl WallsSection {
                     "must be a compressive confinement stress in Pa, >= 0",
                 ));
             }
+        }
+        if !(self.servo_max_speed.is_finite() && self.servo_max_speed > 0.0) {
+            return Err(HfError::invalid(
+                "walls.servo_max_speed",
+                self.servo_max_speed,
+                "must be a speed in m/s, > 0",
+            ));
         }
         for (f, m) in self.modes() {
             if m == WallMode::Moving && !has_loading {
