@@ -104,16 +104,17 @@ impl crate::world::World {
                 };
                 let u = r - d;
                 let n = w.side.inward_normal();
+                let f = kfac * r * (u - w.u0[i]);
                 out.push(Contact {
                     a: i,
                     b: ContactPartner::Wall(w.side),
-                    normal_force: (kfac * r * (u - w.u0[i])).max(0.0),
+                    normal_force: if w.bonded[i] { f } else { f.max(0.0) },
                     shear_force: 0.0,
                     overlap: u,
                     u0: w.u0[i],
                     stiffness: kfac * r,
-                    bonded: false,
-                    broken: false,
+                    bonded: w.bonded[i],
+                    broken: w.bond_break_time[i].is_finite(),
                     normal: [-n[0], -n[1]],
                     chord: ends,
                 });

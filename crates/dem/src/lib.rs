@@ -20,6 +20,7 @@ mod pair_forces;
 mod particles;
 pub mod porosity;
 mod preparation;
+mod wall_bond;
 mod walls;
 mod world;
 
@@ -34,5 +35,6 @@ pub use preparation::{
     confine, prepare, Confinement, ConfinementReport, PreparationReport, SpecimenShape,
     SpecimenSpec,
 };
+pub use wall_bond::{WallAdhesion, WallBond};
 pub use walls::{ServoParams, Wall, WallControl, WallSide};
 pub use world::{World, TIME_STEP_SAFETY};

@@ -2,6 +2,7 @@
 //! servo-controlled to a target normal stress (spec §1).
 
 use crate::error::{finite, DemError};
+use crate::wall_bond::WallAdhesion;
 use serde::{Deserialize, Serialize};
 
 /// Which side of the specimen a wall bounds. Each wall is a line `x = position` (left, right) or
@@ -131,6 +132,12 @@ pub struct Wall {
     pub(crate) ref_position: f64,
     /// Per grain, the wall overlap at bonding (`U0` of the wall contact) \[m\]; empty if none.
     pub(crate) u0: Vec<f64>,
+    /// How the grains seated on it hold to it ([`WallAdhesion::None`] unless set).
+    pub(crate) adhesion: WallAdhesion,
+    /// Per grain (sized like `u0`): its bond to this wall is intact.
+    pub(crate) bonded: Vec<bool>,
+    /// Per grain: simulated time its wall bond failed \[s\], NaN if it never did.
+    pub(crate) bond_break_time: Vec<f64>,
     /// Grains that may touch it (rebuilt with the neighbour list).
     pub(crate) candidates: Vec<u32>,
     /// Per candidate: normal force \[N\] and overlap \[m\] at the last evaluation.
@@ -151,6 +158,9 @@ impl Wall {
             external_force: 0.0,
             ref_position: position,
             u0: Vec::new(),
+            adhesion: WallAdhesion::None,
+            bonded: Vec::new(),
+            bond_break_time: Vec::new(),
             candidates: Vec::new(),
             contact_force: Vec::new(),
             contact_overlap: Vec::new(),
@@ -194,6 +204,17 @@ impl Wall {
     /// Overlap at bonding of grain `i` with this wall (0 if none) \[m\].
     pub fn u0(&self, i: usize) -> f64 {
         self.u0.get(i).copied().unwrap_or(0.0)
+    }
+    /// How the grains seated on it hold to it.
+    pub fn adhesion(&self) -> WallAdhesion {
+        self.adhesion
+    }
+
+    /// No seats and no wall bonds for `n` grains.
+    pub(crate) fn reset_seats(&mut self, n: usize) {
+        self.u0 = vec![0.0; n];
+        self.bonded = vec![false; n];
+        self.bond_break_time = vec![f64::NAN; n];
     }
 }
 
@@ -262,7 +283,7 @@ impl crate::world::World {
                 wall.side.name()
             )));
         }
-        wall.u0 = vec![0.0; self.len()];
+        wall.reset_seats(self.len());
         self.walls.push(wall);
         self.walls.sort_by_key(|w| w.side);
         self.needs_rebuild = true;
@@ -316,6 +337,7 @@ impl crate::world::World {
             }
         }
         let kfac = self.wall_stiffness_factor * self.material.contact_modulus * 2.0;
+        let (time, tensile_strength) = (self.time, self.material.tensile_strength);
         for w in &mut self.walls {
             let [nx, ny] = w.side.inward_normal();
             let (mut f_tot, mut k_tot) = (0.0, 0.0);
@@ -324,10 +346,21 @@ impl crate::world::World {
                 let r = p.radius[i];
                 let u = r - w.side.distance(w.position, p.x[i], p.y[i]);
                 let u0 = w.u0[i];
+                let kn = kfac * r;
                 let mut f = 0.0;
-                if u > 0.0 && u > u0 {
-                    let kn = kfac * r;
+                if w.bonded[i] {
+                    // An intact wall bond carries tension too; `Bonded` fails at T·R² (Eq. 6
+                    // with the wall's radius infinite), `Roller` never does.
                     f = kn * (u - u0);
+                    if w.adhesion == WallAdhesion::Bonded && -f > tensile_strength * r * r {
+                        w.bonded[i] = false;
+                        w.bond_break_time[i] = time;
+                        f = f.max(0.0);
+                    }
+                } else if u > 0.0 && u > u0 {
+                    f = kn * (u - u0);
+                }
+                if f != 0.0 {
                     f_tot += f;
                     k_tot += kn;
                     self.wall_fx[i] += f * nx;

@@ -122,7 +122,7 @@ impl World {
             }
         }
         for w in &mut walls {
-            w.u0 = vec![0.0; n];
+            w.reset_seats(n);
         }
         let thickness = 2.0 * particles.max_radius();
         let margin = 0.2 * particles.min_radius();
@@ -440,7 +440,10 @@ impl World {
         for w in &mut self.walls {
             w.candidates.clear();
             for i in 0..n {
-                if w.side.distance(w.position, p.x[i], p.y[i]) - p.radius[i] < self.margin {
+                // A grain bonded to the wall stays a candidate however far it is pulled.
+                if w.side.distance(w.position, p.x[i], p.y[i]) - p.radius[i] < self.margin
+                    || w.bonded[i]
+                {
                     w.candidates.push(i as u32);
                 }
             }
@@ -765,6 +768,12 @@ impl World {
         };
         for w in &mut self.walls {
             filt(&mut w.u0);
+            filt(&mut w.bond_break_time);
+            let mut k = 0;
+            w.bonded.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
         }
         for v in [
             &mut self.ext_fx,

@@ -1,7 +1,7 @@
 //! Rigid frictionless walls: normal-only contacts with Kn = Ec·2R, contact lines, prescribed
 //! velocity and servo control to a target stress.
 
-use dem::{ContactPartner, Material, Particles, Wall, WallControl, WallSide, World};
+use dem::{ContactPartner, Material, Particles, Wall, WallAdhesion, WallControl, WallSide, World};
 
 const R: f64 = 0.5e-3;
 
@@ -133,4 +133,101 @@ fn servo_wall_holds_grains_plus_external_load() {
         .to_string();
     assert!(e.contains("walls.top.external_force"), "{e}");
     assert!(w.set_wall_external_force(WallSide::Left, 1.0).is_err());
+}
+
+/// One grain seated on a fixed bottom wall (overlap 2 µm at bonding, no other wall), pulled
+/// up by an external force `f` for `steps` steps with heavy damping, with the given adhesion.
+fn pulled_off_the_bottom(adhesion: WallAdhesion, f: f64, steps: u64) -> World {
+    let m = Material {
+        damping: 0.7,
+        ..Material::table1()
+    };
+    let p = Particles::new(vec![0.0], vec![R - 2e-6], vec![R], &m).unwrap();
+    let walls = vec![Wall::new(WallSide::Bottom, 0.0, WallControl::Fixed)];
+    let mut w = World::new(p, m, walls).unwrap();
+    w.bond_overlapping();
+    assert!((w.wall(WallSide::Bottom).unwrap().u0(0) - 2e-6).abs() < 1e-15);
+    let n = w.set_wall_adhesion(WallSide::Bottom, adhesion).unwrap();
+    assert_eq!(n, usize::from(adhesion != WallAdhesion::None));
+    w.set_external_loads(&[0.0], &[f], &[0.0]).unwrap();
+    w.run(steps).unwrap();
+    w
+}
+
+/// A bonded wall holds a grain in tension up to `T·R²` (Eq. 6 with the wall's radius infinite)
+/// and lets go above it, recording when; a roller wall holds ten times that; a push-only wall
+/// (the spec's default) lets the grain go under any pull. Below the limit the damped grain
+/// settles where the bond's stretch is `f/Kn`, `Kn = Ec·2R` (to 1e-6 relative, like the servo
+/// tests' settling); the contact list then shows the bond with a tensile (negative) force.
+#[test]
+fn wall_bonds_hold_in_tension_up_to_their_strength() {
+    let m = Material::table1();
+    let limit = m.tensile_strength * R * R;
+    let kn = m.wall_stiffness(R);
+    let y_rest = R - 2e-6;
+
+    let w = pulled_off_the_bottom(WallAdhesion::Bonded, 0.5 * limit, 20_000);
+    let stretch = w.particles().y()[0] - y_rest;
+    let want = 0.5 * limit / kn;
+    assert!((stretch - want).abs() < 1e-6 * want, "{stretch} vs {want}");
+    assert_eq!(w.broken_wall_bond_count(), 0);
+    let b = w.wall_bonds();
+    assert_eq!(b.len(), 1);
+    assert!(!b[0].broken && b[0].grain == 0 && b[0].side == WallSide::Bottom);
+    let c = w.contacts();
+    // 0.5·T·R²/Kn is well below the 2 µm seat, so the disc still cuts the wall.
+    assert!(want < 2e-6);
+    assert_eq!(c.len(), 1);
+    assert!(c[0].bonded && !c[0].broken);
+    assert!((c[0].normal_force + 0.5 * limit).abs() < 1e-5 * limit);
+    // The fixed wall feels the pull: its grain force is tensile.
+    assert!(w.wall(WallSide::Bottom).unwrap().force() < 0.0);
+
+    let w = pulled_off_the_bottom(WallAdhesion::Bonded, 1.5 * limit, 20_000);
+    assert_eq!(w.broken_wall_bond_count(), 1);
+    let b = w.wall_bonds();
+    assert!(b[0].broken);
+    let t = b[0].break_time.unwrap();
+    assert!(t > 0.0 && t < w.time(), "break time {t}");
+    assert!(w.particles().y()[0] > R, "the grain left the wall");
+    assert_eq!(w.wall(WallSide::Bottom).unwrap().force(), 0.0);
+
+    let w = pulled_off_the_bottom(WallAdhesion::Roller, 10.0 * limit, 20_000);
+    let stretch = w.particles().y()[0] - y_rest;
+    let want = 10.0 * limit / kn;
+    assert!((stretch - want).abs() < 1e-6 * want, "{stretch} vs {want}");
+    assert_eq!(w.broken_wall_bond_count(), 0);
+    // Pulled past the seat, the disc no longer cuts the wall: no contact line, bond intact.
+    assert!(want > 2e-6);
+    assert!(w.contacts().is_empty());
+    assert!(!w.wall_bonds()[0].broken);
+
+    let w = pulled_off_the_bottom(WallAdhesion::None, 0.01 * limit, 20_000);
+    assert!(
+        w.particles().y()[0] > R,
+        "a push-only wall lets the grain go"
+    );
+    assert!(w.wall_bonds().is_empty());
+}
+
+/// Bonding a missing wall is refused by name; `None` removes the bonds.
+#[test]
+fn wall_adhesion_errors_and_removal() {
+    let mut w = pulled_off_the_bottom(WallAdhesion::Bonded, 0.0, 10);
+    let e = w
+        .set_wall_adhesion(WallSide::Top, WallAdhesion::Bonded)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no top wall"), "{e}");
+    assert_eq!(w.wall_bonds().len(), 1);
+    assert_eq!(
+        w.set_wall_adhesion(WallSide::Bottom, WallAdhesion::None)
+            .unwrap(),
+        0
+    );
+    assert!(w.wall_bonds().is_empty());
+    assert_eq!(
+        w.wall(WallSide::Bottom).unwrap().adhesion(),
+        WallAdhesion::None
+    );
 }

@@ -101,6 +101,9 @@ pub fn diagnostics_of(sim: &Simulation) -> Result<DiagnosticsRow, HfError> {
     let mut d = DiagnosticsRow::new(sim.time(), sim.steps());
     let w = sim.world();
     d.set("broken_bonds", w.broken_bond_count() as f64)?;
+    if sim.has_wall_bonds() {
+        d.set("broken_wall_bonds", w.broken_wall_bond_count() as f64)?;
+    }
     d.set("unbalanced_force_ratio", w.unbalanced_force_ratio())?;
     if sim.coupled().is_none() && sim.scene().injection.is_some() {
         for k in INJECTION_COLUMNS {

@@ -211,6 +211,11 @@ impl Simulation {
         &self.scene
     }
 
+    /// True if the scene bonds grains to the bottom wall (`walls.bottom_adhesion`).
+    pub fn has_wall_bonds(&self) -> bool {
+        self.scene.walls.bottom_adhesion != dem::WallAdhesion::None
+    }
+
     /// The mechanical state (grains, bonds, walls), for reading fields as arrays.
     pub fn world(&self) -> &World {
         &self.world
@@ -355,6 +360,8 @@ impl Simulation {
             porosity: self.preparation.porosity,
             bonds: self.preparation.bonds,
             broken_bonds: w.broken_bond_count(),
+            wall_bonds: self.has_wall_bonds().then(|| w.wall_bonds().len()),
+            broken_wall_bonds: self.has_wall_bonds().then(|| w.broken_wall_bond_count()),
             thickness_m: w.thickness(),
             stress_horizontal_pa: mean([WallSide::Left, WallSide::Right]),
             stress_vertical_pa: mean([WallSide::Bottom, WallSide::Top]),
@@ -756,6 +763,9 @@ fn set_walls(world: &mut World, scene: &Scene) -> Result<(), HfError> {
                 world.set_wall_control(side, WallControl::Servo { target_stress })?;
             }
         }
+    }
+    if w.bottom_adhesion != dem::WallAdhesion::None {
+        world.set_wall_adhesion(WallSide::Bottom, w.bottom_adhesion)?;
     }
     Ok(())
 }

@@ -32,6 +32,12 @@ pub struct Summary {
     pub bonds: usize,
     /// Bonds broken so far.
     pub broken_bonds: usize,
+    /// With `walls.bottom_adhesion`: grain–bottom-wall bonds made, and how many have broken.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_bonds: Option<usize>,
+    /// With `walls.bottom_adhesion`: grain–bottom-wall bonds broken so far.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub broken_wall_bonds: Option<usize>,
     /// Out-of-plane thickness `t = 2·R_max`, m.
     pub thickness_m: f64,
     /// Mean normal stress on the left/right walls at the end, Pa (compressive positive).
@@ -103,6 +109,9 @@ impl Summary {
             self.bonds,
             self.broken_bonds
         ));
+        if let (Some(n), Some(b)) = (self.wall_bonds, self.broken_wall_bonds) {
+            s.push_str(&format!("  bottom-wall bonds {n}   broken {b}\n"));
+        }
         s.push_str(&format!(
             "  wall stress: horizontal {:.3} MPa, vertical {:.3} MPa   unbalanced force ratio {:.2e}\n",
             self.stress_horizontal_pa / 1e6,

@@ -348,6 +348,46 @@ fn servo_speed_reaches_the_world() {
     }
 }
 
+/// Bottom-wall adhesion on a removed (free) bottom wall, and an unknown adhesion word.
+#[test]
+fn bottom_adhesion_on_a_free_bottom() {
+    let m = bad(
+        "p2 = 20e6",
+        "p2 = 20e6\nbottom = \"free\"\nbottom_adhesion = \"bonded\"",
+    );
+    assert_names(&m, &["walls.bottom_adhesion = bonded", "free"]);
+    let m = bad("p2 = 20e6", "p2 = 20e6\nbottom_adhesion = \"glued\"");
+    assert_names(&m, &["bottom_adhesion", "glued"]);
+}
+
+/// The scene's bottom adhesion reaches the DEM world: every grain seated on the bottom wall at
+/// bonding is bonded to it (and none without the key).
+#[test]
+fn bottom_adhesion_reaches_the_world() {
+    for (extra, want) in [
+        ("", dem::WallAdhesion::None),
+        ("\nbottom_adhesion = \"bonded\"", dem::WallAdhesion::Bonded),
+        ("\nbottom_adhesion = \"roller\"", dem::WallAdhesion::Roller),
+    ] {
+        let text = format!(
+            "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6{extra}\n"
+        );
+        let s = Scene::from_toml(&text, "adhesion.toml", std::path::Path::new(".")).unwrap();
+        let sim = hf::Simulation::from_scene(&s).unwrap();
+        let w = sim.world();
+        let bottom = w.wall(dem::WallSide::Bottom).unwrap();
+        assert_eq!(bottom.adhesion(), want);
+        let seated = (0..w.len()).filter(|&i| bottom.u0(i) > 0.0).count();
+        assert!(seated >= 5, "{seated} grains seated on the bottom wall");
+        let n = w.wall_bonds().len();
+        if want == dem::WallAdhesion::None {
+            assert_eq!(n, 0);
+        } else {
+            assert_eq!(n, seated);
+        }
+    }
+}
+
 #[test]
 fn permeability_test_with_equal_pressures() {
     let m = bad(

@@ -66,6 +66,13 @@ pub struct WallsSection {
     /// the top wall lags and its stress rises far above the target.
     #[serde(default = "d_servo_max_speed")]
     pub servo_max_speed: f64,
+    /// How the grains seated on the bottom wall at bonding hold to it: `"none"` (default,
+    /// spec §1: push only), `"bonded"` (tension up to `T·R²`, Eq. 6: the rock continues below)
+    /// or `"roller"` (never leave it: a symmetry plane). Without it, fluid at the injection
+    /// pressure lifts the specimen off the bottom with no strength to overcome
+    /// (docs/coupling.md, "Session 6").
+    #[serde(default)]
+    pub bottom_adhesion: dem::WallAdhesion,
 }
 
 fn d_servo_max_speed() -> f64 {
@@ -90,6 +97,7 @@ impl Default for WallsSection {
             bottom: fixed(),
             total_stress: false,
             servo_max_speed: d_servo_max_speed(),
+            bottom_adhesion: dem::WallAdhesion::None,
         }
     }
 }
@@ -122,6 +130,13 @@ impl WallsSection {
                 "walls.servo_max_speed",
                 self.servo_max_speed,
                 "must be a speed in m/s, > 0",
+            ));
+        }
+        if self.bottom_adhesion != dem::WallAdhesion::None && self.bottom == WallMode::Free {
+            return Err(HfError::invalid(
+                "walls.bottom_adhesion",
+                format!("{:?}", self.bottom_adhesion).to_lowercase(),
+                "grains cannot hold to a bottom wall that is \"free\" (removed)",
             ));
         }
         for (f, m) in self.modes() {
