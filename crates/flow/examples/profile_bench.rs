@@ -3,7 +3,7 @@
 //! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
 //! target/release/examples/profile_bench` and divide by `REPS`.
 //! `MODE=explicit|implicit|sequence`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
-//! threshold), `PC=ic0|jacobi` (implicit preconditioner),
+//! threshold), `PC=dilu|ic0|jacobi` (implicit preconditioner),
 //! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
@@ -102,6 +102,7 @@ fn main() {
             preconditioner: match env("PC", String::new()).as_str() {
                 "ic0" => flow::Preconditioner::Ic0,
                 "jacobi" => flow::Preconditioner::Jacobi,
+                "dilu" => flow::Preconditioner::Dilu,
                 _ => ImplicitOptions::default().preconditioner,
             },
             ..Default::default()

@@ -138,7 +138,7 @@ impl Default for ImplicitOptions {
             max_halvings: 10,
             jacobian_reuse: 10,
             linear_solver: LinearSolver::Pcg,
-            preconditioner: Preconditioner::Ic0,
+            preconditioner: Preconditioner::Dilu,
             // 1e-4: the EOS iteration then contracts by ~1e-4 per iteration from the linear
             // solve, below the Jacobian's own error; tighter only costs CG iterations.
             pcg_rel_tol: 1e-4,

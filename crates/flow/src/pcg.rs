@@ -18,8 +18,17 @@ pub enum Preconditioner {
     /// Diagonal scaling (one division per unknown and iteration).
     Jacobi,
     /// Incomplete Cholesky without fill, IC(0), in natural ordering.
-    #[default]
     Ic0,
+    /// Diagonal-modified incomplete Cholesky (D-ILU), `M = (D̃ + L) D̃⁻¹ (D̃ + Lᵀ)` with `L` the
+    /// matrix's own strictly lower part and the pivots `D̃_i = A_ii − Σ_{j<i} A_ij²/D̃_j`,
+    /// applied with Eisenstat's trick (one forward and one backward sweep per iteration, no
+    /// separate matrix–vector product). On a graph without triangles — the honeycomb of the
+    /// synthetic networks, and the dual graph of a triangulation except around vertices shared
+    /// by only three triangles — IC(0) drops every off-diagonal update, so this is IC(0) itself
+    /// at about half its cost per iteration; elsewhere it differs from IC(0) only in the
+    /// triangles' off-diagonals.
+    #[default]
+    Dilu,
 }
 
 /// Outcome of one PCG solve.
@@ -57,6 +66,10 @@ pub(crate) struct Pcg {
     z: Vec<f64>,
     d: Vec<f64>,
     q: Vec<f64>,
+    /// D-ILU pivots `D̃`, their inverses and `A_ii − 2·D̃_i` (Eisenstat's trick).
+    piv: Vec<f64>,
+    inv_piv: Vec<f64>,
+    e_piv: Vec<f64>,
 }
 
 /// Padded row-wise (ELLPACK) index of the off-diagonal entries: every row has exactly `k`
@@ -230,6 +243,9 @@ impl Pcg {
         if kind == Preconditioner::Jacobi {
             return Ok(());
         }
+        if kind == Preconditioner::Dilu {
+            return self.dilu_pivots(a);
+        }
         // Right-looking IC(0): updates outside the pattern are dropped.
         self.l.clear();
         self.l.extend_from_slice(a.values);
@@ -290,6 +306,11 @@ impl Pcg {
             self.e_diag
                 .extend(a.col_ptr[..n].iter().map(|&s| a.values[s]));
         }
+        if self.kind == Some(Preconditioner::Dilu) {
+            // Eisenstat's trick needs `A_ii − 2·D̃_i` of the current diagonal; the pivots of
+            // the current matrix cost one sweep (≈ 1 % of a CG iteration's work).
+            return self.dilu_pivots(a);
+        }
         Ok(())
     }
 
@@ -297,7 +318,6 @@ impl Pcg {
     /// preconditioner built by [`Pcg::prepare`], which stays SPD and so still a valid
     /// preconditioner (the implicit scheme's conductances change only where a flow reversed).
     pub(crate) fn refresh_values(&mut self, a: LowerCsc<'_>) -> Result<(), FlowError> {
-        self.refresh_diagonal(a)?;
         if let Some(e) = a.ell {
             gather_ell(&mut self.e_alo, &e.lo_slot, a.values);
             gather_ell(&mut self.e_aup, &e.up_slot, a.values);
@@ -305,7 +325,61 @@ impl Pcg {
             self.at.clear();
             self.at.extend(a.t_slot.iter().map(|&p| a.values[p]));
         }
-        Ok(())
+        // After the off-diagonals: the D-ILU pivots are rebuilt from them.
+        self.refresh_diagonal(a)
+    }
+
+    /// The D-ILU pivots `D̃_i = A_ii − Σ_{j<i} A_ij²/D̃_j` of the current values (see
+    /// [`Preconditioner::Dilu`]). They exist and exceed `Σ_{j>i} |A_ij|` for a strictly
+    /// diagonally dominant M-matrix (induction over i), which the implicit matrix is through
+    /// its capacities; anything else is reported as a breakdown.
+    fn dilu_pivots(&mut self, a: LowerCsc<'_>) -> Result<(), FlowError> {
+        let n = a.n();
+        for v in [&mut self.piv, &mut self.inv_piv, &mut self.e_piv] {
+            v.resize(n, 0.0);
+        }
+        let Pcg {
+            e_alo,
+            e_aup,
+            at,
+            piv,
+            inv_piv,
+            e_piv,
+            ..
+        } = self;
+        match a.ell {
+            Some(e) => match e.k {
+                2 => pivots(
+                    &EllRows::<2>::new(n, e, e_alo, e_aup),
+                    a,
+                    piv,
+                    inv_piv,
+                    e_piv,
+                ),
+                3 => pivots(
+                    &EllRows::<3>::new(n, e, e_alo, e_aup),
+                    a,
+                    piv,
+                    inv_piv,
+                    e_piv,
+                ),
+                4 => pivots(
+                    &EllRows::<4>::new(n, e, e_alo, e_aup),
+                    a,
+                    piv,
+                    inv_piv,
+                    e_piv,
+                ),
+                _ => pivots(
+                    &EllRows::<ELL_MAX>::new(n, e, e_alo, e_aup),
+                    a,
+                    piv,
+                    inv_piv,
+                    e_piv,
+                ),
+            },
+            None => pivots(&CsrRows { a, lo_val: at }, a, piv, inv_piv, e_piv),
+        }
     }
 
     /// `y = A x`, row by row (gathers only; fixed order).
@@ -443,6 +517,65 @@ impl Pcg {
         max_iterations: usize,
         stop_weight: Option<&[f64]>,
     ) -> PcgOutcome {
+        if self.kind == Some(Preconditioner::Dilu) {
+            let tol = (rel_tol * self.scaled_max(b)).max(abs_tol);
+            let Pcg {
+                inv_diag,
+                e_diag,
+                e_alo,
+                e_aup,
+                at,
+                piv,
+                inv_piv,
+                e_piv,
+                r,
+                z,
+                d,
+                q,
+                ..
+            } = self;
+            let wts = stop_weight.unwrap_or(inv_diag);
+            let diag_csr: Vec<f64>;
+            let diag: &[f64] = if a.ell.is_some() {
+                e_diag
+            } else {
+                diag_csr = a.col_ptr[..a.n()].iter().map(|&s| a.values[s]).collect();
+                &diag_csr
+            };
+            let sv = DiluSolve {
+                diag,
+                piv,
+                inv_piv,
+                e_piv,
+                rh: r,
+                dh: d,
+                t: z,
+                u: q,
+            };
+            return match a.ell {
+                Some(e) => {
+                    macro_rules! ell {
+                        ($k:expr) => {
+                            sv.run(
+                                &EllRows::<$k>::new(b.len(), e, e_alo, e_aup),
+                                b,
+                                x,
+                                tol,
+                                wts,
+                                max_iterations,
+                            )
+                        };
+                    }
+                    match e.k {
+                        2 => ell!(2),
+                        3 => ell!(3),
+                        4 => ell!(4),
+                        _ => ell!(ELL_MAX),
+                    }
+                }
+                None => sv.run(&CsrRows { a, lo_val: at }, b, x, tol, wts, max_iterations),
+            };
+        }
         let wts = stop_weight.unwrap_or(&self.inv_diag);
         let mut r = std::mem::take(&mut self.r);
         let mut z = std::mem::take(&mut self.z);
@@ -498,6 +631,305 @@ impl Pcg {
     }
 }
 
+/// Factor of the stopping tolerance below which the D-ILU solve forms its exact residual
+/// (see [`DiluSolve::run`]); measured on the reference benchmark, 4 never changed an
+/// iteration count.
+const EXACT_CHECK: f64 = 4.0;
+
+/// Row-wise access to the strictly lower and strictly upper off-diagonals of the matrix.
+trait Rows {
+    /// `Σ_{j<i} A_ij·x_j`.
+    fn lo(&self, i: usize, x: &[f64]) -> f64;
+    /// `Σ_{j>i} A_ij·x_j`.
+    fn up(&self, i: usize, x: &[f64]) -> f64;
+    /// `Σ_{j<i} A_ij²·x_j`.
+    fn lo_sq(&self, i: usize, x: &[f64]) -> f64;
+    /// Number of rows.
+    fn len(&self) -> usize;
+}
+
+/// ELL rows of width `K` (padding: column i itself, value 0; `x_i` must be finite), each
+/// row taken as a fixed-size array so that the inner loops are unrolled.
+struct EllRows<'a, const K: usize> {
+    lo_col: &'a [usize],
+    up_col: &'a [usize],
+    lo_val: &'a [f64],
+    up_val: &'a [f64],
+}
+
+impl<'a, const K: usize> EllRows<'a, K> {
+    fn new(n: usize, e: &'a EllIndex, lo_val: &'a [f64], up_val: &'a [f64]) -> Self {
+        Self {
+            lo_col: &e.lo_col[..n * K],
+            up_col: &e.up_col[..n * K],
+            lo_val: &lo_val[..n * K],
+            up_val: &up_val[..n * K],
+        }
+    }
+}
+
+/// Row `i` of a width-`K` ELL array.
+#[inline(always)]
+fn row<T, const K: usize>(a: &[T], i: usize) -> &[T; K] {
+    a[i * K..(i + 1) * K]
+        .try_into()
+        .expect("ELL rows have exactly K entries")
+}
+
+impl<const K: usize> Rows for EllRows<'_, K> {
+    #[inline(always)]
+    fn lo(&self, i: usize, x: &[f64]) -> f64 {
+        let (c, v) = (row::<_, K>(self.lo_col, i), row::<_, K>(self.lo_val, i));
+        let mut acc = 0.0;
+        for k in 0..K {
+            acc += v[k] * x[c[k]];
+        }
+        acc
+    }
+    #[inline(always)]
+    fn lo_sq(&self, i: usize, x: &[f64]) -> f64 {
+        let (c, v) = (row::<_, K>(self.lo_col, i), row::<_, K>(self.lo_val, i));
+        let mut acc = 0.0;
+        for k in 0..K {
+            acc += v[k] * v[k] * x[c[k]];
+        }
+        acc
+    }
+    #[inline(always)]
+    fn up(&self, i: usize, x: &[f64]) -> f64 {
+        let (c, v) = (row::<_, K>(self.up_col, i), row::<_, K>(self.up_val, i));
+        let mut acc = 0.0;
+        for k in 0..K {
+            acc += v[k] * x[c[k]];
+        }
+        acc
+    }
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.lo_col
+            .len()
+            .min(self.up_col.len())
+            .min(self.lo_val.len())
+            .min(self.up_val.len())
+            / K
+    }
+}
+
+/// CSR rows: the lower part row-wise (`t_*`, values gathered in `lo_val`), the upper part as
+/// the lower CSC's columns.
+struct CsrRows<'a> {
+    a: LowerCsc<'a>,
+    lo_val: &'a [f64],
+}
+
+impl Rows for CsrRows<'_> {
+    #[inline(always)]
+    fn lo(&self, i: usize, x: &[f64]) -> f64 {
+        let (s, e) = (self.a.t_ptr[i], self.a.t_ptr[i + 1]);
+        let mut acc = 0.0;
+        for (&c, &v) in self.a.t_col[s..e].iter().zip(&self.lo_val[s..e]) {
+            acc += v * x[c];
+        }
+        acc
+    }
+    #[inline(always)]
+    fn lo_sq(&self, i: usize, x: &[f64]) -> f64 {
+        let (s, e) = (self.a.t_ptr[i], self.a.t_ptr[i + 1]);
+        let mut acc = 0.0;
+        for (&c, &v) in self.a.t_col[s..e].iter().zip(&self.lo_val[s..e]) {
+            acc += v * v * x[c];
+        }
+        acc
+    }
+    #[inline(always)]
+    fn up(&self, i: usize, x: &[f64]) -> f64 {
+        let (s, e) = (self.a.col_ptr[i] + 1, self.a.col_ptr[i + 1]);
+        let mut acc = 0.0;
+        for (&r, &v) in self.a.row_idx[s..e].iter().zip(&self.a.values[s..e]) {
+            acc += v * x[r];
+        }
+        acc
+    }
+    fn len(&self) -> usize {
+        self.a.n()
+    }
+}
+
+/// The D-ILU pivots `D̃_i = A_ii − Σ_{j<i} A_ij²/D̃_j`, their inverses and `A_ii − 2·D̃_i`.
+fn pivots<R: Rows>(
+    rows: &R,
+    a: LowerCsc<'_>,
+    piv: &mut [f64],
+    inv_piv: &mut [f64],
+    e_piv: &mut [f64],
+) -> Result<(), FlowError> {
+    let n = a.n();
+    assert!(rows.len() >= n, "PCG: matrix and pivots disagree");
+    let (piv, inv_piv, e_piv) = (&mut piv[..n], &mut inv_piv[..n], &mut e_piv[..n]);
+    for i in 0..n {
+        // Padding reads inv_piv[i] (finite: 0 or the previous pivots') times 0.
+        let d = a.values[a.col_ptr[i]];
+        let pv = d - rows.lo_sq(i, inv_piv);
+        if !(pv > 0.0 && pv.is_finite()) {
+            return Err(FlowError::Solver(format!(
+                "D-ILU breakdown at unknown {i} (pivot {pv:e}): matrix not an M-matrix"
+            )));
+        }
+        piv[i] = pv;
+        inv_piv[i] = 1.0 / pv;
+        e_piv[i] = d - 2.0 * pv;
+    }
+    Ok(())
+}
+
+/// The D-ILU pivots and the work vectors of one Eisenstat-PCG solve.
+struct DiluSolve<'a> {
+    diag: &'a [f64],
+    piv: &'a [f64],
+    inv_piv: &'a [f64],
+    e_piv: &'a [f64],
+    /// Transformed residual `r̂ = P⁻¹ r`, direction `d̂ = Pᵀ d`, `t = P⁻ᵀ d̂`, and the
+    /// forward-sweep vector (`d̂ + E t`, overwritten by `P⁻¹(d̂ + E t)`).
+    rh: &'a mut [f64],
+    dh: &'a mut [f64],
+    t: &'a mut [f64],
+    u: &'a mut [f64],
+}
+
+impl DiluSolve<'_> {
+    /// [`Pcg::solve`] with the D-ILU preconditioner by Eisenstat's trick (S. C. Eisenstat,
+    /// SIAM J. Sci. Stat. Comput. 2 (1981) 1–4). With `A = L + D + Lᵀ`, `P = D̃ + L` and
+    /// `E = D − 2D̃`, `A = P + Pᵀ + E`, so `P⁻¹ A P⁻ᵀ d̂ = t + P⁻¹(d̂ + E t)` with `t = P⁻ᵀ d̂`:
+    /// CG on `A` preconditioned by `M = P D̃⁻¹ Pᵀ` is run on the transformed residual
+    /// `r̂ = P⁻¹ r` and direction `d̂ = Pᵀ d` (so `d = t`, `z = P⁻ᵀ D̃ r̂`, `r·z = r̂·D̃ r̂`),
+    /// at one backward and one forward sweep per iteration instead of a product and two
+    /// sweeps. The stopping test uses the residual `r = P r̂` itself (a lower sweep fused into
+    /// the update loop), so the rule is exactly that of [`Pcg::solve`].
+    #[allow(clippy::too_many_arguments)]
+    fn run<R: Rows>(
+        self,
+        rows: &R,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        wts: &[f64],
+        max_iterations: usize,
+    ) -> PcgOutcome {
+        let n = b.len();
+        let Self {
+            diag,
+            piv,
+            inv_piv,
+            e_piv,
+            rh,
+            dh,
+            t,
+            u,
+        } = self;
+        // Every per-row array re-sliced to exactly n rows: the loops over 0..n then carry no
+        // bounds checks but the gathers'.
+        assert!(rows.len() >= n, "PCG: matrix and vectors disagree");
+        let (diag, piv, inv_piv, e_piv, wts) =
+            (&diag[..n], &piv[..n], &inv_piv[..n], &e_piv[..n], &wts[..n]);
+        let (rh, dh, t, u, x) = (
+            &mut rh[..n],
+            &mut dh[..n],
+            &mut t[..n],
+            &mut u[..n],
+            &mut x[..n],
+        );
+        // Initial residual r0 = b − A x0 (x0 = 0 in the implicit scheme: no product).
+        if x.iter().all(|&v| v == 0.0) {
+            u.copy_from_slice(b);
+        } else {
+            for i in 0..n {
+                u[i] = b[i] - (diag[i] * x[i] + rows.lo(i, x) + rows.up(i, x));
+            }
+        }
+        let mut res = weighted_max(u, wts);
+        let mut it = 0;
+        if res > tol {
+            // Finite padding reads (ELL padding points at row i itself with value 0).
+            rh.iter_mut().for_each(|v| *v = 0.0);
+            // r̂ = P⁻¹ r0, forward.
+            let mut rz = 0.0;
+            for i in 0..n {
+                let v = (u[i] - rows.lo(i, rh)) * inv_piv[i];
+                rh[i] = v;
+                rz += piv[i] * v * v;
+            }
+            dh.iter_mut().for_each(|v| *v = 0.0);
+            t.iter_mut().for_each(|v| *v = 0.0);
+            let mut beta = 0.0;
+            while it < max_iterations {
+                it += 1;
+                // Backward: d̂ = D̃ r̂ + β d̂ (= Pᵀ(z + β d)), t = P⁻ᵀ d̂, u = d̂ + E t.
+                for i in (0..n).rev() {
+                    let d = piv[i] * rh[i] + beta * dh[i];
+                    dh[i] = d;
+                    let ti = (d - rows.up(i, t)) * inv_piv[i];
+                    t[i] = ti;
+                    u[i] = d + e_piv[i] * ti;
+                }
+                // Forward: u ← P⁻¹ u; P⁻¹ A d = t + u; d·A d = d̂·(t + u).
+                let mut dq = 0.0;
+                for i in 0..n {
+                    let v = (u[i] - rows.lo(i, u)) * inv_piv[i];
+                    u[i] = v;
+                    dq += dh[i] * (t[i] + v);
+                }
+                if !(dq > 0.0) {
+                    break;
+                }
+                let alpha = rz / dq;
+                // x += α d, r̂ −= α P⁻¹ A d, and the estimate max_i |D̃_i r̂_i|·w_i of the
+                // stopping test's residual r = P r̂ = D̃ r̂ + L r̂ (equal where the capacity
+                // dominates the row).
+                let mut rz_new = 0.0;
+                let mut est: f64 = 0.0;
+                for i in 0..n {
+                    x[i] += alpha * t[i];
+                    let v = rh[i] - alpha * (t[i] + u[i]);
+                    rh[i] = v;
+                    let dv = piv[i] * v;
+                    rz_new += dv * v;
+                    est = est.max((dv * wts[i]).abs());
+                }
+                // The exact residual (one lower sweep) only near the tolerance: an estimate
+                // far above it can only mean one more iteration than the exact test, never
+                // an earlier stop.
+                if est <= EXACT_CHECK * tol {
+                    res = 0.0;
+                    for i in 0..n {
+                        let r = piv[i] * rh[i] + rows.lo(i, rh);
+                        res = res.max((r * wts[i]).abs());
+                    }
+                    if res <= tol {
+                        break;
+                    }
+                } else {
+                    res = f64::INFINITY;
+                }
+                beta = rz_new / rz;
+                rz = rz_new;
+            }
+        }
+        if res == f64::INFINITY {
+            // Stopped at the iteration cap without an exact residual: form it for the report.
+            res = 0.0;
+            for i in 0..n {
+                let r = piv[i] * rh[i] + rows.lo(i, rh);
+                res = res.max((r * wts[i]).abs());
+            }
+        }
+        PcgOutcome {
+            iterations: it,
+            scaled_residual: res,
+            converged: res <= tol,
+        }
+    }
+}
+
 /// `max_i |r_i|·w_i`.
 fn weighted_max(r: &[f64], w: &[f64]) -> f64 {
     r.iter()
@@ -517,7 +949,7 @@ mod tests {
     use crate::sparse::LaplacianPattern;
 
     /// A 300-unknown SPD Laplacian-plus-diagonal with weights spanning 6 decades (as the VP
-    /// capacities do): PCG with either preconditioner reproduces the Cholesky solution (PCG
+    /// capacities do): PCG with every preconditioner reproduces the Cholesky solution (PCG
     /// asked for 1e-12 in its scaled residual; solution checked to 1e-9 of its largest entry,
     /// leaving a factor 1000 for the condition number). Two graphs: a banded one (rows of
     /// degree ≤ 4, the ELL kernels) and one with hubs of degree 30 (the CSR kernels).
@@ -561,7 +993,12 @@ mod tests {
         let mut exact = b.clone();
         pat.solve(&mut exact);
         let scale = exact.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        for kind in [Preconditioner::Jacobi, Preconditioner::Ic0] {
+        let mut sols = Vec::new();
+        for kind in [
+            Preconditioner::Jacobi,
+            Preconditioner::Ic0,
+            Preconditioner::Dilu,
+        ] {
             let mut pcg = Pcg::default();
             pcg.prepare(pat.lower(), kind).unwrap();
             let mut x = vec![0.0; n];
@@ -573,6 +1010,24 @@ mod tests {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             assert!(err <= 1e-9 * scale, "{kind:?}: error {err:e} of {scale:e}");
+            sols.push((o, x));
+        }
+        if !hubs {
+            // The banded graph (a grid: 4-cycles, no triangles) drops no off-diagonal update
+            // in IC(0), so D-ILU is the same preconditioner: same iteration count, and the
+            // same iterates up to the round-off of the other operation order (1e-12 of the
+            // solution, far below the 1e-9 solve accuracy asserted above).
+            let ((oi, xi), (od, xd)) = (&sols[1], &sols[2]);
+            assert_eq!(oi.iterations, od.iterations, "IC(0) {oi:?} vs D-ILU {od:?}");
+            let d = xi
+                .iter()
+                .zip(xd)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                d <= 1e-12 * scale,
+                "IC(0) vs D-ILU iterates differ by {d:e}"
+            );
         }
     }
 }

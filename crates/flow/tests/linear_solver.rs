@@ -1,4 +1,4 @@
-//! The implicit step's linear solvers (sparse Cholesky, PCG with Jacobi or IC(0)) give the same
+//! The implicit step's linear solvers (sparse Cholesky, PCG with Jacobi, IC(0) or D-ILU) give the same
 //! EOS-consistent state: the converged answer is decided by the exact EOS residual, so the
 //! solvers may differ only within the EOS tolerance.
 
@@ -38,7 +38,11 @@ fn pcg_and_cholesky_agree_within_the_eos_tolerance() {
             ..Default::default()
         };
         let reference = run(&fl, &s, aq, &chol);
-        for pc in [Preconditioner::Jacobi, Preconditioner::Ic0] {
+        for pc in [
+            Preconditioner::Jacobi,
+            Preconditioner::Ic0,
+            Preconditioner::Dilu,
+        ] {
             let opt = ImplicitOptions {
                 linear_solver: LinearSolver::Pcg,
                 preconditioner: pc,
