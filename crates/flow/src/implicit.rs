@@ -381,17 +381,29 @@ impl ImplicitSolver {
     /// then the positivity limiter. Fills `fq, fp, lfq, lfp`.
     fn mass_fluxes(&mut self, net: &Network, st: &FlowState, fl: &Fluids, dt: f64) -> u64 {
         let (a, b) = (net.vp_a(), net.vp_b());
-        self.out_q.iter_mut().for_each(|x| *x = 0.0);
-        self.out_p.iter_mut().for_each(|x| *x = 0.0);
+        // Outflows (per donor) and inflows (per receiver) of each phase in the same pass as
+        // the fluxes: the positivity test below needs both, and in the common case nothing
+        // else.
+        for v in [
+            &mut self.out_q,
+            &mut self.out_p,
+            &mut self.in_q,
+            &mut self.in_p,
+        ] {
+            v.iter_mut().for_each(|x| *x = 0.0);
+        }
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
             let dp = self.p[ia] - self.p[ib];
-            let (up, k) = if dp >= 0.0 { (ia, 0) } else { (ib, 2) };
+            let (up, dn, k) = if dp >= 0.0 { (ia, ib, 0) } else { (ib, ia, 2) };
             let w = &self.wc[c];
-            self.fq[c] = w[k] * dp;
-            self.fp[c] = w[k + 1] * dp;
-            self.out_q[up] += self.fq[c].abs();
-            self.out_p[up] += self.fp[c].abs();
+            let (fq, fp) = (w[k] * dp, w[k + 1] * dp);
+            self.fq[c] = fq;
+            self.fp[c] = fp;
+            self.out_q[up] += fq.abs();
+            self.out_p[up] += fp.abs();
+            self.in_q[dn] += fq.abs();
+            self.in_p[dn] += fp.abs();
         }
         let (lv, lr, lh, ltl) = (
             net.link_vp(),
@@ -412,6 +424,12 @@ impl ImplicitSolver {
                 self.out_q[i] += self.lfq[l].abs();
                 self.out_p[i] += self.lfp[l].abs();
             }
+            if self.lfq[l] > 0.0 {
+                self.in_q[i] += self.lfq[l];
+            }
+            if self.lfp[l] > 0.0 {
+                self.in_p[i] += self.lfp[l];
+            }
         }
         // Positivity: a donor may give at most what it holds at level n plus what it receives
         // within the step, `dt·λ_i·out_i ≤ m_i^n + dt·in_i(λ)`. Bounding the outflow by m^n
@@ -424,30 +442,6 @@ impl ImplicitSolver {
         // inflows scaled by the donors' previous `λ`, which only grow, so every sweep's `λ`
         // keeps every mass ≥ 0 and the sweeps can stop at any point (at the first sweep that
         // changes nothing, or after `LIMITER_SWEEPS`).
-        for i in 0..net.n_vp() {
-            self.in_q[i] = 0.0;
-            self.in_p[i] = 0.0;
-        }
-        for l in 0..lv.len() {
-            let i = lv[l] as usize;
-            if self.lfq[l] > 0.0 {
-                self.in_q[i] += self.lfq[l];
-            }
-            if self.lfp[l] > 0.0 {
-                self.in_p[i] += self.lfp[l];
-            }
-        }
-        self.res_in_q.clone_from(&self.in_q);
-        self.res_in_p.clone_from(&self.in_p);
-        for c in 0..a.len() {
-            let dn = if self.p[a[c] as usize] - self.p[b[c] as usize] >= 0.0 {
-                b[c]
-            } else {
-                a[c]
-            } as usize;
-            self.in_q[dn] += self.fq[c].abs();
-            self.in_p[dn] += self.fp[c].abs();
-        }
         let needs =
             |m: f64, out: f64, inflow: f64| dt * out > (1.0 - LIMITER_MARGIN) * (m + dt * inflow);
         let any = (0..net.n_vp()).any(|i| {
@@ -457,6 +451,18 @@ impl ImplicitSolver {
         if !any {
             // No donor is limited (the common case): skip the scaling passes.
             return 0;
+        }
+        // The inflows from reservoirs alone (never limited): the sweeps' starting credit.
+        self.res_in_q.iter_mut().for_each(|x| *x = 0.0);
+        self.res_in_p.iter_mut().for_each(|x| *x = 0.0);
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            if self.lfq[l] > 0.0 {
+                self.res_in_q[i] += self.lfq[l];
+            }
+            if self.lfp[l] > 0.0 {
+                self.res_in_p[i] += self.lfp[l];
+            }
         }
         // The margin keeps a limited phase's new mass ≥ 1e-10 of its throughput instead of at
         // a round-off zero: the flux sums (here, and wherever the transported masses are
@@ -986,6 +992,9 @@ impl ImplicitSolver {
         // Whether the previous pass was followed by local projections (then the next one is
         // followed by a Newton step, so the two alternate).
         let mut projected_last = false;
+        // Whether `mq, mp, split` hold this attempt's previous pass (v1 and T are fixed within
+        // an attempt), so that a VP can start from, or reuse, its previous iterate's split.
+        let mut have_prev = false;
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
             let limited = self.mass_fluxes(net, st, fl, dt);
@@ -1058,10 +1067,25 @@ impl ImplicitSolver {
                             // left (|m| ~ 1 ulp of m^n).
                             let mq = (st_ref.m_q[i] + dt * nq).max(0.0);
                             let mp = (st_ref.m_p[i] + dt * np).max(0.0);
+                            // The previous iterate's split: reused as it is if the masses did
+                            // not change (far from the front, and after local projections
+                            // everywhere but next to the projected VPs), else the warm start.
+                            let prev = if have_prev { split[m] } else { None };
+                            let same = mq == mq_out[m] && mp == mp_out[m];
+                            let found = match prev {
+                                Some(s) if same => Ok(s),
+                                _ => st_ref.split_warm(
+                                    i,
+                                    mq,
+                                    mp,
+                                    v1[i],
+                                    prev.as_ref().map(|s| (mq_out[m], mp_out[m], v1[i], s)),
+                                ),
+                            };
                             mq_out[m] = mq;
                             mp_out[m] = mp;
                             over[m] = false;
-                            let s = match st_ref.split_at(i, mq, mp, v1[i]) {
+                            let s = match found {
                                 Ok(s) => s,
                                 Err(FlowError::BadState { state, .. })
                                     if state == SplitFailure::Overfilled.describe() =>
@@ -1091,6 +1115,7 @@ impl ImplicitSolver {
                 )
                 .reduce(|| (usize::MAX, Ok((0.0, true, 0))), combine);
             let (max_res, ok, n_over) = res?;
+            have_prev = true;
             if n_over > 0 || (!ok && !projected_last) {
                 // Local projections (nonlinear Gauss–Seidel, in index order) of
                 // - VPs whose iterate overfilled them: Newton overshot (the EOS stiffens by
@@ -1154,6 +1179,7 @@ impl ImplicitSolver {
                     st.volume[i] = self.v1[i];
                     let s = self.split[i].expect("split computed above");
                     st.store(i, &s);
+                    st.remember(i, &s);
                 }
                 st.flux_q.copy_from_slice(&self.fq);
                 st.flux_p.copy_from_slice(&self.fp);

@@ -142,6 +142,21 @@ impl SplitMemo {
         Found::Vacant(Vacant(slot))
     }
 
+    /// Stores `s` as VP `i`'s split of `key` (no lock: exclusive access; ignored if the memo
+    /// is not sized).
+    #[inline]
+    pub fn put(&mut self, i: usize, key: &MemoKey, s: &PhaseSplit) {
+        if let Some(slot) = self.slots.get_mut(i) {
+            let slot = match slot.get_mut() {
+                Ok(g) => g,
+                Err(p) => p.into_inner(),
+            };
+            slot.valid = true;
+            slot.key = *key;
+            slot.split = *s;
+        }
+    }
+
     /// `(hits, misses)` summed over the slots.
     pub fn stats(&self) -> (u64, u64) {
         self.slots

@@ -398,6 +398,39 @@ impl FlowState {
         Ok(s)
     }
 
+    /// Phase split of VP `i` warm-started from `warm` = the masses, volume and split of an
+    /// earlier solve at the same temperature (the implicit EOS iteration's previous iterate),
+    /// or from the state when `None`; without the memo (the implicit pass hands every VP new
+    /// masses, so a lookup would not pay; [`FlowState::remember`] files the accepted splits).
+    #[inline]
+    pub(crate) fn split_warm(
+        &self,
+        i: usize,
+        m_q: f64,
+        m_p: f64,
+        volume: f64,
+        warm: Option<(f64, f64, f64, &PhaseSplit)>,
+    ) -> Result<PhaseSplit, FlowError> {
+        let prior = match warm {
+            Some((mq, mp, v, s)) => Prior::of(&[mq.to_bits(), mp.to_bits(), v.to_bits(), 0], s),
+            None => self.prior(i),
+        };
+        predict_split(&self.coef[i], &prior, i, m_q, m_p, volume)
+    }
+
+    /// Files the split just stored into VP `i` (its current masses, volume and temperature)
+    /// in the memo, so that [`FlowState::update_eos`] reuses it as if `split_at` had made it.
+    #[inline]
+    pub(crate) fn remember(&mut self, i: usize, s: &PhaseSplit) {
+        let key = [
+            self.m_q[i].to_bits(),
+            self.m_p[i].to_bits(),
+            self.volume[i].to_bits(),
+            self.coef[i].t.to_bits(),
+        ];
+        self.memo.put(i, &key, s);
+    }
+
     /// The prior state of VP `i` (what the split predictor reads).
     #[inline]
     fn prior(&self, i: usize) -> Prior {
