@@ -392,18 +392,32 @@ impl ImplicitSolver {
         ] {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
-        for c in 0..a.len() {
-            let (ia, ib) = (a[c] as usize, b[c] as usize);
-            let dp = self.p[ia] - self.p[ib];
-            let (up, dn, k) = if dp >= 0.0 { (ia, ib, 0) } else { (ib, ia, 2) };
-            let w = &self.wc[c];
-            let (fq, fp) = (w[k] * dp, w[k + 1] * dp);
-            self.fq[c] = fq;
-            self.fp[c] = fp;
-            self.out_q[up] += fq.abs();
-            self.out_p[up] += fp.abs();
-            self.in_q[dn] += fq.abs();
-            self.in_p[dn] += fp.abs();
+        {
+            // Zipped per-channel arrays: only the per-VP accesses carry bounds checks.
+            let (p, out_q, out_p, in_q, in_p) = (
+                &self.p,
+                &mut self.out_q,
+                &mut self.out_p,
+                &mut self.in_q,
+                &mut self.in_p,
+            );
+            let chans = a
+                .iter()
+                .zip(b)
+                .zip(&self.wc)
+                .zip(self.fq.iter_mut().zip(self.fp.iter_mut()));
+            for (((&ia, &ib), w), (fq_c, fp_c)) in chans {
+                let (ia, ib) = (ia as usize, ib as usize);
+                let dp = p[ia] - p[ib];
+                let (up, dn, k) = if dp >= 0.0 { (ia, ib, 0) } else { (ib, ia, 2) };
+                let (fq, fp) = (w[k] * dp, w[k + 1] * dp);
+                *fq_c = fq;
+                *fp_c = fp;
+                out_q[up] += fq.abs();
+                out_p[up] += fp.abs();
+                in_q[dn] += fq.abs();
+                in_p[dn] += fp.abs();
+            }
         }
         let (lv, lr, lh, ltl) = (
             net.link_vp(),
@@ -444,10 +458,13 @@ impl ImplicitSolver {
         // changes nothing, or after `LIMITER_SWEEPS`).
         let needs =
             |m: f64, out: f64, inflow: f64| dt * out > (1.0 - LIMITER_MARGIN) * (m + dt * inflow);
-        let any = (0..net.n_vp()).any(|i| {
-            needs(st.m_q[i], self.out_q[i], self.in_q[i])
-                || needs(st.m_p[i], self.out_p[i], self.in_p[i])
-        });
+        let any = st
+            .m_q
+            .iter()
+            .zip(&self.out_q)
+            .zip(&self.in_q)
+            .zip(st.m_p.iter().zip(&self.out_p).zip(&self.in_p))
+            .any(|(((&mq, &oq), &iq), ((&mp, &op), &ip))| needs(mq, oq, iq) || needs(mp, op, ip));
         if !any {
             // No donor is limited (the common case): skip the scaling passes.
             return 0;
@@ -1070,45 +1087,47 @@ impl ImplicitSolver {
                             // The previous iterate's split: reused as it is if the masses did
                             // not change (far from the front, and after local projections
                             // everywhere but next to the projected VPs), else the warm start.
-                            let prev = if have_prev { split[m] } else { None };
                             let same = mq == mq_out[m] && mp == mp_out[m];
-                            let found = match prev {
-                                Some(s) if same => Ok(s),
-                                _ => st_ref.split_warm(
-                                    i,
-                                    mq,
-                                    mp,
-                                    v1[i],
-                                    prev.as_ref().map(|s| (mq_out[m], mp_out[m], v1[i], s)),
-                                ),
-                            };
+                            if !(have_prev && same && split[m].is_some()) {
+                                // In place: the split is ~100 bytes, copied only once.
+                                let warm = if have_prev {
+                                    split[m].as_ref().map(|s| (mq_out[m], mp_out[m], v1[i], s))
+                                } else {
+                                    None
+                                };
+                                match st_ref.split_warm(i, mq, mp, v1[i], warm) {
+                                    Ok(s) => split[m] = Some(s),
+                                    Err(FlowError::BadState { state, .. })
+                                        if state == SplitFailure::Overfilled.describe() =>
+                                    {
+                                        // An iterate whose outflow is too small to make room:
+                                        // re-solved locally below, not a failed attempt.
+                                        mq_out[m] = mq;
+                                        mp_out[m] = mp;
+                                        over[m] = true;
+                                        n_over += 1;
+                                        ok = false;
+                                        rhs[m] = 0.0;
+                                        split[m] = None;
+                                        continue;
+                                    }
+                                    Err(e) => return (i0, Err(e)),
+                                }
+                            }
                             mq_out[m] = mq;
                             mp_out[m] = mp;
                             over[m] = false;
-                            let s = match found {
-                                Ok(s) => s,
-                                Err(FlowError::BadState { state, .. })
-                                    if state == SplitFailure::Overfilled.describe() =>
-                                {
-                                    // An iterate whose outflow is too small to make room:
-                                    // re-solved locally below, not a failed attempt.
-                                    over[m] = true;
-                                    n_over += 1;
-                                    ok = false;
-                                    rhs[m] = 0.0;
-                                    split[m] = None;
-                                    continue;
-                                }
-                                Err(e) => return (i0, Err(e)),
+                            let p_eos = match &split[m] {
+                                Some(s) => s.pressure,
+                                None => unreachable!("split stored above"),
                             };
-                            let r = s.pressure - p_it[i];
-                            let tol = abs_tol + rel_tol * s.pressure.abs();
+                            let r = p_eos - p_it[i];
+                            let tol = abs_tol + rel_tol * p_eos.abs();
                             max_res = max_res.max(r.abs());
                             if r.abs() > tol {
                                 ok = false;
                             }
                             rhs[m] = cap_f[i] * r;
-                            split[m] = Some(s);
                         }
                         (i0, Ok((max_res, ok, n_over)))
                     },
