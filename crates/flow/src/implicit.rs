@@ -178,6 +178,120 @@ pub struct ImplicitReport {
     pub predicted: usize,
 }
 
+/// Net phase mass inflows `(Σ F_q, Σ F_p)` [kg/s] of VP i from its channels (CSR order: each
+/// channel's flux added at `vp_b`, subtracted at `vp_a`) and reservoir links.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn gather(
+    i: usize,
+    ptr: &[u32],
+    adj: &[u32],
+    lptr: &[u32],
+    lidx: &[u32],
+    fq: &[f64],
+    fp: &[f64],
+    lfq: &[f64],
+    lfp: &[f64],
+) -> (f64, f64) {
+    let (mut nq, mut np) = (0.0, 0.0);
+    for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+        let c = (e >> 1) as usize;
+        if e & 1 == 1 {
+            nq += fq[c];
+            np += fp[c];
+        } else {
+            nq -= fq[c];
+            np -= fp[c];
+        }
+    }
+    for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+        nq += lfq[l as usize];
+        np += lfp[l as usize];
+    }
+    (nq, np)
+}
+
+/// One VP's entries of the EOS pass (trial masses, split, overfill flag, Newton right-hand
+/// side).
+struct VpSlot<'a> {
+    mq: &'a mut f64,
+    mp: &'a mut f64,
+    split: &'a mut Option<PhaseSplit>,
+    over: &'a mut bool,
+    rhs: &'a mut f64,
+}
+
+/// The EOS evaluation of VP i in a pass: trial masses `m^n + Δt·(nq, np)`, their phase split
+/// (the previous iterate's reused if the masses did not change, else warm-started from it),
+/// the residual `r = P_eos − P^k` and the Newton right-hand side `c_i·r`. `Some((r, beyond
+/// tolerance))`, or `None` for an iterate whose masses do not fit (re-solved locally by the
+/// caller, not a failed attempt).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn eos_vp(
+    st: &FlowState,
+    i: usize,
+    nq: f64,
+    np: f64,
+    dt: f64,
+    v1: f64,
+    have_prev: bool,
+    slot: VpSlot<'_>,
+    p_it: f64,
+    cap_f: f64,
+    abs_tol: f64,
+    rel_tol: f64,
+) -> Result<Option<(f64, bool)>, FlowError> {
+    let VpSlot {
+        mq: mq_out,
+        mp: mp_out,
+        split,
+        over,
+        rhs,
+    } = slot;
+    // The limiter bounds outflow by the level-n mass plus the credited inflow, so a negative
+    // value here is round-off of a phase that fully left (|m| ~ 1 ulp of m^n).
+    let mq = (st.m_q[i] + dt * nq).max(0.0);
+    let mp = (st.m_p[i] + dt * np).max(0.0);
+    // The previous iterate's split: reused as it is if the masses did not change (far from
+    // the front, and after local projections everywhere but next to the projected VPs), else
+    // the warm start.
+    let same = mq == *mq_out && mp == *mp_out;
+    if !(have_prev && same && split.is_some()) {
+        // In place: the split is ~100 bytes, copied only once.
+        let warm = if have_prev {
+            split.as_ref().map(|s| (*mq_out, *mp_out, v1, s))
+        } else {
+            None
+        };
+        match st.split_warm(i, mq, mp, v1, warm) {
+            Ok(s) => *split = Some(s),
+            Err(FlowError::BadState { state, .. })
+                if state == SplitFailure::Overfilled.describe() =>
+            {
+                *mq_out = mq;
+                *mp_out = mp;
+                *over = true;
+                *rhs = 0.0;
+                *split = None;
+                return Ok(None);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    *mq_out = mq;
+    *mp_out = mp;
+    *over = false;
+    let p_eos = match split {
+        Some(s) => s.pressure,
+        None => unreachable!("split stored above"),
+    };
+    let r = p_eos - p_it;
+    let tol = abs_tol + rel_tol * p_eos.abs();
+    *rhs = cap_f * r;
+    Ok(Some((r, r.abs() > tol)))
+}
+
 /// Buffers and the cached symbolic factorisation of the implicit scheme.
 #[derive(Debug, Default)]
 pub struct ImplicitSolver {
@@ -231,6 +345,13 @@ pub struct ImplicitSolver {
     wc: Vec<[f64; 4]>,
     pcg: Pcg,
     x: Vec<f64>,
+    /// VPs projected in the current round, and a per-VP mark of those whose masses they
+    /// change (see [`ImplicitSolver::local_pass`]).
+    proj: Vec<usize>,
+    touched: Vec<bool>,
+    affected: Vec<usize>,
+    /// Always make full EOS passes, also after projections (the unit test's reference).
+    full_passes_only: bool,
 }
 
 impl ImplicitSolver {
@@ -285,6 +406,8 @@ impl ImplicitSolver {
         }
         self.split.resize(n, None);
         self.overfilled.resize(n, false);
+        self.touched.clear();
+        self.touched.resize(n, false);
         self.wc.resize(nc, [0.0; 4]);
         self.lw.resize(nl, [0.0; 2]);
         Ok(reuse)
@@ -835,6 +958,150 @@ impl ImplicitSolver {
         Ok(hi)
     }
 
+    /// The EOS pass after local projections of `self.proj`, evaluated where it can differ
+    /// from the previous pass: only the projected VPs' pressures moved, so only their
+    /// channels' and links' fluxes change, and only their own and their neighbours' masses.
+    /// Those fluxes are recomputed as in [`Self::mass_fluxes`], those VPs re-evaluated as in
+    /// the full pass, and the residual maximum taken over all VPs, so the result is the full
+    /// pass's bit for bit (the untouched VPs keep their splits there too). `None` (make the
+    /// full pass) if a touched VP would need the positivity limiter: the caller only asks
+    /// when the previous full pass limited nothing.
+    fn local_pass(
+        &mut self,
+        net: &Network,
+        st: &FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ImplicitOptions,
+    ) -> Result<Option<(f64, bool, usize)>, FlowError> {
+        let (a, b) = (net.vp_a(), net.vp_b());
+        let (ptr, adj) = net.adjacency();
+        let (lptr, lidx) = net.vp_links();
+        let (lr, lh, ltl) = (
+            net.link_reservoir(),
+            net.link_apertures(),
+            net.link_t_over_l(),
+        );
+        self.affected.clear();
+        for &i in &self.proj {
+            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                let c = (e >> 1) as usize;
+                let (ia, ib) = (a[c] as usize, b[c] as usize);
+                let dp = self.p[ia] - self.p[ib];
+                let k = if dp >= 0.0 { 0 } else { 2 };
+                let w = &self.wc[c];
+                self.fq[c] = w[k] * dp;
+                self.fp[c] = w[k + 1] * dp;
+                for j in [ia, ib] {
+                    if !self.touched[j] {
+                        self.touched[j] = true;
+                        self.affected.push(j);
+                    }
+                }
+            }
+            for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
+                let l = l as usize;
+                let r = &self.res[lr[l] as usize];
+                let dp = r.pressure - self.p[i];
+                let (aq, ap, rq, rp) = r.upwind(st, i, dp);
+                let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
+                self.lw[l] = [rq * cq * ltl[l], rp * cp * ltl[l]];
+                self.lfq[l] = self.lw[l][0] * dp;
+                self.lfp[l] = self.lw[l][1] * dp;
+            }
+            if !self.touched[i] {
+                self.touched[i] = true;
+                self.affected.push(i);
+            }
+        }
+        // Increasing index: the lowest failing VP's error, as in the full pass.
+        self.affected.sort_unstable();
+        for &j in &self.affected {
+            self.touched[j] = false;
+        }
+        // The positivity test of the touched VPs, summed in the order of `mass_fluxes`
+        // (channels in index order, then links), so the decision is the full pass's.
+        let needs =
+            |m: f64, out: f64, inflow: f64| dt * out > (1.0 - LIMITER_MARGIN) * (m + dt * inflow);
+        for &j in &self.affected {
+            let (mut oq, mut op, mut iq, mut ip) = (0.0, 0.0, 0.0, 0.0);
+            for &e in &adj[ptr[j] as usize..ptr[j + 1] as usize] {
+                let c = (e >> 1) as usize;
+                let up = if self.p[a[c] as usize] - self.p[b[c] as usize] >= 0.0 {
+                    a[c]
+                } else {
+                    b[c]
+                } as usize;
+                if up == j {
+                    oq += self.fq[c].abs();
+                    op += self.fp[c].abs();
+                } else {
+                    iq += self.fq[c].abs();
+                    ip += self.fp[c].abs();
+                }
+            }
+            for &l in &lidx[lptr[j] as usize..lptr[j + 1] as usize] {
+                let l = l as usize;
+                if self.res[lr[l] as usize].pressure - self.p[j] < 0.0 {
+                    oq += self.lfq[l].abs();
+                    op += self.lfp[l].abs();
+                }
+                if self.lfq[l] > 0.0 {
+                    iq += self.lfq[l];
+                }
+                if self.lfp[l] > 0.0 {
+                    ip += self.lfp[l];
+                }
+            }
+            if needs(st.m_q[j], oq, iq) || needs(st.m_p[j], op, ip) {
+                return Ok(None);
+            }
+        }
+        let (abs_tol, rel_tol) = (opt.abs_tol, opt.rel_tol);
+        for &j in &self.affected {
+            let (nq, np) = gather(
+                j, ptr, adj, lptr, lidx, &self.fq, &self.fp, &self.lfq, &self.lfp,
+            );
+            self.net_q[j] = nq;
+            self.net_p[j] = np;
+            let slot = VpSlot {
+                mq: &mut self.mq[j],
+                mp: &mut self.mp[j],
+                split: &mut self.split[j],
+                over: &mut self.overfilled[j],
+                rhs: &mut self.rhs[j],
+            };
+            eos_vp(
+                st,
+                j,
+                nq,
+                np,
+                dt,
+                self.v1[j],
+                true,
+                slot,
+                self.p[j],
+                self.cap_f[j],
+                abs_tol,
+                rel_tol,
+            )?;
+        }
+        let (mut max_res, mut ok, mut n_over) = (0.0f64, true, 0);
+        for i in 0..net.n_vp() {
+            if self.overfilled[i] {
+                n_over += 1;
+                ok = false;
+            } else if let Some(s) = &self.split[i] {
+                let r = s.pressure - self.p[i];
+                max_res = max_res.max(r.abs());
+                if r.abs() > abs_tol + rel_tol * s.pressure.abs() {
+                    ok = false;
+                }
+            }
+        }
+        Ok(Some((max_res, ok, n_over)))
+    }
+
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
     fn linear_solve(&mut self, opt: &ImplicitOptions, rep: &mut ImplicitReport) {
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
@@ -1012,128 +1279,103 @@ impl ImplicitSolver {
         // Whether `mq, mp, split` hold this attempt's previous pass (v1 and T are fixed within
         // an attempt), so that a VP can start from, or reuse, its previous iterate's split.
         let mut have_prev = false;
+        // Fluxes scaled by the positivity limiter in the last full pass.
+        let mut limited = 0;
+        // A pass already made by `local_pass` (after projections).
+        let mut pending = None;
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
-            let limited = self.mass_fluxes(net, st, fl, dt);
-            // Masses from the fluxes: each flux added once and subtracted once (gathered per
-            // VP in CSR order), then the phase split, in one pass over the VPs — in parallel
-            // over fixed VP ranges (each VP's result is its own; the max and the flag are
-            // order-free; an error is the lowest failing VP's, as sequentially).
-            let (ptr, adj) = net.adjacency();
-            let (lptr, lidx) = net.vp_links();
-            let (fq, fp, lfq, lfp) = (&self.fq, &self.fp, &self.lfq, &self.lfp);
-            let (p_it, v1, cap_f) = (&self.p, &self.v1, &self.cap_f);
-            let (abs_tol, rel_tol) = (opt.abs_tol, opt.rel_tol);
-            let st_ref: &FlowState = st;
-            // Ok: (max |r| over the VPs that split, all within tolerance, overfilled VPs).
-            type Chunk = (usize, Result<(f64, bool, usize), FlowError>);
-            let combine = |a: Chunk, b: Chunk| -> Chunk {
-                match (&a.1, &b.1) {
-                    (Ok((ra, oa, na)), Ok((rb, ob, nb))) => (
-                        a.0.min(b.0),
-                        Ok((ra.max(*rb), *oa && *ob && na + nb == 0, na + nb)),
-                    ),
-                    (Err(_), Err(_)) => {
-                        if a.0 <= b.0 {
-                            a
-                        } else {
-                            b
+            let pass = match pending.take() {
+                Some(pass) => pass,
+                None => {
+                    limited = self.mass_fluxes(net, st, fl, dt);
+                    // Masses from the fluxes: each flux added once and subtracted once (gathered per
+                    // VP in CSR order), then the phase split, in one pass over the VPs — in parallel
+                    // over fixed VP ranges (each VP's result is its own; the max and the flag are
+                    // order-free; an error is the lowest failing VP's, as sequentially).
+                    let (ptr, adj) = net.adjacency();
+                    let (lptr, lidx) = net.vp_links();
+                    let (fq, fp, lfq, lfp) = (&self.fq, &self.fp, &self.lfq, &self.lfp);
+                    let (p_it, v1, cap_f) = (&self.p, &self.v1, &self.cap_f);
+                    let (abs_tol, rel_tol) = (opt.abs_tol, opt.rel_tol);
+                    let st_ref: &FlowState = st;
+                    // Ok: (max |r| over the VPs that split, all within tolerance, overfilled VPs).
+                    type Chunk = (usize, Result<(f64, bool, usize), FlowError>);
+                    let combine = |a: Chunk, b: Chunk| -> Chunk {
+                        match (&a.1, &b.1) {
+                            (Ok((ra, oa, na)), Ok((rb, ob, nb))) => (
+                                a.0.min(b.0),
+                                Ok((ra.max(*rb), *oa && *ob && na + nb == 0, na + nb)),
+                            ),
+                            (Err(_), Err(_)) => {
+                                if a.0 <= b.0 {
+                                    a
+                                } else {
+                                    b
+                                }
+                            }
+                            (Err(_), _) => a,
+                            _ => b,
                         }
-                    }
-                    (Err(_), _) => a,
-                    _ => b,
+                    };
+                    let (_, res) =
+                        self.net_q
+                            .par_chunks_mut(VP_CHUNK)
+                            .zip(self.net_p.par_chunks_mut(VP_CHUNK))
+                            .zip(self.mq.par_chunks_mut(VP_CHUNK))
+                            .zip(self.mp.par_chunks_mut(VP_CHUNK))
+                            .zip(self.rhs.par_chunks_mut(VP_CHUNK))
+                            .zip(self.split.par_chunks_mut(VP_CHUNK))
+                            .zip(self.overfilled.par_chunks_mut(VP_CHUNK))
+                            .enumerate()
+                            .map(
+                                |(
+                                    k,
+                                    ((((((net_q, net_p), mq_out), mp_out), rhs), split), over),
+                                )|
+                                 -> Chunk {
+                                    let i0 = k * VP_CHUNK;
+                                    let mut max_res: f64 = 0.0;
+                                    let mut ok = true;
+                                    let mut n_over = 0;
+                                    for m in 0..net_q.len() {
+                                        let i = i0 + m;
+                                        let (nq, np) =
+                                            gather(i, ptr, adj, lptr, lidx, fq, fp, lfq, lfp);
+                                        net_q[m] = nq;
+                                        net_p[m] = np;
+                                        let slot = VpSlot {
+                                            mq: &mut mq_out[m],
+                                            mp: &mut mp_out[m],
+                                            split: &mut split[m],
+                                            over: &mut over[m],
+                                            rhs: &mut rhs[m],
+                                        };
+                                        match eos_vp(
+                                            st_ref, i, nq, np, dt, v1[i], have_prev, slot, p_it[i],
+                                            cap_f[i], abs_tol, rel_tol,
+                                        ) {
+                                            Ok(Some((r, bad))) => {
+                                                max_res = max_res.max(r.abs());
+                                                if bad {
+                                                    ok = false;
+                                                }
+                                            }
+                                            Ok(None) => {
+                                                n_over += 1;
+                                                ok = false;
+                                            }
+                                            Err(e) => return (i0, Err(e)),
+                                        }
+                                    }
+                                    (i0, Ok((max_res, ok, n_over)))
+                                },
+                            )
+                            .reduce(|| (usize::MAX, Ok((0.0, true, 0))), combine);
+                    res?
                 }
             };
-            let (_, res) = self
-                .net_q
-                .par_chunks_mut(VP_CHUNK)
-                .zip(self.net_p.par_chunks_mut(VP_CHUNK))
-                .zip(self.mq.par_chunks_mut(VP_CHUNK))
-                .zip(self.mp.par_chunks_mut(VP_CHUNK))
-                .zip(self.rhs.par_chunks_mut(VP_CHUNK))
-                .zip(self.split.par_chunks_mut(VP_CHUNK))
-                .zip(self.overfilled.par_chunks_mut(VP_CHUNK))
-                .enumerate()
-                .map(
-                    |(k, ((((((net_q, net_p), mq_out), mp_out), rhs), split), over))| -> Chunk {
-                        let i0 = k * VP_CHUNK;
-                        let mut max_res: f64 = 0.0;
-                        let mut ok = true;
-                        let mut n_over = 0;
-                        for m in 0..net_q.len() {
-                            let i = i0 + m;
-                            let (mut nq, mut np) = (0.0, 0.0);
-                            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
-                                let c = (e >> 1) as usize;
-                                if e & 1 == 1 {
-                                    nq += fq[c];
-                                    np += fp[c];
-                                } else {
-                                    nq -= fq[c];
-                                    np -= fp[c];
-                                }
-                            }
-                            for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
-                                nq += lfq[l as usize];
-                                np += lfp[l as usize];
-                            }
-                            net_q[m] = nq;
-                            net_p[m] = np;
-                            // The limiter bounds outflow by the level-n mass plus the credited
-                            // inflow, so a negative value here is round-off of a phase that fully
-                            // left (|m| ~ 1 ulp of m^n).
-                            let mq = (st_ref.m_q[i] + dt * nq).max(0.0);
-                            let mp = (st_ref.m_p[i] + dt * np).max(0.0);
-                            // The previous iterate's split: reused as it is if the masses did
-                            // not change (far from the front, and after local projections
-                            // everywhere but next to the projected VPs), else the warm start.
-                            let same = mq == mq_out[m] && mp == mp_out[m];
-                            if !(have_prev && same && split[m].is_some()) {
-                                // In place: the split is ~100 bytes, copied only once.
-                                let warm = if have_prev {
-                                    split[m].as_ref().map(|s| (mq_out[m], mp_out[m], v1[i], s))
-                                } else {
-                                    None
-                                };
-                                match st_ref.split_warm(i, mq, mp, v1[i], warm) {
-                                    Ok(s) => split[m] = Some(s),
-                                    Err(FlowError::BadState { state, .. })
-                                        if state == SplitFailure::Overfilled.describe() =>
-                                    {
-                                        // An iterate whose outflow is too small to make room:
-                                        // re-solved locally below, not a failed attempt.
-                                        mq_out[m] = mq;
-                                        mp_out[m] = mp;
-                                        over[m] = true;
-                                        n_over += 1;
-                                        ok = false;
-                                        rhs[m] = 0.0;
-                                        split[m] = None;
-                                        continue;
-                                    }
-                                    Err(e) => return (i0, Err(e)),
-                                }
-                            }
-                            mq_out[m] = mq;
-                            mp_out[m] = mp;
-                            over[m] = false;
-                            let p_eos = match &split[m] {
-                                Some(s) => s.pressure,
-                                None => unreachable!("split stored above"),
-                            };
-                            let r = p_eos - p_it[i];
-                            let tol = abs_tol + rel_tol * p_eos.abs();
-                            max_res = max_res.max(r.abs());
-                            if r.abs() > tol {
-                                ok = false;
-                            }
-                            rhs[m] = cap_f[i] * r;
-                        }
-                        (i0, Ok((max_res, ok, n_over)))
-                    },
-                )
-                .reduce(|| (usize::MAX, Ok((0.0, true, 0))), combine);
-            let (max_res, ok, n_over) = res?;
+            let (max_res, ok, n_over) = pass;
             have_prev = true;
             if n_over > 0 || (!ok && !projected_last) {
                 // Local projections (nonlinear Gauss–Seidel, in index order) of
@@ -1159,6 +1401,7 @@ impl ImplicitSolver {
                 let stalled = max_res > 0.3 * last_res;
                 let stiff_factor = if stalled { 1.0 } else { 10.0 };
                 let mut any = false;
+                self.proj.clear();
                 for i in 0..n {
                     let project = self.overfilled[i]
                         || match &self.split[i] {
@@ -1174,11 +1417,16 @@ impl ImplicitSolver {
                     if project {
                         self.p[i] = self.local_pressure(net, st, fl, i, dt)?;
                         rep.projected += 1;
+                        self.proj.push(i);
                         any = true;
                     }
                 }
                 if any {
                     projected_last = true;
+                    // The next pass: only the projected VPs' channels and neighbours change.
+                    if limited == 0 && !self.full_passes_only {
+                        pending = self.local_pass(net, st, fl, dt, opt)?;
+                    }
                     continue;
                 }
             }
@@ -1283,5 +1531,66 @@ impl ImplicitSolver {
             iterations: rep.iterations,
             residual: last_res,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::reference_like;
+
+    /// The EOS pass after local projections, made only where the projections change anything
+    /// (`local_pass`), gives the full pass's state bit for bit: two 1e-7 s steps of the
+    /// benchmark's liquid state (84 × 84 VPs, injection at 90 MPa), which project stiff VPs,
+    /// with and without it.
+    #[test]
+    fn local_pass_equals_the_full_pass() {
+        let fl = Fluids::table1();
+        let s = reference_like(84, 84, 1);
+        let net = &s.network;
+        let n = net.n_vp();
+        let p: Vec<f64> = (0..n)
+            .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
+            .collect();
+        let st0 = FlowState::from_pressure(
+            net,
+            &fl,
+            s.volume.clone(),
+            vec![0.0; n],
+            &p,
+            &vec![1.0; n],
+            vec![343.15; n],
+        )
+        .unwrap();
+        let opt = ImplicitOptions::default();
+        let run = |full: bool| {
+            let mut im = ImplicitSolver {
+                full_passes_only: full,
+                ..Default::default()
+            };
+            let mut st = st0.clone();
+            let mut projected = 0;
+            for _ in 0..2 {
+                projected += im.step(net, &mut st, &fl, 1e-7, &opt).unwrap().projected;
+            }
+            (st, projected)
+        };
+        let (local, n_local) = run(false);
+        let (full, n_full) = run(true);
+        assert!(
+            n_local > 0,
+            "the steps must project for the test to mean anything"
+        );
+        assert_eq!(n_local, n_full);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (a, b) in [
+            (&local.pressure, &full.pressure),
+            (&local.m_q, &full.m_q),
+            (&local.m_p, &full.m_p),
+            (&local.rho_q, &full.rho_q),
+            (&local.flux_q, &full.flux_q),
+        ] {
+            assert_eq!(bits(a), bits(b));
+        }
     }
 }
