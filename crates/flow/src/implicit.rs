@@ -1577,6 +1577,7 @@ mod tests {
         };
         let (local, n_local) = run(false);
         let (full, n_full) = run(true);
+        println!("projections in two steps: {n_local}");
         assert!(
             n_local > 0,
             "the steps must project for the test to mean anything"
