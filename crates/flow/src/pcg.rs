@@ -341,44 +341,26 @@ impl Pcg {
         let Pcg {
             e_alo,
             e_aup,
+            e_diag,
             at,
             piv,
             inv_piv,
             e_piv,
             ..
         } = self;
+        let out = (&mut piv[..], &mut inv_piv[..], &mut e_piv[..]);
         match a.ell {
+            // The ELL diagonal is gathered with the off-diagonals (prepare, refresh).
             Some(e) => match e.k {
-                2 => pivots(
-                    &EllRows::<2>::new(n, e, e_alo, e_aup),
-                    a,
-                    piv,
-                    inv_piv,
-                    e_piv,
-                ),
-                3 => pivots(
-                    &EllRows::<3>::new(n, e, e_alo, e_aup),
-                    a,
-                    piv,
-                    inv_piv,
-                    e_piv,
-                ),
-                4 => pivots(
-                    &EllRows::<4>::new(n, e, e_alo, e_aup),
-                    a,
-                    piv,
-                    inv_piv,
-                    e_piv,
-                ),
-                _ => pivots(
-                    &EllRows::<ELL_MAX>::new(n, e, e_alo, e_aup),
-                    a,
-                    piv,
-                    inv_piv,
-                    e_piv,
-                ),
+                2 => pivots(&EllRows::<2>::new(n, e, e_alo, e_aup), e_diag, out),
+                3 => pivots(&EllRows::<3>::new(n, e, e_alo, e_aup), e_diag, out),
+                4 => pivots(&EllRows::<4>::new(n, e, e_alo, e_aup), e_diag, out),
+                _ => pivots(&EllRows::<ELL_MAX>::new(n, e, e_alo, e_aup), e_diag, out),
             },
-            None => pivots(&CsrRows { a, lo_val: at }, a, piv, inv_piv, e_piv),
+            None => {
+                let diag: Vec<f64> = a.col_ptr[..n].iter().map(|&s| a.values[s]).collect();
+                pivots(&CsrRows { a, lo_val: at }, &diag, out)
+            }
         }
     }
 
@@ -758,17 +740,15 @@ impl Rows for CsrRows<'_> {
 /// The D-ILU pivots `D̃_i = A_ii − Σ_{j<i} A_ij²/D̃_j`, their inverses and `A_ii − 2·D̃_i`.
 fn pivots<R: Rows>(
     rows: &R,
-    a: LowerCsc<'_>,
-    piv: &mut [f64],
-    inv_piv: &mut [f64],
-    e_piv: &mut [f64],
+    diag: &[f64],
+    (piv, inv_piv, e_piv): (&mut [f64], &mut [f64], &mut [f64]),
 ) -> Result<(), FlowError> {
-    let n = a.n();
+    let n = diag.len();
     assert!(rows.len() >= n, "PCG: matrix and pivots disagree");
     let (piv, inv_piv, e_piv) = (&mut piv[..n], &mut inv_piv[..n], &mut e_piv[..n]);
     for i in 0..n {
         // Padding reads inv_piv[i] (finite: 0 or the previous pivots') times 0.
-        let d = a.values[a.col_ptr[i]];
+        let d = diag[i];
         let pv = d - rows.lo_sq(i, inv_piv);
         if !(pv > 0.0 && pv.is_finite()) {
             return Err(FlowError::Solver(format!(
