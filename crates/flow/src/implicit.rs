@@ -33,7 +33,9 @@
 //!    0.3 or more per iteration) whose conductance exceeds
 //!    `STIFF_RATIO` (100) × its capacity (its residual amplifies a relative pressure error by
 //!    `1 + W/c`), is set to the root of its own EOS residual with the neighbours held at the
-//!    iterate. This moves iterates only; the acceptance test is unchanged.
+//!    iterate. This moves iterates only; the acceptance test is unchanged. The EOS pass that
+//!    follows is made only where the projections change anything (their channels, links and
+//!    neighbours), bit-identical to a full pass.
 //!
 //! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales

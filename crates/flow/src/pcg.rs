@@ -7,7 +7,9 @@
 //! the incomplete Cholesky factorisation without fill, IC(0), exists and is stable
 //! (Meijerink & van der Vorst 1977); it costs one pass over the pattern, versus a complete
 //! sparse Cholesky whose fill makes it ~30× dearer at the reference size. faer 0.24 offers no
-//! incomplete factorisation, and the kernels here are a few loops over the CSC arrays. Every
+//! incomplete factorisation, and the kernels here are a few loops over the CSC arrays. The
+//! default, [`Preconditioner::Dilu`], is IC(0) itself on the triangle-free network graphs,
+//! applied with Eisenstat's trick (two sweeps per iteration, no matrix–vector product). Every
 //! loop runs in a fixed order, so the result is deterministic.
 
 use crate::error::FlowError;
