@@ -16,11 +16,7 @@ use flow::{
 
 fn initial_state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
     let n = s.network.n_vp();
-    // A pressure field with gradients everywhere (a smooth ramp plus a ripple) so every channel
-    // carries flow, as during injection.
-    let p: Vec<f64> = (0..n)
-        .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
-        .collect();
+    let p = s.ripple_pressure();
     FlowState::from_pressure(
         &s.network,
         fl,

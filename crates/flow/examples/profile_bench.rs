@@ -24,9 +24,7 @@ fn main() {
     let aq: f64 = env("AQ", 0.6);
     let reps: usize = env("REPS", 3);
     let mode: String = env("MODE", "explicit".to_string());
-    let p: Vec<f64> = (0..n)
-        .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
-        .collect();
+    let p = s.ripple_pressure();
     let mut st = FlowState::from_pressure(
         net,
         &fl,

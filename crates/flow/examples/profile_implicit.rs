@@ -9,9 +9,7 @@ fn main() {
     let s = reference_like(84, 84, 1);
     let net = &s.network;
     let n = net.n_vp();
-    let p: Vec<f64> = (0..n)
-        .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
-        .collect();
+    let p = s.ripple_pressure();
     let reps: usize = std::env::var("REPS")
         .ok()
         .and_then(|v| v.parse().ok())

@@ -504,6 +504,31 @@ impl ImplicitSolver {
 
     /// Mass fluxes at pressures `self.p` with upwinding by the iterate and level-n composition,
     /// then the positivity limiter. Fills `fq, fp, lfq, lfp`.
+    /// Weights and mass fluxes of reservoir link `l` (reservoir `r`, aperture `h` \[m\], `t/L`
+    /// \[-\]) into VP `i` at the iterate's pressure: the two-layer conductances of spec §3.1
+    /// with the phases upwind of the link. Returns `P_reservoir − P_i` \[Pa\].
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn link_flux(
+        &mut self,
+        l: usize,
+        i: usize,
+        r: usize,
+        h: f64,
+        t_over_l: f64,
+        st: &FlowState,
+        fl: &Fluids,
+    ) -> f64 {
+        let r = &self.res[r];
+        let dp = r.pressure - self.p[i];
+        let (aq, ap, rq, rp) = r.upwind(st, i, dp);
+        let (cq, cp) = layer_conductances(h, aq, ap, fl.mu_q, fl.mu_p);
+        self.lw[l] = [rq * cq * t_over_l, rp * cp * t_over_l];
+        self.lfq[l] = self.lw[l][0] * dp;
+        self.lfp[l] = self.lw[l][1] * dp;
+        dp
+    }
+
     fn mass_fluxes(&mut self, net: &Network, st: &FlowState, fl: &Fluids, dt: f64) -> u64 {
         let (a, b) = (net.vp_a(), net.vp_b());
         // Outflows (per donor) and inflows (per receiver) of each phase in the same pass as
@@ -552,13 +577,7 @@ impl ImplicitSolver {
         );
         for l in 0..lv.len() {
             let i = lv[l] as usize;
-            let r = &self.res[lr[l] as usize];
-            let dp = r.pressure - self.p[i];
-            let (aq, ap, rq, rp) = r.upwind(st, i, dp);
-            let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
-            self.lw[l] = [rq * cq * ltl[l], rp * cp * ltl[l]];
-            self.lfq[l] = self.lw[l][0] * dp;
-            self.lfp[l] = self.lw[l][1] * dp;
+            let dp = self.link_flux(l, i, lr[l] as usize, lh[l], ltl[l], st, fl);
             if dp < 0.0 {
                 self.out_q[i] += self.lfq[l].abs();
                 self.out_p[i] += self.lfp[l].abs();
@@ -985,7 +1004,9 @@ impl ImplicitSolver {
             net.link_t_over_l(),
         );
         self.affected.clear();
-        for &i in &self.proj {
+        // Taken out for the loop (no allocation): `link_flux` borrows the solver mutably.
+        let proj = std::mem::take(&mut self.proj);
+        for &i in &proj {
             for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
                 let c = (e >> 1) as usize;
                 let (ia, ib) = (a[c] as usize, b[c] as usize);
@@ -1003,19 +1024,14 @@ impl ImplicitSolver {
             }
             for &l in &lidx[lptr[i] as usize..lptr[i + 1] as usize] {
                 let l = l as usize;
-                let r = &self.res[lr[l] as usize];
-                let dp = r.pressure - self.p[i];
-                let (aq, ap, rq, rp) = r.upwind(st, i, dp);
-                let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
-                self.lw[l] = [rq * cq * ltl[l], rp * cp * ltl[l]];
-                self.lfq[l] = self.lw[l][0] * dp;
-                self.lfp[l] = self.lw[l][1] * dp;
+                self.link_flux(l, i, lr[l] as usize, lh[l], ltl[l], st, fl);
             }
             if !self.touched[i] {
                 self.touched[i] = true;
                 self.affected.push(i);
             }
         }
+        self.proj = proj;
         // Increasing index: the lowest failing VP's error, as in the full pass.
         self.affected.sort_unstable();
         for &j in &self.affected {
@@ -1551,9 +1567,7 @@ mod tests {
         let s = reference_like(84, 84, 1);
         let net = &s.network;
         let n = net.n_vp();
-        let p: Vec<f64> = (0..n)
-            .map(|i| 15e6 + 1e6 * ((i % 84) as f64 / 84.0) + 0.2e6 * ((i as f64) * 0.7).sin())
-            .collect();
+        let p = s.ripple_pressure();
         let st0 = FlowState::from_pressure(
             net,
             &fl,

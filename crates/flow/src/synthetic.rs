@@ -19,6 +19,8 @@ pub struct SyntheticNetwork {
     pub network: Network,
     /// VP volumes [m³].
     pub volume: Vec<f64>,
+    /// VPs per lattice row.
+    pub nx: usize,
 }
 
 /// SplitMix64: a tiny deterministic generator (the synthetic geometry only needs reproducible
@@ -84,5 +86,21 @@ pub fn reference_like(nx: usize, ny: usize, seed: u64) -> SyntheticNetwork {
         alpha_q: 1.0,
     }];
     let network = Network::new(n, 2.6e-3, ch, res, links).expect("synthetic network is valid");
-    SyntheticNetwork { network, volume }
+    SyntheticNetwork {
+        network,
+        volume,
+        nx,
+    }
+}
+
+impl SyntheticNetwork {
+    /// A pressure field with gradients everywhere \[Pa\] — a ramp of 1 MPa along each row of the
+    /// lattice from 15 MPa plus a 0.2 MPa ripple — so that every channel carries flow, as during
+    /// injection (the benchmarks' and profiles' starting state).
+    pub fn ripple_pressure(&self) -> Vec<f64> {
+        let nx = self.nx;
+        (0..self.network.n_vp())
+            .map(|i| 15e6 + 1e6 * ((i % nx) as f64 / nx as f64) + 0.2e6 * ((i as f64) * 0.7).sin())
+            .collect()
+    }
 }

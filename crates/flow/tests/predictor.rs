@@ -8,11 +8,9 @@ use flow::{FlowError, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
 
 /// The benchmark's transient: a 15–16 MPa ramp with a ripple, 90 MPa injection (a 75 MPa jump
 /// at the injection VP), 343.15 K.
-fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, nx: usize, aq: f64) -> FlowState {
+fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
     let n = s.network.n_vp();
-    let p: Vec<f64> = (0..n)
-        .map(|i| 15e6 + 1e6 * ((i % nx) as f64 / nx as f64) + 0.2e6 * ((i as f64) * 0.7).sin())
-        .collect();
+    let p = s.ripple_pressure();
     FlowState::from_pressure(
         &s.network,
         fl,
@@ -45,7 +43,7 @@ fn predictor_saves_eos_iterations_and_keeps_the_answer() {
             predictor_threshold: f64::INFINITY,
             ..Default::default()
         };
-        let st0 = state(&fl, &s, nx, aq);
+        let st0 = state(&fl, &s, aq);
         let (mut a, mut b) = (st0.clone(), st0.clone());
         let ra = ImplicitSolver::new()
             .step(&s.network, &mut a, &fl, 1e-7, &on)
@@ -87,7 +85,7 @@ fn bad_predictor_threshold_is_an_error() {
     let fl = Fluids::table1();
     let s = reference_like(4, 4, 3);
     for bad in [0.0, -1.0, f64::NAN] {
-        let mut st = state(&fl, &s, 4, 1.0);
+        let mut st = state(&fl, &s, 1.0);
         let e = ImplicitSolver::new()
             .step(
                 &s.network,
