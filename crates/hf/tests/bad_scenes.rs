@@ -335,15 +335,21 @@ fn servo_speed_zero() {
     assert_names(&m, &["walls.servo_max_speed = 0", "m/s"]);
 }
 
+/// The prepared (not yet confined) simulation of a 10 × 10 mm scene whose `[walls]` section
+/// ends with `extra`.
+fn prepared_with_walls(extra: &str) -> hf::Simulation {
+    let text = format!(
+        "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6{extra}\n"
+    );
+    let s = Scene::from_toml(&text, "walls.toml", std::path::Path::new(".")).unwrap();
+    hf::Simulation::from_scene(&s).unwrap()
+}
+
 /// The scene's servo speed limit reaches the DEM world (default: dem's 2 m/s).
 #[test]
 fn servo_speed_reaches_the_world() {
     for (extra, want) in [("", 2.0), ("\nservo_max_speed = 25.0", 25.0)] {
-        let text = format!(
-            "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6{extra}\n"
-        );
-        let s = Scene::from_toml(&text, "servo.toml", std::path::Path::new(".")).unwrap();
-        let sim = hf::Simulation::from_scene(&s).unwrap();
+        let sim = prepared_with_walls(extra);
         assert_eq!(sim.world().servo_params().max_speed, want);
     }
 }
@@ -369,11 +375,7 @@ fn bottom_adhesion_reaches_the_world() {
         ("\nbottom_adhesion = \"bonded\"", dem::WallAdhesion::Bonded),
         ("\nbottom_adhesion = \"roller\"", dem::WallAdhesion::Roller),
     ] {
-        let text = format!(
-            "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6{extra}\n"
-        );
-        let s = Scene::from_toml(&text, "adhesion.toml", std::path::Path::new(".")).unwrap();
-        let sim = hf::Simulation::from_scene(&s).unwrap();
+        let sim = prepared_with_walls(extra);
         let w = sim.world();
         let bottom = w.wall(dem::WallSide::Bottom).unwrap();
         assert_eq!(bottom.adhesion(), want);
