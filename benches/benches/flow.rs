@@ -15,18 +15,7 @@ use flow::{
 };
 
 fn initial_state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
-    let n = s.network.n_vp();
-    let p = s.ripple_pressure();
-    FlowState::from_pressure(
-        &s.network,
-        fl,
-        s.volume.clone(),
-        vec![0.0; n],
-        &p,
-        &vec![aq; n],
-        vec![343.15; n],
-    )
-    .unwrap()
+    s.ripple_state(fl, aq).unwrap()
 }
 
 fn bench_explicit(c: &mut Criterion) {

@@ -6,7 +6,7 @@
 //! threshold), `PC=dilu|ic0|jacobi` (implicit preconditioner),
 //! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
 use flow::synthetic::reference_like;
-use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
+use flow::{ExplicitOptions, ExplicitSolver, Fluids, ImplicitOptions, ImplicitSolver};
 use std::time::Instant;
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -24,17 +24,7 @@ fn main() {
     let aq: f64 = env("AQ", 0.6);
     let reps: usize = env("REPS", 3);
     let mode: String = env("MODE", "explicit".to_string());
-    let p = s.ripple_pressure();
-    let mut st = FlowState::from_pressure(
-        net,
-        &fl,
-        s.volume.clone(),
-        vec![0.0; n],
-        &p,
-        &vec![aq; n],
-        vec![343.15; n],
-    )
-    .unwrap();
+    let mut st = s.ripple_state(&fl, aq).unwrap();
     let mut best = f64::INFINITY;
     if mode == "clone" {
         // The state copy each repetition of the other modes makes (subtract it).

@@ -1,6 +1,6 @@
 //! Times explicit sub-steps on the benchmark network (development aid; min over repeats).
 use flow::synthetic::reference_like;
-use flow::{ExplicitOptions, ExplicitSolver, FlowState, Fluids};
+use flow::{ExplicitOptions, ExplicitSolver, Fluids};
 use std::time::Instant;
 
 fn main() {
@@ -8,18 +8,8 @@ fn main() {
     let s = reference_like(84, 84, 1);
     let net = &s.network;
     let n = net.n_vp();
-    let p = s.ripple_pressure();
     for aq in [1.0, 0.6] {
-        let mut st = FlowState::from_pressure(
-            net,
-            &fl,
-            s.volume.clone(),
-            vec![0.0; n],
-            &p,
-            &vec![aq; n],
-            vec![343.15; n],
-        )
-        .unwrap();
+        let mut st = s.ripple_state(&fl, aq).unwrap();
         let mut ex = ExplicitSolver::new(net);
         let opt = ExplicitOptions::default();
         let (lim, _) = ex.stability_limit(net, &mut st, &fl, opt.safety).unwrap();

@@ -1,15 +1,13 @@
 //! Times implicit steps on the benchmark network (development aid; min over repeats), for each
 //! linear solver: `cargo run --release -p porefrac-flow --example profile_implicit`.
 use flow::synthetic::reference_like;
-use flow::{FlowState, Fluids, ImplicitOptions, ImplicitSolver, LinearSolver, Preconditioner};
+use flow::{Fluids, ImplicitOptions, ImplicitSolver, LinearSolver, Preconditioner};
 use std::time::Instant;
 
 fn main() {
     let fl = Fluids::table1();
     let s = reference_like(84, 84, 1);
     let net = &s.network;
-    let n = net.n_vp();
-    let p = s.ripple_pressure();
     let reps: usize = std::env::var("REPS")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -36,16 +34,7 @@ fn main() {
         None => vec![1.0, 0.6],
     };
     for aq in aqs {
-        let st0 = FlowState::from_pressure(
-            net,
-            &fl,
-            s.volume.clone(),
-            vec![0.0; n],
-            &p,
-            &vec![aq; n],
-            vec![343.15; n],
-        )
-        .unwrap();
+        let st0 = s.ripple_state(&fl, aq).unwrap();
         for (name, ls, pc, reuse) in cases {
             if !only.is_empty() && !name.contains(&only) {
                 continue;

@@ -1566,18 +1566,7 @@ mod tests {
         let fl = Fluids::table1();
         let s = reference_like(84, 84, 1);
         let net = &s.network;
-        let n = net.n_vp();
-        let p = s.ripple_pressure();
-        let st0 = FlowState::from_pressure(
-            net,
-            &fl,
-            s.volume.clone(),
-            vec![0.0; n],
-            &p,
-            &vec![1.0; n],
-            vec![343.15; n],
-        )
-        .unwrap();
+        let st0 = s.ripple_state(&fl, 1.0).unwrap();
         let opt = ImplicitOptions::default();
         let run = |full: bool| {
             let mut im = ImplicitSolver {

@@ -10,7 +10,10 @@
 //! feeds the bottom-middle VP.
 
 use crate::aperture::ApertureLaw;
+use crate::error::FlowError;
+use crate::fluids::Fluids;
 use crate::network::{Channels, Links, Network, Reservoir};
+use crate::state::FlowState;
 
 /// A synthetic network with VP volumes.
 #[derive(Clone, Debug)]
@@ -102,5 +105,20 @@ impl SyntheticNetwork {
         (0..self.network.n_vp())
             .map(|i| 15e6 + 1e6 * ((i % nx) as f64 / nx as f64) + 0.2e6 * ((i as f64) * 0.7).sin())
             .collect()
+    }
+
+    /// The benchmarks' and profiles' starting state: [`SyntheticNetwork::ripple_pressure`],
+    /// liquid volume fraction `alpha_q` in every VP, 343.15 K, volumes at rest.
+    pub fn ripple_state(&self, fl: &Fluids, alpha_q: f64) -> Result<FlowState, FlowError> {
+        let n = self.network.n_vp();
+        FlowState::from_pressure(
+            &self.network,
+            fl,
+            self.volume.clone(),
+            vec![0.0; n],
+            &self.ripple_pressure(),
+            &vec![alpha_q; n],
+            vec![343.15; n],
+        )
     }
 }

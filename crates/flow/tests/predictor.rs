@@ -9,18 +9,7 @@ use flow::{FlowError, FlowState, Fluids, ImplicitOptions, ImplicitSolver};
 /// The benchmark's transient: a 15–16 MPa ramp with a ripple, 90 MPa injection (a 75 MPa jump
 /// at the injection VP), 343.15 K.
 fn state(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64) -> FlowState {
-    let n = s.network.n_vp();
-    let p = s.ripple_pressure();
-    FlowState::from_pressure(
-        &s.network,
-        fl,
-        s.volume.clone(),
-        vec![0.0; n],
-        &p,
-        &vec![aq; n],
-        vec![343.15; n],
-    )
-    .unwrap()
+    s.ripple_state(fl, aq).unwrap()
 }
 
 /// One 1e-7 s step from the benchmark's injection transient on the reference-size network
