@@ -337,7 +337,7 @@ impl crate::world::World {
             }
         }
         let kfac = self.wall_stiffness_factor * self.material.contact_modulus * 2.0;
-        let (time, tensile_strength) = (self.time, self.material.tensile_strength);
+        let (time, material) = (self.time, &self.material);
         for w in &mut self.walls {
             let [nx, ny] = w.side.inward_normal();
             let (mut f_tot, mut k_tot) = (0.0, 0.0);
@@ -349,10 +349,10 @@ impl crate::world::World {
                 let kn = kfac * r;
                 let mut f = 0.0;
                 if w.bonded[i] {
-                    // An intact wall bond carries tension too; `Bonded` fails at T·R² (Eq. 6
-                    // with the wall's radius infinite), `Roller` never does.
+                    // An intact wall bond carries tension too; `Bonded` fails at T·R² (Eq. 6,
+                    // R = min(R, ∞) = the grain's), `Roller` never does.
                     f = kn * (u - u0);
-                    if w.adhesion == WallAdhesion::Bonded && -f > tensile_strength * r * r {
+                    if w.adhesion == WallAdhesion::Bonded && -f > material.tensile_limit(r, r) {
                         w.bonded[i] = false;
                         w.bond_break_time[i] = time;
                         f = f.max(0.0);

@@ -759,21 +759,18 @@ impl World {
                 Some(c)
             })
             .collect();
-        let filt = |v: &mut Vec<f64>| {
+        fn keep_kept<T>(v: &mut Vec<T>, keep: &[bool]) {
             let mut k = 0;
             v.retain(|_| {
                 k += 1;
                 keep[k - 1]
             });
-        };
+        }
+        let filt = |v: &mut Vec<f64>| keep_kept(v, keep);
         for w in &mut self.walls {
             filt(&mut w.u0);
             filt(&mut w.bond_break_time);
-            let mut k = 0;
-            w.bonded.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
+            keep_kept(&mut w.bonded, keep);
         }
         for v in [
             &mut self.ext_fx,
