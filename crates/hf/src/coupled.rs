@@ -15,7 +15,7 @@ use crate::coupled_heat::HeatStage;
 use crate::error::HfError;
 use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
 use crate::force_cells::ForceCells;
-use crate::fracture::{Breakthrough, FractureTracker};
+use crate::fracture::{Breakthrough, Criterion, FractureTracker};
 use crate::permeability::{mesh_params, mesh_walls};
 use crate::scene::{FlowScheme, ForceRule, InitialSection, LinearSolverChoice, Scene};
 
@@ -251,7 +251,16 @@ impl Coupled {
             tf.min(inj.temperature),
             flow::Branch::Liquid,
         )?;
-        let fracture = FractureTracker::new(world, &mesh, &walls, scene.specimen.d_max);
+        let criterion = scene.run.breakthrough;
+        let fracture = FractureTracker::new(world, &mesh, &walls, scene.specimen.d_max, criterion);
+        if criterion == Criterion::Hydraulic && fracture.slot_pores_reach_top(&mesh, &walls) {
+            return Err(HfError::invalid(
+                "run.breakthrough",
+                "hydraulic",
+                "the slot's pore space already reaches within d_max of the top wall at \
+                 injection start, so it cannot mark a fracture; use \"bonds\"",
+            ));
+        }
         let k_liquid = fluids.liquid.bulk_modulus(density_cap, tf);
         let m_min = world
             .particles()
@@ -376,9 +385,14 @@ impl Coupled {
         self.remeshes
     }
 
-    /// Breakthrough, once it happened.
+    /// Breakthrough by the scene's criterion (`run.breakthrough`), once it happened.
     pub fn breakthrough(&self) -> Option<&Breakthrough> {
         self.fracture.breakthrough()
+    }
+
+    /// The fracture tracker: both criteria's breakthroughs, the first break.
+    pub fn fracture(&self) -> &FractureTracker {
+        &self.fracture
     }
 
     /// The first broken bond's grains, if any bond broke.
@@ -550,6 +564,8 @@ impl Coupled {
         }
         if let Some(reason) = porenet::needs_remesh(&self.mesh, &input)? {
             self.remesh(world, scene, Some(reason))?;
+            self.fracture
+                .update_pores(world, &self.mesh, &self.walls, time + dt);
         } else {
             // (4) apertures from the contact stresses.
             self.net
@@ -629,7 +645,10 @@ impl Coupled {
             h.step(world, &self.mesh, &self.net, &mut self.state, &self.fluids)?;
         }
         // (7) diagnostics: fracture tracking.
-        self.fracture.update(world, time + dt);
+        if self.fracture.update(world, time + dt) {
+            self.fracture
+                .update_pores(world, &self.mesh, &self.walls, time + dt);
+        }
         Ok(())
     }
 

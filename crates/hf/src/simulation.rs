@@ -385,6 +385,15 @@ impl Simulation {
                 .coupled
                 .as_ref()
                 .and_then(|c| c.breakthrough().map(|b| b.l_rel)),
+            breakthrough_criterion: self.coupled.as_ref().map(|c| c.fracture().criterion()),
+            bond_breakthrough_time_s: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.fracture().bond_breakthrough().map(|b| b.time_s)),
+            hydraulic_breakthrough_time_s: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.fracture().hydraulic_breakthrough().map(|b| b.time_s)),
             remeshes: self.coupled.as_ref().map(|c| c.remeshes()).unwrap_or(0),
             remesh_reasons: self.coupled.as_ref().map(|c| c.mesh().counters),
             volume_clamps: self.coupled.as_ref().map(|c| c.volume_clamps()),

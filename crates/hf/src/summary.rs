@@ -70,6 +70,15 @@ pub struct Summary {
     pub breakthrough_time_s: Option<f64>,
     /// Fracture length along the breakthrough chain / specimen height (`null` if none).
     pub l_rel: Option<f64>,
+    /// Injection runs: the criterion behind `breakthrough_time_s` (`run.breakthrough`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub breakthrough_criterion: Option<crate::fracture::Criterion>,
+    /// Spec §5's bond-chain breakthrough time, s (`null` if none; tracked whatever the
+    /// criterion, but the run stops at the criterion's).
+    pub bond_breakthrough_time_s: Option<f64>,
+    /// The pore-space ("hydraulic") breakthrough time, s (`null` if none; tracked whatever
+    /// the criterion).
+    pub hydraulic_breakthrough_time_s: Option<f64>,
     /// Remeshes of the pore mesh.
     pub remeshes: u64,
     /// Injection runs: the remeshes by trigger (porenet's counters).
@@ -143,11 +152,14 @@ impl Summary {
             if let Some(e) = self.energy_balance_rel_error {
                 s.push_str(&format!("  energy balance {e:.1e}\n"));
             }
+            let by = self
+                .breakthrough_criterion
+                .map_or(String::new(), |c| format!(" ({c})"));
             match (self.breakthrough_time_s, self.l_rel) {
                 (Some(t), Some(l)) => {
-                    s.push_str(&format!("  breakthrough at {t:.4e} s, l_rel {l:.3}\n"))
+                    s.push_str(&format!("  breakthrough{by} at {t:.4e} s, l_rel {l:.3}\n"))
                 }
-                _ => s.push_str("  no breakthrough\n"),
+                _ => s.push_str(&format!("  no breakthrough{by}\n")),
             }
         }
         s.push_str(&format!(

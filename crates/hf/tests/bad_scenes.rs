@@ -467,3 +467,20 @@ fn pore_pressure_above_total_confinement() {
     let text = GOOD.replacen("p2 = 20e6\n", &format!("p2 = 20e6\n{inj}"), 1);
     parse(&text).unwrap();
 }
+
+/// An unknown breakthrough criterion names the key and the word; both known words parse.
+#[test]
+fn unknown_breakthrough_criterion() {
+    let m = bad_inj("dt = 1e-8", "dt = 1e-8\nbreakthrough = \"fluid\"");
+    assert_names(&m, &["breakthrough", "fluid"]);
+    for (word, want) in [
+        ("bonds", hf::fracture::Criterion::Bonds),
+        ("hydraulic", hf::fracture::Criterion::Hydraulic),
+    ] {
+        let s = parse(&INJ.replace(
+            "dt = 1e-8",
+            &format!("dt = 1e-8\nbreakthrough = \"{word}\""),
+        ));
+        assert_eq!(s.unwrap().run.breakthrough, want);
+    }
+}

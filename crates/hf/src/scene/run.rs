@@ -29,6 +29,12 @@ pub struct RunSection {
     /// device to reach the static equilibrium sooner; the material's `α_d` applies afterwards.
     #[serde(default = "d_confine_damping")]
     pub confinement_damping: f64,
+    /// Which breakthrough ends an injection run: `"bonds"` (default, spec §5: a chain of broken
+    /// bonds from the slot to within `d_max` of the top wall) or `"hydraulic"` (the slot's open
+    /// pore space gets there; the paper's "the hydraulic fracture reached the specimen top").
+    /// Both are tracked and reported in every run.
+    #[serde(default)]
+    pub breakthrough: crate::fracture::Criterion,
 }
 
 fn d_safety() -> f64 {
@@ -56,6 +62,7 @@ impl Default for RunSection {
             unbalanced_force_ratio: d_ufr(),
             stress_tolerance: d_stress_tol(),
             confinement_damping: d_confine_damping(),
+            breakthrough: Default::default(),
         }
     }
 }
