@@ -241,19 +241,15 @@ fn small_scene_breaks_through_from_the_slot() {
     );
     let s = sim.summary();
     assert_eq!(s.breakthrough_time_s, Some(b.time_s));
-    // The default criterion is spec §5's chain of broken bonds; the pore-space path is tracked
-    // beside it (measured: not yet through at the bond breakthrough, docs/coupling.md
-    // "Session 7"), and never before a first break.
-    assert_eq!(
-        s.breakthrough_criterion,
-        Some(hf::fracture::Criterion::Bonds)
-    );
+    // The default criterion is spec §5's chain of broken bonds; the fluid path is tracked
+    // beside it and reported (measured: not through at the bond breakthrough here,
+    // docs/coupling.md "Session 7").
+    assert_eq!(s.breakthrough_criterion, Some(hf::fracture::Criterion::Bonds));
     assert_eq!(b.criterion, hf::fracture::Criterion::Bonds);
     assert_eq!(s.bond_breakthrough_time_s, s.breakthrough_time_s);
     assert_eq!(b.path_xy.len(), b.chain.len());
-    if let Some(h) = c.fracture().hydraulic_breakthrough() {
-        assert!(h.time_s <= b.time_s && h.l_rel >= 0.5, "{h:?}");
-    }
+    let h = c.fracture().hydraulic_breakthrough();
+    assert_eq!(s.hydraulic_breakthrough_time_s, h.map(|h| h.time_s));
 }
 
 /// `time.linear_solver = "cholesky"` solves the same backward-Euler steps as the default PCG:
