@@ -118,6 +118,11 @@ pub struct Coupled {
     density_cap: f64,
     /// Fluid volumes raised to their mass at the density cap (see `step`), count.
     volume_clamps: u64,
+    /// Highest VP pressure the fluid forces use, Pa: twice the injection pressure, the
+    /// pressure of the density cap (see `apply_fluid_forces`).
+    force_pressure_cap: f64,
+    /// VP pressures held at `force_pressure_cap` in the fluid forces, count (VP × step).
+    pressure_caps: u64,
     /// Smallest fluid volume of a VP, m³: 1e-6 of the initial mesh's median VP volume.
     volume_floor: f64,
     /// Pore regions whose masses were spread evenly after a transfer (see
@@ -306,6 +311,8 @@ impl Coupled {
             contacts,
             density_cap,
             volume_clamps: 0,
+            force_pressure_cap: 2.0 * inj.pressure,
+            pressure_caps: 0,
             volume_floor,
             equalised_regions: 0,
             virtual_work,
@@ -380,6 +387,12 @@ impl Coupled {
         self.volume_clamps
     }
 
+    /// VP pressures held at twice the injection pressure in the fluid forces so far (VP ×
+    /// step; see `apply_fluid_forces`).
+    pub fn pressure_caps(&self) -> u64 {
+        self.pressure_caps
+    }
+
     /// Remeshes so far.
     pub fn remeshes(&self) -> u64 {
         self.remeshes
@@ -438,6 +451,15 @@ impl Coupled {
     /// Sets the DEM external loads from the current pore pressures (stage 1's input): the exact
     /// virtual work of the VP pressures on the fluid volumes (`porenet::VirtualWork`), so the
     /// coupling conserves energy (docs/coupling.md, "Energy-consistent fluid forces").
+    ///
+    /// A VP pressure above `force_pressure_cap` (twice the injection pressure) loads the grains
+    /// at the cap. Such pressures come from a pore squeezed faster than its fluid can leave —
+    /// an isolated pocket beside a closing contact, a fluid spring far stiffer than one DEM step
+    /// resolves — and grow without bound towards the Peng–Robinson covolume: measured on the
+    /// small scene after breakthrough, a one-VP pocket went from 386 MPa to 7e13 Pa in one step
+    /// and its 5e6 N launched a grain at 8e4 m/s into its neighbour (docs/coupling.md,
+    /// "Session 7"). Capped loads break the forces' energy consistency only while capped;
+    /// each capped VP-step is counted (`pressure_caps`).
     fn apply_fluid_forces(&mut self, world: &mut World) -> Result<(), HfError> {
         let input = input_of(world, self.walls);
         self.force_cells.pressures(
@@ -445,6 +467,7 @@ impl Coupled {
             &self.state.volume,
             &mut self.force_pressure,
         );
+        self.pressure_caps += cap_pressures(&mut self.force_pressure, self.force_pressure_cap);
         match self.force_rule {
             ForceRule::VirtualWork => self.virtual_work.forces(
                 &self.mesh,
@@ -784,6 +807,19 @@ impl Coupled {
     }
 }
 
+/// Holds every pressure in `p` [Pa] at most at `cap` [Pa]; returns how many were above it.
+/// A NaN stays NaN (the flow stage reports those).
+fn cap_pressures(p: &mut [f64], cap: f64) -> u64 {
+    let mut n = 0;
+    for x in p.iter_mut() {
+        if *x > cap {
+            *x = cap;
+            n += 1;
+        }
+    }
+    n
+}
+
 /// Steps over which the servos' view of the fluid's wall load relaxes to the current one.
 const WALL_LOAD_RELAXATION_STEPS: f64 = 1000.0;
 
@@ -926,4 +962,24 @@ fn broken_bonds(world: &World) -> Vec<(usize, usize, f64)> {
 
 fn total(v: &[f64]) -> f64 {
     v.iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cap_pressures;
+
+    /// Pressures above the cap are held at it and counted; those at or below it, and a NaN,
+    /// are left as they are (bit for bit).
+    #[test]
+    fn cap_pressures_holds_only_what_exceeds_the_cap() {
+        let mut p = vec![15e6, 180e6, 180.000001e6, 7e13, -2e6, f64::NAN, 0.0];
+        let before = p.clone();
+        assert_eq!(cap_pressures(&mut p, 180e6), 2);
+        assert_eq!(p[2], 180e6);
+        assert_eq!(p[3], 180e6);
+        for i in [0, 1, 4, 6] {
+            assert_eq!(p[i].to_bits(), before[i].to_bits(), "entry {i}");
+        }
+        assert!(p[5].is_nan());
+    }
 }

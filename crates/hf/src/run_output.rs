@@ -73,13 +73,14 @@ pub fn frame_of(sim: &Simulation) -> Result<Frame, HfError> {
 
 /// Columns of the injection diagnostics, in every row of a run with `[injection]` (NaN before the
 /// injection stage starts: the time series needs the same columns in every row).
-const INJECTION_COLUMNS: [&str; 9] = [
+const INJECTION_COLUMNS: [&str; 10] = [
     "injected_mass_kg",
     "liquid_mass_kg",
     "gas_mass_kg",
     "mass_balance_rel_error",
     "remeshes",
     "volume_clamps",
+    "pressure_caps",
     "p_min_pa",
     "p_max_pa",
     "vps",
@@ -124,6 +125,7 @@ pub fn diagnostics_of(sim: &Simulation) -> Result<DiagnosticsRow, HfError> {
         d.set("mass_balance_rel_error", m.rel_error)?;
         d.set("remeshes", c.remeshes() as f64)?;
         d.set("volume_clamps", c.volume_clamps() as f64)?;
+        d.set("pressure_caps", c.pressure_caps() as f64)?;
         let (lo, hi) = st
             .pressure
             .iter()

@@ -397,6 +397,7 @@ impl Simulation {
             remeshes: self.coupled.as_ref().map(|c| c.remeshes()).unwrap_or(0),
             remesh_reasons: self.coupled.as_ref().map(|c| c.mesh().counters),
             volume_clamps: self.coupled.as_ref().map(|c| c.volume_clamps()),
+            pressure_caps: self.coupled.as_ref().map(|c| c.pressure_caps()),
             mass_balance_rel_error: self.coupled.as_ref().map(|c| c.mass_balance().rel_error),
             mass: self.coupled.as_ref().map(|c| c.mass_balance()),
             energy_balance_rel_error: self

@@ -87,6 +87,10 @@ pub struct Summary {
     /// Injection runs: VP fluid volumes held at the density cap (`Coupled::volume_clamps`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub volume_clamps: Option<u64>,
+    /// Injection runs: VP pressures held at twice the injection pressure in the fluid forces
+    /// (VP × step, `Coupled::pressure_caps`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pressure_caps: Option<u64>,
     /// Pore mass balance `|now − initial − injected| / max(initial, injected)` (`null` without
     /// a pore fluid).
     pub mass_balance_rel_error: Option<f64>,

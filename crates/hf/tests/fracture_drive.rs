@@ -14,9 +14,14 @@ use hf::{Scene, Simulation, Stop};
 /// The 10 × 10 mm Table 1 specimen of tests/coupled.rs (124 grains, 20 MPa, 15 MPa water,
 /// 90 MPa slot, dt = 1e-8 s), with `extra` appended.
 fn scene(extra: &str) -> Scene {
+    scene_run(extra, "")
+}
+
+/// [`scene`] with `run` added to its `[run]` table.
+fn scene_run(extra: &str, run: &str) -> Scene {
     let text = format!(
         "[specimen]\nwidth = 0.010\nheight = 0.010\nseed = 1\n[walls]\np1 = 20e6\np2 = 20e6\n\
-         {extra}\n[run]\ndt = 1e-8\n"
+         {extra}\n[run]\ndt = 1e-8\n{run}\n"
     );
     Scene::from_toml(&text, "drive.toml", Path::new(".")).unwrap()
 }
@@ -244,12 +249,83 @@ fn small_scene_breaks_through_from_the_slot() {
     // The default criterion is spec §5's chain of broken bonds; the fluid path is tracked
     // beside it and reported (measured: not through at the bond breakthrough here,
     // docs/coupling.md "Session 7").
-    assert_eq!(s.breakthrough_criterion, Some(hf::fracture::Criterion::Bonds));
+    assert_eq!(
+        s.breakthrough_criterion,
+        Some(hf::fracture::Criterion::Bonds)
+    );
     assert_eq!(b.criterion, hf::fracture::Criterion::Bonds);
     assert_eq!(s.bond_breakthrough_time_s, s.breakthrough_time_s);
     assert_eq!(b.path_xy.len(), b.chain.len());
     let h = c.fracture().hydraulic_breakthrough();
     assert_eq!(s.hydraulic_breakthrough_time_s, h.map(|h| h.time_s));
+}
+
+/// The same scene run to the hydraulic breakthrough (`run.breakthrough = "hydraulic"`): the
+/// run goes on past the bond chain (recorded on the way) until the fracture's fluid path —
+/// open pores and broken contacts from the slot — reaches the top band. Measured (release,
+/// docs/coupling.md "Session 7"): bond chain at 0.362 ms, fluid path at 0.526 ms (l_rel 1.24),
+/// 192 broken bonds, mass balance 1.1e-14, energy 1.2e-14; before the fluid forces' pressure
+/// cap this run stopped at 0.455 ms on a grain launched by a 7e13 Pa pocket. Asserted: the
+/// stop by the hydraulic criterion within 80 000 steps, after the bond chain, a path from a
+/// VP the slot feeds to the top band at least 0.8 of the height long (it climbs from y = 0
+/// to within d_max of the top, centroid to centroid), conservation as above, and capped
+/// pressures reported.
+#[test]
+fn small_scene_runs_on_to_the_hydraulic_breakthrough() {
+    let extra = drive("1e-4")
+        .replace(
+            "crack_opening = true\n",
+            "crack_opening = true\ngamma = 0.08\n",
+        )
+        .replace("[time]", "[physics]\nheat = true\n[time]");
+    let mut sim =
+        Simulation::from_scene(&scene_run(&extra, "breakthrough = \"hydraulic\"")).unwrap();
+    sim.run_until(Stop::StagesDone { max_steps: 80_000 })
+        .unwrap();
+    let c = sim.coupled().expect("injection started");
+    let h = c
+        .breakthrough()
+        .expect("hydraulic breakthrough within 80 000 steps");
+    assert_eq!(h.criterion, hf::fracture::Criterion::Hydraulic);
+    assert_eq!(sim.current_stage(), None, "the run stopped at it");
+    let b = c
+        .fracture()
+        .bond_breakthrough()
+        .expect("the bond chain on the way");
+    assert!(
+        b.time_s < h.time_s,
+        "bonds {} s, fluid {} s",
+        b.time_s,
+        h.time_s
+    );
+    assert!(h.l_rel >= 0.8, "l_rel {}", h.l_rel);
+    let mesh = c.mesh();
+    let feeds = |v: usize| {
+        mesh.slot_vps.contains(&(v as u32))
+            || mesh.slot_s2s.iter().any(|&k| {
+                let k = k as usize;
+                mesh.s2s.vp_a[k] as usize == v || mesh.s2s.vp_b[k] as usize == v
+            })
+    };
+    assert!(feeds(h.chain[0]), "the path starts where the slot feeds");
+    let top = sim.world().wall_box().expect("walls")[3] - 1.3e-3;
+    let last = *h.chain.last().unwrap();
+    assert!(mesh.vp_tri[last]
+        .iter()
+        .any(|&k| mesh.vy[k as usize] >= top - 1e-5));
+    let m = c.mass_balance();
+    assert!(m.rel_error <= 1e-10, "mass balance {:e}", m.rel_error);
+    let e = c.heat().expect("heat stage").energy_balance();
+    assert!(e.rel_error <= 1e-8, "energy balance {e:?}");
+    let s = sim.summary();
+    assert_eq!(s.breakthrough_time_s, Some(h.time_s));
+    assert_eq!(s.hydraulic_breakthrough_time_s, Some(h.time_s));
+    assert_eq!(s.bond_breakthrough_time_s, Some(b.time_s));
+    assert!(
+        s.pressure_caps.is_some_and(|n| n > 0),
+        "{:?}",
+        s.pressure_caps
+    );
 }
 
 /// `time.linear_solver = "cholesky"` solves the same backward-Euler steps as the default PCG:
