@@ -5,7 +5,9 @@
 //! `cargo run --release -p porefrac-hf --example trace_steps -- OUT.ckpt STEPS [EVERY]`
 //! prints one line every `EVERY` steps (default 1) and the error, if the run stops on one; each
 //! line ends with the highest-pressure VP: index, fluid volume and mesh volume [m³], liquid
-//! density [kg/m³], liquid fraction, and how many VPs its pore region has.
+//! density [kg/m³], liquid fraction, how many VPs its pore region has, the highest pressure
+//! among its channel neighbours [MPa], and its mass and fluid-volume change over the step
+//! (relative; `nan` across a remesh, when the VPs are renumbered).
 //! Used for docs/coupling.md, "Session 7".
 
 use std::path::Path;
@@ -17,9 +19,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let every: u64 = args.get(3).map_or(Ok(1), |s| s.parse())?;
     println!(
         "step t_ms fastest speed_m_s x_mm y_mm max_force_n p_min_mpa p_max_mpa remeshes broken \
-         | vp volume mesh_volume rho_q alpha_q region_vps"
+         | vp volume mesh_volume rho_q alpha_q region_vps p_neighbour_mpa dm_rel dv_rel"
     );
     for k in 0..steps {
+        let before = sim.coupled().map(|c| {
+            let st = c.flow_state();
+            let m: Vec<f64> = st.m_q.iter().zip(&st.m_p).map(|(a, b)| a + b).collect();
+            (m, st.volume.clone(), c.remeshes())
+        });
         if let Err(e) = sim.step() {
             println!("error after {k} steps: {e}");
             break;
@@ -48,9 +55,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let m = c.mesh();
                     let region = m.vp_region[i];
                     let n_region = m.vp_region.iter().filter(|&&r| r == region).count();
+                    let net = &c.network().network;
+                    let (a, b) = (net.vp_a(), net.vp_b());
+                    let p_nb = (0..a.len())
+                        .filter_map(|k| match (a[k] as usize, b[k] as usize) {
+                            (x, y) if x == i => Some(pr[y]),
+                            (x, y) if y == i => Some(pr[x]),
+                            _ => None,
+                        })
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let (dm, dv) = match &before {
+                        Some((m0, v0, r0)) if *r0 == c.remeshes() && i < m0.len() => (
+                            (st.m_q[i] + st.m_p[i]) / m0[i] - 1.0,
+                            st.volume[i] / v0[i] - 1.0,
+                        ),
+                        _ => (f64::NAN, f64::NAN),
+                    };
                     let vp = format!(
-                        "| {i} {:.3e} {:.3e} {:.1} {:.3} {n_region}",
-                        st.volume[i], m.vp_volume[i], st.rho_q[i], st.alpha_q[i]
+                        "| {i} {:.3e} {:.3e} {:.1} {:.3} {n_region} {:.2} {dm:.3e} {dv:.3e}",
+                        st.volume[i],
+                        m.vp_volume[i],
+                        st.rho_q[i],
+                        st.alpha_q[i],
+                        p_nb * 1e-6
                     );
                     (
                         pr.iter().copied().fold(f64::INFINITY, f64::min),
