@@ -1,10 +1,13 @@
 """Plot one frame of a porefrac run: grains (grey), VPs coloured by pressure, broken bonds (red).
 
-usage: python scripts/plot_frame.py OUT.h5 [FRAME_INDEX|-1] [-o frame.png]
-Reads the layout of docs/output.md (frames/NNNNNN/{grains,bonds,vps,mesh_vertices}).
+usage: python scripts/plot_frame.py OUT.h5 [FRAME_INDEX|-1] [-o frame.png] [--summary S.json]
+Reads the layout of docs/output.md (frames/NNNNNN/{grains,bonds,vps,mesh_vertices}). With
+--summary (the `--json` summary, or OUT.summary.json), the breakthrough path
+(`breakthrough_path_xy`: grain centres or VP centroids) is drawn as a white dashed line.
 """
 
 import argparse
+import json
 import os
 
 os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
@@ -24,6 +27,7 @@ def main():
     ap.add_argument("h5")
     ap.add_argument("frame", nargs="?", type=int, default=-1)
     ap.add_argument("-o", "--output", default="frame.png")
+    ap.add_argument("--summary", help="run summary JSON: draw its breakthrough path")
     a = ap.parse_args()
     with h5py.File(a.h5, "r") as f:
         names = sorted(f["frames"].keys())
@@ -47,6 +51,13 @@ def main():
             fig.colorbar(pc, ax=ax, label="P [MPa]")
         seg = np.stack([xy[pairs[broken, 0]], xy[pairs[broken, 1]]], axis=1)
         ax.add_collection(LineCollection(seg, colors="red", lw=1.5))
+        if a.summary:
+            with open(a.summary) as fs:
+                path = json.load(fs).get("breakthrough_path_xy")
+            if path:
+                pxy = np.asarray(path) * 1e3
+                ax.plot(pxy[:, 0], pxy[:, 1], "w--", lw=2.0, label="breakthrough path")
+                ax.legend(loc="upper right", fontsize=8)
         ax.set_aspect("equal")
         ax.autoscale_view()
         ax.set_xlabel("x [mm]")

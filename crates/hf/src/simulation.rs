@@ -385,6 +385,10 @@ impl Simulation {
                 .coupled
                 .as_ref()
                 .and_then(|c| c.breakthrough().map(|b| b.l_rel)),
+            breakthrough_path_xy: self
+                .coupled
+                .as_ref()
+                .and_then(|c| c.breakthrough().map(|b| b.path_xy.clone())),
             breakthrough_criterion: self.coupled.as_ref().map(|c| c.fracture().criterion()),
             bond_breakthrough_time_s: self
                 .coupled

@@ -70,6 +70,10 @@ pub struct Summary {
     pub breakthrough_time_s: Option<f64>,
     /// Fracture length along the breakthrough chain / specimen height (`null` if none).
     pub l_rel: Option<f64>,
+    /// The breakthrough path by the run's criterion, from the slot to the top: grain centres
+    /// (`bonds`) or VP centroids (`hydraulic`) at detection, m (absent without breakthrough).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub breakthrough_path_xy: Option<Vec<[f64; 2]>>,
     /// Injection runs: the criterion behind `breakthrough_time_s` (`run.breakthrough`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub breakthrough_criterion: Option<crate::fracture::Criterion>,
