@@ -220,13 +220,7 @@ impl FractureTracker {
         }
         while let Some(g) = queue.pop_front() {
             if y[g] + r[g] >= top && !self.slot_grains[g] {
-                let mut chain = vec![g];
-                let mut c = g;
-                while prev[c] != usize::MAX {
-                    c = prev[c];
-                    chain.push(c);
-                }
-                chain.reverse();
+                let chain = walk_back(&prev, g);
                 let length: f64 = chain
                     .windows(2)
                     .map(|w| ((x[w[1]] - x[w[0]]).powi(2) + (y[w[1]] - y[w[0]]).powi(2)).sqrt())
@@ -270,6 +264,36 @@ pub fn broken_contacts(world: &World, mesh: &Mesh) -> Vec<bool> {
             porenet::Partner::Wall(_) => false,
         })
         .collect()
+}
+
+/// The path from a search's start to `end`, following `prev` (`usize::MAX` at a start).
+fn walk_back(prev: &[usize], end: usize) -> Vec<usize> {
+    let mut path = vec![end];
+    let mut c = end;
+    while prev[c] != usize::MAX {
+        c = prev[c];
+        path.push(c);
+    }
+    path.reverse();
+    path
+}
+
+/// The VPs the injection slot feeds: its own VPs and the VPs at the ends of the bottom-wall
+/// contact lines over it (porenet's `slot_vps` and `slot_s2s`), one flag per VP.
+pub fn slot_fed_vps(mesh: &Mesh) -> Vec<bool> {
+    let mut fed = vec![false; mesh.n_vp()];
+    for &v in &mesh.slot_vps {
+        fed[v as usize] = true;
+    }
+    let s2s = &mesh.s2s;
+    for &k in &mesh.slot_s2s {
+        for v in [s2s.vp_a[k as usize], s2s.vp_b[k as usize]] {
+            if v != porenet::NONE {
+                fed[v as usize] = true;
+            }
+        }
+    }
+    fed
 }
 
 /// The fracture's shortest fluid path (Dijkstra, ties to the lower VP index, so it is
@@ -319,17 +343,7 @@ pub fn slot_pore_path(mesh: &Mesh, top: f64, broken: &[bool]) -> Option<(Vec<usi
     }
     let mut dist = vec![f64::INFINITY; n];
     let mut prev = vec![usize::MAX; n];
-    let mut source = vec![false; n];
-    for &v in &mesh.slot_vps {
-        source[v as usize] = true;
-    }
-    for &k in &mesh.slot_s2s {
-        for v in [s2s.vp_a[k as usize], s2s.vp_b[k as usize]] {
-            if v != porenet::NONE {
-                source[v as usize] = true;
-            }
-        }
-    }
+    let source = slot_fed_vps(mesh);
     // Distances are ≥ 0, so their bit patterns order as the values do.
     let mut heap = BinaryHeap::new();
     for v in (0..n).filter(|&v| source[v]) {
@@ -342,14 +356,7 @@ pub fn slot_pore_path(mesh: &Mesh, top: f64, broken: &[bool]) -> Option<(Vec<usi
             continue;
         }
         if !source[v] && reaches(v) {
-            let mut path = vec![v];
-            let mut c = v;
-            while prev[c] != usize::MAX {
-                c = prev[c];
-                path.push(c);
-            }
-            path.reverse();
-            return Some((path, d));
+            return Some((walk_back(&prev, v), d));
         }
         for &(w, l) in &adj[start[v]..start[v + 1]] {
             let nd = d + l;
@@ -381,8 +388,8 @@ mod tests {
         build_mesh(&p.input(), &prm).unwrap()
     }
 
-    /// The graph `slot_pore_path` searches, as an edge list, and its sources (built here
-    /// independently of the function).
+    /// The graph `slot_pore_path` searches, as an edge list (built here independently of the
+    /// function), and its sources.
     fn graph(m: &Mesh, broken: &[bool]) -> (Vec<(usize, usize, f64)>, Vec<bool>) {
         let mut e: Vec<_> = (0..m.t2t.vp_a.len())
             .map(|k| {
@@ -401,18 +408,7 @@ mod tests {
                 e.push((a as usize, b as usize, (q[0] - p[0]).hypot(q[1] - p[1])));
             }
         }
-        let mut src = vec![false; m.n_vp()];
-        for &v in &m.slot_vps {
-            src[v as usize] = true;
-        }
-        for &k in &m.slot_s2s {
-            for v in [s.vp_a[k as usize], s.vp_b[k as usize]] {
-                if v != porenet::NONE {
-                    src[v as usize] = true;
-                }
-            }
-        }
-        (e, src)
+        (e, slot_fed_vps(m))
     }
 
     /// Checks a found path against Bellman–Ford relaxation on the same graph: it starts at a

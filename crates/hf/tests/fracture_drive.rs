@@ -209,6 +209,16 @@ fn separated_broken_pairs_keep_a_crack_aperture() {
     }
 }
 
+/// The drive of `breakthrough_small.toml`: 0.1 ms ramp, γ = 0.08, heat.
+fn breakthrough_drive() -> String {
+    drive("1e-4")
+        .replace(
+            "crack_opening = true\n",
+            "crack_opening = true\ngamma = 0.08\n",
+        )
+        .replace("[time]", "[physics]\nheat = true\n[time]")
+}
+
 /// Issue 6's end-to-end run with heat: the 10 × 10 mm Table 1 specimen (rock 343.15 K, water
 /// injected at 277.15 K) with the drive and T2T apertures ×10 (`network.gamma = 0.08`; with
 /// Table 1's 0.008 the crack arrests, docs/coupling.md "Session 4"), from preparation to
@@ -221,12 +231,7 @@ fn separated_broken_pairs_keep_a_crack_aperture() {
 /// remeshes, cluster mixing and overflows.
 #[test]
 fn small_scene_breaks_through_from_the_slot() {
-    let extra = drive("1e-4")
-        .replace(
-            "crack_opening = true\n",
-            "crack_opening = true\ngamma = 0.08\n",
-        )
-        .replace("[time]", "[physics]\nheat = true\n[time]");
+    let extra = breakthrough_drive();
     let mut sim = Simulation::from_scene(&scene(&extra)).unwrap();
     sim.run_until(Stop::StagesDone { max_steps: 60_000 })
         .unwrap();
@@ -272,12 +277,7 @@ fn small_scene_breaks_through_from_the_slot() {
 /// pressures reported.
 #[test]
 fn small_scene_runs_on_to_the_hydraulic_breakthrough() {
-    let extra = drive("1e-4")
-        .replace(
-            "crack_opening = true\n",
-            "crack_opening = true\ngamma = 0.08\n",
-        )
-        .replace("[time]", "[physics]\nheat = true\n[time]");
+    let extra = breakthrough_drive();
     let mut sim =
         Simulation::from_scene(&scene_run(&extra, "breakthrough = \"hydraulic\"")).unwrap();
     sim.run_until(Stop::StagesDone { max_steps: 80_000 })
@@ -300,14 +300,10 @@ fn small_scene_runs_on_to_the_hydraulic_breakthrough() {
     );
     assert!(h.l_rel >= 0.8, "l_rel {}", h.l_rel);
     let mesh = c.mesh();
-    let feeds = |v: usize| {
-        mesh.slot_vps.contains(&(v as u32))
-            || mesh.slot_s2s.iter().any(|&k| {
-                let k = k as usize;
-                mesh.s2s.vp_a[k] as usize == v || mesh.s2s.vp_b[k] as usize == v
-            })
-    };
-    assert!(feeds(h.chain[0]), "the path starts where the slot feeds");
+    assert!(
+        hf::fracture::slot_fed_vps(mesh)[h.chain[0]],
+        "the path starts where the slot feeds"
+    );
     let top = sim.world().wall_box().expect("walls")[3] - 1.3e-3;
     let last = *h.chain.last().unwrap();
     assert!(mesh.vp_tri[last]
