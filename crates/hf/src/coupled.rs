@@ -18,6 +18,7 @@ use crate::force_cells::ForceCells;
 use crate::fracture::{Breakthrough, Criterion, FractureTracker};
 use crate::permeability::{mesh_params, mesh_walls};
 use crate::scene::{FlowScheme, ForceRule, InitialSection, LinearSolverChoice, Scene};
+use crate::stage_times::{Lap, StageTimes};
 
 /// A stage of the coupled step, in the order of Fig. 5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -162,6 +163,9 @@ pub struct Coupled {
     cell_params: (f64, f64, f64),
     /// The pressures the fluid forces use (scratch) [Pa].
     force_pressure: Vec<f64>,
+    /// Wall time per stage in this process (not checkpointed: wall time is not state).
+    #[serde(skip)]
+    times: StageTimes,
 }
 
 fn input_of<'a>(world: &'a World, walls: Walls) -> MeshInput<'a> {
@@ -322,6 +326,7 @@ impl Coupled {
             force_cells,
             cell_params,
             force_pressure: Vec::new(),
+            times: StageTimes::default(),
             wall_load: [0.0; 4],
             wall_load_started: false,
             last_flow: (0, 0),
@@ -391,6 +396,12 @@ impl Coupled {
     /// step; see `apply_fluid_forces`).
     pub fn pressure_caps(&self) -> u64 {
         self.pressure_caps
+    }
+
+    /// Wall time spent in each stage of the coupled step by this process \[s\] (not
+    /// checkpointed: after a resume, since the resume).
+    pub fn stage_times(&self) -> StageTimes {
+        self.times
     }
 
     /// Remeshes so far.
@@ -513,6 +524,7 @@ impl Coupled {
     /// One coupled step of `dt` = the DEM step (spec §5).
     pub fn step(&mut self, world: &mut World, scene: &Scene, time: f64) -> Result<(), HfError> {
         let dt = world.time_step();
+        let mut lap = Lap::start();
         self.ramp_slot(time)?;
         // (1) mechanics with the fluid forces of the current pressures.
         self.apply_fluid_forces(world)?;
@@ -566,6 +578,7 @@ impl Coupled {
                 &mut self.segment_dv,
             )?;
         }
+        lap.to(&mut self.times.mechanics);
         // (3) mesh motion; remesh + transfer when triggered.
         self.walls = mesh_walls(world)?;
         let input = input_of(world, self.walls);
@@ -585,10 +598,13 @@ impl Coupled {
                     (self.state.volume[i] + self.segment_dv[i] - self.mesh.vp_volume[i]) * keep;
             }
         }
-        if let Some(reason) = porenet::needs_remesh(&self.mesh, &input)? {
+        let remesh = porenet::needs_remesh(&self.mesh, &input)?;
+        lap.to(&mut self.times.mesh_motion);
+        if let Some(reason) = remesh {
             self.remesh(world, scene, Some(reason))?;
             self.fracture
                 .update_pores(world, &self.mesh, &self.walls, time + dt);
+            lap.to(&mut self.times.remesh);
         } else {
             // (4) apertures from the contact stresses.
             self.net
@@ -623,6 +639,7 @@ impl Coupled {
                 *d = (self.mesh.vp_volume[i] + self.volume_change[i] - self.state.volume[i])
                     * inv_dt;
             }
+            lap.to(&mut self.times.apertures);
         }
         // Clusters of slivers are one well-mixed pore (crate::force_cells), mixed over the
         // volumes the flow starts the step from (mixing over the end-of-step volumes overfilled
@@ -663,15 +680,18 @@ impl Coupled {
         for (i, v) in self.state.volume.iter_mut().enumerate() {
             *v = self.mesh.vp_volume[i] + self.volume_change[i];
         }
+        lap.to(&mut self.times.flow);
         // (6) heat with the flow's transported masses; (2) radii for the next step.
         if let Some(h) = &mut self.heat {
             h.step(world, &self.mesh, &self.net, &mut self.state, &self.fluids)?;
         }
+        lap.to(&mut self.times.heat);
         // (7) diagnostics: fracture tracking.
         if self.fracture.update(world, time + dt) {
             self.fracture
                 .update_pores(world, &self.mesh, &self.walls, time + dt);
         }
+        lap.to(&mut self.times.diagnostics);
         Ok(())
     }
 

@@ -22,6 +22,7 @@ pub mod run_output;
 pub mod s2s_aperture;
 pub mod scene;
 pub mod simulation;
+pub mod stage_times;
 pub mod steady_refine;
 pub mod stress_strain;
 pub mod summary;

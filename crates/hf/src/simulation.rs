@@ -414,6 +414,7 @@ impl Simulation {
                 .as_ref()
                 .and_then(|c| c.heat())
                 .map(|h| h.energy_balance()),
+            stage_wall_time_s: self.coupled.as_ref().map(|c| c.stage_times()),
         }
     }
 

@@ -108,6 +108,10 @@ pub struct Summary {
     /// Heat runs: the energy bookkeeping, J.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub energy: Option<crate::coupled_heat::EnergyBalance>,
+    /// Injection runs: wall time per stage of the coupled step in this process, s (after a
+    /// resume: since the resume). Their sum is the coupled steps' share of `wall_time_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage_wall_time_s: Option<crate::stage_times::StageTimes>,
 }
 
 impl Summary {

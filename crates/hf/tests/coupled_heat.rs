@@ -195,7 +195,9 @@ fn uniform_temperature_stays_uniform_and_radii_stay_put() {
 
 #[test]
 fn thermal_expansion_shrinks_the_cooled_grains() {
+    let started = std::time::Instant::now();
     let sim = run(&cold("thermal_expansion = true\n"), 4_000);
+    let elapsed = started.elapsed().as_secs_f64();
     let c = sim.coupled().unwrap();
     let h = c.heat().unwrap();
     let x = h.expansion().unwrap();
@@ -238,6 +240,32 @@ fn thermal_expansion_shrinks_the_cooled_grains() {
     let dif = field("vps", "diffusion_power");
     assert_eq!(adv.len(), c.mesh().n_vp());
     assert_eq!(dif.len(), c.mesh().n_vp());
+    // Stage timing: every stage of this scene ran and was charged some time, and the stages
+    // together took no longer than the whole run (which also prepared the specimen); a lap
+    // charged twice, or to the wrong stage, breaks one of these.
+    let times = c.stage_times();
+    for (name, t) in [
+        ("mechanics", times.mechanics),
+        ("mesh_motion", times.mesh_motion),
+        ("apertures", times.apertures),
+        ("flow", times.flow),
+        ("heat", times.heat),
+        ("diagnostics", times.diagnostics),
+    ] {
+        assert!(t > 0.0 && t.is_finite(), "{name}: {t} s");
+    }
+    assert_eq!(
+        times.remesh > 0.0,
+        c.remeshes() > 0,
+        "remesh time {} s",
+        times.remesh
+    );
+    assert!(
+        times.total() <= elapsed,
+        "{} s > {elapsed} s",
+        times.total()
+    );
+    assert_eq!(sim.summary().stage_wall_time_s, Some(times));
     let d = hf::run_output::diagnostics_of(&sim).unwrap();
     let rel = h.energy_balance_rel_error();
     assert_eq!(d.get("energy_balance_rel_error"), Some(rel));
