@@ -163,6 +163,8 @@ pub struct Coupled {
     cell_params: (f64, f64, f64),
     /// The pressures the fluid forces use (scratch) [Pa].
     force_pressure: Vec<f64>,
+    /// Mechanical steps since the last flow step (`time.flow_every`).
+    flow_pending: u32,
     /// Wall time per stage in this process (not checkpointed: wall time is not state).
     #[serde(skip)]
     times: StageTimes,
@@ -326,6 +328,7 @@ impl Coupled {
             force_cells,
             cell_params,
             force_pressure: Vec::new(),
+            flow_pending: 0,
             times: StageTimes::default(),
             wall_load: [0.0; 4],
             wall_load_started: false,
@@ -664,21 +667,40 @@ impl Coupled {
                 _ => {}
             }
         }
-        // (5) flow over the mechanical step. The state's volumes are those at the start of the
-        // step; the solver advances them with dV/dt.
-        match &mut self.solver {
-            Solver::Implicit(s, o) => {
-                s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
+        // (5) flow over the mechanical step, or over the last `time.flow_every` of them. The
+        // state's volumes are those at the start of the step; the solver advances them with
+        // dV/dt, which is this step's volume change spread over the flow step.
+        self.flow_pending += 1;
+        let flow_now = self.flow_pending >= scene.time.flow_every;
+        if flow_now {
+            let n = std::mem::take(&mut self.flow_pending);
+            let dt_flow = dt * f64::from(n);
+            if n > 1 {
+                let share = 1.0 / f64::from(n);
+                for d in self.state.dvdt.iter_mut() {
+                    *d *= share;
+                }
             }
-            Solver::Explicit(s, o) => {
-                let r = s.step(&self.net.network, &mut self.state, &self.fluids, dt, o)?;
-                self.last_flow = (r.substeps, r.limiting_vp);
+            match &mut self.solver {
+                Solver::Implicit(s, o) => {
+                    s.step(&self.net.network, &mut self.state, &self.fluids, dt_flow, o)?;
+                }
+                Solver::Explicit(s, o) => {
+                    let r = s.step(&self.net.network, &mut self.state, &self.fluids, dt_flow, o)?;
+                    self.last_flow = (r.substeps, r.limiting_vp);
+                }
             }
         }
         // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift (masses,
         // the conserved quantity, are untouched).
         for (i, v) in self.state.volume.iter_mut().enumerate() {
             *v = self.mesh.vp_volume[i] + self.volume_change[i];
+        }
+        if !flow_now {
+            // Between flow steps each VP's pressure follows its own volume at fixed mass, so
+            // the grains feel a squeezed pore at once (the fluid is far stiffer than the step
+            // over which transport is lagged).
+            self.state.update_eos(&self.fluids)?;
         }
         lap.to(&mut self.times.flow);
         // (6) heat with the flow's transported masses; (2) radii for the next step.

@@ -211,6 +211,17 @@ impl Simulation {
         &self.scene
     }
 
+    /// Changes `time.flow_every` from the next step on (a run split from a common checkpoint,
+    /// for the error a coarser split costs). Steps already taken since the last flow step
+    /// count towards the next one. Refused with the field named if `k` is 0.
+    pub fn set_flow_every(&mut self, k: u32) -> Result<(), HfError> {
+        let mut time = self.scene.time.clone();
+        time.flow_every = k;
+        time.validate()?;
+        self.scene.time = time;
+        Ok(())
+    }
+
     /// True if the scene bonds grains to the bottom wall (`walls.bottom_adhesion`).
     pub fn has_wall_bonds(&self) -> bool {
         self.scene.walls.bottom_adhesion != dem::WallAdhesion::None

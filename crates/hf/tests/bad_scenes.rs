@@ -484,3 +484,20 @@ fn unknown_breakthrough_criterion() {
         assert_eq!(s.unwrap().run.breakthrough, want);
     }
 }
+
+#[test]
+fn zero_flow_every() {
+    let m = bad_inj(
+        "flow_scheme = \"explicit\"",
+        "flow_scheme = \"explicit\"\nflow_every = 0",
+    );
+    assert_names(
+        &m,
+        &["time.flow_every = 0", "mechanical steps per flow step"],
+    );
+    let m = bad_inj(
+        "flow_scheme = \"explicit\"",
+        "flow_scheme = \"explicit\"\nflow_every = -2",
+    );
+    assert_names(&m, &["flow_every"]);
+}

@@ -45,6 +45,13 @@ pub struct TimeSection {
     /// Implicit scheme: `"pcg"` (default) or `"cholesky"`.
     #[serde(default)]
     pub linear_solver: LinearSolverChoice,
+    /// Mechanical steps per flow step (default 1: the paper's one flow step per DEM step).
+    /// Above 1 the flow is split: every mechanical step each VP's pressure follows its own
+    /// volume change (Peng–Robinson at fixed mass), and every `flow_every`-th step one flow
+    /// step of `flow_every · dt` moves the mass between VPs. The error this costs is reported
+    /// in docs/coupling.md ("flow_every").
+    #[serde(default = "d_flow_every")]
+    pub flow_every: u32,
 }
 
 fn d_scheme() -> FlowScheme {
@@ -56,6 +63,9 @@ fn d_safety() -> f64 {
 fn d_true() -> bool {
     true
 }
+fn d_flow_every() -> u32 {
+    1
+}
 
 impl Default for TimeSection {
     fn default() -> Self {
@@ -64,6 +74,7 @@ impl Default for TimeSection {
             explicit_safety: d_safety(),
             subcycle: true,
             linear_solver: LinearSolverChoice::Pcg,
+            flow_every: d_flow_every(),
         }
     }
 }
@@ -77,6 +88,13 @@ impl TimeSection {
                 "time.explicit_safety",
                 s,
                 "must be a fraction of the stability limit in (0, 1]",
+            ));
+        }
+        if self.flow_every == 0 {
+            return Err(HfError::invalid(
+                "time.flow_every",
+                0,
+                "must be >= 1 (mechanical steps per flow step)",
             ));
         }
         Ok(())
