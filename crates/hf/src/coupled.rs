@@ -644,12 +644,23 @@ impl Coupled {
             }
             lap.to(&mut self.times.apertures);
         }
+        // (5) flow over the mechanical step, or over the last `time.flow_every` of them. On a
+        // step without flow the VPs go to their end-of-step volumes now, at fixed mass.
+        self.flow_pending += 1;
+        let flow_now = self.flow_pending >= scene.time.flow_every;
+        if !flow_now {
+            for (i, v) in self.state.volume.iter_mut().enumerate() {
+                *v = self.mesh.vp_volume[i] + self.volume_change[i];
+            }
+        }
         // Clusters of slivers are one well-mixed pore (crate::force_cells), mixed over the
         // volumes the flow starts the step from (mixing over the end-of-step volumes overfilled
-        // a sliver whose volume was to grow eightfold within the step).
+        // a sliver whose volume was to grow eightfold within the step; a step without flow
+        // mixes over its end volumes, which are the next flow step's start).
         // With heat, the energy is mixed with the masses (`HeatStage::mix_clusters`), after a
         // heat step over the transport so far: mixing the masses alone left the heat stage's
         // masses behind the flow's (a VP "would become −5e-16 kg").
+        let mut eos_current = false;
         if self.force_cells.merged() {
             if let Some(h) = &mut self.heat {
                 h.flush(&self.mesh, &self.net, &mut self.state, &self.fluids)?;
@@ -666,12 +677,11 @@ impl Coupled {
                 (None, true) => self.state.update_eos(&self.fluids)?,
                 _ => {}
             }
+            eos_current = mixed;
         }
-        // (5) flow over the mechanical step, or over the last `time.flow_every` of them. The
-        // state's volumes are those at the start of the step; the solver advances them with
-        // dV/dt, which is this step's volume change spread over the flow step.
-        self.flow_pending += 1;
-        let flow_now = self.flow_pending >= scene.time.flow_every;
+        lap.to(&mut self.times.clusters);
+        // The flow step: the state's volumes are those at the start of the step; the solver
+        // advances them with dV/dt, this step's volume change spread over the flow step.
         if flow_now {
             let n = std::mem::take(&mut self.flow_pending);
             let dt_flow = dt * f64::from(n);
@@ -696,7 +706,7 @@ impl Coupled {
         for (i, v) in self.state.volume.iter_mut().enumerate() {
             *v = self.mesh.vp_volume[i] + self.volume_change[i];
         }
-        if !flow_now {
+        if !flow_now && !eos_current {
             // Between flow steps each VP's pressure follows its own volume at fixed mass, so
             // the grains feel a squeezed pore at once (the fluid is far stiffer than the step
             // over which transport is lagged).

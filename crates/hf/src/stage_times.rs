@@ -19,7 +19,10 @@ pub struct StageTimes {
     pub remesh: f64,
     /// (4) S2S apertures and the VP volume changes between remeshes [s].
     pub apertures: f64,
-    /// (5) Mixing of sliver clusters and the flow step [s].
+    /// (5) Sliver clusters mixed into one pore each, with the heat step this needs first
+    /// (`network.sliver_clusters`; with heat, a heat step on every step that mixes) [s].
+    pub clusters: f64,
+    /// (5) The flow step, or between flow steps the pressures at fixed mass [s].
     pub flow: f64,
     /// (2, 6) Heat step and thermal expansion [s].
     pub heat: f64,
@@ -34,6 +37,7 @@ impl StageTimes {
             + self.mesh_motion
             + self.remesh
             + self.apertures
+            + self.clusters
             + self.flow
             + self.heat
             + self.diagnostics
