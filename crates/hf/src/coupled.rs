@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::coupled_heat::HeatStage;
 use crate::error::HfError;
+use crate::flow_counters::FlowCounters;
 use crate::flow_network::{PoreNetwork, ReservoirSite, SiteReservoir};
 use crate::force_cells::ForceCells;
 use crate::fracture::{Breakthrough, Criterion, FractureTracker};
@@ -168,6 +169,12 @@ pub struct Coupled {
     /// Wall time per stage in this process (not checkpointed: wall time is not state).
     #[serde(skip)]
     times: StageTimes,
+    /// What the flow solver did in this process, and its last implicit report (not
+    /// checkpointed, like `times`).
+    #[serde(skip)]
+    flow_counters: FlowCounters,
+    #[serde(skip)]
+    last_implicit: Option<flow::ImplicitReport>,
 }
 
 fn input_of<'a>(world: &'a World, walls: Walls) -> MeshInput<'a> {
@@ -330,6 +337,8 @@ impl Coupled {
             force_pressure: Vec::new(),
             flow_pending: 0,
             times: StageTimes::default(),
+            flow_counters: FlowCounters::default(),
+            last_implicit: None,
             wall_load: [0.0; 4],
             wall_load_started: false,
             last_flow: (0, 0),
@@ -405,6 +414,18 @@ impl Coupled {
     /// checkpointed: after a resume, since the resume).
     pub fn stage_times(&self) -> StageTimes {
         self.times
+    }
+
+    /// What the flow solver did in this process (not checkpointed: after a resume, since the
+    /// resume).
+    pub fn flow_counters(&self) -> FlowCounters {
+        self.flow_counters
+    }
+
+    /// The implicit solver's report of the last flow step (`None` before the first one in this
+    /// process, and with the explicit scheme).
+    pub fn last_implicit_report(&self) -> Option<flow::ImplicitReport> {
+        self.last_implicit
     }
 
     /// Remeshes so far.
@@ -693,10 +714,13 @@ impl Coupled {
             }
             match &mut self.solver {
                 Solver::Implicit(s, o) => {
-                    s.step(&self.net.network, &mut self.state, &self.fluids, dt_flow, o)?;
+                    let r = s.step(&self.net.network, &mut self.state, &self.fluids, dt_flow, o)?;
+                    self.flow_counters.add_implicit(&r);
+                    self.last_implicit = Some(r);
                 }
                 Solver::Explicit(s, o) => {
                     let r = s.step(&self.net.network, &mut self.state, &self.fluids, dt_flow, o)?;
+                    self.flow_counters.add_explicit(r.substeps);
                     self.last_flow = (r.substeps, r.limiting_vp);
                 }
             }

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod coupled;
 pub mod coupled_heat;
 pub mod error;
+pub mod flow_counters;
 pub mod flow_network;
 pub mod force_cells;
 pub mod fracture;

@@ -426,6 +426,7 @@ impl Simulation {
                 .and_then(|c| c.heat())
                 .map(|h| h.energy_balance()),
             stage_wall_time_s: self.coupled.as_ref().map(|c| c.stage_times()),
+            flow_solver: self.coupled.as_ref().map(|c| c.flow_counters()),
         }
     }
 

@@ -112,6 +112,10 @@ pub struct Summary {
     /// resume: since the resume). Their sum is the coupled steps' share of `wall_time_s`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stage_wall_time_s: Option<crate::stage_times::StageTimes>,
+    /// Injection runs: what the flow solver did in this process (steps, halvings, EOS and PCG
+    /// iterations; after a resume, since the resume).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flow_solver: Option<crate::flow_counters::FlowCounters>,
 }
 
 impl Summary {
