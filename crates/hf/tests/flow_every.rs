@@ -90,6 +90,19 @@ fn split_flow_resumes_between_flow_steps_and_tracks_the_one_step_scheme() {
         "the resumed run differs from the uninterrupted one"
     );
 
+    // One flow step per 4 mechanical steps (the solver's counters cover this process: the
+    // resumed run's start at `start + 302`, two steps into an interval, to `end`).
+    let f1 = one.coupled().unwrap().flow_counters();
+    let f4 = c4.flow_counters();
+    assert_eq!(f1.steps, 2_000);
+    assert_eq!(f4.steps, 500);
+    assert_eq!(
+        resumed.coupled().unwrap().flow_counters().steps,
+        (2_000 - 304) / 4 + 1
+    );
+    assert!(f4.eos_iterations >= f4.steps && f4.linear_iterations >= f4.eos_iterations);
+    assert_eq!(one.summary().flow_solver, Some(f1));
+
     // Mass is exact whatever the split: the flow's fluxes are antisymmetric and the local
     // pressure updates move no mass. Same bound as the one-step scheme's tests (1e-12).
     let (m1, m4) = (one.coupled().unwrap().mass_balance(), c4.mass_balance());
