@@ -2,8 +2,9 @@
 //! with the implicit flow solver's report (halvings, EOS and PCG iterations, unconverged
 //! solves, projections, final residual) — to find what makes a run stall.
 //!
-//! `cargo run --release -p porefrac-hf --example trace_flow -- OUT.ckpt STEPS [MIN_MS]`
-//! (default threshold 50 ms); the last line sums the whole leg. Used for docs/coupling.md,
+//! `cargo run --release -p porefrac-hf --example trace_flow -- OUT.ckpt STEPS [MIN_MS] [END.ckpt]`
+//! (default threshold 50 ms); the last line sums the whole leg, and with `END.ckpt` the state
+//! at the end is written there (a start for the next trace). Used for docs/coupling.md,
 //! "Session 8".
 
 use std::path::Path;
@@ -12,7 +13,7 @@ use std::time::Instant;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 3 {
-        return Err("usage: trace_flow OUT.ckpt STEPS [MIN_MS]".into());
+        return Err("usage: trace_flow OUT.ckpt STEPS [MIN_MS] [END.ckpt]".into());
     }
     let mut sim = hf::read_checkpoint(Path::new(&args[1]))?;
     let steps: u64 = args[2].parse()?;
@@ -48,6 +49,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.residual,
             sim.world().broken_bond_count(),
         );
+    }
+    if let Some(end) = args.get(4) {
+        hf::write_checkpoint(&sim, Path::new(end))?;
     }
     let c = sim.coupled().ok_or("not an injection run")?;
     println!(
