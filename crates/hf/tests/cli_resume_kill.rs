@@ -59,12 +59,22 @@ fn run_args(scene: &Path, out: &Path) -> Vec<String> {
 }
 
 fn summary_without_wall_times(stdout: &[u8]) -> serde_json::Value {
+    without_process_counts(stdout).0
+}
+
+/// The summary without what belongs to the process rather than the run: wall-clock times,
+/// which differ between any two runs, and the flow solver's counts, which after a resume cover
+/// the resumed part (returned, to be checked against it). Everything else must not differ.
+fn without_process_counts(stdout: &[u8]) -> (serde_json::Value, serde_json::Value) {
     let mut v: serde_json::Value = serde_json::from_slice(stdout).unwrap();
     let m = v.as_object_mut().unwrap();
-    // Wall-clock times differ between any two runs; everything else must not.
     assert!(m.remove("wall_time_s").is_some());
     assert!(m.remove("prepare_wall_time_s").is_some());
-    v
+    assert!(m.remove("stage_wall_time_s").is_some());
+    let flow = m
+        .remove("flow_solver")
+        .expect("an injection run has flow_solver");
+    (v, flow)
 }
 
 /// Every frame and diagnostics row of an output, as text. `{:?}` of an f64 is its shortest
@@ -150,7 +160,9 @@ fn killed_run_resumed_ends_identical() {
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no resume line in {err}"));
     assert!(from >= killed_at && from < 15000, "resumed from {from}");
-    let b_sum = summary_without_wall_times(&r.stdout);
+    let (b_sum, b_flow) = without_process_counts(&r.stdout);
+    // One flow step per mechanical step since the resume (flow_every = 1).
+    assert_eq!(b_flow["steps"].as_u64(), Some(15000 - from), "{b_flow}");
     assert_eq!(a_sum, b_sum);
     let (a_steps, a_frames, a_diag) = output_text(&a_out);
     let (b_steps, b_frames, b_diag) = output_text(&b_out);
