@@ -725,12 +725,14 @@ impl Coupled {
                 }
             }
         }
-        // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift (masses,
-        // the conserved quantity, are untouched).
-        for (i, v) in self.state.volume.iter_mut().enumerate() {
-            *v = self.mesh.vp_volume[i] + self.volume_change[i];
-        }
-        if !flow_now && !eos_current {
+        if flow_now {
+            // Volumes from the mesh itself, so round-off in V + dV/dt·dt does not drift
+            // (masses, the conserved quantity, are untouched). A step without flow set them
+            // before the clusters mixed.
+            for (i, v) in self.state.volume.iter_mut().enumerate() {
+                *v = self.mesh.vp_volume[i] + self.volume_change[i];
+            }
+        } else if !eos_current {
             // Between flow steps each VP's pressure follows its own volume at fixed mass, so
             // the grains feel a squeezed pore at once (the fluid is far stiffer than the step
             // over which transport is lagged).

@@ -49,7 +49,7 @@ pub struct TimeSection {
     /// Above 1 the flow is split: every mechanical step each VP's pressure follows its own
     /// volume change (Peng–Robinson at fixed mass), and every `flow_every`-th step one flow
     /// step of `flow_every · dt` moves the mass between VPs. The error this costs is reported
-    /// in docs/coupling.md ("flow_every").
+    /// in docs/coupling.md ("Session 8").
     #[serde(default = "d_flow_every")]
     pub flow_every: u32,
 }
