@@ -24,6 +24,7 @@ pub mod geometry;
 pub mod grain;
 pub mod graph;
 mod implicit;
+mod implicit_advection;
 pub mod limits;
 pub mod options;
 pub mod properties;

@@ -13,6 +13,10 @@ pub enum Scheme {
     /// Backward Euler for conduction (unconditionally stable, monotone), explicit upwind advection
     /// sub-stepped below the advection limit.
     ImplicitConduction,
+    /// Backward Euler for advection (upwind, solved in flow order) and conduction, one step
+    /// whatever its length: no stability limit, no sub-steps; first order in time (see
+    /// `implicit_advection.rs`).
+    Implicit,
 }
 
 /// Options of [`crate::HeatSolver`].

@@ -10,6 +10,7 @@ use crate::explicit;
 use crate::fluxes::FluidFluxes;
 use crate::graph::ThermalGraph;
 use crate::implicit::ImplicitSystem;
+use crate::implicit_advection::ImplicitAdvection;
 use crate::limits::StabilityLimits;
 use crate::options::{HeatOptions, Scheme};
 use crate::properties::PropertyHooks;
@@ -69,6 +70,9 @@ pub struct StepReport {
     pub governing: LimitKind,
     /// CG iterations summed over sub-steps (0 for the explicit scheme).
     pub cg_iterations: usize,
+    /// Gauss–Seidel sweeps of the implicit advection (`Scheme::Implicit`; 1 when the fluxes
+    /// have no cycle, 0 for the other schemes).
+    pub advection_sweeps: usize,
     /// Enthalpy brought in by reservoir links during the step [J].
     pub reservoir_energy: f64,
     /// Heat conducted in through Dirichlet faces during the step [J].
@@ -82,6 +86,9 @@ pub struct HeatSolver {
     coef: Coefficients,
     rates: Rates,
     system: ImplicitSystem,
+    advection: ImplicitAdvection,
+    /// VP temperatures after the implicit advection [K].
+    t_adv: Vec<f64>,
     powers: CellPowers,
     tf_new: Vec<f64>,
     ts_new: Vec<f64>,
@@ -207,11 +214,18 @@ impl HeatSolver {
         // scheme needs advection and conduction, the implicit one advection only.
         let (governing, first) = match self.options.scheme {
             Scheme::Explicit => (LimitKind::Combined, FirstRates::All),
-            Scheme::ImplicitConduction => (LimitKind::Advection, FirstRates::Advection),
+            Scheme::ImplicitConduction | Scheme::Implicit => {
+                (LimitKind::Advection, FirstRates::Advection)
+            }
         };
         let limits = self.prepare(graph, props, state, fluxes, dt, first)?;
         let graph: &ThermalGraph = graph;
-        let substeps = self.substeps(&limits, governing, dt)?;
+        // The fully implicit scheme has no limit: the limits are only reported.
+        let substeps = if self.options.scheme == Scheme::Implicit {
+            1
+        } else {
+            self.substeps(&limits, governing, dt)?
+        };
         let dt_sub = dt / substeps as f64;
 
         let work = state;
@@ -226,6 +240,7 @@ impl HeatSolver {
             zeroed(&mut p.solid_exchange, ns);
         }
         let mut cg_iterations = 0;
+        let mut advection_sweeps = 0;
         let (mut reservoir_energy, mut boundary_energy) = (0.0, 0.0);
         let mut finite = true;
         for sub in 0..substeps {
@@ -250,6 +265,26 @@ impl HeatSolver {
                 }
                 Scheme::ImplicitConduction => {
                     self.advance_masses(work, dt_sub);
+                    cg_iterations += self.implicit_conduction(graph, work, dt_sub)?;
+                    self.apply_rates(graph, work, dt, dt_sub);
+                }
+                Scheme::Implicit => {
+                    self.advance_masses(work, dt_sub);
+                    advection_sweeps += self.advection.solve(
+                        graph,
+                        &self.coef,
+                        fluxes,
+                        work,
+                        dt_sub,
+                        self.options.cg_tolerance,
+                        self.options.cg_max_iterations,
+                        &mut self.t_adv,
+                    )?;
+                    // The advection rates at the advected temperatures, face by face (so the
+                    // energy update below conserves energy exactly), then conduction as above.
+                    self.rates.reset(nf, ns);
+                    self.rates
+                        .add_advection(graph, &self.coef, fluxes, &self.t_adv);
                     cg_iterations += self.implicit_conduction(graph, work, dt_sub)?;
                     self.apply_rates(graph, work, dt, dt_sub);
                 }
@@ -310,6 +345,7 @@ impl HeatSolver {
             limits,
             governing,
             cg_iterations,
+            advection_sweeps,
             reservoir_energy,
             boundary_energy,
         })
@@ -416,6 +452,7 @@ impl HeatSolver {
             limits,
             governing,
             cg_iterations: 0,
+            advection_sweeps: 0,
             reservoir_energy,
             boundary_energy,
         }))
