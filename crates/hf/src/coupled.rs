@@ -386,6 +386,11 @@ impl Coupled {
         self.heat.as_ref()
     }
 
+    /// The heat stage for changing its settings, if the scene has one.
+    pub fn heat_mut(&mut self) -> Option<&mut HeatStage> {
+        self.heat.as_mut()
+    }
+
     /// Per VP, the fluid volume the flow uses minus the mesh volume \[m³\] (virtual work: the
     /// grain area kept since the last remesh; segment rule: the dual volume's relaxed drift,
     /// carried through remeshes).

@@ -239,6 +239,7 @@ fn heat_options(scheme: HeatScheme) -> HeatOptions {
         scheme: match scheme {
             HeatScheme::Explicit => Scheme::Explicit,
             HeatScheme::ImplicitConduction => Scheme::ImplicitConduction,
+            HeatScheme::Implicit => Scheme::Implicit,
         },
         ..HeatOptions::default()
     }
@@ -373,6 +374,11 @@ impl HeatStage {
             x.apply(world, &self.graph, &self.state)?;
         }
         Ok(())
+    }
+
+    /// Switches the time scheme from the next heat step on (the solver is rebuilt there).
+    pub fn set_scheme(&mut self, scheme: HeatScheme) {
+        self.options = heat_options(scheme);
     }
 
     /// Before the sliver clusters mix the flow's masses: one heat step over the transport so

@@ -222,6 +222,15 @@ impl Simulation {
         Ok(())
     }
 
+    /// Changes `physics.heat_scheme` from the next heat step on (a run split from a common
+    /// checkpoint, for the error a scheme costs). A scene without heat is left as it is.
+    pub fn set_heat_scheme(&mut self, scheme: crate::scene::HeatScheme) {
+        self.scene.physics.heat_scheme = scheme;
+        if let Some(heat) = self.coupled.as_mut().and_then(|c| c.heat_mut()) {
+            heat.set_scheme(scheme);
+        }
+    }
+
     /// True if the scene bonds grains to the bottom wall (`walls.bottom_adhesion`).
     pub fn has_wall_bonds(&self) -> bool {
         self.scene.walls.bottom_adhesion != dem::WallAdhesion::None

@@ -150,6 +150,58 @@ fn energy_is_conserved_and_the_cold_front_enters_from_the_slot() {
 }
 
 #[test]
+fn implicit_heat_scheme_takes_one_substep_per_heat_step_and_agrees() {
+    // `physics.heat_scheme = "implicit"` (backward-Euler advection too): no sub-steps however
+    // little fluid a sliver VP holds, energy conserved through remeshes as with the default
+    // scheme, the maximum principle kept, and the grains' temperatures close to the default
+    // scheme's (both first order in the same step).
+    let n = 2_000;
+    let imp = run(&cold("heat_scheme = \"implicit\"\n"), n);
+    let def = run(&cold(""), n);
+    let (ci, cd) = (imp.coupled().unwrap(), def.coupled().unwrap());
+    let (hi, hd) = (ci.heat().unwrap(), cd.heat().unwrap());
+    let (steps, substeps) = hi.steps();
+    assert!(steps > 0);
+    assert_eq!(steps, substeps, "one sub-step per heat step");
+    let (_, d_sub) = hd.steps();
+    let eb = hi.energy_balance();
+    assert!(eb.rel_error <= 1e-8, "{eb:?}");
+    assert!(ci.remeshes() > 0);
+    let st = hi.state();
+    for &t in st.fluid_temperature.iter().chain(&st.solid_temperature) {
+        assert!((INJECTED - 1e-9..=ROCK + 1e-9).contains(&t), "T = {t}");
+    }
+    // The coldest VP (at the slot) and the grains, against the default scheme.
+    let coldest = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
+    let (ti, td) = (
+        coldest(&st.fluid_temperature),
+        coldest(&hd.state().fluid_temperature),
+    );
+    let gi = hi.fields().unwrap().grain_temperature;
+    let gd = hd.fields().unwrap().grain_temperature;
+    let d = gi
+        .iter()
+        .zip(&gd)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let cooled = gd.iter().map(|t| ROCK - t).fold(0.0, f64::max);
+    eprintln!(
+        "implicit vs implicit_conduction after {n} steps: coldest VP {ti} vs {td} K, max grain \
+         |ΔT| {d:e} K of {cooled:e} K cooling; heat sub-steps {substeps} vs {d_sub}"
+    );
+    // A front has entered (10 K below the rock), and the two schemes put it within 10 % of
+    // the cooling of each other; the grains, fed through the exchange, within 10 % too
+    // (measured: coldest VP 309.03 vs 309.00 K, grains 1.2e-6 K apart of 4.3e-4 K cooling).
+    assert!(td < ROCK - 10.0 && ti < ROCK - 10.0, "{ti} {td}");
+    assert!(
+        (ti - td).abs() < 0.1 * (ROCK - td),
+        "coldest VP {ti} vs {td} K"
+    );
+    assert!(cooled > 1e-4);
+    assert!(d < 0.1 * cooled, "max grain difference {d} K of {cooled} K");
+}
+
+#[test]
 fn uniform_temperature_stays_uniform_and_radii_stay_put() {
     // Fluid, rock and injected water all at 343.15 K, with thermal expansion.
     let s = scene(&format!(

@@ -15,6 +15,9 @@ pub enum HeatScheme {
     /// Backward Euler for conduction, explicit upwind advection (default: sliver VPs of the pore
     /// mesh hold so little fluid that their conduction limit is below the DEM step).
     ImplicitConduction,
+    /// Backward Euler for advection too: one heat step per call whatever the throughput of a
+    /// sliver VP (whose advection limit can fall to ~3e-11 s, docs/coupling.md "Session 9").
+    Implicit,
 }
 
 /// `[physics]` section. Isothermal by default.
@@ -31,7 +34,7 @@ pub struct PhysicsSection {
     /// over them (thermo's `FluxAverager` rule). Default 10.
     #[serde(default = "d_heat_every")]
     pub heat_every: u32,
-    /// `"implicit_conduction"` (default) or `"explicit"`.
+    /// `"implicit_conduction"` (default), `"implicit"` or `"explicit"`.
     #[serde(default = "d_heat_scheme")]
     pub heat_scheme: HeatScheme,
     /// Linear thermal expansion coefficient `α_exp` [1/K] (Table 1: 8.3e-6).
