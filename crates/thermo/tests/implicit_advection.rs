@@ -169,7 +169,7 @@ fn a_flow_through_sliver_costs_one_step_not_thousands() {
     let (sub_plain, _) = run(Scheme::ImplicitConduction, None, dt, t_end);
     let d_plain = max_diff(&imp_plain, &sub_plain);
     eprintln!(
-        "max |ΔT| implicit vs sub-stepped: {d_sliver} K with the sliver, {d_plain} K without"
+        "max |ΔT| implicit vs sub-stepped: {d_sliver} K with the sliver, {d_plain} K without; {n_sub} sub-steps"
     );
     assert!(d_sliver < 1.5 * d_plain + 1e-3, "{d_sliver} vs {d_plain}");
 }
