@@ -151,13 +151,13 @@ fn energy_is_conserved_and_the_cold_front_enters_from_the_slot() {
 
 #[test]
 fn implicit_heat_scheme_takes_one_substep_per_heat_step_and_agrees() {
-    // `physics.heat_scheme = "implicit"` (backward-Euler advection too): no sub-steps however
-    // little fluid a sliver VP holds, energy conserved through remeshes as with the default
-    // scheme, the maximum principle kept, and the grains' temperatures close to the default
-    // scheme's (both first order in the same step).
+    // `physics.heat_scheme = "implicit"` (the default; backward-Euler advection too): no
+    // sub-steps however little fluid a sliver VP holds, energy conserved through remeshes as
+    // with implicit conduction, the maximum principle kept, and the temperatures close to
+    // implicit conduction's (both first order in the same step).
     let n = 2_000;
-    let imp = run(&cold("heat_scheme = \"implicit\"\n"), n);
-    let def = run(&cold(""), n);
+    let imp = run(&cold(""), n);
+    let def = run(&cold("heat_scheme = \"implicit_conduction\"\n"), n);
     let (ci, cd) = (imp.coupled().unwrap(), def.coupled().unwrap());
     let (hi, hd) = (ci.heat().unwrap(), cd.heat().unwrap());
     let (steps, substeps) = hi.steps();

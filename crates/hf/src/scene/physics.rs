@@ -12,11 +12,14 @@ pub enum HeatScheme {
     /// Explicit Euler for advection and conduction (Eqs. 39, 49), sub-cycled below the combined
     /// limit.
     Explicit,
-    /// Backward Euler for conduction, explicit upwind advection (default: sliver VPs of the pore
-    /// mesh hold so little fluid that their conduction limit is below the DEM step).
+    /// Backward Euler for conduction, explicit upwind advection sub-stepped below its limit
+    /// (the default until session 8: sliver VPs of the pore mesh hold so little fluid that
+    /// their conduction limit is below the DEM step).
     ImplicitConduction,
-    /// Backward Euler for advection too: one heat step per call whatever the throughput of a
-    /// sliver VP (whose advection limit can fall to ~3e-11 s, docs/coupling.md "Session 9").
+    /// Backward Euler for advection too (default): one heat step per call whatever the
+    /// throughput of a sliver VP, whose advection limit falls to ~3e-11 s in a fractured
+    /// specimen (the reference run then took ~200 heat sub-steps per step, docs/coupling.md
+    /// "Session 9").
     Implicit,
 }
 
@@ -34,7 +37,7 @@ pub struct PhysicsSection {
     /// over them (thermo's `FluxAverager` rule). Default 10.
     #[serde(default = "d_heat_every")]
     pub heat_every: u32,
-    /// `"implicit_conduction"` (default), `"implicit"` or `"explicit"`.
+    /// `"implicit"` (default), `"implicit_conduction"` or `"explicit"`.
     #[serde(default = "d_heat_scheme")]
     pub heat_scheme: HeatScheme,
     /// Linear thermal expansion coefficient `α_exp` [1/K] (Table 1: 8.3e-6).
@@ -50,7 +53,7 @@ fn d_heat_every() -> u32 {
     10
 }
 fn d_heat_scheme() -> HeatScheme {
-    HeatScheme::ImplicitConduction
+    HeatScheme::Implicit
 }
 fn d_alpha_exp() -> f64 {
     8.3e-6
