@@ -81,12 +81,16 @@ pub struct NearPairs {
     pub partner: Vec<Partner>,
 }
 
-/// Canonical chord of a grain pair `i < j`: the foot of the radical line on the centre line and
-/// the half chord. Returns `None` if the circles do not cut each other (`h² ≤ 0` in floating
-/// point, which also covers tangency). All code paths use this one function so both grains of a
-/// pair and the mesh motion get bit-identical chord ends.
+/// Canonical chord of a grain pair `i < j` as the mesh places its ends: the foot of the radical
+/// line `f = c_i + k·(c_j − c_i)` and the half-chord vector `hv = q·(c_j − c_i)` (= h·n), with
+/// `k = a/d`, `q = h/d` taken from `1/d²`, so one division and one square root (the centre
+/// distance itself is not needed). The ends are `f ± hv⊥` ([`chord_end`]). Also returns `q`.
+/// `None` if the circles do not cut each other (`q² ≤ 0` in floating point, which also covers
+/// tangency). Every code path (contact detection, build, motion, [`pair_chord`]) uses this one
+/// function, so they agree on which pairs cut and the build and the motion get bit-identical
+/// chord ends.
 #[inline]
-pub(crate) fn pair_chord(
+pub(crate) fn pair_chord_vec(
     xi: f64,
     yi: f64,
     ri: f64,
@@ -100,14 +104,43 @@ pub(crate) fn pair_chord(
     if d2 <= 0.0 {
         return None;
     }
-    let d = d2.sqrt();
-    let a = (d2 + ri * ri - rj * rj) / (2.0 * d);
-    let h2 = ri * ri - a * a;
-    if h2 <= 0.0 {
+    let inv = 1.0 / d2;
+    // k = a/d = (d² + r_i² − r_j²)/(2d²); q² = h²/d² = r_i²/d² − k².
+    let k = (d2 + ri * ri - rj * rj) * (0.5 * inv);
+    let q2 = ri * ri * inv - k * k;
+    if q2 <= 0.0 {
         return None;
     }
-    let n = [dx / d, dy / d];
-    Some(([xi + a * n[0], yi + a * n[1]], n, h2.sqrt()))
+    let q = q2.sqrt();
+    Some(([xi + k * dx, yi + k * dy], [q * dx, q * dy], q))
+}
+
+/// Chord end `side` of a chord with foot `f` and half-chord vector `hv` (= h·n): side 0 is
+/// `f − h·n⊥`, side 1 `f + h·n⊥` (n⊥ = n rotated +90°).
+#[inline]
+pub(crate) fn chord_end(f: [f64; 2], hv: [f64; 2], side: u8) -> [f64; 2] {
+    if side == 0 {
+        [f[0] + hv[1], f[1] - hv[0]]
+    } else {
+        [f[0] - hv[1], f[1] + hv[0]]
+    }
+}
+
+/// The chord of [`pair_chord_vec`] as foot, unit normal from `i` to `j` and half chord (for the
+/// virtual work's Jacobians).
+#[inline]
+pub(crate) fn pair_chord(
+    xi: f64,
+    yi: f64,
+    ri: f64,
+    xj: f64,
+    yj: f64,
+    rj: f64,
+) -> Option<([f64; 2], [f64; 2], f64)> {
+    let (foot, _, q) = pair_chord_vec(xi, yi, ri, xj, yj, rj)?;
+    let (dx, dy) = (xj - xi, yj - yi);
+    let d = (dx * dx + dy * dy).sqrt();
+    Some((foot, [dx / d, dy / d], q * d))
 }
 
 /// Chord of grain `(x, y, r)` cut by wall `w` at position `p`: foot, outward normal, half chord.
@@ -213,7 +246,7 @@ pub fn detect_contacts(
                                 r_outer: input.radius[outer],
                             });
                         }
-                        if pair_chord(xi, yi, ri, xj, yj, rj).is_some() {
+                        if pair_chord_vec(xi, yi, ri, xj, yj, rj).is_some() {
                             row.push((j as u32, overlap));
                             continue;
                         }

@@ -12,7 +12,7 @@
 //! it) and cached in the mesh; a contact whose two chord ends fall into different parts is
 //! intersected in both (a few per cut).
 
-use crate::contact::{pair_chord, wall_chord};
+use crate::contact::{chord_end, pair_chord_vec, wall_chord};
 use crate::input::{MeshInput, Wall};
 use crate::mesh::{tri_area, Mesh, VertexMotion, NONE};
 use crate::solid_region::{corner_position, triple_position, VKey};
@@ -229,12 +229,12 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         vx[v as usize] = gx[g as usize];
         vy[v as usize] = gy[g as usize];
     }
-    // Chord ends by the build's formulas (`pair_chord`, `wall_chord`, `ContactLine::end`), so a
+    // Chord ends by the build's formulas (`pair_chord_vec`, `wall_chord`, `chord_end`), so a
     // vertex shared with a rebuild is bit-identical.
     let mut lost = false;
-    // Two contacts per iteration, lane by lane with `pair_chord`'s operations in its order (so
-    // the same bits), which lets the compiler pair the square roots, divisions and products in
-    // SSE2 registers; a pair with a vanished chord falls back to `pair_chord` for both.
+    // Two contacts per iteration, lane by lane with `pair_chord_vec`'s operations in its order
+    // (so the same bits), which lets the compiler pair the divisions and products in SSE2
+    // registers; a pair with a vanished chord falls back to `pair_chord_vec` for both lanes.
     let mut pairs = part.pair2.chunks_exact(2);
     for ch in &mut pairs {
         let ([a0, b0, p0, q0], [a1, b1, p1, q1]) = (ch[0], ch[1]);
@@ -244,69 +244,60 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         let dx = [xj[0] - xi[0], xj[1] - xi[1]];
         let dy = [yj[0] - yi[0], yj[1] - yi[1]];
         let d2 = [dx[0] * dx[0] + dy[0] * dy[0], dx[1] * dx[1] + dy[1] * dy[1]];
-        let d = [d2[0].sqrt(), d2[1].sqrt()];
-        let al = [
-            (d2[0] + ri[0] * ri[0] - rj[0] * rj[0]) / (2.0 * d[0]),
-            (d2[1] + ri[1] * ri[1] - rj[1] * rj[1]) / (2.0 * d[1]),
+        let inv = [1.0 / d2[0], 1.0 / d2[1]];
+        let ri2 = [ri[0] * ri[0], ri[1] * ri[1]];
+        let k = [
+            (d2[0] + ri2[0] - rj[0] * rj[0]) * (0.5 * inv[0]),
+            (d2[1] + ri2[1] - rj[1] * rj[1]) * (0.5 * inv[1]),
         ];
-        let h2 = [ri[0] * ri[0] - al[0] * al[0], ri[1] * ri[1] - al[1] * al[1]];
-        // `!(x > 0)` also catches NaN, as `pair_chord`'s `x <= 0` tests return before it.
-        if !(d2[0] > 0.0 && d2[1] > 0.0 && h2[0] > 0.0 && h2[1] > 0.0) {
+        let q2 = [ri2[0] * inv[0] - k[0] * k[0], ri2[1] * inv[1] - k[1] * k[1]];
+        // `!(x > 0)` also catches NaN, as `pair_chord_vec`'s `x <= 0` tests return before it.
+        if !(d2[0] > 0.0 && d2[1] > 0.0 && q2[0] > 0.0 && q2[1] > 0.0) {
             for &[a, b, v0, v1] in ch {
                 let (a, b) = (a as usize, b as usize);
-                match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-                    Some((f, nn, h)) => {
+                match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+                    Some((f, hv, _)) => {
                         let (v0, v1) = (v0 as usize, v1 as usize);
-                        vx[v0] = f[0] + h * nn[1];
-                        vy[v0] = f[1] - h * nn[0];
-                        vx[v1] = f[0] - h * nn[1];
-                        vy[v1] = f[1] + h * nn[0];
+                        [vx[v0], vy[v0]] = chord_end(f, hv, 0);
+                        [vx[v1], vy[v1]] = chord_end(f, hv, 1);
                     }
                     None => lost = true,
                 }
             }
             continue;
         }
-        let nx = [dx[0] / d[0], dx[1] / d[1]];
-        let ny = [dy[0] / d[0], dy[1] / d[1]];
-        let fx = [xi[0] + al[0] * nx[0], xi[1] + al[1] * nx[1]];
-        let fy = [yi[0] + al[0] * ny[0], yi[1] + al[1] * ny[1]];
-        let h = [h2[0].sqrt(), h2[1].sqrt()];
+        let q = [q2[0].sqrt(), q2[1].sqrt()];
+        let fx = [xi[0] + k[0] * dx[0], xi[1] + k[1] * dx[1]];
+        let fy = [yi[0] + k[0] * dy[0], yi[1] + k[1] * dy[1]];
+        let hx = [q[0] * dx[0], q[1] * dx[1]];
+        let hy = [q[0] * dy[0], q[1] * dy[1]];
         let (p0, q0, p1, q1) = (p0 as usize, q0 as usize, p1 as usize, q1 as usize);
-        vx[p0] = fx[0] + h[0] * ny[0];
-        vy[p0] = fy[0] - h[0] * nx[0];
-        vx[q0] = fx[0] - h[0] * ny[0];
-        vy[q0] = fy[0] + h[0] * nx[0];
-        vx[p1] = fx[1] + h[1] * ny[1];
-        vy[p1] = fy[1] - h[1] * nx[1];
-        vx[q1] = fx[1] - h[1] * ny[1];
-        vy[q1] = fy[1] + h[1] * nx[1];
+        vx[p0] = fx[0] + hy[0];
+        vy[p0] = fy[0] - hx[0];
+        vx[q0] = fx[0] - hy[0];
+        vy[q0] = fy[0] + hx[0];
+        vx[p1] = fx[1] + hy[1];
+        vy[p1] = fy[1] - hx[1];
+        vx[q1] = fx[1] - hy[1];
+        vy[q1] = fy[1] + hx[1];
     }
     for &[a, b, v0, v1] in pairs.remainder() {
         let (a, b) = (a as usize, b as usize);
-        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-            Some((f, nn, h)) => {
+        match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, hv, _)) => {
                 let (v0, v1) = (v0 as usize, v1 as usize);
-                vx[v0] = f[0] + h * nn[1];
-                vy[v0] = f[1] - h * nn[0];
-                vx[v1] = f[0] - h * nn[1];
-                vy[v1] = f[1] + h * nn[0];
+                [vx[v0], vy[v0]] = chord_end(f, hv, 0);
+                [vx[v1], vy[v1]] = chord_end(f, hv, 1);
             }
             None => lost = true,
         }
     }
     for &[a, b, v, side] in &part.pair1 {
         let (a, b) = (a as usize, b as usize);
-        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-            Some((f, nn, h)) => {
+        match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, hv, _)) => {
                 let v = v as usize;
-                if side == 0 {
-                    vx[v] = f[0] + h * nn[1];
-                    vy[v] = f[1] - h * nn[0];
-                } else {
-                    vx[v] = f[0] - h * nn[1];
-                    vy[v] = f[1] + h * nn[0];
-                }
+                [vx[v], vy[v]] = chord_end(f, hv, side as u8);
             }
             None => lost = true,
         }
@@ -553,11 +544,11 @@ mod tests {
         }
     }
 
-    /// The two-lane chord loop gives `pair_chord`'s bits for every grain pair, and a pair whose
+    /// The two-lane chord loop gives `pair_chord_vec`'s bits for every grain pair, and a pair whose
     /// chord vanished (a contact pulled 1 µm apart) sets the lost flag and leaves the other lane
     /// exact (the fallback).
     #[test]
-    fn paired_chords_are_pair_chord_bit_for_bit() {
+    fn paired_chords_are_pair_chord_vec_bit_for_bit() {
         let w = Walls {
             x_min: 0.0,
             x_max: 8e-3,
@@ -594,12 +585,12 @@ mod tests {
             let (x, y, r) = (&q.x, &q.y, &q.radius);
             for &[a, b, v0, v1] in pairs {
                 let (a, b) = (a as usize, b as usize);
-                if let Some((f, nn, h)) = pair_chord(x[a], y[a], r[a], x[b], y[b], r[b]) {
-                    let (v0, v1) = (v0 as usize, v1 as usize);
-                    assert_eq!(m.vx[v0].to_bits(), (f[0] + h * nn[1]).to_bits());
-                    assert_eq!(m.vy[v0].to_bits(), (f[1] - h * nn[0]).to_bits());
-                    assert_eq!(m.vx[v1].to_bits(), (f[0] - h * nn[1]).to_bits());
-                    assert_eq!(m.vy[v1].to_bits(), (f[1] + h * nn[0]).to_bits());
+                if let Some((f, hv, _)) = pair_chord_vec(x[a], y[a], r[a], x[b], y[b], r[b]) {
+                    for (side, v) in [(0, v0), (1, v1)] {
+                        let e = chord_end(f, hv, side);
+                        assert_eq!(m.vx[v as usize].to_bits(), e[0].to_bits());
+                        assert_eq!(m.vy[v as usize].to_bits(), e[1].to_bits());
+                    }
                 }
             }
         }

@@ -6,7 +6,7 @@
 //! coordinates are computed from the key by one canonical formula, so the two grains of a contact
 //! (or the three grains of a triple point) share the vertex bit for bit.
 
-use crate::contact::{pair_chord, partner_code, ContactList, Partner};
+use crate::contact::{chord_end, pair_chord_vec, partner_code, ContactList, Partner};
 use crate::input::{MeshInput, Wall, Walls};
 use std::f64::consts::PI;
 
@@ -69,8 +69,8 @@ pub(crate) struct ContactLine {
     pub foot: [f64; 2],
     /// Unit normal pointing from grain `a` towards its partner.
     pub n: [f64; 2],
-    /// Half chord length [m].
-    pub h: f64,
+    /// Half-chord vector h·n [m] as [`pair_chord_vec`] gives it (the ends are computed from it).
+    pub hv: [f64; 2],
     pub ok: bool,
 }
 
@@ -78,8 +78,7 @@ impl ContactLine {
     /// Canonical chord end `side` (0: foot − h·n⊥, 1: foot + h·n⊥, n⊥ = n rotated +90°).
     #[inline]
     pub fn end(&self, side: u8) -> [f64; 2] {
-        let s = if side == 0 { -self.h } else { self.h };
-        [self.foot[0] - s * self.n[1], self.foot[1] + s * self.n[0]]
+        chord_end(self.foot, self.hv, side)
     }
 }
 
@@ -97,21 +96,28 @@ pub(crate) fn contact_line(input: &MeshInput<'_>, a: u32, partner: Partner) -> C
     let res = match partner {
         Partner::Grain(j) => {
             let j = j as usize;
-            pair_chord(x, y, r, input.x[j], input.y[j], input.radius[j])
+            let (xj, yj) = (input.x[j], input.y[j]);
+            pair_chord_vec(x, y, r, xj, yj, input.radius[j]).map(|(foot, hv, _)| {
+                let (dx, dy) = (xj - x, yj - y);
+                let d = (dx * dx + dy * dy).sqrt();
+                (foot, [dx / d, dy / d], hv)
+            })
         }
-        Partner::Wall(w) => crate::contact::wall_chord(x, y, r, w, input.walls.position(w)),
+        Partner::Wall(w) => crate::contact::wall_chord(x, y, r, w, input.walls.position(w))
+            // The wall normal's components are 0 or ±1, so h·n is exact.
+            .map(|(foot, n, h)| (foot, n, [h * n[0], h * n[1]])),
     };
     match res {
-        Some((foot, n, h)) => ContactLine {
+        Some((foot, n, hv)) => ContactLine {
             foot,
             n,
-            h,
+            hv,
             ok: true,
         },
         None => ContactLine {
             foot: [x, y],
             n: [1.0, 0.0],
-            h: 0.0,
+            hv: [0.0, 0.0],
             ok: false,
         },
     }
