@@ -169,25 +169,27 @@ pub(crate) fn n_parts(nv: usize) -> usize {
     }
 }
 
-/// `(sin x, cos x)`; a Taylor series for the small rotations between remeshes (error below
-/// 1e-18 for |x| < 0.1, several times cheaper than `sin_cos`), `sin_cos` otherwise.
+/// `(sin x, cos x)`; the Taylor series in Horner form for the small rotations between remeshes
+/// (through x⁹ and x¹⁰: truncation below 1e-18 for |x| < 0.1, round-off about one ulp, several
+/// times cheaper than `sin_cos`), `sin_cos` otherwise. Exact at 0 (sin 0 = 0, cos 0 = 1), so an
+/// unrotated grain's arc vertices are those of the build.
 #[inline]
 pub(crate) fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() < 0.1 {
+        // Coefficients (−1)ᵏ/(2k+1)! and (−1)ᵏ/(2k)! (rounded once; their relative error,
+        // 1e-16, multiplies terms that are at most 2e-3 of the result).
+        const S3: f64 = -1.0 / 6.0;
+        const S5: f64 = 1.0 / 120.0;
+        const S7: f64 = -1.0 / 5040.0;
+        const S9: f64 = 1.0 / 362_880.0;
+        const C2: f64 = -0.5;
+        const C4: f64 = 1.0 / 24.0;
+        const C6: f64 = -1.0 / 720.0;
+        const C8: f64 = 1.0 / 40_320.0;
+        const C10: f64 = -1.0 / 3_628_800.0;
         let x2 = x * x;
-        // Reciprocal constants: multiplications instead of nine divisions (the relative
-        // round-off of 1/6 etc. is 1e-16, far below the series' truncation error).
-        const R6: f64 = 1.0 / 6.0;
-        const R20: f64 = 1.0 / 20.0;
-        const R42: f64 = 1.0 / 42.0;
-        const R72: f64 = 1.0 / 72.0;
-        const R12: f64 = 1.0 / 12.0;
-        const R30: f64 = 1.0 / 30.0;
-        const R56: f64 = 1.0 / 56.0;
-        const R90: f64 = 1.0 / 90.0;
-        let s = x * (1.0 - x2 * R6 * (1.0 - x2 * R20 * (1.0 - x2 * R42 * (1.0 - x2 * R72))));
-        let c = 1.0
-            - x2 * 0.5 * (1.0 - x2 * R12 * (1.0 - x2 * R30 * (1.0 - x2 * R56 * (1.0 - x2 * R90))));
+        let s = x + x * x2 * (S3 + x2 * (S5 + x2 * (S7 + x2 * S9)));
+        let c = 1.0 + x2 * (C2 + x2 * (C4 + x2 * (C6 + x2 * (C8 + x2 * C10))));
         (s, c)
     } else {
         x.sin_cos()
@@ -403,12 +405,11 @@ fn vp_update(
                 0.5 * ((xb[1] - x0[1]) * (yc[1] - y0[1]) - (xc[1] - x0[1]) * (yb[1] - y0[1])),
             ];
             let v = [a[0] * t, a[1] * t];
-            d2[0] = (v[0] - v2[0]) * inv_dt;
-            d2[1] = (v[1] - v2[1]) * inv_dt;
-            v2[0] = v[0];
-            v2[1] = v[1];
-            a2[0] = a[0];
-            a2[1] = a[1];
+            // Whole-chunk reads and writes, so the compiler keeps the lanes packed.
+            let old: [f64; 2] = [v2[0], v2[1]];
+            d2.copy_from_slice(&[(v[0] - old[0]) * inv_dt, (v[1] - old[1]) * inv_dt]);
+            v2.copy_from_slice(&v);
+            a2.copy_from_slice(&a);
         }
         for (((&tv, dvdt), vol), area) in tri[2 * pairs..]
             .iter()
@@ -542,6 +543,66 @@ mod tests {
             assert_eq!(run(parts), one, "{parts} parts");
             assert_eq!(pool.install(|| run(parts)), one, "{parts} parts, 3 threads");
         }
+    }
+
+    /// The Horner series is exact at 0 and within a few ulps of `sin_cos` below 0.1 (where it
+    /// is used), and is `sin_cos` itself above.
+    #[test]
+    fn small_sin_cos_matches_sin_cos() {
+        assert_eq!(small_sin_cos(0.0), (0.0, 1.0));
+        for i in 0..=2000 {
+            let x = (i as f64 - 1000.0) * 1.2e-4;
+            let (s, c) = small_sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            assert!(
+                (s - s0).abs() <= 4.0 * f64::EPSILON * s0.abs(),
+                "sin {x}: {s} {s0}"
+            );
+            assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos {x}: {c} {c0}");
+        }
+        assert_eq!(small_sin_cos(0.3), 0.3f64.sin_cos());
+    }
+
+    /// The chord ends from 1/d² agree with the earlier formulation (unit normal, `a` and `h`
+    /// from the centre distance) to round-off, relative to the grain size.
+    #[test]
+    fn chord_ends_agree_with_the_distance_formula() {
+        let mut worst = 0.0f64;
+        for i in 0..500 {
+            let t = i as f64 * 0.618_033_988_75;
+            let (ri, rj) = (1e-3 * (0.5 + t.fract()), 1e-3 * (0.5 + (1.7 * t).fract()));
+            let d = (ri + rj)
+                * (0.55 + 0.44 * (2.3 * t).fract()).max((ri - rj).abs() / (ri + rj) + 0.01);
+            let ang = std::f64::consts::TAU * (3.1 * t).fract();
+            let (xi, yi) = (1e-2 * (1.3 * t).fract(), 1e-2 * (0.7 * t).fract());
+            let (xj, yj) = (xi + d * ang.cos(), yi + d * ang.sin());
+            let Some((f, hv, _)) = pair_chord_vec(xi, yi, ri, xj, yj, rj) else {
+                continue;
+            };
+            // The formulation before session 9 (three divisions, two square roots).
+            let (dx, dy) = (xj - xi, yj - yi);
+            let d2 = dx * dx + dy * dy;
+            let dd = d2.sqrt();
+            let a = (d2 + ri * ri - rj * rj) / (2.0 * dd);
+            let h2 = ri * ri - a * a;
+            if h2 <= 0.0 {
+                continue;
+            }
+            let (n, h) = ([dx / dd, dy / dd], h2.sqrt());
+            let foot = [xi + a * n[0], yi + a * n[1]];
+            let old = [
+                [foot[0] + h * n[1], foot[1] - h * n[0]],
+                [foot[0] - h * n[1], foot[1] + h * n[0]],
+            ];
+            for side in 0..2 {
+                let e = chord_end(f, hv, side as u8);
+                for k in 0..2 {
+                    worst = worst.max((e[k] - old[side][k]).abs() / ri.min(rj));
+                }
+            }
+        }
+        assert!(worst < 1e-12, "worst relative difference {worst:e}");
+        eprintln!("worst chord-end difference / radius: {worst:e}");
     }
 
     /// The two-lane chord loop gives `pair_chord_vec`'s bits for every grain pair, and a pair whose
