@@ -12,7 +12,7 @@
 //! it) and cached in the mesh; a contact whose two chord ends fall into different parts is
 //! intersected in both (a few per cut).
 
-use crate::contact::{pair_chord, wall_chord};
+use crate::contact::{chord_end, pair_chord_vec, wall_chord};
 use crate::input::{MeshInput, Wall};
 use crate::mesh::{tri_area, Mesh, VertexMotion, NONE};
 use crate::solid_region::{corner_position, triple_position, VKey};
@@ -169,25 +169,27 @@ pub(crate) fn n_parts(nv: usize) -> usize {
     }
 }
 
-/// `(sin x, cos x)`; a Taylor series for the small rotations between remeshes (error below
-/// 1e-18 for |x| < 0.1, several times cheaper than `sin_cos`), `sin_cos` otherwise.
+/// `(sin x, cos x)`; the Taylor series in Horner form for the small rotations between remeshes
+/// (through x⁹ and x¹⁰: truncation below 1e-18 for |x| < 0.1, round-off about one ulp, several
+/// times cheaper than `sin_cos`), `sin_cos` otherwise. Exact at 0 (sin 0 = 0, cos 0 = 1), so an
+/// unrotated grain's arc vertices are those of the build.
 #[inline]
 pub(crate) fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() < 0.1 {
+        // Coefficients (−1)ᵏ/(2k+1)! and (−1)ᵏ/(2k)! (rounded once; their relative error,
+        // 1e-16, multiplies terms that are at most 2e-3 of the result).
+        const S3: f64 = -1.0 / 6.0;
+        const S5: f64 = 1.0 / 120.0;
+        const S7: f64 = -1.0 / 5040.0;
+        const S9: f64 = 1.0 / 362_880.0;
+        const C2: f64 = -0.5;
+        const C4: f64 = 1.0 / 24.0;
+        const C6: f64 = -1.0 / 720.0;
+        const C8: f64 = 1.0 / 40_320.0;
+        const C10: f64 = -1.0 / 3_628_800.0;
         let x2 = x * x;
-        // Reciprocal constants: multiplications instead of nine divisions (the relative
-        // round-off of 1/6 etc. is 1e-16, far below the series' truncation error).
-        const R6: f64 = 1.0 / 6.0;
-        const R20: f64 = 1.0 / 20.0;
-        const R42: f64 = 1.0 / 42.0;
-        const R72: f64 = 1.0 / 72.0;
-        const R12: f64 = 1.0 / 12.0;
-        const R30: f64 = 1.0 / 30.0;
-        const R56: f64 = 1.0 / 56.0;
-        const R90: f64 = 1.0 / 90.0;
-        let s = x * (1.0 - x2 * R6 * (1.0 - x2 * R20 * (1.0 - x2 * R42 * (1.0 - x2 * R72))));
-        let c = 1.0
-            - x2 * 0.5 * (1.0 - x2 * R12 * (1.0 - x2 * R30 * (1.0 - x2 * R56 * (1.0 - x2 * R90))));
+        let s = x + x * x2 * (S3 + x2 * (S5 + x2 * (S7 + x2 * S9)));
+        let c = 1.0 + x2 * (C2 + x2 * (C4 + x2 * (C6 + x2 * (C8 + x2 * C10))));
         (s, c)
     } else {
         x.sin_cos()
@@ -229,12 +231,12 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         vx[v as usize] = gx[g as usize];
         vy[v as usize] = gy[g as usize];
     }
-    // Chord ends by the build's formulas (`pair_chord`, `wall_chord`, `ContactLine::end`), so a
+    // Chord ends by the build's formulas (`pair_chord_vec`, `wall_chord`, `chord_end`), so a
     // vertex shared with a rebuild is bit-identical.
     let mut lost = false;
-    // Two contacts per iteration, lane by lane with `pair_chord`'s operations in its order (so
-    // the same bits), which lets the compiler pair the square roots, divisions and products in
-    // SSE2 registers; a pair with a vanished chord falls back to `pair_chord` for both.
+    // Two contacts per iteration, lane by lane with `pair_chord_vec`'s operations in its order
+    // (so the same bits), which lets the compiler pair the divisions and products in SSE2
+    // registers; a pair with a vanished chord falls back to `pair_chord_vec` for both lanes.
     let mut pairs = part.pair2.chunks_exact(2);
     for ch in &mut pairs {
         let ([a0, b0, p0, q0], [a1, b1, p1, q1]) = (ch[0], ch[1]);
@@ -244,69 +246,60 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         let dx = [xj[0] - xi[0], xj[1] - xi[1]];
         let dy = [yj[0] - yi[0], yj[1] - yi[1]];
         let d2 = [dx[0] * dx[0] + dy[0] * dy[0], dx[1] * dx[1] + dy[1] * dy[1]];
-        let d = [d2[0].sqrt(), d2[1].sqrt()];
-        let al = [
-            (d2[0] + ri[0] * ri[0] - rj[0] * rj[0]) / (2.0 * d[0]),
-            (d2[1] + ri[1] * ri[1] - rj[1] * rj[1]) / (2.0 * d[1]),
+        let inv = [1.0 / d2[0], 1.0 / d2[1]];
+        let ri2 = [ri[0] * ri[0], ri[1] * ri[1]];
+        let k = [
+            (d2[0] + ri2[0] - rj[0] * rj[0]) * (0.5 * inv[0]),
+            (d2[1] + ri2[1] - rj[1] * rj[1]) * (0.5 * inv[1]),
         ];
-        let h2 = [ri[0] * ri[0] - al[0] * al[0], ri[1] * ri[1] - al[1] * al[1]];
-        // `!(x > 0)` also catches NaN, as `pair_chord`'s `x <= 0` tests return before it.
-        if !(d2[0] > 0.0 && d2[1] > 0.0 && h2[0] > 0.0 && h2[1] > 0.0) {
+        let q2 = [ri2[0] * inv[0] - k[0] * k[0], ri2[1] * inv[1] - k[1] * k[1]];
+        // `!(x > 0)` also catches NaN, as `pair_chord_vec`'s `x <= 0` tests return before it.
+        if !(d2[0] > 0.0 && d2[1] > 0.0 && q2[0] > 0.0 && q2[1] > 0.0) {
             for &[a, b, v0, v1] in ch {
                 let (a, b) = (a as usize, b as usize);
-                match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-                    Some((f, nn, h)) => {
+                match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+                    Some((f, hv, _)) => {
                         let (v0, v1) = (v0 as usize, v1 as usize);
-                        vx[v0] = f[0] + h * nn[1];
-                        vy[v0] = f[1] - h * nn[0];
-                        vx[v1] = f[0] - h * nn[1];
-                        vy[v1] = f[1] + h * nn[0];
+                        [vx[v0], vy[v0]] = chord_end(f, hv, 0);
+                        [vx[v1], vy[v1]] = chord_end(f, hv, 1);
                     }
                     None => lost = true,
                 }
             }
             continue;
         }
-        let nx = [dx[0] / d[0], dx[1] / d[1]];
-        let ny = [dy[0] / d[0], dy[1] / d[1]];
-        let fx = [xi[0] + al[0] * nx[0], xi[1] + al[1] * nx[1]];
-        let fy = [yi[0] + al[0] * ny[0], yi[1] + al[1] * ny[1]];
-        let h = [h2[0].sqrt(), h2[1].sqrt()];
+        let q = [q2[0].sqrt(), q2[1].sqrt()];
+        let fx = [xi[0] + k[0] * dx[0], xi[1] + k[1] * dx[1]];
+        let fy = [yi[0] + k[0] * dy[0], yi[1] + k[1] * dy[1]];
+        let hx = [q[0] * dx[0], q[1] * dx[1]];
+        let hy = [q[0] * dy[0], q[1] * dy[1]];
         let (p0, q0, p1, q1) = (p0 as usize, q0 as usize, p1 as usize, q1 as usize);
-        vx[p0] = fx[0] + h[0] * ny[0];
-        vy[p0] = fy[0] - h[0] * nx[0];
-        vx[q0] = fx[0] - h[0] * ny[0];
-        vy[q0] = fy[0] + h[0] * nx[0];
-        vx[p1] = fx[1] + h[1] * ny[1];
-        vy[p1] = fy[1] - h[1] * nx[1];
-        vx[q1] = fx[1] - h[1] * ny[1];
-        vy[q1] = fy[1] + h[1] * nx[1];
+        vx[p0] = fx[0] + hy[0];
+        vy[p0] = fy[0] - hx[0];
+        vx[q0] = fx[0] - hy[0];
+        vy[q0] = fy[0] + hx[0];
+        vx[p1] = fx[1] + hy[1];
+        vy[p1] = fy[1] - hx[1];
+        vx[q1] = fx[1] - hy[1];
+        vy[q1] = fy[1] + hx[1];
     }
     for &[a, b, v0, v1] in pairs.remainder() {
         let (a, b) = (a as usize, b as usize);
-        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-            Some((f, nn, h)) => {
+        match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, hv, _)) => {
                 let (v0, v1) = (v0 as usize, v1 as usize);
-                vx[v0] = f[0] + h * nn[1];
-                vy[v0] = f[1] - h * nn[0];
-                vx[v1] = f[0] - h * nn[1];
-                vy[v1] = f[1] + h * nn[0];
+                [vx[v0], vy[v0]] = chord_end(f, hv, 0);
+                [vx[v1], vy[v1]] = chord_end(f, hv, 1);
             }
             None => lost = true,
         }
     }
     for &[a, b, v, side] in &part.pair1 {
         let (a, b) = (a as usize, b as usize);
-        match pair_chord(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-            Some((f, nn, h)) => {
+        match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+            Some((f, hv, _)) => {
                 let v = v as usize;
-                if side == 0 {
-                    vx[v] = f[0] + h * nn[1];
-                    vy[v] = f[1] - h * nn[0];
-                } else {
-                    vx[v] = f[0] - h * nn[1];
-                    vy[v] = f[1] + h * nn[0];
-                }
+                [vx[v], vy[v]] = chord_end(f, hv, side as u8);
             }
             None => lost = true,
         }
@@ -412,12 +405,11 @@ fn vp_update(
                 0.5 * ((xb[1] - x0[1]) * (yc[1] - y0[1]) - (xc[1] - x0[1]) * (yb[1] - y0[1])),
             ];
             let v = [a[0] * t, a[1] * t];
-            d2[0] = (v[0] - v2[0]) * inv_dt;
-            d2[1] = (v[1] - v2[1]) * inv_dt;
-            v2[0] = v[0];
-            v2[1] = v[1];
-            a2[0] = a[0];
-            a2[1] = a[1];
+            // Whole-chunk reads and writes, so the compiler keeps the lanes packed.
+            let old: [f64; 2] = [v2[0], v2[1]];
+            d2.copy_from_slice(&[(v[0] - old[0]) * inv_dt, (v[1] - old[1]) * inv_dt]);
+            v2.copy_from_slice(&v);
+            a2.copy_from_slice(&a);
         }
         for (((&tv, dvdt), vol), area) in tri[2 * pairs..]
             .iter()
@@ -553,11 +545,71 @@ mod tests {
         }
     }
 
-    /// The two-lane chord loop gives `pair_chord`'s bits for every grain pair, and a pair whose
+    /// The Horner series is exact at 0 and within a few ulps of `sin_cos` below 0.1 (where it
+    /// is used), and is `sin_cos` itself above.
+    #[test]
+    fn small_sin_cos_matches_sin_cos() {
+        assert_eq!(small_sin_cos(0.0), (0.0, 1.0));
+        for i in 0..=2000 {
+            let x = (i as f64 - 1000.0) * 1.2e-4;
+            let (s, c) = small_sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            assert!(
+                (s - s0).abs() <= 4.0 * f64::EPSILON * s0.abs(),
+                "sin {x}: {s} {s0}"
+            );
+            assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos {x}: {c} {c0}");
+        }
+        assert_eq!(small_sin_cos(0.3), 0.3f64.sin_cos());
+    }
+
+    /// The chord ends from 1/d² agree with the earlier formulation (unit normal, `a` and `h`
+    /// from the centre distance) to round-off, relative to the grain size.
+    #[test]
+    fn chord_ends_agree_with_the_distance_formula() {
+        let mut worst = 0.0f64;
+        for i in 0..500 {
+            let t = i as f64 * 0.618_033_988_75;
+            let (ri, rj) = (1e-3 * (0.5 + t.fract()), 1e-3 * (0.5 + (1.7 * t).fract()));
+            let d = (ri + rj)
+                * (0.55 + 0.44 * (2.3 * t).fract()).max((ri - rj).abs() / (ri + rj) + 0.01);
+            let ang = std::f64::consts::TAU * (3.1 * t).fract();
+            let (xi, yi) = (1e-2 * (1.3 * t).fract(), 1e-2 * (0.7 * t).fract());
+            let (xj, yj) = (xi + d * ang.cos(), yi + d * ang.sin());
+            let Some((f, hv, _)) = pair_chord_vec(xi, yi, ri, xj, yj, rj) else {
+                continue;
+            };
+            // The formulation before session 9 (three divisions, two square roots).
+            let (dx, dy) = (xj - xi, yj - yi);
+            let d2 = dx * dx + dy * dy;
+            let dd = d2.sqrt();
+            let a = (d2 + ri * ri - rj * rj) / (2.0 * dd);
+            let h2 = ri * ri - a * a;
+            if h2 <= 0.0 {
+                continue;
+            }
+            let (n, h) = ([dx / dd, dy / dd], h2.sqrt());
+            let foot = [xi + a * n[0], yi + a * n[1]];
+            let old = [
+                [foot[0] + h * n[1], foot[1] - h * n[0]],
+                [foot[0] - h * n[1], foot[1] + h * n[0]],
+            ];
+            for side in 0..2 {
+                let e = chord_end(f, hv, side as u8);
+                for k in 0..2 {
+                    worst = worst.max((e[k] - old[side][k]).abs() / ri.min(rj));
+                }
+            }
+        }
+        assert!(worst < 1e-12, "worst relative difference {worst:e}");
+        eprintln!("worst chord-end difference / radius: {worst:e}");
+    }
+
+    /// The two-lane chord loop gives `pair_chord_vec`'s bits for every grain pair, and a pair whose
     /// chord vanished (a contact pulled 1 µm apart) sets the lost flag and leaves the other lane
     /// exact (the fallback).
     #[test]
-    fn paired_chords_are_pair_chord_bit_for_bit() {
+    fn paired_chords_are_pair_chord_vec_bit_for_bit() {
         let w = Walls {
             x_min: 0.0,
             x_max: 8e-3,
@@ -594,12 +646,12 @@ mod tests {
             let (x, y, r) = (&q.x, &q.y, &q.radius);
             for &[a, b, v0, v1] in pairs {
                 let (a, b) = (a as usize, b as usize);
-                if let Some((f, nn, h)) = pair_chord(x[a], y[a], r[a], x[b], y[b], r[b]) {
-                    let (v0, v1) = (v0 as usize, v1 as usize);
-                    assert_eq!(m.vx[v0].to_bits(), (f[0] + h * nn[1]).to_bits());
-                    assert_eq!(m.vy[v0].to_bits(), (f[1] - h * nn[0]).to_bits());
-                    assert_eq!(m.vx[v1].to_bits(), (f[0] - h * nn[1]).to_bits());
-                    assert_eq!(m.vy[v1].to_bits(), (f[1] + h * nn[0]).to_bits());
+                if let Some((f, hv, _)) = pair_chord_vec(x[a], y[a], r[a], x[b], y[b], r[b]) {
+                    for (side, v) in [(0, v0), (1, v1)] {
+                        let e = chord_end(f, hv, side);
+                        assert_eq!(m.vx[v as usize].to_bits(), e[0].to_bits());
+                        assert_eq!(m.vy[v as usize].to_bits(), e[1].to_bits());
+                    }
                 }
             }
         }
