@@ -313,6 +313,126 @@ fn two_phase_fast(
     None
 }
 
+/// One PR phase in molar-volume form: pressure, `dP/dv` and `d²P/dv²` at PR molar volume `v`
+/// (one division: `1/(v − b)` and `1/d` from `1/((v − b)·d)`). `None` at or below the covolume.
+#[inline(always)]
+fn phase_molar(c: &PrAt, v: f64) -> Option<(f64, f64, f64)> {
+    let vb = v - c.b;
+    let d = v * v + 2.0 * c.b * v - c.b * c.b;
+    if !(vb > 0.0) {
+        return None;
+    }
+    let r = 1.0 / (vb * d);
+    let (inv_vb, inv_d) = (d * r, vb * r);
+    let two_vb = 2.0 * (v + c.b);
+    let a_d2 = c.a * inv_d * inv_d;
+    let rt_vb = c.rt * inv_vb;
+    let rt_vb2 = rt_vb * inv_vb;
+    let p = rt_vb - c.a * inv_d;
+    let dpdv = a_d2 * two_vb - rt_vb2;
+    let d2pdv2 = 2.0 * (rt_vb2 * inv_vb - a_d2 + a_d2 * two_vb * two_vb * inv_d);
+    Some((p, dpdv, d2pdv2))
+}
+
+/// The explicit sub-step's two-phase split from predicted phase volumes `(x, y)` (`x + y = V`,
+/// the smaller one accurate): one EOS evaluation and at most one Newton step, accepted only
+/// by the tests of [`split_with`]'s fast path (residual within tolerance at the prediction,
+/// or a step of at most 1 % of either phase volume whose Taylor remainder `½|f''|δ²` is within
+/// it, both phases on their stable branches). The same answer as that path to round-off, with
+/// ~10 instead of ~21 divisions: the derivatives are taken in the PR molar volume
+/// `v_k = (W/m_k)·V_k + s`, so `df/dV_q = (W/m_q)·P_q'(v_q) + (W/m_p)·P_p'(v_p)` needs no
+/// `1/V_k`, and the final reciprocals share one division. `None` hands over to [`split_with`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn two_phase_predicted(
+    eq: &PrAt,
+    eg: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+    x: f64,
+    y: f64,
+) -> Option<PhaseSplit> {
+    let rho_floor = sat.map_or(0.0, |s| s.rho_spinodal * (1.0 + 1e-6));
+    if !(x > 0.0 && y > 0.0 && m_q > rho_floor * x) {
+        return None;
+    }
+    let (inv_q, inv_p) = (1.0 / m_q, 1.0 / m_p);
+    let (wq, wp) = (eq.w * inv_q, eg.w * inv_p);
+    // Shrink the covolume ends by a relative 1e-14 as the bracketed solver does.
+    let (bq, bp) = (eq.b + 1e-14 * (eq.b - eq.s), eg.b + 1e-14 * (eg.b - eg.s));
+    let (vq, vp) = (wq * x + eq.s, wp * y + eg.s);
+    if !(vq > bq && vp > bp) {
+        return None;
+    }
+    let (pq, dq, cq) = phase_molar(eq, vq)?;
+    let (pp, dp, cp) = phase_molar(eg, vp)?;
+    // Stable branches: ∂P/∂v < 0 for both phases (then df/dV_q < 0).
+    if !(dq < 0.0 && dp < 0.0) {
+        return None;
+    }
+    let f = pq - pp;
+    let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
+    let (nx, ny, p) = if f.abs() <= tol {
+        (x, y, pp)
+    } else {
+        let df = wq * dq + wp * dp;
+        let d = -f / df;
+        let (nx, ny) = (x + d, y - d);
+        let curv = (cq * wq * wq).abs() + (cp * wp * wp).abs();
+        if !(d.abs() <= 0.01 * x.min(y)
+            && 0.5 * curv * d * d <= tol
+            && wq * nx + eq.s > bq
+            && wp * ny + eg.s > bp
+            && m_q > rho_floor * nx)
+        {
+            return None;
+        }
+        // The gas pressure moves linearly: P_p(V_p − δ) = P_p − (W/m_p)·P_p'(v_p)·δ.
+        (nx, ny, pp - wp * dp * d)
+    };
+    // ∂P/∂ρ at the evaluated point, `−(v − s)²/W·dP/dv = −(W/m)·V_k²/m·dP/dv` (as the Newton
+    // loop of `two_phase_fast` hands to `finish`).
+    let drq = -dq * wq * x * x * inv_q;
+    let drp = -dp * wp * y * y * inv_p;
+    // 1/x', 1/y', 1/V from one division (volumes ≥ ~1e-60 m³: far from underflow; else hand over).
+    let prod = nx * ny * v;
+    if !(prod > 1e-280 && prod.is_finite()) {
+        return None;
+    }
+    let r = 1.0 / prod;
+    let (inv_x, inv_y, inv_v) = (ny * v * r, nx * v * r, nx * ny * r);
+    let rho_q = m_q * inv_x;
+    let rho_p = m_p * inv_y;
+    let alpha_q = nx * inv_v;
+    let alpha_p = ny * inv_v;
+    let kq = rho_q * drq;
+    let kp = rho_p * drp;
+    // Wood: 1/K = α_q/K_q + α_p/K_p.
+    let k = kq * kp / (alpha_q * kp + alpha_p * kq);
+    let edge = match sat {
+        Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
+        _ if supercritical => EdgeState::Supercritical,
+        _ => EdgeState::Normal,
+    };
+    Some(PhaseSplit {
+        pressure: p,
+        alpha_q,
+        alpha_p,
+        rho_q,
+        rho_p,
+        bulk_modulus: k,
+        bulk_modulus_q: kq,
+        bulk_modulus_p: kp,
+        dp_dm_q: k * nx * inv_q,
+        dp_dm_p: k * ny * inv_p,
+        edge,
+        iterations: 1,
+    })
+}
+
 /// The two masses of a two-phase split with their reciprocals (the masses are fixed during
 /// the iteration, so `W/m` and `1/m` are formed once: divisions dominate the split's cost).
 #[derive(Clone, Copy)]
@@ -570,5 +690,63 @@ fn finish(
         dp_dm_p: k * y * mm.inv_p,
         edge,
         iterations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eos::Branch;
+
+    /// The explicit fast path returns the root of Eq. 29 within the split tolerance, and the
+    /// same split as the general solver to that tolerance, or hands over (`None`).
+    #[test]
+    fn predicted_split_matches_the_general_solver() {
+        let fl = Fluids::table1();
+        let mut accepted = 0;
+        for &t in &[300.0, 343.15, 450.0] {
+            let (eq, eg) = (fl.liquid.at(t), fl.gas.at(t));
+            let sat = fl.liquid_saturation.at(t);
+            for &p in &[2e5, 1.5e7, 9e7] {
+                let rq = fl.liquid.density(p, t, Branch::Liquid).unwrap();
+                let rg = fl.gas.density(p, t, Branch::Gas).unwrap();
+                for &aq in &[1e-6, 0.3, 0.6, 0.999] {
+                    let v = 2e-12;
+                    let (mq, mp) = (aq * v * rq, (1.0 - aq) * v * rg);
+                    for &err in &[0.0, 1e-7, 1e-5, 1e-3, 3e-2] {
+                        // A prediction off by a relative `err` in the minority volume.
+                        let (x, y) = if aq <= 0.5 {
+                            let x = aq * v * (1.0 + err);
+                            (x, v - x)
+                        } else {
+                            let y = (1.0 - aq) * v * (1.0 + err);
+                            (v - y, y)
+                        };
+                        let Some(f) = two_phase_predicted(&eq, &eg, sat, false, mq, mp, v, x, y)
+                        else {
+                            continue;
+                        };
+                        accepted += 1;
+                        let g =
+                            split_with(&eq, &eg, sat, false, mq, mp, v, (aq, 1.0 - aq)).unwrap();
+                        let tol = SPLIT_REL_TOL * p + SPLIT_ABS_TOL;
+                        assert!(
+                            (f.pressure - g.pressure).abs() <= 2.0 * tol,
+                            "{t} {p} {aq} {err}"
+                        );
+                        let res =
+                            eq.pressure(mq / (f.alpha_q * v)) - eg.pressure(mp / (f.alpha_p * v));
+                        assert!(
+                            res.abs() <= 2.0 * tol,
+                            "residual {res} at {t} {p} {aq} {err}"
+                        );
+                        assert!((f.alpha_q - g.alpha_q).abs() <= 1e-6 * g.alpha_q.max(1e-12));
+                        assert!((f.bulk_modulus / g.bulk_modulus - 1.0).abs() < 1e-3);
+                        assert!(f.pressure.is_finite() && f.alpha_p > 0.0 && f.alpha_q > 0.0);
+                    }
+                }
+            }
+        }
+        assert!(accepted > 20, "fast path taken {accepted} times");
     }
 }
