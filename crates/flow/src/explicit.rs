@@ -86,6 +86,10 @@ pub struct ExplicitSolver {
     /// Per channel `[M_q, M_p, w_q, w_p]` (mass fluxes a→b and mass conductances) of the
     /// current sub-step, interleaved so the per-VP gather reads one cache line per channel.
     cw: Vec<[f64; 4]>,
+    /// Per VP `[ρ_q·c_q, ρ_p·c_p]/h³`: the upwind factor of the channel mass conductances
+    /// (scratch, rebuilt every sub-step; not serialised, so older solver states still load).
+    #[serde(skip)]
+    mob: Vec<[f64; 2]>,
     lwq: Vec<f64>,
     lwp: Vec<f64>,
     net_q: Vec<f64>,
@@ -99,6 +103,7 @@ impl ExplicitSolver {
         let n = net.n_vp();
         Self {
             cw: vec![[0.0; 4]; net.n_channels()],
+            mob: vec![[0.0; 2]; n],
             lwq: vec![0.0; net.n_links()],
             lwp: vec![0.0; net.n_links()],
             net_q: vec![0.0; n],
@@ -136,7 +141,39 @@ impl ExplicitSolver {
     fn fluxes(&mut self, net: &Network, st: &mut FlowState, fl: &Fluids) {
         let (mu_q, mu_p) = (fl.mu_q, fl.mu_p);
         let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
-        let (pr, aq, ap, rq, rp) = (&st.pressure, &st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
+        let (aq, ap, rq, rp) = (&st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
+        // The two-layer conductance (Eqs. 11–15) is `h³` times a function of the upwind VP's
+        // fractions only, so each VP's mass mobilities `ρ_k·c_k/h³` are formed once (one
+        // division) instead of once per channel (three).
+        let (i12q, i12p) = (1.0 / (12.0 * mu_q), 1.0 / (12.0 * mu_p));
+        self.mob.resize(st.n_vp(), [0.0; 2]);
+        self.mob
+            .par_chunks_mut(VP_CHUNK)
+            .enumerate()
+            .for_each(|(k, mob)| {
+                let i0 = k * VP_CHUNK;
+                let n = mob.len();
+                let (aq, ap, rq, rp) = (
+                    &aq[i0..i0 + n],
+                    &ap[i0..i0 + n],
+                    &rq[i0..i0 + n],
+                    &rp[i0..i0 + n],
+                );
+                for m in 0..n {
+                    let (q, p) = (aq[m], ap[m]);
+                    let (gq, gp) = if p == 0.0 {
+                        (q * q * q * i12q, 0.0)
+                    } else if q == 0.0 {
+                        (0.0, p * p * p * i12p)
+                    } else {
+                        // h²·α_q·α_p/(4(μ_q h_p + μ_p h_q)) per h³, times h_q resp. h_p.
+                        let s = q * p / (4.0 * (mu_q * p + mu_p * q));
+                        (q * q * q * i12q + s * q, p * p * p * i12p + s * p)
+                    };
+                    mob[m] = [rq[m] * gq, rp[m] * gp];
+                }
+            });
+        let (pr, mob) = (&st.pressure, &self.mob);
         self.cw
             .par_chunks_mut(CH_CHUNK)
             .zip(st.flux_q.par_chunks_mut(CH_CHUNK))
@@ -155,9 +192,10 @@ impl ExplicitSolver {
                     let (ia, ib) = (a[c] as usize, b[c] as usize);
                     let dp = pr[ia] - pr[ib];
                     let up = if dp >= 0.0 { ia } else { ib };
-                    let (cq, cp) = layer_conductances(h[c], aq[up], ap[up], mu_q, mu_p);
-                    let w_q = rq[up] * cq * tl[c];
-                    let w_p = rp[up] * cp * tl[c];
+                    let [lq, lp] = mob[up];
+                    let h3tl = h[c] * h[c] * h[c] * tl[c];
+                    let w_q = lq * h3tl;
+                    let w_p = lp * h3tl;
                     let (f_q, f_p) = (w_q * dp, w_p * dp);
                     cw[c] = [f_q, f_p, w_q, w_p];
                     fq[c] = f_q;
