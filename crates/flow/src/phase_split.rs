@@ -313,25 +313,13 @@ fn two_phase_fast(
     None
 }
 
-/// One PR phase in molar-volume form: pressure, `dP/dv` and `d²P/dv²` at PR molar volume `v`
-/// (one division: `1/(v − b)` and `1/d` from `1/((v − b)·d)`). `None` at or below the covolume.
+/// A `[liquid, gas]` pair: the two phases of the explicit fast path are evaluated side by
+/// side, so that the compiler can use two-lane vector instructions for the EOS.
+type Pair = [f64; 2];
+
 #[inline(always)]
-fn phase_molar(c: &PrAt, v: f64) -> Option<(f64, f64, f64)> {
-    let vb = v - c.b;
-    let d = v * v + 2.0 * c.b * v - c.b * c.b;
-    if !(vb > 0.0) {
-        return None;
-    }
-    let r = 1.0 / (vb * d);
-    let (inv_vb, inv_d) = (d * r, vb * r);
-    let two_vb = 2.0 * (v + c.b);
-    let a_d2 = c.a * inv_d * inv_d;
-    let rt_vb = c.rt * inv_vb;
-    let rt_vb2 = rt_vb * inv_vb;
-    let p = rt_vb - c.a * inv_d;
-    let dpdv = a_d2 * two_vb - rt_vb2;
-    let d2pdv2 = 2.0 * (rt_vb2 * inv_vb - a_d2 + a_d2 * two_vb * two_vb * inv_d);
-    Some((p, dpdv, d2pdv2))
+fn lanes(f: impl Fn(usize) -> f64) -> Pair {
+    [f(0), f(1)]
 }
 
 /// The explicit sub-step's two-phase split from predicted phase volumes `(x, y)` (`x + y = V`,
@@ -339,9 +327,10 @@ fn phase_molar(c: &PrAt, v: f64) -> Option<(f64, f64, f64)> {
 /// by the tests of [`split_with`]'s fast path (residual within tolerance at the prediction,
 /// or a step of at most 1 % of either phase volume whose Taylor remainder `½|f''|δ²` is within
 /// it, both phases on their stable branches). The same answer as that path to round-off, with
-/// ~10 instead of ~21 divisions: the derivatives are taken in the PR molar volume
-/// `v_k = (W/m_k)·V_k + s`, so `df/dV_q = (W/m_q)·P_q'(v_q) + (W/m_p)·P_p'(v_p)` needs no
-/// `1/V_k`, and the final reciprocals share one division. `None` hands over to [`split_with`].
+/// ~10 instead of ~21 divisions: PR (Eq. 16) is evaluated in the molar volume
+/// `v_k = (W/m_k)·V_k + s` (one division per phase for `1/(v − b)` and `1/d`), so
+/// `df/dV_q = (W/m_q)·P_q'(v_q) + (W/m_p)·P_p'(v_p)` needs no `1/V_k`, and the final
+/// reciprocals share one division. `None` hands over to [`split_with`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn two_phase_predicted(
@@ -359,59 +348,83 @@ pub(crate) fn two_phase_predicted(
     if !(x > 0.0 && y > 0.0 && m_q > rho_floor * x) {
         return None;
     }
-    let (inv_q, inv_p) = (1.0 / m_q, 1.0 / m_p);
-    let (wq, wp) = (eq.w * inv_q, eg.w * inv_p);
+    let (rt, a, b, sh, w) = (
+        [eq.rt, eg.rt],
+        [eq.a, eg.a],
+        [eq.b, eg.b],
+        [eq.s, eg.s],
+        [eq.w, eg.w],
+    );
+    let m = [m_q, m_p];
+    let vol = [x, y];
+    let inv_m = lanes(|l| 1.0 / m[l]);
+    let wm = lanes(|l| w[l] * inv_m[l]);
     // Shrink the covolume ends by a relative 1e-14 as the bracketed solver does.
-    let (bq, bp) = (eq.b + 1e-14 * (eq.b - eq.s), eg.b + 1e-14 * (eg.b - eg.s));
-    let (vq, vp) = (wq * x + eq.s, wp * y + eg.s);
-    if !(vq > bq && vp > bp) {
+    let bmin = lanes(|l| b[l] + 1e-14 * (b[l] - sh[l]));
+    let vm = lanes(|l| wm[l] * vol[l] + sh[l]);
+    if !(vm[0] > bmin[0] && vm[1] > bmin[1]) {
         return None;
     }
-    let (pq, dq, cq) = phase_molar(eq, vq)?;
-    let (pp, dp, cp) = phase_molar(eg, vp)?;
-    // Stable branches: ∂P/∂v < 0 for both phases (then df/dV_q < 0).
-    if !(dq < 0.0 && dp < 0.0) {
+    let vb = lanes(|l| vm[l] - b[l]);
+    let dd = lanes(|l| vm[l] * vm[l] + 2.0 * b[l] * vm[l] - b[l] * b[l]);
+    let r = lanes(|l| 1.0 / (vb[l] * dd[l]));
+    let inv_vb = lanes(|l| dd[l] * r[l]);
+    let inv_d = lanes(|l| vb[l] * r[l]);
+    let two_vb = lanes(|l| 2.0 * (vm[l] + b[l]));
+    let a_d2 = lanes(|l| a[l] * inv_d[l] * inv_d[l]);
+    let rt_vb = lanes(|l| rt[l] * inv_vb[l]);
+    let rt_vb2 = lanes(|l| rt_vb[l] * inv_vb[l]);
+    let pr = lanes(|l| rt_vb[l] - a[l] * inv_d[l]);
+    // dP/dv < 0 on both stable branches (then df/dV_q < 0).
+    let dpdv = lanes(|l| a_d2[l] * two_vb[l] - rt_vb2[l]);
+    if !(dpdv[0] < 0.0 && dpdv[1] < 0.0) {
         return None;
     }
+    let (pq, pp) = (pr[0], pr[1]);
     let f = pq - pp;
     let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
     let (nx, ny, p) = if f.abs() <= tol {
         (x, y, pp)
     } else {
-        let df = wq * dq + wp * dp;
+        // d²P/dV_k² = (W/m)²·d²P/dv².
+        let curv = lanes(|l| {
+            let d2 = 2.0
+                * (rt_vb2[l] * inv_vb[l] - a_d2[l] + a_d2[l] * two_vb[l] * two_vb[l] * inv_d[l]);
+            (d2 * wm[l] * wm[l]).abs()
+        });
+        let df = wm[0] * dpdv[0] + wm[1] * dpdv[1];
         let d = -f / df;
         let (nx, ny) = (x + d, y - d);
-        let curv = (cq * wq * wq).abs() + (cp * wp * wp).abs();
         if !(d.abs() <= 0.01 * x.min(y)
-            && 0.5 * curv * d * d <= tol
-            && wq * nx + eq.s > bq
-            && wp * ny + eg.s > bp
+            && 0.5 * (curv[0] + curv[1]) * d * d <= tol
+            && wm[0] * nx + sh[0] > bmin[0]
+            && wm[1] * ny + sh[1] > bmin[1]
             && m_q > rho_floor * nx)
         {
             return None;
         }
         // The gas pressure moves linearly: P_p(V_p − δ) = P_p − (W/m_p)·P_p'(v_p)·δ.
-        (nx, ny, pp - wp * dp * d)
+        (nx, ny, pp - wm[1] * dpdv[1] * d)
     };
-    // ∂P/∂ρ at the evaluated point, `−(v − s)²/W·dP/dv = −(W/m)·V_k²/m·dP/dv` (as the Newton
-    // loop of `two_phase_fast` hands to `finish`).
-    let drq = -dq * wq * x * x * inv_q;
-    let drp = -dp * wp * y * y * inv_p;
-    // 1/x', 1/y', 1/V from one division (volumes ≥ ~1e-60 m³: far from underflow; else hand over).
+    // ∂P/∂ρ at the evaluated point, `−(W/m)·V_k²/m·dP/dv` (what the Newton loop of
+    // `two_phase_fast` hands to `finish`).
+    let drho = lanes(|l| -dpdv[l] * wm[l] * vol[l] * vol[l] * inv_m[l]);
+    // 1/x', 1/y', 1/V from one division (volumes ≥ ~1e-90 m³: far from underflow; else hand over).
     let prod = nx * ny * v;
     if !(prod > 1e-280 && prod.is_finite()) {
         return None;
     }
-    let r = 1.0 / prod;
-    let (inv_x, inv_y, inv_v) = (ny * v * r, nx * v * r, nx * ny * r);
-    let rho_q = m_q * inv_x;
-    let rho_p = m_p * inv_y;
-    let alpha_q = nx * inv_v;
-    let alpha_p = ny * inv_v;
-    let kq = rho_q * drq;
-    let kp = rho_p * drp;
+    let rr = 1.0 / prod;
+    let nvol = [nx, ny];
+    let inv_vol = [ny * v * rr, nx * v * rr];
+    let inv_v = nx * ny * rr;
+    let rho = lanes(|l| m[l] * inv_vol[l]);
+    let alpha = lanes(|l| nvol[l] * inv_v);
+    let kk = lanes(|l| rho[l] * drho[l]);
     // Wood: 1/K = α_q/K_q + α_p/K_p.
-    let k = kq * kp / (alpha_q * kp + alpha_p * kq);
+    let k = kk[0] * kk[1] / (alpha[0] * kk[1] + alpha[1] * kk[0]);
+    // V·∂P/∂m_k = K/ρ_k = K·V_k/m_k.
+    let dpdm = lanes(|l| k * nvol[l] * inv_m[l]);
     let edge = match sat {
         Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
         _ if supercritical => EdgeState::Supercritical,
@@ -419,15 +432,15 @@ pub(crate) fn two_phase_predicted(
     };
     Some(PhaseSplit {
         pressure: p,
-        alpha_q,
-        alpha_p,
-        rho_q,
-        rho_p,
+        alpha_q: alpha[0],
+        alpha_p: alpha[1],
+        rho_q: rho[0],
+        rho_p: rho[1],
         bulk_modulus: k,
-        bulk_modulus_q: kq,
-        bulk_modulus_p: kp,
-        dp_dm_q: k * nx * inv_q,
-        dp_dm_p: k * ny * inv_p,
+        bulk_modulus_q: kk[0],
+        bulk_modulus_p: kk[1],
+        dp_dm_q: dpdm[0],
+        dp_dm_p: dpdm[1],
         edge,
         iterations: 1,
     })
