@@ -511,19 +511,17 @@ fn vp_rate(
 ) -> f64 {
     let [nq, np, swq, swp, oq, op] = g;
     let (m_q, m_p) = (o.m_q, o.m_p);
-    let dq = if swq > 0.0 && m_q == 0.0 {
-        absent_dp_dm(fl, st, i, Branch::Liquid)
+    // A phase arriving in a VP that has none of it needs the EOS (rare: out of line, so the
+    // common path keeps its values in registers).
+    let (dq, dpp) = if (swq > 0.0 && m_q == 0.0) || (swp > 0.0 && m_p == 0.0) {
+        absent_pair(fl, st, i, [swq, swp], [m_q, m_p], [o.dp_dm_q, o.dp_dm_p])
     } else {
-        o.dp_dm_q
-    };
-    let dpp = if swp > 0.0 && m_p == 0.0 {
-        absent_dp_dm(fl, st, i, Branch::Gas)
-    } else {
-        o.dp_dm_p
+        (o.dp_dm_q, o.dp_dm_p)
     };
     let inv_v = 1.0 / o.volume;
     let d = (dq * swq + dpp * swp) * inv_v;
-    // NaN-safe maxima (`f64::max` ignores a NaN operand), like the `min` of limits before.
+    // NaN-safe maxima: a NaN candidate fails `r > rate` and is ignored (as `f64::max` does),
+    // and `rate` itself is never NaN.
     let mut rate = if d > 0.0 { d * inv_safety } else { 0.0 };
     // Linearisation bound: the modulus may change by at most a fraction of itself per
     // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
@@ -537,17 +535,49 @@ fn vp_rate(
         } else {
             8.0 * dpdt / (LINEARISATION_ETA * k)
         };
-        rate = rate.max(r);
+        if r > rate {
+            rate = r;
+        }
     }
     // Positivity: no phase loses more than θ of its mass (an empty donor gives an infinite
     // rate: a zero limit, as before).
     if oq > 0.0 {
-        rate = rate.max(oq * inv_safety / m_q);
+        let r = oq * inv_safety / m_q;
+        if r > rate {
+            rate = r;
+        }
     }
     if op > 0.0 {
-        rate = rate.max(op * inv_safety / m_p);
+        let r = op * inv_safety / m_p;
+        if r > rate {
+            rate = r;
+        }
     }
     rate
+}
+
+/// `V·∂P/∂m_k` of both phases of VP `i` when at least one of them is absent but arriving.
+#[cold]
+#[inline(never)]
+fn absent_pair(
+    fl: &Fluids,
+    st: &FlowState,
+    i: usize,
+    sw: [f64; 2],
+    m: [f64; 2],
+    dpdm: [f64; 2],
+) -> (f64, f64) {
+    let dq = if sw[0] > 0.0 && m[0] == 0.0 {
+        absent_dp_dm(fl, st, i, Branch::Liquid)
+    } else {
+        dpdm[0]
+    };
+    let dp = if sw[1] > 0.0 && m[1] == 0.0 {
+        absent_dp_dm(fl, st, i, Branch::Gas)
+    } else {
+        dpdm[1]
+    };
+    (dq, dp)
 }
 
 /// The first-order prediction of the phase volumes `(V_q, V_p)` of a VP that stays two-phase
