@@ -31,7 +31,7 @@ use crate::eos::Branch;
 use crate::error::FlowError;
 use crate::fluids::Fluids;
 use crate::network::Network;
-use crate::phase_split::two_phase_predicted;
+use crate::phase_split::{liquid_only, two_phase_predicted};
 use crate::state::{
     par_rows, predict_split, EdgeCounts, FlowState, Prior, ReservoirFluid, VpRowsMut, VP_CHUNK,
 };
@@ -355,6 +355,9 @@ impl ExplicitSolver {
                 let fast = match predicted_volumes(&prior, mq, mp, v) {
                     Some((x, y)) => {
                         two_phase_predicted(&c.eq, &c.eg, c.sat, c.supercritical, mq, mp, v, x, y)
+                    }
+                    None if mp == 0.0 && mq > 0.0 => {
+                        liquid_only(&c.eq, c.sat, c.supercritical, mq, v)
                     }
                     None => None,
                 };

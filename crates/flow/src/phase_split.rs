@@ -446,6 +446,69 @@ pub(crate) fn two_phase_predicted(
     })
 }
 
+/// The explicit sub-step's split of a liquid-only VP (`m_p = 0`, `m_q > 0`): [`split_with`]'s
+/// single-phase liquid branch with two divisions instead of seven (Eq. 16 in the molar
+/// volume `v = W·V/m_q + s`, `1/m_q` and `1/V` from one division). `None` (the general
+/// path decides) for an overfilled, cavitating or unstable VP.
+#[inline(always)]
+pub(crate) fn liquid_only(
+    eq: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    v: f64,
+) -> Option<PhaseSplit> {
+    let prod = m_q * v;
+    if !(prod > 1e-280 && prod.is_finite()) {
+        return None;
+    }
+    let r = 1.0 / prod;
+    let (inv_m, inv_v) = (v * r, m_q * r);
+    let rho = m_q * inv_v;
+    if let Some(s) = sat {
+        if rho < s.rho_liquid {
+            return None;
+        }
+    }
+    let wm = eq.w * inv_m;
+    let vm = wm * v + eq.s;
+    // The covolume limit ρ < W/(b − s), as `v − s > b − s`.
+    let vb = vm - eq.b;
+    if !(wm * v > eq.b - eq.s && vb > 0.0) {
+        return None;
+    }
+    let d = vm * vm + 2.0 * eq.b * vm - eq.b * eq.b;
+    let rr = 1.0 / (vb * d);
+    let (inv_vb, inv_d) = (d * rr, vb * rr);
+    let rt_vb = eq.rt * inv_vb;
+    let p = rt_vb - eq.a * inv_d;
+    let dpdv = eq.a * inv_d * inv_d * 2.0 * (vm + eq.b) - rt_vb * inv_vb;
+    // ∂P/∂ρ = −dP/dv·(v − s)²/W = −dP/dv·W·V²/m².
+    let dp = -dpdv * wm * v * v * inv_m;
+    if !(dp > 0.0) {
+        return None;
+    }
+    let k = rho * dp;
+    Some(PhaseSplit {
+        pressure: p,
+        alpha_q: 1.0,
+        alpha_p: 0.0,
+        rho_q: rho,
+        rho_p: 0.0,
+        bulk_modulus: k,
+        bulk_modulus_q: k,
+        bulk_modulus_p: 0.0,
+        dp_dm_q: dp,
+        dp_dm_p: 0.0,
+        edge: if supercritical {
+            EdgeState::Supercritical
+        } else {
+            EdgeState::Normal
+        },
+        iterations: 0,
+    })
+}
+
 /// The two masses of a two-phase split with their reciprocals (the masses are fixed during
 /// the iteration, so `W/m` and `1/m` are formed once: divisions dominate the split's cost).
 #[derive(Clone, Copy)]
@@ -761,5 +824,31 @@ mod tests {
             }
         }
         assert!(accepted > 20, "fast path taken {accepted} times");
+    }
+
+    /// The explicit liquid-only path equals the general single-phase branch to round-off.
+    #[test]
+    fn liquid_only_matches_the_general_solver() {
+        let fl = Fluids::table1();
+        for &t in &[300.0, 343.15, 500.0, 700.0] {
+            let eq = fl.liquid.at(t);
+            let sat = fl.liquid_saturation.at(t);
+            let sc = t >= fl.liquid.critical_temperature;
+            for &rho in &[1.0, 500.0, 950.0, 1000.0, 1100.0, 1300.0] {
+                let v = 3e-13;
+                let g = split_with(&eq, &eq, sat, sc, rho * v, 0.0, v, (1.0, 0.0));
+                match liquid_only(&eq, sat, sc, rho * v, v) {
+                    Some(f) => {
+                        let g = g.unwrap();
+                        assert_eq!(f.edge, g.edge);
+                        assert!((f.pressure - g.pressure).abs() <= 1e-9 * g.pressure.abs() + 1e-3);
+                        assert!((f.rho_q / g.rho_q - 1.0).abs() < 1e-14);
+                        assert!((f.bulk_modulus / g.bulk_modulus - 1.0).abs() < 1e-10);
+                        assert!((f.dp_dm_q / g.dp_dm_q - 1.0).abs() < 1e-10);
+                    }
+                    None => assert!(g.is_err() || g.unwrap().edge == EdgeState::Cavitating),
+                }
+            }
+        }
     }
 }
