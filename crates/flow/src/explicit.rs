@@ -31,9 +31,10 @@ use crate::eos::Branch;
 use crate::error::FlowError;
 use crate::fluids::Fluids;
 use crate::network::Network;
-use crate::phase_split::{liquid_only, two_phase_predicted};
+use crate::phase_split::{liquid_only, two_phase_predicted, PhaseSplit};
 use crate::state::{
-    par_rows, predict_split, EdgeCounts, FlowState, Prior, ReservoirFluid, VpRowsMut, VP_CHUNK,
+    par_rows, predict_split, EdgeCounts, FlowState, Prior, ReservoirFluid, VpCoefficients,
+    VpRowsMut, VP_CHUNK,
 };
 use rayon::prelude::*;
 
@@ -363,7 +364,7 @@ impl ExplicitSolver {
                 };
                 let s = match fast {
                     Some(s) => s,
-                    None => predict_split(c, &prior, i, mq, mp, v)?,
+                    None => split_general(c, &prior, i, mq, mp, v)?,
                 };
                 r.m_q[k] = mq;
                 r.m_p[k] = mp;
@@ -581,6 +582,22 @@ fn absent_pair(
         dpdm[1]
     };
     (dq, dp)
+}
+
+/// The general split ([`predict_split`]) for what the fast paths hand over: edge states,
+/// phases appearing or vanishing, large changes. Out of line, so that the sub-step's VP loop
+/// keeps the fast paths' values in registers.
+#[cold]
+#[inline(never)]
+fn split_general(
+    c: &VpCoefficients,
+    prior: &Prior,
+    i: usize,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+) -> Result<PhaseSplit, FlowError> {
+    predict_split(c, prior, i, m_q, m_p, v)
 }
 
 /// The first-order prediction of the phase volumes `(V_q, V_p)` of a VP that stays two-phase
