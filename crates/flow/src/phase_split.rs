@@ -327,8 +327,8 @@ fn lanes(f: impl Fn(usize) -> f64) -> Pair {
 /// by the tests of [`split_with`]'s fast path (residual within tolerance at the prediction,
 /// or a step of at most 1 % of either phase volume whose Taylor remainder `½|f''|δ²` is within
 /// it, both phases on their stable branches). The same answer as that path to round-off, with
-/// ~10 instead of ~21 divisions: PR (Eq. 16) is evaluated in the molar volume
-/// `v_k = (W/m_k)·V_k + s` (one division per phase for `1/(v − b)` and `1/d`), so
+/// 7 divisions (two of them packed pairs) instead of ~14: PR (Eq. 16) is evaluated in the
+/// molar volume `v_k = (W/m_k)·V_k + s` (one division per phase for `1/(v − b)` and `1/d`), so
 /// `df/dV_q = (W/m_q)·P_q'(v_q) + (W/m_p)·P_p'(v_p)` needs no `1/V_k`, and the final
 /// reciprocals share one division. `None` hands over to [`split_with`].
 #[allow(clippy::too_many_arguments)]
