@@ -31,8 +31,10 @@ use crate::eos::Branch;
 use crate::error::FlowError;
 use crate::fluids::Fluids;
 use crate::network::Network;
+use crate::phase_split::{liquid_only, two_phase_predicted, PhaseSplit};
 use crate::state::{
-    par_rows, predict_split, EdgeCounts, FlowState, ReservoirFluid, VpRowsMut, VP_CHUNK,
+    par_rows, predict_split, EdgeCounts, FlowState, Prior, ReservoirFluid, VpCoefficients,
+    VpRowsMut, VP_CHUNK,
 };
 use rayon::prelude::*;
 
@@ -85,6 +87,10 @@ pub struct ExplicitSolver {
     /// Per channel `[M_q, M_p, w_q, w_p]` (mass fluxes a→b and mass conductances) of the
     /// current sub-step, interleaved so the per-VP gather reads one cache line per channel.
     cw: Vec<[f64; 4]>,
+    /// Per VP `[ρ_q·c_q, ρ_p·c_p]/h³`: the upwind factor of the channel mass conductances
+    /// (scratch, rebuilt every sub-step; not serialised, so older solver states still load).
+    #[serde(skip)]
+    mob: Vec<[f64; 2]>,
     lwq: Vec<f64>,
     lwp: Vec<f64>,
     net_q: Vec<f64>,
@@ -98,6 +104,7 @@ impl ExplicitSolver {
         let n = net.n_vp();
         Self {
             cw: vec![[0.0; 4]; net.n_channels()],
+            mob: vec![[0.0; 2]; n],
             lwq: vec![0.0; net.n_links()],
             lwp: vec![0.0; net.n_links()],
             net_q: vec![0.0; n],
@@ -135,7 +142,39 @@ impl ExplicitSolver {
     fn fluxes(&mut self, net: &Network, st: &mut FlowState, fl: &Fluids) {
         let (mu_q, mu_p) = (fl.mu_q, fl.mu_p);
         let (a, b, h, tl) = (net.vp_a(), net.vp_b(), net.apertures(), net.t_over_l());
-        let (pr, aq, ap, rq, rp) = (&st.pressure, &st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
+        let (aq, ap, rq, rp) = (&st.alpha_q, &st.alpha_p, &st.rho_q, &st.rho_p);
+        // The two-layer conductance (Eqs. 11–15) is `h³` times a function of the upwind VP's
+        // fractions only, so each VP's mass mobilities `ρ_k·c_k/h³` are formed once (one
+        // division) instead of once per channel (three).
+        let (i12q, i12p) = (1.0 / (12.0 * mu_q), 1.0 / (12.0 * mu_p));
+        self.mob.resize(st.n_vp(), [0.0; 2]);
+        self.mob
+            .par_chunks_mut(VP_CHUNK)
+            .enumerate()
+            .for_each(|(k, mob)| {
+                let i0 = k * VP_CHUNK;
+                let n = mob.len();
+                let (aq, ap, rq, rp) = (
+                    &aq[i0..i0 + n],
+                    &ap[i0..i0 + n],
+                    &rq[i0..i0 + n],
+                    &rp[i0..i0 + n],
+                );
+                for m in 0..n {
+                    let (q, p) = (aq[m], ap[m]);
+                    let (gq, gp) = if p == 0.0 {
+                        (q * q * q * i12q, 0.0)
+                    } else if q == 0.0 {
+                        (0.0, p * p * p * i12p)
+                    } else {
+                        // h²·α_q·α_p/(4(μ_q h_p + μ_p h_q)) per h³, times h_q resp. h_p.
+                        let s = q * p / (4.0 * (mu_q * p + mu_p * q));
+                        (q * q * q * i12q + s * q, p * p * p * i12p + s * p)
+                    };
+                    mob[m] = [rq[m] * gq, rp[m] * gp];
+                }
+            });
+        let (pr, mob) = (&st.pressure, &self.mob);
         self.cw
             .par_chunks_mut(CH_CHUNK)
             .zip(st.flux_q.par_chunks_mut(CH_CHUNK))
@@ -154,9 +193,10 @@ impl ExplicitSolver {
                     let (ia, ib) = (a[c] as usize, b[c] as usize);
                     let dp = pr[ia] - pr[ib];
                     let up = if dp >= 0.0 { ia } else { ib };
-                    let (cq, cp) = layer_conductances(h[c], aq[up], ap[up], mu_q, mu_p);
-                    let w_q = rq[up] * cq * tl[c];
-                    let w_p = rp[up] * cp * tl[c];
+                    let [lq, lp] = mob[up];
+                    let h3tl = h[c] * h[c] * h[c] * tl[c];
+                    let w_q = lq * h3tl;
+                    let w_p = lp * h3tl;
                     let (f_q, f_p) = (w_q * dp, w_p * dp);
                     cw[c] = [f_q, f_p, w_q, w_p];
                     fq[c] = f_q;
@@ -312,7 +352,20 @@ impl ExplicitSolver {
                 let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
                 let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
                 let prior = r.prior(k);
-                let s = predict_split(&r.coef[k], &prior, i, mq, mp, v)?;
+                let c = &r.coef[k];
+                let fast = match predicted_volumes(&prior, mq, mp, v) {
+                    Some((x, y)) => {
+                        two_phase_predicted(&c.eq, &c.eg, c.sat, c.supercritical, mq, mp, v, x, y)
+                    }
+                    None if mp == 0.0 && mq > 0.0 => {
+                        liquid_only(&c.eq, c.sat, c.supercritical, mq, v)
+                    }
+                    None => None,
+                };
+                let s = match fast {
+                    Some(s) => s,
+                    None => split_general(c, &prior, i, mq, mp, v)?,
+                };
                 r.m_q[k] = mq;
                 r.m_p[k] = mp;
                 r.volume[k] = v;
@@ -462,19 +515,17 @@ fn vp_rate(
 ) -> f64 {
     let [nq, np, swq, swp, oq, op] = g;
     let (m_q, m_p) = (o.m_q, o.m_p);
-    let dq = if swq > 0.0 && m_q == 0.0 {
-        absent_dp_dm(fl, st, i, Branch::Liquid)
+    // A phase arriving in a VP that has none of it needs the EOS (rare: out of line, so the
+    // common path keeps its values in registers).
+    let (dq, dpp) = if (swq > 0.0 && m_q == 0.0) || (swp > 0.0 && m_p == 0.0) {
+        absent_pair(fl, st, i, [swq, swp], [m_q, m_p], [o.dp_dm_q, o.dp_dm_p])
     } else {
-        o.dp_dm_q
-    };
-    let dpp = if swp > 0.0 && m_p == 0.0 {
-        absent_dp_dm(fl, st, i, Branch::Gas)
-    } else {
-        o.dp_dm_p
+        (o.dp_dm_q, o.dp_dm_p)
     };
     let inv_v = 1.0 / o.volume;
     let d = (dq * swq + dpp * swp) * inv_v;
-    // NaN-safe maxima (`f64::max` ignores a NaN operand), like the `min` of limits before.
+    // NaN-safe maxima: a NaN candidate fails `r > rate` and is ignored (as `f64::max` does),
+    // and `rate` itself is never NaN.
     let mut rate = if d > 0.0 { d * inv_safety } else { 0.0 };
     // Linearisation bound: the modulus may change by at most a fraction of itself per
     // sub-step, |ΔP| ≤ η·K/K' (K' = dK/dP ≈ 2/α_p for gas-bearing VPs, ≈ 8 for PR
@@ -488,17 +539,90 @@ fn vp_rate(
         } else {
             8.0 * dpdt / (LINEARISATION_ETA * k)
         };
-        rate = rate.max(r);
+        if r > rate {
+            rate = r;
+        }
     }
     // Positivity: no phase loses more than θ of its mass (an empty donor gives an infinite
     // rate: a zero limit, as before).
     if oq > 0.0 {
-        rate = rate.max(oq * inv_safety / m_q);
+        let r = oq * inv_safety / m_q;
+        if r > rate {
+            rate = r;
+        }
     }
     if op > 0.0 {
-        rate = rate.max(op * inv_safety / m_p);
+        let r = op * inv_safety / m_p;
+        if r > rate {
+            rate = r;
+        }
     }
     rate
+}
+
+/// `V·∂P/∂m_k` of both phases of VP `i` when at least one of them is absent but arriving.
+#[cold]
+#[inline(never)]
+fn absent_pair(
+    fl: &Fluids,
+    st: &FlowState,
+    i: usize,
+    sw: [f64; 2],
+    m: [f64; 2],
+    dpdm: [f64; 2],
+) -> (f64, f64) {
+    let dq = if sw[0] > 0.0 && m[0] == 0.0 {
+        absent_dp_dm(fl, st, i, Branch::Liquid)
+    } else {
+        dpdm[0]
+    };
+    let dp = if sw[1] > 0.0 && m[1] == 0.0 {
+        absent_dp_dm(fl, st, i, Branch::Gas)
+    } else {
+        dpdm[1]
+    };
+    (dq, dp)
+}
+
+/// The general split ([`predict_split`]) for what the fast paths hand over: edge states,
+/// phases appearing or vanishing, large changes. Out of line, so that the sub-step's VP loop
+/// keeps the fast paths' values in registers.
+#[cold]
+#[inline(never)]
+fn split_general(
+    c: &VpCoefficients,
+    prior: &Prior,
+    i: usize,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+) -> Result<PhaseSplit, FlowError> {
+    predict_split(c, prior, i, m_q, m_p, v)
+}
+
+/// The first-order prediction of the phase volumes `(V_q, V_p)` of a VP that stays two-phase
+/// (the predictor of [`predict_split`] in volumes): `ΔP = (V∂P/∂m_q·Δm_q + V∂P/∂m_p·Δm_p −
+/// K·ΔV)/V` and the minority phase's volume `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`, the other one `V`
+/// minus it, with one division. `None` if the VP is not two-phase before and after.
+#[inline(always)]
+fn predicted_volumes(o: &Prior, m_q: f64, m_p: f64, volume: f64) -> Option<(f64, f64)> {
+    if !(o.m_q > 0.0 && o.m_p > 0.0 && m_q > 0.0 && m_p > 0.0 && o.kq > 0.0 && o.kp > 0.0) {
+        return None;
+    }
+    let v0 = o.volume;
+    let (dmq, dmp, dv) = (m_q - o.m_q, m_p - o.m_p, volume - v0);
+    let vdp = o.dq * dmq + o.dp * dmp - o.k * dv;
+    // V_k + (Δm_k·K_k·V − V_k·ρ_k·V·ΔP)/(ρ_k·K_k·V), V·ΔP = vdp.
+    let minor = |vk: f64, dm: f64, rho: f64, kk: f64| {
+        vk + (dm * kk * v0 - vk * rho * vdp) / (rho * kk * v0)
+    };
+    Some(if o.alpha_q <= o.alpha_p {
+        let x = minor(o.alpha_q * v0, dmq, o.rho_q, o.kq);
+        (x, volume - x)
+    } else {
+        let y = minor(o.alpha_p * v0, dmp, o.rho_p, o.kp);
+        (volume - y, y)
+    })
 }
 
 /// The per-VP state the limit needs, loaded by the gather from chunk-local slices.

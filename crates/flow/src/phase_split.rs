@@ -313,6 +313,202 @@ fn two_phase_fast(
     None
 }
 
+/// A `[liquid, gas]` pair: the two phases of the explicit fast path are evaluated side by
+/// side, so that the compiler can use two-lane vector instructions for the EOS.
+type Pair = [f64; 2];
+
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f64) -> Pair {
+    [f(0), f(1)]
+}
+
+/// The explicit sub-step's two-phase split from predicted phase volumes `(x, y)` (`x + y = V`,
+/// the smaller one accurate): one EOS evaluation and at most one Newton step, accepted only
+/// by the tests of [`split_with`]'s fast path (residual within tolerance at the prediction,
+/// or a step of at most 1 % of either phase volume whose Taylor remainder `½|f''|δ²` is within
+/// it, both phases on their stable branches). The same answer as that path to round-off, with
+/// 7 divisions (two of them packed pairs) instead of ~14: PR (Eq. 16) is evaluated in the
+/// molar volume `v_k = (W/m_k)·V_k + s` (one division per phase for `1/(v − b)` and `1/d`), so
+/// `df/dV_q = (W/m_q)·P_q'(v_q) + (W/m_p)·P_p'(v_p)` needs no `1/V_k`, and the final
+/// reciprocals share one division. `None` hands over to [`split_with`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn two_phase_predicted(
+    eq: &PrAt,
+    eg: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+    x: f64,
+    y: f64,
+) -> Option<PhaseSplit> {
+    let rho_floor = sat.map_or(0.0, |s| s.rho_spinodal * (1.0 + 1e-6));
+    if !(x > 0.0 && y > 0.0 && m_q > rho_floor * x) {
+        return None;
+    }
+    let (rt, a, b, sh, w) = (
+        [eq.rt, eg.rt],
+        [eq.a, eg.a],
+        [eq.b, eg.b],
+        [eq.s, eg.s],
+        [eq.w, eg.w],
+    );
+    let m = [m_q, m_p];
+    let vol = [x, y];
+    let inv_m = lanes(|l| 1.0 / m[l]);
+    let wm = lanes(|l| w[l] * inv_m[l]);
+    // Shrink the covolume ends by a relative 1e-14 as the bracketed solver does.
+    let bmin = lanes(|l| b[l] + 1e-14 * (b[l] - sh[l]));
+    let vm = lanes(|l| wm[l] * vol[l] + sh[l]);
+    if !(vm[0] > bmin[0] && vm[1] > bmin[1]) {
+        return None;
+    }
+    let vb = lanes(|l| vm[l] - b[l]);
+    let dd = lanes(|l| vm[l] * vm[l] + 2.0 * b[l] * vm[l] - b[l] * b[l]);
+    let r = lanes(|l| 1.0 / (vb[l] * dd[l]));
+    let inv_vb = lanes(|l| dd[l] * r[l]);
+    let inv_d = lanes(|l| vb[l] * r[l]);
+    let two_vb = lanes(|l| 2.0 * (vm[l] + b[l]));
+    let a_d2 = lanes(|l| a[l] * inv_d[l] * inv_d[l]);
+    let rt_vb = lanes(|l| rt[l] * inv_vb[l]);
+    let rt_vb2 = lanes(|l| rt_vb[l] * inv_vb[l]);
+    let pr = lanes(|l| rt_vb[l] - a[l] * inv_d[l]);
+    // dP/dv < 0 on both stable branches (then df/dV_q < 0).
+    let dpdv = lanes(|l| a_d2[l] * two_vb[l] - rt_vb2[l]);
+    if !(dpdv[0] < 0.0 && dpdv[1] < 0.0) {
+        return None;
+    }
+    let (pq, pp) = (pr[0], pr[1]);
+    let f = pq - pp;
+    let tol = SPLIT_REL_TOL * pq.abs().max(pp.abs()) + SPLIT_ABS_TOL;
+    let (nx, ny, p) = if f.abs() <= tol {
+        (x, y, pp)
+    } else {
+        // d²P/dV_k² = (W/m)²·d²P/dv².
+        let curv = lanes(|l| {
+            let d2 = 2.0
+                * (rt_vb2[l] * inv_vb[l] - a_d2[l] + a_d2[l] * two_vb[l] * two_vb[l] * inv_d[l]);
+            (d2 * wm[l] * wm[l]).abs()
+        });
+        let df = wm[0] * dpdv[0] + wm[1] * dpdv[1];
+        let d = -f / df;
+        let (nx, ny) = (x + d, y - d);
+        if !(d.abs() <= 0.01 * x.min(y)
+            && 0.5 * (curv[0] + curv[1]) * d * d <= tol
+            && wm[0] * nx + sh[0] > bmin[0]
+            && wm[1] * ny + sh[1] > bmin[1]
+            && m_q > rho_floor * nx)
+        {
+            return None;
+        }
+        // The gas pressure moves linearly: P_p(V_p − δ) = P_p − (W/m_p)·P_p'(v_p)·δ.
+        (nx, ny, pp - wm[1] * dpdv[1] * d)
+    };
+    // ∂P/∂ρ at the evaluated point, `−(W/m)·V_k²/m·dP/dv` (what the Newton loop of
+    // `two_phase_fast` hands to `finish`).
+    let drho = lanes(|l| -dpdv[l] * wm[l] * vol[l] * vol[l] * inv_m[l]);
+    // 1/x', 1/y', 1/V from one division (volumes ≥ ~1e-90 m³: far from underflow; else hand over).
+    let prod = nx * ny * v;
+    if !(prod > 1e-280 && prod.is_finite()) {
+        return None;
+    }
+    let rr = 1.0 / prod;
+    let nvol = [nx, ny];
+    let inv_vol = [ny * v * rr, nx * v * rr];
+    let inv_v = nx * ny * rr;
+    let rho = lanes(|l| m[l] * inv_vol[l]);
+    let alpha = lanes(|l| nvol[l] * inv_v);
+    let kk = lanes(|l| rho[l] * drho[l]);
+    // Wood: 1/K = α_q/K_q + α_p/K_p.
+    let k = kk[0] * kk[1] / (alpha[0] * kk[1] + alpha[1] * kk[0]);
+    // V·∂P/∂m_k = K/ρ_k = K·V_k/m_k.
+    let dpdm = lanes(|l| k * nvol[l] * inv_m[l]);
+    let edge = match sat {
+        Some(s) if p < s.pressure => EdgeState::MetastableLiquid,
+        _ if supercritical => EdgeState::Supercritical,
+        _ => EdgeState::Normal,
+    };
+    Some(PhaseSplit {
+        pressure: p,
+        alpha_q: alpha[0],
+        alpha_p: alpha[1],
+        rho_q: rho[0],
+        rho_p: rho[1],
+        bulk_modulus: k,
+        bulk_modulus_q: kk[0],
+        bulk_modulus_p: kk[1],
+        dp_dm_q: dpdm[0],
+        dp_dm_p: dpdm[1],
+        edge,
+        iterations: 1,
+    })
+}
+
+/// The explicit sub-step's split of a liquid-only VP (`m_p = 0`, `m_q > 0`): [`split_with`]'s
+/// single-phase liquid branch with two divisions instead of seven (Eq. 16 in the molar
+/// volume `v = W·V/m_q + s`, `1/m_q` and `1/V` from one division). `None` (the general
+/// path decides) for an overfilled, cavitating or unstable VP.
+#[inline(always)]
+pub(crate) fn liquid_only(
+    eq: &PrAt,
+    sat: Option<SaturationPoint>,
+    supercritical: bool,
+    m_q: f64,
+    v: f64,
+) -> Option<PhaseSplit> {
+    let prod = m_q * v;
+    if !(prod > 1e-280 && prod.is_finite()) {
+        return None;
+    }
+    let r = 1.0 / prod;
+    let (inv_m, inv_v) = (v * r, m_q * r);
+    let rho = m_q * inv_v;
+    if let Some(s) = sat {
+        if rho < s.rho_liquid {
+            return None;
+        }
+    }
+    let wm = eq.w * inv_m;
+    let vm = wm * v + eq.s;
+    // The covolume limit ρ < W/(b − s), as `v − s > b − s`.
+    let vb = vm - eq.b;
+    if !(wm * v > eq.b - eq.s && vb > 0.0) {
+        return None;
+    }
+    let d = vm * vm + 2.0 * eq.b * vm - eq.b * eq.b;
+    let rr = 1.0 / (vb * d);
+    let (inv_vb, inv_d) = (d * rr, vb * rr);
+    let rt_vb = eq.rt * inv_vb;
+    let p = rt_vb - eq.a * inv_d;
+    let dpdv = eq.a * inv_d * inv_d * 2.0 * (vm + eq.b) - rt_vb * inv_vb;
+    // ∂P/∂ρ = −dP/dv·(v − s)²/W = −dP/dv·W·V²/m².
+    let dp = -dpdv * wm * v * v * inv_m;
+    if !(dp > 0.0) {
+        return None;
+    }
+    let k = rho * dp;
+    Some(PhaseSplit {
+        pressure: p,
+        alpha_q: 1.0,
+        alpha_p: 0.0,
+        rho_q: rho,
+        rho_p: 0.0,
+        bulk_modulus: k,
+        bulk_modulus_q: k,
+        bulk_modulus_p: 0.0,
+        dp_dm_q: dp,
+        dp_dm_p: 0.0,
+        edge: if supercritical {
+            EdgeState::Supercritical
+        } else {
+            EdgeState::Normal
+        },
+        iterations: 0,
+    })
+}
+
 /// The two masses of a two-phase split with their reciprocals (the masses are fixed during
 /// the iteration, so `W/m` and `1/m` are formed once: divisions dominate the split's cost).
 #[derive(Clone, Copy)]
@@ -570,5 +766,89 @@ fn finish(
         dp_dm_p: k * y * mm.inv_p,
         edge,
         iterations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eos::Branch;
+
+    /// The explicit fast path returns the root of Eq. 29 within the split tolerance, and the
+    /// same split as the general solver to that tolerance, or hands over (`None`).
+    #[test]
+    fn predicted_split_matches_the_general_solver() {
+        let fl = Fluids::table1();
+        let mut accepted = 0;
+        for &t in &[300.0, 343.15, 450.0] {
+            let (eq, eg) = (fl.liquid.at(t), fl.gas.at(t));
+            let sat = fl.liquid_saturation.at(t);
+            for &p in &[2e5, 1.5e7, 9e7] {
+                let rq = fl.liquid.density(p, t, Branch::Liquid).unwrap();
+                let rg = fl.gas.density(p, t, Branch::Gas).unwrap();
+                for &aq in &[1e-6, 0.3, 0.6, 0.999] {
+                    let v = 2e-12;
+                    let (mq, mp) = (aq * v * rq, (1.0 - aq) * v * rg);
+                    for &err in &[0.0, 1e-7, 1e-5, 1e-3, 3e-2] {
+                        // A prediction off by a relative `err` in the minority volume.
+                        let (x, y) = if aq <= 0.5 {
+                            let x = aq * v * (1.0 + err);
+                            (x, v - x)
+                        } else {
+                            let y = (1.0 - aq) * v * (1.0 + err);
+                            (v - y, y)
+                        };
+                        let Some(f) = two_phase_predicted(&eq, &eg, sat, false, mq, mp, v, x, y)
+                        else {
+                            continue;
+                        };
+                        accepted += 1;
+                        let g =
+                            split_with(&eq, &eg, sat, false, mq, mp, v, (aq, 1.0 - aq)).unwrap();
+                        let tol = SPLIT_REL_TOL * p + SPLIT_ABS_TOL;
+                        assert!(
+                            (f.pressure - g.pressure).abs() <= 2.0 * tol,
+                            "{t} {p} {aq} {err}"
+                        );
+                        let res =
+                            eq.pressure(mq / (f.alpha_q * v)) - eg.pressure(mp / (f.alpha_p * v));
+                        assert!(
+                            res.abs() <= 2.0 * tol,
+                            "residual {res} at {t} {p} {aq} {err}"
+                        );
+                        assert!((f.alpha_q - g.alpha_q).abs() <= 1e-6 * g.alpha_q.max(1e-12));
+                        assert!((f.bulk_modulus / g.bulk_modulus - 1.0).abs() < 1e-3);
+                        assert!(f.pressure.is_finite() && f.alpha_p > 0.0 && f.alpha_q > 0.0);
+                    }
+                }
+            }
+        }
+        assert!(accepted > 20, "fast path taken {accepted} times");
+    }
+
+    /// The explicit liquid-only path equals the general single-phase branch to round-off.
+    #[test]
+    fn liquid_only_matches_the_general_solver() {
+        let fl = Fluids::table1();
+        for &t in &[300.0, 343.15, 500.0, 700.0] {
+            let eq = fl.liquid.at(t);
+            let sat = fl.liquid_saturation.at(t);
+            let sc = t >= fl.liquid.critical_temperature;
+            for &rho in &[1.0, 500.0, 950.0, 1000.0, 1100.0, 1300.0] {
+                let v = 3e-13;
+                let g = split_with(&eq, &eq, sat, sc, rho * v, 0.0, v, (1.0, 0.0));
+                match liquid_only(&eq, sat, sc, rho * v, v) {
+                    Some(f) => {
+                        let g = g.unwrap();
+                        assert_eq!(f.edge, g.edge);
+                        assert!((f.pressure - g.pressure).abs() <= 1e-9 * g.pressure.abs() + 1e-3);
+                        assert!((f.rho_q / g.rho_q - 1.0).abs() < 1e-14);
+                        assert!((f.bulk_modulus / g.bulk_modulus - 1.0).abs() < 1e-10);
+                        assert!((f.dp_dm_q / g.dp_dm_q - 1.0).abs() < 1e-10);
+                    }
+                    None => assert!(g.is_err() || g.unwrap().edge == EdgeState::Cavitating),
+                }
+            }
+        }
     }
 }
