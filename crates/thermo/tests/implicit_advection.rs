@@ -78,6 +78,15 @@ fn max_diff(a: &ThermalState, b: &ThermalState) -> f64 {
     f.chain(s).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
+/// Largest distance of any cell's temperature from `t` [K].
+fn deviation(st: &ThermalState, t: f64) -> f64 {
+    st.fluid_temperature
+        .iter()
+        .chain(&st.solid_temperature)
+        .map(|x| (x - t).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Energy balance error relative to the throughput (reservoir enthalpy) or the content.
 fn balance(st: &ThermalState) -> f64 {
     st.energy_balance_error().abs() / st.ledger.reservoir.abs().max(st.ledger.initial.abs())
@@ -208,12 +217,7 @@ fn a_circulating_ring_is_swept_to_convergence() {
     let mut st = uniform(300.0);
     s.step(&g, &ConstantProperties, &mut st, &fl.view(), dt)
         .unwrap();
-    let dev = st
-        .fluid_temperature
-        .iter()
-        .chain(&st.solid_temperature)
-        .map(|t| (t - 300.0).abs())
-        .fold(0.0, f64::max);
+    let dev = deviation(&st, 300.0);
     assert!(dev < 1e-9, "max deviation {dev} K");
     // A hot half ring next to a cold half.
     let mut st = uniform(T_INJ);
@@ -258,12 +262,7 @@ fn random_fluxes_keep_a_uniform_field_uniform() {
         s.step(g, &ConstantProperties, &mut st, &fl.view(), 1e-5)
             .unwrap();
     }
-    let dev = st
-        .fluid_temperature
-        .iter()
-        .chain(&st.solid_temperature)
-        .map(|t| (t - 300.0).abs())
-        .fold(0.0, f64::max);
+    let dev = deviation(&st, 300.0);
     // Round-off of T_ref + E/C (as for the other schemes, tests/specimen.rs).
     assert!(dev < 1e-11, "max deviation {dev} K");
 }
