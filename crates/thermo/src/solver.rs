@@ -351,6 +351,67 @@ impl HeatSolver {
         })
     }
 
+    /// Advection only, over `dt` [s]: the VP masses advance by `dt·Σ ṁ` and the fluid energies
+    /// by [`Scheme::Implicit`]'s backward-Euler upwind advection (one step whatever the
+    /// throughput, monotone, energy conserved face by face; reservoir enthalpy to
+    /// `state.ledger`); no conduction, no fluid–solid exchange, whatever the scheme.
+    ///
+    /// For a caller that must bring the masses up to date more often than it conducts (the
+    /// coupling mixes sliver clusters every step, its heat cadence is `heat_every` steps): the
+    /// interval's conduction is left to a later [`HeatSolver::step`] whose `dt` spans it. The
+    /// advection depends on the fluxes only through `ṁ·dt`, so that step's fluxes are the
+    /// transport since this call divided by its longer `dt`. `state.time` is therefore not
+    /// advanced here (it is the time conduction has reached), and the powers of the last
+    /// [`HeatSolver::step`] stay what [`HeatSolver::powers`] reports. Errors as `step`'s.
+    pub fn advect<P: PropertyHooks + ?Sized>(
+        &mut self,
+        graph: &ValidGraph,
+        props: &P,
+        state: &mut ThermalState,
+        fluxes: &FluidFluxes<'_>,
+        dt: f64,
+    ) -> Result<StepReport, ThermoError> {
+        self.check_inputs(graph, state, fluxes, dt)?;
+        let limits = self.prepare(graph, props, state, fluxes, dt, FirstRates::None)?;
+        let graph: &ThermalGraph = graph;
+        let (nf, ns) = (graph.n_fluid, graph.n_solid());
+        self.advance_masses(state, dt);
+        let sweeps = self.advection.solve(
+            graph,
+            &self.coef,
+            fluxes,
+            state,
+            dt,
+            self.options.cg_tolerance,
+            self.options.cg_max_iterations,
+            &mut self.t_adv,
+        )?;
+        // The rates at the advected temperatures, face by face (as in `step`), and nothing else.
+        self.rates.reset(nf, ns);
+        self.rates
+            .add_advection(graph, &self.coef, fluxes, &self.t_adv);
+        self.apply_rates(graph, state, dt, dt);
+        if !props.is_constant() {
+            recover_temperatures(graph, props, state)?;
+        }
+        check_finite(&state.fluid_temperature, CellId::Fluid)?;
+        let (reservoir_energy, boundary_energy) =
+            (dt * self.rates.reservoir, dt * self.rates.boundary);
+        state.ledger.reservoir += reservoir_energy;
+        state.ledger.boundary += boundary_energy;
+        Ok(StepReport {
+            dt,
+            substeps: 1,
+            dt_sub: dt,
+            limits,
+            governing: LimitKind::Advection,
+            cg_iterations: 0,
+            advection_sweeps: sweeps,
+            reservoir_energy,
+            boundary_energy,
+        })
+    }
+
     /// Equal sub-steps needed below `safety ×` the governing limit, or the refusal.
     fn substeps(
         &self,

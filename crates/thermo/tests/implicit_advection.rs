@@ -266,3 +266,113 @@ fn random_fluxes_keep_a_uniform_field_uniform() {
     // Round-off of T_ref + E/C (as for the other schemes, tests/specimen.rs).
     assert!(dev < 1e-11, "max deviation {dev} K");
 }
+
+/// `fl` with every flux scaled by `k`.
+fn scaled(fl: &OwnedFluxes, k: f64) -> OwnedFluxes {
+    let mut f = fl.clone();
+    for v in [
+        &mut f.channel_liquid,
+        &mut f.channel_gas,
+        &mut f.reservoir_liquid,
+        &mut f.reservoir_gas,
+    ] {
+        v.iter_mut().for_each(|x| *x *= k);
+    }
+    f
+}
+
+#[test]
+fn advect_moves_energy_with_the_mass_and_leaves_the_solid_alone() {
+    // `HeatSolver::advect`: the advection half of a step, for any scheme, at 20× the explicit
+    // advection limit: monotone along the chain, energy conserved to round-off (the ledger
+    // takes the inlet enthalpy), the solid untouched bit for bit, the clock not advanced.
+    let (g, mut st, fl) = chain(1e-6, 2e-7, None);
+    let st0 = st.clone();
+    let mut s = solver(Scheme::Explicit);
+    let lim = s
+        .limits(&g, &ConstantProperties, &st, &fl.view(), 1.0)
+        .unwrap();
+    let dt = 20.0 * lim.advection;
+    for _ in 0..10 {
+        let rep = s
+            .advect(&g, &ConstantProperties, &mut st, &fl.view(), dt)
+            .unwrap();
+        assert_eq!((rep.substeps, rep.cg_iterations), (1, 0));
+        assert_eq!(rep.advection_sweeps, 1, "a chain has no cycle");
+    }
+    assert_eq!(st.solid_energy, st0.solid_energy);
+    assert_eq!(st.solid_temperature, st0.solid_temperature);
+    assert_eq!(st.time, 0.0);
+    let tf = &st.fluid_temperature;
+    assert!(tf.windows(2).all(|w| w[0] <= w[1] + 1e-12), "{tf:?}");
+    assert!(tf[0] < T_ROCK - 1.0 && tf[0] >= T_INJ - 1e-9, "{}", tf[0]);
+    // In = out on every VP: the masses stay (to the round-off of `m + dt·(ṁ − ṁ)`).
+    for (m, m0) in st.liquid_mass.iter().zip(&st0.liquid_mass) {
+        assert!((m - m0).abs() <= 1e-15 * m0, "{m} vs {m0}");
+    }
+    let b = balance(&st);
+    assert!(b < 1e-12, "energy balance error {b:e}");
+}
+
+#[test]
+fn advection_depends_on_the_fluxes_only_through_flux_times_dt() {
+    // What lets the coupling advect a short interval now and conduct a longer one later: the
+    // same transported masses over a 3× longer step give the same temperatures (to round-off:
+    // the products ṁ·dt differ in their last bits).
+    let (g, st, fl) = chain(1e-6, 2e-7, Some(N / 2));
+    let mut s = solver(Scheme::Implicit);
+    let dt = 2e-3;
+    let (mut a, mut b) = (st.clone(), st);
+    s.advect(&g, &ConstantProperties, &mut a, &fl.view(), dt)
+        .unwrap();
+    s.advect(
+        &g,
+        &ConstantProperties,
+        &mut b,
+        &scaled(&fl, 1.0 / 3.0).view(),
+        3.0 * dt,
+    )
+    .unwrap();
+    let d = max_diff(&a, &b);
+    let front = T_ROCK - a.fluid_temperature[0];
+    assert!(front > 1.0, "the front moved {front} K");
+    assert!(d <= 1e-10 * T_ROCK, "max |ΔT| {d:e} K");
+}
+
+#[test]
+fn advect_now_conduct_later_is_first_order_close_to_one_step() {
+    // The coupling's split on a step with clusters: advect the first part `dt1` of an
+    // interval, then one step over the whole `dt1 + dt2` with the rest of the transport
+    // spread over it. Against one step over the interval with all the transport: the same
+    // clock, the same masses, energy exact in both, and temperatures apart by a splitting
+    // error that shrinks in proportion to the interval (first order).
+    let (g, st, fl) = chain(1e-6, 2e-7, None);
+    let gap = |total: f64| {
+        let (dt1, dt2) = (0.5 * total, 0.5 * total);
+        let (mut one, mut split) = (st.clone(), st.clone());
+        let (mut s, mut s1) = (solver(Scheme::Implicit), solver(Scheme::Implicit));
+        s1.step(&g, &ConstantProperties, &mut one, &fl.view(), total)
+            .unwrap();
+        s.advect(&g, &ConstantProperties, &mut split, &fl.view(), dt1)
+            .unwrap();
+        let rest = scaled(&fl, dt2 / total);
+        s.step(&g, &ConstantProperties, &mut split, &rest.view(), total)
+            .unwrap();
+        assert_eq!(one.time, split.time);
+        for (a, b) in one.liquid_mass.iter().zip(&split.liquid_mass) {
+            assert!((a - b).abs() <= 1e-15 * a);
+        }
+        assert!(balance(&one) < 1e-12 && balance(&split) < 1e-12);
+        let change = deviation(&one, T_ROCK);
+        (max_diff(&one, &split), change)
+    };
+    let (d1, c1) = gap(4e-3);
+    let (d2, c2) = gap(2e-3);
+    eprintln!(
+        "advect+step vs step: {d1:e} K of {c1:e} K change; half the interval {d2:e} K of {c2:e} K"
+    );
+    assert!(c1 > 1.0 && c2 > 0.5, "{c1} {c2}");
+    assert!(d1 < 0.1 * c1, "{d1} vs {c1}");
+    // First order: halving the interval at least roughly halves the gap.
+    assert!(d2 < 0.7 * d1, "{d2} vs {d1}");
+}
