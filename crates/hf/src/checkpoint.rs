@@ -32,7 +32,7 @@ pub const CHECKPOINT_MAGIC: [u8; 8] = *b"PFRCKPT\n";
 
 /// Version of the checkpoint file layout (header and payload encoding). Bump it whenever the
 /// header changes or a state struct gains, loses or reorders a field.
-pub const CHECKPOINT_VERSION: u32 = 8;
+pub const CHECKPOINT_VERSION: u32 = 9;
 
 /// Bytes of the fixed header before the porefrac version string (magic + format version).
 const HEAD: usize = 8 + 4;

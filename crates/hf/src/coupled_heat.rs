@@ -127,6 +127,11 @@ pub struct HeatStage {
     substeps: u64,
     /// Σ over remeshes of the solid energy the mesh's change of grain area added [J].
     remesh_solid_j: f64,
+    /// Time already advected by [`HeatStage::flush`] but not yet conducted [s]: the next heat
+    /// step conducts over it as well.
+    unconducted_s: f64,
+    /// Advection-only flushes so far.
+    advections: u64,
 }
 
 /// The S2S apertures [m] indexed like `mesh.s2s`, from the flow network's S2S channels (0 for
@@ -290,6 +295,8 @@ impl HeatStage {
             heat_steps: 0,
             substeps: 0,
             remesh_solid_j: 0.0,
+            unconducted_s: 0.0,
+            advections: 0,
         })
     }
 
@@ -376,13 +383,23 @@ impl HeatStage {
         Ok(())
     }
 
+    /// Mechanical steps per heat step from now on (`physics.heat_every`, validated ≥ 1 by the
+    /// caller); steps since the last heat step count towards the next one.
+    pub fn set_every(&mut self, n: u32) {
+        self.every = n.max(1);
+    }
+
     /// Switches the time scheme from the next heat step on (the solver is rebuilt there).
     pub fn set_scheme(&mut self, scheme: HeatScheme) {
         self.options = heat_options(scheme);
     }
 
-    /// Before the sliver clusters mix the flow's masses: one heat step over the transport so
-    /// far, so the heat stage's masses are the flow's (`crate::force_cells`).
+    /// Before the sliver clusters mix the flow's masses: bring the heat stage's masses and
+    /// energies up to the flow's transport so far (`crate::force_cells`). With
+    /// `HeatScheme::Implicit` that is an advection-only step (`thermo::HeatSolver::advect`) and
+    /// the conduction of the interval waits for the next regular heat step, so
+    /// `physics.heat_every` still thins the conduction solves of a scene with clusters (which
+    /// mix on nearly every step); the other schemes take a whole heat step, as before.
     pub fn flush(
         &mut self,
         mesh: &Mesh,
@@ -390,7 +407,33 @@ impl HeatStage {
         flow: &mut FlowState,
         fluids: &Fluids,
     ) -> Result<(), HfError> {
-        self.advance(mesh, net, flow, fluids)
+        if self.options.scheme != Scheme::Implicit {
+            return self.advance(mesh, net, flow, fluids);
+        }
+        let dt = flow.transport_time;
+        if dt <= 0.0 {
+            return Ok(());
+        }
+        if *self.solver.options() != self.options {
+            self.solver = HeatSolver::new(self.options)?;
+        }
+        self.load_fluxes(mesh, net, flow, dt)?;
+        let report = self.solver.advect(
+            &self.graph,
+            &ConstantProperties,
+            &mut self.state,
+            &self.fluxes.view(),
+            dt,
+        )?;
+        debug_assert_eq!(report.substeps, 1);
+        self.advections += 1;
+        self.unconducted_s += dt;
+        self.consumed(flow, fluids)
+    }
+
+    /// Advection-only flushes so far (see [`HeatStage::flush`]).
+    pub fn advections(&self) -> u64 {
+        self.advections
     }
 
     /// After the clusters mixed the flow's masses (right after [`HeatStage::flush`]): the fluid
@@ -423,7 +466,8 @@ impl HeatStage {
         feed_temperatures(flow, fluids, &s.fluid_temperature)
     }
 
-    /// One heat step over everything the flow has transported since the last one.
+    /// One heat step over everything the flow has transported since the last one, conducting
+    /// also over the time the flushes advected without conduction.
     fn advance(
         &mut self,
         mesh: &Mesh,
@@ -432,13 +476,36 @@ impl HeatStage {
         fluids: &Fluids,
     ) -> Result<(), HfError> {
         self.pending = 0;
-        let dt = flow.transport_time;
+        let dt = flow.transport_time + self.unconducted_s;
         if dt <= 0.0 {
             return Ok(());
         }
         if *self.solver.options() != self.options {
             self.solver = HeatSolver::new(self.options)?;
         }
+        self.load_fluxes(mesh, net, flow, dt)?;
+        let report = self.solver.step(
+            &self.graph,
+            &ConstantProperties,
+            &mut self.state,
+            &self.fluxes.view(),
+            dt,
+        )?;
+        self.heat_steps += 1;
+        self.substeps += report.substeps as u64;
+        self.unconducted_s = 0.0;
+        self.consumed(flow, fluids)
+    }
+
+    /// The S2S widths of this step into the graph, and the flow's accumulated transport as mean
+    /// fluxes over `dt` [s] (`transported / dt`: the masses advance by exactly the transport).
+    fn load_fluxes(
+        &mut self,
+        mesh: &Mesh,
+        net: &PoreNetwork,
+        flow: &FlowState,
+        dt: f64,
+    ) -> Result<(), HfError> {
         // S2S widths follow the contact stresses (Eq. 8, Eq. 40's area h·t); T2T widths are the
         // mesh edges, fixed between remeshes.
         let n_t2t = net.n_t2t;
@@ -459,15 +526,12 @@ impl HeatStage {
         }
         f.liquid_fraction.clear();
         f.liquid_fraction.extend_from_slice(&flow.alpha_q);
-        let report = self.solver.step(
-            &self.graph,
-            &ConstantProperties,
-            &mut self.state,
-            &self.fluxes.view(),
-            dt,
-        )?;
-        self.heat_steps += 1;
-        self.substeps += report.substeps as u64;
+        Ok(())
+    }
+
+    /// After a heat step or a flush consumed the flow's transport: reset it, make the heat
+    /// stage's masses the flow's exactly, and give the flow the new VP temperatures.
+    fn consumed(&mut self, flow: &mut FlowState, fluids: &Fluids) -> Result<(), HfError> {
         flow.reset_transport();
         self.state
             .sync_masses(&self.graph, &ConstantProperties, &flow.m_q, &flow.m_p)?;

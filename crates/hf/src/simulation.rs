@@ -231,6 +231,21 @@ impl Simulation {
         }
     }
 
+    /// Changes `physics.heat_every` from the next step on (a run split from a common
+    /// checkpoint, for the error a coarser heat cadence costs); steps since the last heat step
+    /// count towards the next one. Refused with the field named if `n` is 0. A scene without
+    /// heat keeps the value for nothing.
+    pub fn set_heat_every(&mut self, n: u32) -> Result<(), HfError> {
+        let mut physics = self.scene.physics.clone();
+        physics.heat_every = n;
+        physics.validate()?;
+        self.scene.physics = physics;
+        if let Some(heat) = self.coupled.as_mut().and_then(|c| c.heat_mut()) {
+            heat.set_every(n);
+        }
+        Ok(())
+    }
+
     /// True if the scene bonds grains to the bottom wall (`walls.bottom_adhesion`).
     pub fn has_wall_bonds(&self) -> bool {
         self.scene.walls.bottom_adhesion != dem::WallAdhesion::None

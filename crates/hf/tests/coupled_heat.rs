@@ -202,6 +202,87 @@ fn implicit_heat_scheme_takes_one_substep_per_heat_step_and_agrees() {
 }
 
 #[test]
+fn sliver_clusters_advect_every_step_and_conduct_at_the_heat_cadence() {
+    // With sliver clusters the coupling mixes pores on nearly every step, and first brings the
+    // heat stage's masses up to the flow's (`HeatStage::flush`). Under the implicit scheme that
+    // is an advection-only step; conduction keeps the `heat_every` cadence (it ran on every
+    // mixing step before: ~a sixth of the reference run). Against `heat_every = 1` (a whole
+    // heat step per mechanical step, which is what every mixing step cost before): energy
+    // exact, the maximum principle, and the front and the grains cooled alike. The split's
+    // error is larger here than the cadence's without clusters (measured after 2 000 steps:
+    // coldest VP 314.0 vs 306.3 K, grains 1.3e-4 K apart of 4.8e-4 K cooling; without
+    // clusters 309.0 vs 305.9 K and 6.2e-5 K), so the bounds catch a lost or doubled
+    // conduction interval (grains cooled 10× less or twice as much), not the split's size.
+    let n = 2_000;
+    let clustered = |every: u32| {
+        let mut s = cold(&format!("heat_every = {every}\n"));
+        s.network.sliver_clusters = true;
+        s
+    };
+    let (a, b) = (run(&clustered(10), n), run(&clustered(1), n));
+    let (ca, cb) = (a.coupled().unwrap(), b.coupled().unwrap());
+    let (ha, hb) = (ca.heat().unwrap(), cb.heat().unwrap());
+    let ((sa, _), (sb, _)) = (ha.steps(), hb.steps());
+    eprintln!(
+        "heat_every 10: {sa} heat steps, {} advections, {} remeshes; heat_every 1: {sb} heat \
+         steps, {} advections",
+        ha.advections(),
+        ca.remeshes(),
+        hb.advections()
+    );
+    // With a heat step after every coupled step there is nothing left to flush: `sb` counts
+    // the coupled steps (the run's last 2 000 and the injection steps before).
+    assert_eq!(hb.advections(), 0);
+    assert!(sb >= n, "{sb}");
+    assert!(
+        ha.advections() > sb / 2,
+        "the clusters mixed: {}",
+        ha.advections()
+    );
+    // One conduction per 10 steps, plus one before each remesh's transfer.
+    assert!(sa <= sb / 10 + ca.remeshes() + 2, "{sa} heat steps");
+    for (h, c) in [(ha, ca), (hb, cb)] {
+        let eb = h.energy_balance();
+        assert!(eb.rel_error <= 1e-8, "{eb:?}");
+        assert!(
+            c.mass_balance().rel_error <= 1e-10,
+            "{:?}",
+            c.mass_balance()
+        );
+        let st = h.state();
+        for &t in st.fluid_temperature.iter().chain(&st.solid_temperature) {
+            assert!((INJECTED - 1e-9..=ROCK + 1e-9).contains(&t), "T = {t}");
+        }
+    }
+    let coldest = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
+    let (ta, tb) = (
+        coldest(&ha.state().fluid_temperature),
+        coldest(&hb.state().fluid_temperature),
+    );
+    let (ga, gb) = (
+        ha.fields().unwrap().grain_temperature,
+        hb.fields().unwrap().grain_temperature,
+    );
+    let cooled = gb.iter().map(|t| ROCK - t).fold(0.0, f64::max);
+    let d = if ga.len() == gb.len() {
+        ga.iter()
+            .zip(&gb)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    } else {
+        f64::NAN
+    };
+    eprintln!("coldest VP {ta} vs {tb} K; max grain |ΔT| {d:e} K of {cooled:e} K cooling");
+    assert!(tb < ROCK - 10.0 && ta < ROCK - 10.0, "{ta} {tb}");
+    assert!(
+        (ta - tb).abs() < 0.35 * (ROCK - tb),
+        "coldest VP {ta} vs {tb} K"
+    );
+    assert!(cooled > 1e-4);
+    assert!(d < 0.5 * cooled, "max grain difference {d} K of {cooled} K");
+}
+
+#[test]
 fn uniform_temperature_stays_uniform_and_radii_stay_put() {
     // Fluid, rock and injected water all at 343.15 K, with thermal expansion.
     let s = scene(&format!(
