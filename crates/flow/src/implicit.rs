@@ -121,6 +121,17 @@ pub struct ImplicitOptions {
     /// acceptance test.
     #[serde(default = "default_predictor_threshold")]
     pub predictor_threshold: f64,
+    /// Start each step's first PCG solve from the previous step's first increment (scaled by
+    /// the step ratio) instead of zero. The stopping test is relative to the right-hand side,
+    /// so a guess close to the answer saves iterations (measured −11 % PCG iterations on the
+    /// reference specimen, docs/performance/flow.md); the answer is still decided by the EOS
+    /// residual.
+    #[serde(default = "default_warm_start")]
+    pub pcg_warm_start: bool,
+}
+
+fn default_warm_start() -> bool {
+    true
 }
 
 /// 1 MPa: water's tangent capacity changes by ≈ 0.2 % per MPa, a gas's by several %, so below
@@ -146,6 +157,7 @@ impl Default for ImplicitOptions {
             pcg_rel_tol: 1e-4,
             pcg_max_iterations: 2000,
             predictor_threshold: default_predictor_threshold(),
+            pcg_warm_start: default_warm_start(),
         }
     }
 }
@@ -1121,12 +1133,25 @@ impl ImplicitSolver {
     }
 
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
-    fn linear_solve(&mut self, opt: &ImplicitOptions, rep: &mut ImplicitReport) {
+    /// PCG starts from `guess` (an increment [Pa] and the factor to scale it by) or from zero.
+    fn linear_solve(
+        &mut self,
+        opt: &ImplicitOptions,
+        rep: &mut ImplicitReport,
+        guess: Option<(&[f64], f64)>,
+    ) {
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
         match opt.linear_solver {
             LinearSolver::Cholesky => pat.solve(&mut self.rhs),
             LinearSolver::Pcg => {
-                self.x.iter_mut().for_each(|v| *v = 0.0);
+                match guess {
+                    Some((g, k)) => {
+                        for (x, g) in self.x.iter_mut().zip(g) {
+                            *x = k * g;
+                        }
+                    }
+                    None => self.x.iter_mut().for_each(|v| *v = 0.0),
+                }
                 // Residual weighted by 1/c_i: with an exact Jacobian the next EOS residual is
                 // ρ_i/c_i (ρ the linear residual), whereas the Jacobi-scaled ρ_i/A_ii
                 // underestimates it by A_ii/c_i, which reaches 1e4–1e7 at a VP whose channels
@@ -1286,7 +1311,13 @@ impl ImplicitSolver {
             self.factor_valid = !pcg;
             self.stale_used = false;
         }
-        self.linear_solve(opt, rep);
+        let warm = (pcg && opt.pcg_warm_start)
+            .then(|| st.warm_increment(dt))
+            .flatten();
+        self.linear_solve(opt, rep, warm);
+        if pcg && opt.pcg_warm_start {
+            st.set_warm_increment(&self.rhs, dt);
+        }
         for i in 0..n {
             self.p[i] = st.pressure[i] + self.rhs[i];
         }
@@ -1539,7 +1570,7 @@ impl ImplicitSolver {
                 self.stale_used = false;
             }
             last_res = max_res;
-            self.linear_solve(opt, rep);
+            self.linear_solve(opt, rep, None);
             for i in 0..n {
                 self.p[i] += self.rhs[i];
             }

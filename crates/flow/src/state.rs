@@ -160,6 +160,13 @@ pub struct FlowState {
     coef_key: [f64; 10],
     /// Last phase split per VP with what it is the split of ([`crate::split_memo`]).
     memo: SplitMemo,
+    /// The implicit scheme's first pressure increment of its last (sub-)step per VP [Pa] and
+    /// that step's length [s] (0: none): the next step's first linear solve starts from it,
+    /// scaled to its own length. State, not a cache, so a checkpoint resumes bit for bit;
+    /// empty in a new state (a remeshed network starts cold). A channel that appears or goes
+    /// between remeshes keeps the VP numbering, so the guess stays a guess.
+    warm_increment: Vec<f64>,
+    warm_dt: f64,
 }
 
 impl FlowState {
@@ -237,6 +244,8 @@ impl FlowState {
             coef: Vec::new(),
             coef_key: [f64::NAN; 10],
             memo: SplitMemo::default(),
+            warm_increment: Vec::new(),
+            warm_dt: 0.0,
         };
         s.update_eos(fluids)?;
         Ok(s)
@@ -885,4 +894,20 @@ where
     let (ia, ca) = ra?;
     let (ib, cb) = rb?;
     Ok((ia + ib, ca.merged(&cb)))
+}
+
+impl FlowState {
+    /// The last implicit step's first pressure increment [Pa] scaled to a step of `dt` [s], if
+    /// one is stored for this many VPs.
+    pub(crate) fn warm_increment(&self, dt: f64) -> Option<(&[f64], f64)> {
+        (self.warm_dt > 0.0 && self.warm_increment.len() == self.n_vp())
+            .then(|| (self.warm_increment.as_slice(), dt / self.warm_dt))
+    }
+
+    /// Stores a step's first pressure increment [Pa] for a step of `dt` [s].
+    pub(crate) fn set_warm_increment(&mut self, increment: &[f64], dt: f64) {
+        self.warm_increment.clear();
+        self.warm_increment.extend_from_slice(increment);
+        self.warm_dt = dt;
+    }
 }

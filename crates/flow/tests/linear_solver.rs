@@ -152,3 +152,61 @@ fn implicit_is_bit_identical_across_thread_counts() {
         }
     }
 }
+
+/// `pcg_warm_start` (the default): from the second step on, the first PCG solve starts from the
+/// previous step's first increment. On 20 steps of 1e-7 s with injection into the 400-VP
+/// network (liquid and two-phase) it takes fewer PCG iterations than the cold start and lands
+/// on the same state within the accumulated EOS tolerance, with mass exact; a state cloned
+/// mid-run (what a checkpoint stores) continues bit for bit.
+#[test]
+fn warm_started_pcg_saves_iterations_and_agrees() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    for aq in [1.0, 0.6] {
+        let run = |warm: bool, steps: usize| {
+            let opt = ImplicitOptions {
+                pcg_warm_start: warm,
+                ..Default::default()
+            };
+            let mut st = state(&fl, &s, aq);
+            let mut im = ImplicitSolver::new();
+            let mut its = 0;
+            for _ in 0..steps {
+                its += im
+                    .step(&s.network, &mut st, &fl, 1e-7, &opt)
+                    .unwrap()
+                    .linear_iterations;
+            }
+            (st, its)
+        };
+        let (cold, its_cold) = run(false, 20);
+        let (warm, its_warm) = run(true, 20);
+        println!("aq {aq}: PCG iterations over 20 steps, cold {its_cold}, warm {its_warm}");
+        assert!(its_warm < its_cold, "{its_warm} vs {its_cold}");
+        for i in 0..warm.n_vp() {
+            // 20 steps × 2 tolerances (each state within one of its own iteration's answer).
+            let tol = 40.0 * (10.0 + 1e-5 * cold.pressure[i]);
+            assert!(
+                (warm.pressure[i] - cold.pressure[i]).abs() <= tol,
+                "aq {aq} VP {i}: {} vs {}",
+                warm.pressure[i],
+                cold.pressure[i]
+            );
+        }
+        let (mq0, _) = state(&fl, &s, aq).total_mass();
+        let (mq, _) = warm.total_mass();
+        assert!((mq - mq0 - warm.injected_q).abs() <= 1e-12 * mq);
+        // A clone of the state after 10 steps continues with a fresh solver to the same bits:
+        // the guess lives in the state, not in the solver.
+        let opt = ImplicitOptions::default();
+        let (mut mid, _) = run(true, 10);
+        let mut resumed = mid.clone();
+        let (mut a, mut b) = (ImplicitSolver::new(), ImplicitSolver::new());
+        for _ in 0..10 {
+            a.step(&s.network, &mut mid, &fl, 1e-7, &opt).unwrap();
+            b.step(&s.network, &mut resumed, &fl, 1e-7, &opt).unwrap();
+        }
+        assert_eq!(mid.pressure, warm.pressure);
+        assert_eq!(resumed.pressure, warm.pressure);
+    }
+}
