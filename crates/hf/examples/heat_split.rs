@@ -34,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let schemes: Vec<&str> = args[3].split(',').collect();
     println!(
         "variant steps ms_per_step heat_steps substeps advections energy_rel_err injected_kg broken \
-         mean_tf_k mean_ts_k | max_dtf_k max_dts_k d_injected"
+         mean_tf_k mean_ts_k eos_its pcg_its | max_dtf_k max_dts_k d_injected"
     );
     let mut first: Option<(Vec<f64>, Vec<f64>, f64)> = None;
     for name in schemes {
@@ -53,6 +53,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .map_or((0, 0, 0), |h| (h.steps().0, h.steps().1, h.advections()))
         };
         let h0 = heat_counts(&sim);
+        let flow_counts = |sim: &hf::Simulation| {
+            sim.coupled().map_or((0, 0), |c| {
+                let f = c.flow_counters();
+                (f.eos_iterations, f.linear_iterations)
+            })
+        };
+        let f0 = flow_counts(&sim);
         let from = sim.steps();
         let t0 = Instant::now();
         sim.run_until(Stop::Steps(steps))?;
@@ -63,6 +70,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .ok_or("the checkpoint is not an injection run")?;
         let h = c.heat().ok_or("the checkpoint's scene has no heat")?;
         let (hs, sub, adv) = heat_counts(&sim);
+        let (eos, lin) = flow_counts(&sim);
         let s = h.state();
         let mean = |t: &[f64]| t.iter().sum::<f64>() / t.len().max(1) as f64;
         let inj = c.mass_balance().injected_kg;
@@ -93,7 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         };
         println!(
-            "{name} {} {:.3} {} {} {} {:.2e} {inj:.6e} {} {:.4} {:.4} | {max_f:.3e} {max_s:.3e} {d_inj:+.3e}",
+            "{name} {} {:.3} {} {} {} {:.2e} {inj:.6e} {} {:.4} {:.4} {} {} | {max_f:.3e} {max_s:.3e} {d_inj:+.3e}",
             sim.steps() - from,
             1e3 * wall / n,
             hs - h0.0,
@@ -103,6 +111,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sim.world().broken_bond_count(),
             mean(&s.fluid_temperature),
             mean(&s.solid_temperature),
+            eos - f0.0,
+            lin - f0.1,
         );
     }
     Ok(())
