@@ -414,9 +414,6 @@ impl HeatStage {
         if dt <= 0.0 {
             return Ok(());
         }
-        if *self.solver.options() != self.options {
-            self.solver = HeatSolver::new(self.options)?;
-        }
         self.load_fluxes(mesh, net, flow, dt)?;
         let report = self.solver.advect(
             &self.graph,
@@ -480,9 +477,6 @@ impl HeatStage {
         if dt <= 0.0 {
             return Ok(());
         }
-        if *self.solver.options() != self.options {
-            self.solver = HeatSolver::new(self.options)?;
-        }
         self.load_fluxes(mesh, net, flow, dt)?;
         let report = self.solver.step(
             &self.graph,
@@ -497,8 +491,9 @@ impl HeatStage {
         self.consumed(flow, fluids)
     }
 
-    /// The S2S widths of this step into the graph, and the flow's accumulated transport as mean
-    /// fluxes over `dt` [s] (`transported / dt`: the masses advance by exactly the transport).
+    /// Before a heat step or a flush: the solver for the current options, the S2S widths of
+    /// this step into the graph, and the flow's accumulated transport as mean fluxes over `dt`
+    /// [s] (`transported / dt`: the masses advance by exactly the transport).
     fn load_fluxes(
         &mut self,
         mesh: &Mesh,
@@ -506,6 +501,9 @@ impl HeatStage {
         flow: &FlowState,
         dt: f64,
     ) -> Result<(), HfError> {
+        if *self.solver.options() != self.options {
+            self.solver = HeatSolver::new(self.options)?;
+        }
         // S2S widths follow the contact stresses (Eq. 8, Eq. 40's area h·t); T2T widths are the
         // mesh edges, fixed between remeshes.
         let n_t2t = net.n_t2t;

@@ -270,21 +270,8 @@ impl HeatSolver {
                 }
                 Scheme::Implicit => {
                     self.advance_masses(work, dt_sub);
-                    advection_sweeps += self.advection.solve(
-                        graph,
-                        &self.coef,
-                        fluxes,
-                        work,
-                        dt_sub,
-                        self.options.cg_tolerance,
-                        self.options.cg_max_iterations,
-                        &mut self.t_adv,
-                    )?;
-                    // The advection rates at the advected temperatures, face by face (so the
-                    // energy update below conserves energy exactly), then conduction as above.
-                    self.rates.reset(nf, ns);
-                    self.rates
-                        .add_advection(graph, &self.coef, fluxes, &self.t_adv);
+                    // Then conduction as above, with the advection rates in its right-hand side.
+                    advection_sweeps += self.implicit_advection(graph, fluxes, work, dt_sub)?;
                     cg_iterations += self.implicit_conduction(graph, work, dt_sub)?;
                     self.apply_rates(graph, work, dt, dt_sub);
                 }
@@ -374,22 +361,8 @@ impl HeatSolver {
         self.check_inputs(graph, state, fluxes, dt)?;
         let limits = self.prepare(graph, props, state, fluxes, dt, FirstRates::None)?;
         let graph: &ThermalGraph = graph;
-        let (nf, ns) = (graph.n_fluid, graph.n_solid());
         self.advance_masses(state, dt);
-        let sweeps = self.advection.solve(
-            graph,
-            &self.coef,
-            fluxes,
-            state,
-            dt,
-            self.options.cg_tolerance,
-            self.options.cg_max_iterations,
-            &mut self.t_adv,
-        )?;
-        // The rates at the advected temperatures, face by face (as in `step`), and nothing else.
-        self.rates.reset(nf, ns);
-        self.rates
-            .add_advection(graph, &self.coef, fluxes, &self.t_adv);
+        let sweeps = self.implicit_advection(graph, fluxes, state, dt)?;
         self.apply_rates(graph, state, dt, dt);
         if !props.is_constant() {
             recover_temperatures(graph, props, state)?;
@@ -597,6 +570,32 @@ impl HeatSolver {
             work.solid_energy[j] += dt_sub * (r.cond_solid[j] + r.exch_solid[j]);
             work.solid_temperature[j] = tr + work.solid_energy[j] * c.inv_cap_solid[j];
         }
+    }
+
+    /// Backward-Euler advection for one sub-step (`work` holds the masses at its end): solve for
+    /// the advected temperatures, then reset `self.rates` to the advection rates at them, face
+    /// by face, so applying the rates conserves energy exactly. Returns the sweeps made.
+    fn implicit_advection(
+        &mut self,
+        graph: &ThermalGraph,
+        fluxes: &FluidFluxes<'_>,
+        work: &ThermalState,
+        dt_sub: f64,
+    ) -> Result<usize, ThermoError> {
+        let sweeps = self.advection.solve(
+            graph,
+            &self.coef,
+            fluxes,
+            work,
+            dt_sub,
+            self.options.cg_tolerance,
+            self.options.cg_max_iterations,
+            &mut self.t_adv,
+        )?;
+        self.rates.reset(graph.n_fluid, graph.n_solid());
+        self.rates
+            .add_advection(graph, &self.coef, fluxes, &self.t_adv);
+        Ok(sweeps)
     }
 
     /// Backward-Euler conduction for one sub-step: solve for the end temperatures, then evaluate

@@ -92,14 +92,21 @@ fn balance(st: &ThermalState) -> f64 {
     st.energy_balance_error().abs() / st.ledger.reservoir.abs().max(st.ledger.initial.abs())
 }
 
-#[test]
-fn one_step_at_twenty_times_the_advection_limit_is_monotone_and_conservative() {
-    let (g, mut st, fl) = chain(1e-6, 2e-7, None);
-    let mut s = solver(Scheme::Implicit);
+/// The chain with a solver of `scheme` and a step of 20× the explicit advection limit.
+fn chain_at_twenty_times_the_limit(
+    scheme: Scheme,
+) -> (ValidGraph, ThermalState, OwnedFluxes, HeatSolver, f64) {
+    let (g, st, fl) = chain(1e-6, 2e-7, None);
+    let mut s = solver(scheme);
     let lim = s
         .limits(&g, &ConstantProperties, &st, &fl.view(), 1.0)
         .unwrap();
-    let dt = 20.0 * lim.advection;
+    (g, st, fl, s, 20.0 * lim.advection)
+}
+
+#[test]
+fn one_step_at_twenty_times_the_advection_limit_is_monotone_and_conservative() {
+    let (g, mut st, fl, mut s, dt) = chain_at_twenty_times_the_limit(Scheme::Implicit);
     for _ in 0..10 {
         let rep = s
             .step(&g, &ConstantProperties, &mut st, &fl.view(), dt)
@@ -286,13 +293,8 @@ fn advect_moves_energy_with_the_mass_and_leaves_the_solid_alone() {
     // `HeatSolver::advect`: the advection half of a step, for any scheme, at 20× the explicit
     // advection limit: monotone along the chain, energy conserved to round-off (the ledger
     // takes the inlet enthalpy), the solid untouched bit for bit, the clock not advanced.
-    let (g, mut st, fl) = chain(1e-6, 2e-7, None);
+    let (g, mut st, fl, mut s, dt) = chain_at_twenty_times_the_limit(Scheme::Explicit);
     let st0 = st.clone();
-    let mut s = solver(Scheme::Explicit);
-    let lim = s
-        .limits(&g, &ConstantProperties, &st, &fl.view(), 1.0)
-        .unwrap();
-    let dt = 20.0 * lim.advection;
     for _ in 0..10 {
         let rep = s
             .advect(&g, &ConstantProperties, &mut st, &fl.view(), dt)
