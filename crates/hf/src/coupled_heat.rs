@@ -12,6 +12,10 @@
 //!   flow network (T2T, then the S2S of [`crate::heat_graph::network_s2s`], the same filter as
 //!   [`crate::flow_network::PoreNetwork`] — checked at every build), and reservoir link `r` of
 //!   the heat graph is link `r` of the flow network, at its reservoir's temperature.
+//! - **Sliver clusters.** Before the coupling mixes clusters (nearly every step) the stage is
+//!   brought up to the flow's transport ([`HeatStage::flush`]): under `HeatScheme::Implicit` by
+//!   advection alone, the interval's conduction left to the next regular heat step, which
+//!   conducts over all the time since the last one.
 //! - **Feedback, mass-exact.** After the heat step, thermo's VP masses (advanced with the same
 //!   fluxes, summed in another order) are replaced by the flow's (`sync_masses`, which keeps the
 //!   temperatures and ledgers the round-off energy change), and the flow state gets the VP
