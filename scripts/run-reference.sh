@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: build the porefrac binary and run the reference scene (examples/reference.toml,
-# the 30 x 30 mm THM injection run; breakthrough at 1.645 ms after ~72 min on 2 cores, session 7)
-# until breakthrough or its step limit (20 ms), with a progress bar, writing out/reference.h5
+# the 30 x 30 mm THM injection run; breakthrough at 1.645 ms after ~72 min in session 7 and at
+# 1.749 ms in session 9, none by 2.4 ms with session 10's code: see README) until breakthrough
+# or its step limit (20 ms), with a progress bar, writing out/reference.h5
 # (+ .xmf for ParaView, .ckpt, .summary.json).
 # A killed run continues with: target/release/porefrac resume out/reference.h5
 # Extra arguments go to `porefrac run` (e.g. --steps 1000 --json).
