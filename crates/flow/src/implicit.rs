@@ -128,7 +128,26 @@ pub struct ImplicitOptions {
     /// residual.
     #[serde(default = "default_warm_start")]
     pub pcg_warm_start: bool,
+    /// PCG floor as a fraction of each VP's EOS tolerance `abs_tol + rel_tol·|P_i|`: a solve
+    /// also stops once every VP's weighted residual (its contribution to the next EOS
+    /// residual, Pa) is below this fraction of its own tolerance. Without it the later Newton
+    /// corrections, whose right-hand sides are the small EOS residuals, were solved to
+    /// `pcg_rel_tol` of themselves — about 0.1 Pa, three decades below what the EOS test can
+    /// see. Changes only how exactly each correction is solved, never the acceptance test.
+    /// 0 disables it. Not serialised: checkpoints keep their format (9), and a resumed run
+    /// takes the default, which is the only value a scene can give.
+    #[serde(skip, default = "default_pcg_floor")]
+    pub pcg_floor: f64,
 }
+
+fn default_pcg_floor() -> f64 {
+    PCG_FLOOR
+}
+
+/// Default [`ImplicitOptions::pcg_floor`]: a tenth of the EOS tolerance, so the linear error
+/// left in the next EOS residual stays an order below what the acceptance test allows
+/// (docs/performance/flow.md, "Session 11").
+pub const PCG_FLOOR: f64 = 0.1;
 
 fn default_warm_start() -> bool {
     true
@@ -158,6 +177,7 @@ impl Default for ImplicitOptions {
             pcg_max_iterations: 2000,
             predictor_threshold: default_predictor_threshold(),
             pcg_warm_start: default_warm_start(),
+            pcg_floor: PCG_FLOOR,
         }
     }
 }
@@ -458,6 +478,13 @@ impl ImplicitSolver {
                 field: "implicit.pcg_rel_tol".into(),
                 value: opt.pcg_rel_tol,
                 reason: "must be in (0, 1)",
+            });
+        }
+        if !(opt.pcg_floor >= 0.0 && opt.pcg_floor < 1.0) {
+            return Err(FlowError::InvalidInput {
+                field: "implicit.pcg_floor".into(),
+                value: opt.pcg_floor,
+                reason: "must be in [0, 1) (a fraction of the EOS tolerance; 0: no floor)",
             });
         }
         if !(opt.predictor_threshold > 0.0) {
@@ -1139,6 +1166,7 @@ impl ImplicitSolver {
         opt: &ImplicitOptions,
         rep: &mut ImplicitReport,
         guess: Option<(&[f64], f64)>,
+        pressure: &[f64],
     ) {
         let pat = self.pattern.as_mut().expect("pattern built in ensure");
         match opt.linear_solver {
@@ -1157,16 +1185,21 @@ impl ImplicitSolver {
                 // underestimates it by A_ii/c_i, which reaches 1e4–1e7 at a VP whose channels
                 // or slot link dominate its capacity; there the Jacobi test stopped CG with a
                 // zero correction while the EOS residual stood at 1.4 kPa (coupled run,
-                // tests/stiff_link.rs). Absolute floor 1 % of the EOS tolerance.
-                for (w, c) in self.inv_cap.iter_mut().zip(&self.cap) {
-                    *w = 1.0 / c;
+                // tests/stiff_link.rs). Each VP stops at the larger of the relative tolerance
+                // and its floor (a fraction of its EOS tolerance at the level-n pressure, the
+                // smaller one where the pressure rises), folded into its weight: the test is
+                // then `max_i |r_i|·w_i ≤ 1`.
+                let rel = opt.pcg_rel_tol * self.pcg.scaled_max(&self.rhs);
+                for ((w, c), p) in self.inv_cap.iter_mut().zip(&self.cap).zip(pressure) {
+                    let floor = opt.pcg_floor * (opt.abs_tol + opt.rel_tol * p.abs());
+                    *w = 1.0 / (c * rel.max(floor).max(f64::MIN_POSITIVE));
                 }
                 let o = self.pcg.solve(
                     pat.lower(),
                     &self.rhs,
                     &mut self.x,
-                    opt.pcg_rel_tol,
-                    0.01 * opt.abs_tol,
+                    0.0,
+                    1.0,
                     opt.pcg_max_iterations,
                     Some(&self.inv_cap),
                 );
@@ -1314,7 +1347,7 @@ impl ImplicitSolver {
         let warm = (pcg && opt.pcg_warm_start)
             .then(|| st.warm_increment(dt))
             .flatten();
-        self.linear_solve(opt, rep, warm);
+        self.linear_solve(opt, rep, warm, &st.pressure);
         if pcg && opt.pcg_warm_start {
             st.set_warm_increment(&self.rhs, dt);
         }
@@ -1570,7 +1603,7 @@ impl ImplicitSolver {
                 self.stale_used = false;
             }
             last_res = max_res;
-            self.linear_solve(opt, rep, None);
+            self.linear_solve(opt, rep, None, &st.pressure);
             for i in 0..n {
                 self.p[i] += self.rhs[i];
             }

@@ -479,7 +479,8 @@ impl Pcg {
         }
     }
 
-    fn scaled_max(&self, r: &[f64]) -> f64 {
+    /// `max_i |r_i|/A_ii` of the prepared matrix (the relative stopping reference).
+    pub(crate) fn scaled_max(&self, r: &[f64]) -> f64 {
         weighted_max(r, &self.inv_diag)
     }
 

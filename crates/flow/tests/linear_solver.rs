@@ -97,27 +97,27 @@ fn pcg_is_deterministic() {
     assert_eq!(run(&fl, &s, 0.6, &opt), run(&fl, &s, 0.6, &opt));
 }
 
-/// A PCG tolerance outside (0, 1) is an error naming the field.
+/// A PCG tolerance outside (0, 1), or a PCG floor outside [0, 1), is an error naming the field.
 #[test]
 fn bad_pcg_tolerance_is_an_error() {
     let fl = Fluids::table1();
     let s = reference_like(4, 4, 3);
-    for bad in [0.0, 1.0, f64::NAN, -1e-3] {
+    let rel = [0.0, 1.0, f64::NAN, -1e-3].map(|bad| ImplicitOptions {
+        pcg_rel_tol: bad,
+        ..Default::default()
+    });
+    let floor = [-0.1, 1.0, f64::NAN].map(|bad| ImplicitOptions {
+        pcg_floor: bad,
+        ..Default::default()
+    });
+    let cases = rel.iter().map(|o| (o, "pcg_rel_tol"));
+    for (opt, field) in cases.chain(floor.iter().map(|o| (o, "implicit.pcg_floor"))) {
         let mut st = state(&fl, &s, 1.0);
         let e = ImplicitSolver::new()
-            .step(
-                &s.network,
-                &mut st,
-                &fl,
-                1e-7,
-                &ImplicitOptions {
-                    pcg_rel_tol: bad,
-                    ..Default::default()
-                },
-            )
+            .step(&s.network, &mut st, &fl, 1e-7, opt)
             .unwrap_err();
         assert!(matches!(e, FlowError::InvalidInput { .. }), "{e}");
-        assert!(e.to_string().contains("pcg_rel_tol"), "{e}");
+        assert!(e.to_string().contains(field), "{e}");
     }
 }
 
@@ -208,5 +208,56 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
         }
         assert_eq!(mid.pressure, warm.pressure);
         assert_eq!(resumed.pressure, warm.pressure);
+    }
+}
+
+/// `pcg_floor` (default 0.1 of each VP's EOS tolerance): the Newton corrections after the first
+/// solve are solved only until their error in the next EOS residual is a tenth of what the
+/// acceptance test allows, not to `pcg_rel_tol` of their own small right-hand side. On 20
+/// steps of 1e-7 s with injection into the 400-VP network (liquid and two-phase) it takes
+/// fewer PCG iterations than without a floor (`pcg_floor = 0`), no more EOS iterations than
+/// one extra per step, lands on the same state within the accumulated EOS tolerance (each
+/// accepted state is within one tolerance of its step's answer), and mass stays exact.
+#[test]
+fn pcg_floor_saves_iterations_and_agrees() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    for aq in [1.0, 0.6] {
+        let run = |floor: f64| {
+            let opt = ImplicitOptions {
+                pcg_floor: floor,
+                ..Default::default()
+            };
+            let mut st = state(&fl, &s, aq);
+            let mut im = ImplicitSolver::new();
+            let (mut pcg, mut eos) = (0, 0);
+            for _ in 0..20 {
+                let r = im.step(&s.network, &mut st, &fl, 1e-7, &opt).unwrap();
+                pcg += r.linear_iterations;
+                eos += r.iterations;
+            }
+            (st, pcg, eos)
+        };
+        let (tight, pcg_tight, eos_tight) = run(0.0);
+        let (floored, pcg_floor, eos_floor) = run(ImplicitOptions::default().pcg_floor);
+        println!(
+            "aq {aq}: over 20 steps, no floor PCG {pcg_tight} / EOS {eos_tight}, \
+             floor PCG {pcg_floor} / EOS {eos_floor}"
+        );
+        assert!(pcg_floor < pcg_tight, "{pcg_floor} vs {pcg_tight}");
+        assert!(eos_floor <= eos_tight + 20, "{eos_floor} vs {eos_tight}");
+        for i in 0..floored.n_vp() {
+            let tol = 40.0 * (10.0 + 1e-5 * tight.pressure[i]);
+            assert!(
+                (floored.pressure[i] - tight.pressure[i]).abs() <= tol,
+                "aq {aq} VP {i}: {} vs {}",
+                floored.pressure[i],
+                tight.pressure[i]
+            );
+        }
+        let (mq0, mp0) = state(&fl, &s, aq).total_mass();
+        let (mq, mp) = floored.total_mass();
+        assert!((mq - mq0 - floored.injected_q).abs() <= 1e-12 * mq);
+        assert!((mp - mp0 - floored.injected_p).abs() <= 1e-12 * mp.max(mp0).max(1e-30));
     }
 }
