@@ -326,67 +326,89 @@ impl ExplicitSolver {
     /// VP's update reads and writes only its own row).
     fn apply(&mut self, net: &Network, st: &mut FlowState, dt: f64) -> Result<u64, FlowError> {
         let (net_q, net_p) = (&self.net_q, &self.net_p);
-        let (iters, counts) = par_rows(st.rows_mut(), &|r: VpRowsMut<'_>| {
-            let mut r = r.exact();
-            let n = r.len();
-            let (net_q, net_p) = (&net_q[r.start..r.start + n], &net_p[r.start..r.start + n]);
-            let mut iters = 0u64;
-            let mut counts = EdgeCounts::default();
-            for k in 0..n {
-                let i = r.start + k;
-                let mq = r.m_q[k] + dt * net_q[k];
-                let mp = r.m_p[k] + dt * net_p[k];
-                let v = r.volume[k] + r.dvdt[k] * dt;
-                if !(v > 0.0) {
-                    return Err(FlowError::BadState {
-                        vp: i,
-                        state: "volume became non-positive (dV/dt too negative for this step)",
-                        m_q: mq,
-                        m_p: mp,
-                        volume: v,
-                        temperature: r.temperature[k],
-                    });
-                }
-                // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can
-                // give a negative zero-crossing here, which is round-off of a vanished phase.
-                let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
-                let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
-                let prior = r.prior(k);
-                let c = &r.coef[k];
-                let fast = match predicted_volumes(&prior, mq, mp, v) {
-                    Some((x, y)) => {
-                        two_phase_predicted(&c.eq, &c.eg, c.sat, c.supercritical, mq, mp, v, x, y)
+        let (rows, transported, flux) = st.rows_and_transport();
+        // The VP update and the channels' transport integral are independent (the fluxes are
+        // this sub-step's, already formed): one fork–join for both instead of three.
+        let (update, ()) = rayon::join(
+            || {
+                par_rows(rows, &|r: VpRowsMut<'_>| {
+                    let mut r = r.exact();
+                    let n = r.len();
+                    let (net_q, net_p) =
+                        (&net_q[r.start..r.start + n], &net_p[r.start..r.start + n]);
+                    let mut iters = 0u64;
+                    let mut counts = EdgeCounts::default();
+                    for k in 0..n {
+                        let i = r.start + k;
+                        let mq = r.m_q[k] + dt * net_q[k];
+                        let mp = r.m_p[k] + dt * net_p[k];
+                        let v = r.volume[k] + r.dvdt[k] * dt;
+                        if !(v > 0.0) {
+                            return Err(FlowError::BadState {
+                                vp: i,
+                                state:
+                                    "volume became non-positive (dV/dt too negative for this step)",
+                                m_q: mq,
+                                m_p: mp,
+                                volume: v,
+                                temperature: r.temperature[k],
+                            });
+                        }
+                        // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can
+                        // give a negative zero-crossing here, which is round-off of a vanished phase.
+                        let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
+                        let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
+                        let prior = r.prior(k);
+                        let c = &r.coef[k];
+                        let fast = match predicted_volumes(&prior, mq, mp, v) {
+                            Some((x, y)) => two_phase_predicted(
+                                &c.eq,
+                                &c.eg,
+                                c.sat,
+                                c.supercritical,
+                                mq,
+                                mp,
+                                v,
+                                x,
+                                y,
+                            ),
+                            None if mp == 0.0 && mq > 0.0 => {
+                                liquid_only(&c.eq, c.sat, c.supercritical, mq, v)
+                            }
+                            None => None,
+                        };
+                        let s = match fast {
+                            Some(s) => s,
+                            None => split_general(c, &prior, i, mq, mp, v)?,
+                        };
+                        r.m_q[k] = mq;
+                        r.m_p[k] = mp;
+                        r.volume[k] = v;
+                        iters += s.iterations as u64;
+                        r.store(k, &s);
+                        counts.add(s.edge);
                     }
-                    None if mp == 0.0 && mq > 0.0 => {
-                        liquid_only(&c.eq, c.sat, c.supercritical, mq, v)
-                    }
-                    None => None,
-                };
-                let s = match fast {
-                    Some(s) => s,
-                    None => split_general(c, &prior, i, mq, mp, v)?,
-                };
-                r.m_q[k] = mq;
-                r.m_p[k] = mp;
-                r.volume[k] = v;
-                iters += s.iterations as u64;
-                r.store(k, &s);
-                counts.add(s.edge);
-            }
-            Ok((iters, counts))
-        })?;
-        st.counts = st.counts.merged(&counts);
-        let dtf = |acc: &mut [f64], f: &[f64]| {
-            acc.par_chunks_mut(CH_CHUNK)
-                .zip(f.par_chunks(CH_CHUNK))
-                .for_each(|(a, f)| {
-                    for (a, f) in a.iter_mut().zip(f) {
-                        *a += dt * f;
-                    }
+                    Ok((iters, counts))
                 })
-        };
-        dtf(&mut st.transported_q, &st.flux_q);
-        dtf(&mut st.transported_p, &st.flux_p);
+            },
+            || {
+                let [tq, tp] = transported;
+                let [fq, fp] = flux;
+                tq.par_chunks_mut(CH_CHUNK)
+                    .zip(tp.par_chunks_mut(CH_CHUNK))
+                    .zip(fq.par_chunks(CH_CHUNK).zip(fp.par_chunks(CH_CHUNK)))
+                    .for_each(|((aq, ap), (fq, fp))| {
+                        for (a, f) in aq.iter_mut().zip(fq) {
+                            *a += dt * f;
+                        }
+                        for (a, f) in ap.iter_mut().zip(fp) {
+                            *a += dt * f;
+                        }
+                    })
+            },
+        );
+        let (iters, counts) = update?;
+        st.counts = st.counts.merged(&counts);
         for l in 0..net.n_links() {
             st.link_transported_q[l] += dt * st.link_flux_q[l];
             st.link_transported_p[l] += dt * st.link_flux_p[l];

@@ -460,9 +460,12 @@ impl FlowState {
     }
 
     /// The per-VP arrays as mutable rows, for kernels that update every VP independently
-    /// (split into disjoint ranges for rayon by [`VpRowsMut::split_at`]).
-    pub(crate) fn rows_mut(&mut self) -> VpRowsMut<'_> {
-        VpRowsMut {
+    /// (split into disjoint ranges for rayon by [`VpRowsMut::split_at`]), and, disjoint from
+    /// them, the channel accumulators
+    /// `[transported_q, transported_p]` with the fluxes `[flux_q, flux_p]` they integrate, so a
+    /// sub-step can update the VPs and accumulate the channels' transport at once.
+    pub(crate) fn rows_and_transport(&mut self) -> (VpRowsMut<'_>, [&mut [f64]; 2], [&[f64]; 2]) {
+        let rows = VpRowsMut {
             start: 0,
             m_q: &mut self.m_q,
             m_p: &mut self.m_p,
@@ -481,7 +484,12 @@ impl FlowState {
             dvdt: &self.dvdt,
             temperature: &self.temperature,
             coef: &self.coef,
-        }
+        };
+        (
+            rows,
+            [&mut self.transported_q, &mut self.transported_p],
+            [&self.flux_q, &self.flux_p],
+        )
     }
 
     /// `RT/W` of the gas at VP `i`'s temperature [Pa·m³/kg] (ideal-gas `∂P/∂ρ`), from the
