@@ -24,6 +24,40 @@ fn run(
     st
 }
 
+/// `steps` implicit 1e-7 s steps from the test state with `opt`: the state and the PCG and EOS
+/// iterations they took.
+fn run_counted(
+    fl: &Fluids,
+    s: &flow::synthetic::SyntheticNetwork,
+    aq: f64,
+    opt: &ImplicitOptions,
+    steps: usize,
+) -> (FlowState, usize, usize) {
+    let mut st = state(fl, s, aq);
+    let mut im = ImplicitSolver::new();
+    let (mut pcg, mut eos) = (0, 0);
+    for _ in 0..steps {
+        let r = im.step(&s.network, &mut st, fl, 1e-7, opt).unwrap();
+        pcg += r.linear_iterations;
+        eos += r.iterations;
+    }
+    (st, pcg, eos)
+}
+
+/// Two 20-step runs agree in every VP's pressure within 20 steps × 2 EOS tolerances (each
+/// accepted state is within one tolerance of its own iteration's answer).
+fn assert_agree_over_20_steps(a: &FlowState, b: &FlowState, what: &str) {
+    for i in 0..a.n_vp() {
+        let tol = 40.0 * (10.0 + 1e-5 * b.pressure[i]);
+        assert!(
+            (a.pressure[i] - b.pressure[i]).abs() <= tol,
+            "{what} VP {i}: {} vs {}",
+            a.pressure[i],
+            b.pressure[i]
+        );
+    }
+}
+
 /// Five 1e-7 s steps on a 400-VP network with injection: PCG (both preconditioners) and
 /// Cholesky agree in pressure to twice the EOS tolerance `abs_tol + rel_tol·P` (each accepted
 /// state is within one tolerance of the exact backward-Euler solution of its own iteration),
@@ -168,31 +202,14 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
                 pcg_warm_start: warm,
                 ..Default::default()
             };
-            let mut st = state(&fl, &s, aq);
-            let mut im = ImplicitSolver::new();
-            let mut its = 0;
-            for _ in 0..steps {
-                its += im
-                    .step(&s.network, &mut st, &fl, 1e-7, &opt)
-                    .unwrap()
-                    .linear_iterations;
-            }
-            (st, its)
+            let (st, pcg, _) = run_counted(&fl, &s, aq, &opt, steps);
+            (st, pcg)
         };
         let (cold, its_cold) = run(false, 20);
         let (warm, its_warm) = run(true, 20);
         println!("aq {aq}: PCG iterations over 20 steps, cold {its_cold}, warm {its_warm}");
         assert!(its_warm < its_cold, "{its_warm} vs {its_cold}");
-        for i in 0..warm.n_vp() {
-            // 20 steps × 2 tolerances (each state within one of its own iteration's answer).
-            let tol = 40.0 * (10.0 + 1e-5 * cold.pressure[i]);
-            assert!(
-                (warm.pressure[i] - cold.pressure[i]).abs() <= tol,
-                "aq {aq} VP {i}: {} vs {}",
-                warm.pressure[i],
-                cold.pressure[i]
-            );
-        }
+        assert_agree_over_20_steps(&warm, &cold, &format!("aq {aq}, warm vs cold:"));
         let (mq0, _) = state(&fl, &s, aq).total_mass();
         let (mq, _) = warm.total_mass();
         assert!((mq - mq0 - warm.injected_q).abs() <= 1e-12 * mq);
@@ -228,15 +245,7 @@ fn pcg_floor_saves_iterations_and_agrees() {
                 pcg_floor: floor,
                 ..Default::default()
             };
-            let mut st = state(&fl, &s, aq);
-            let mut im = ImplicitSolver::new();
-            let (mut pcg, mut eos) = (0, 0);
-            for _ in 0..20 {
-                let r = im.step(&s.network, &mut st, &fl, 1e-7, &opt).unwrap();
-                pcg += r.linear_iterations;
-                eos += r.iterations;
-            }
-            (st, pcg, eos)
+            run_counted(&fl, &s, aq, &opt, 20)
         };
         let (tight, pcg_tight, eos_tight) = run(0.0);
         let (floored, pcg_floor, eos_floor) = run(ImplicitOptions::default().pcg_floor);
@@ -246,15 +255,7 @@ fn pcg_floor_saves_iterations_and_agrees() {
         );
         assert!(pcg_floor < pcg_tight, "{pcg_floor} vs {pcg_tight}");
         assert!(eos_floor <= eos_tight + 20, "{eos_floor} vs {eos_tight}");
-        for i in 0..floored.n_vp() {
-            let tol = 40.0 * (10.0 + 1e-5 * tight.pressure[i]);
-            assert!(
-                (floored.pressure[i] - tight.pressure[i]).abs() <= tol,
-                "aq {aq} VP {i}: {} vs {}",
-                floored.pressure[i],
-                tight.pressure[i]
-            );
-        }
+        assert_agree_over_20_steps(&floored, &tight, &format!("aq {aq}, floor vs none:"));
         let (mq0, mp0) = state(&fl, &s, aq).total_mass();
         let (mq, mp) = floored.total_mass();
         assert!((mq - mq0 - floored.injected_q).abs() <= 1e-12 * mq);
