@@ -330,67 +330,7 @@ impl ExplicitSolver {
         // The VP update and the channels' transport integral are independent (the fluxes are
         // this sub-step's, already formed): one fork–join for both instead of three.
         let (update, ()) = rayon::join(
-            || {
-                par_rows(rows, &|r: VpRowsMut<'_>| {
-                    let mut r = r.exact();
-                    let n = r.len();
-                    let (net_q, net_p) =
-                        (&net_q[r.start..r.start + n], &net_p[r.start..r.start + n]);
-                    let mut iters = 0u64;
-                    let mut counts = EdgeCounts::default();
-                    for k in 0..n {
-                        let i = r.start + k;
-                        let mq = r.m_q[k] + dt * net_q[k];
-                        let mp = r.m_p[k] + dt * net_p[k];
-                        let v = r.volume[k] + r.dvdt[k] * dt;
-                        if !(v > 0.0) {
-                            return Err(FlowError::BadState {
-                                vp: i,
-                                state:
-                                    "volume became non-positive (dV/dt too negative for this step)",
-                                m_q: mq,
-                                m_p: mp,
-                                volume: v,
-                                temperature: r.temperature[k],
-                            });
-                        }
-                        // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can
-                        // give a negative zero-crossing here, which is round-off of a vanished phase.
-                        let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
-                        let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
-                        let prior = r.prior(k);
-                        let c = &r.coef[k];
-                        let fast = match predicted_volumes(&prior, mq, mp, v) {
-                            Some((x, y)) => two_phase_predicted(
-                                &c.eq,
-                                &c.eg,
-                                c.sat,
-                                c.supercritical,
-                                mq,
-                                mp,
-                                v,
-                                x,
-                                y,
-                            ),
-                            None if mp == 0.0 && mq > 0.0 => {
-                                liquid_only(&c.eq, c.sat, c.supercritical, mq, v)
-                            }
-                            None => None,
-                        };
-                        let s = match fast {
-                            Some(s) => s,
-                            None => split_general(c, &prior, i, mq, mp, v)?,
-                        };
-                        r.m_q[k] = mq;
-                        r.m_p[k] = mp;
-                        r.volume[k] = v;
-                        iters += s.iterations as u64;
-                        r.store(k, &s);
-                        counts.add(s.edge);
-                    }
-                    Ok((iters, counts))
-                })
-            },
+            || par_rows(rows, &|r| update_rows(r, net_q, net_p, dt)),
             || {
                 let [tq, tp] = transported;
                 let [fq, fp] = flux;
@@ -398,12 +338,8 @@ impl ExplicitSolver {
                     .zip(tp.par_chunks_mut(CH_CHUNK))
                     .zip(fq.par_chunks(CH_CHUNK).zip(fp.par_chunks(CH_CHUNK)))
                     .for_each(|((aq, ap), (fq, fp))| {
-                        for (a, f) in aq.iter_mut().zip(fq) {
-                            *a += dt * f;
-                        }
-                        for (a, f) in ap.iter_mut().zip(fp) {
-                            *a += dt * f;
-                        }
+                        add_scaled(aq, fq, dt);
+                        add_scaled(ap, fp, dt);
                     })
             },
         );
@@ -604,6 +540,69 @@ fn absent_pair(
         dpdm[1]
     };
     (dq, dp)
+}
+
+/// The sub-step's VP update of one range of rows: masses and volume advanced by `dt` with the
+/// gathered net fluxes `net_q`, `net_p` (indexed by VP), then the phase split. Returns the
+/// split iterations and edge counts of the range.
+fn update_rows(
+    r: VpRowsMut<'_>,
+    net_q: &[f64],
+    net_p: &[f64],
+    dt: f64,
+) -> Result<(u64, EdgeCounts), FlowError> {
+    let mut r = r.exact();
+    let n = r.len();
+    let (net_q, net_p) = (&net_q[r.start..r.start + n], &net_p[r.start..r.start + n]);
+    let mut iters = 0u64;
+    let mut counts = EdgeCounts::default();
+    for k in 0..n {
+        let i = r.start + k;
+        let mq = r.m_q[k] + dt * net_q[k];
+        let mp = r.m_p[k] + dt * net_p[k];
+        let v = r.volume[k] + r.dvdt[k] * dt;
+        if !(v > 0.0) {
+            return Err(FlowError::BadState {
+                vp: i,
+                state: "volume became non-positive (dV/dt too negative for this step)",
+                m_q: mq,
+                m_p: mp,
+                volume: v,
+                temperature: r.temperature[k],
+            });
+        }
+        // The positivity limit keeps masses >= (1 − θ)·m; only exact cancellation can
+        // give a negative zero-crossing here, which is round-off of a vanished phase.
+        let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
+        let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
+        let prior = r.prior(k);
+        let c = &r.coef[k];
+        let fast = match predicted_volumes(&prior, mq, mp, v) {
+            Some((x, y)) => {
+                two_phase_predicted(&c.eq, &c.eg, c.sat, c.supercritical, mq, mp, v, x, y)
+            }
+            None if mp == 0.0 && mq > 0.0 => liquid_only(&c.eq, c.sat, c.supercritical, mq, v),
+            None => None,
+        };
+        let s = match fast {
+            Some(s) => s,
+            None => split_general(c, &prior, i, mq, mp, v)?,
+        };
+        r.m_q[k] = mq;
+        r.m_p[k] = mp;
+        r.volume[k] = v;
+        iters += s.iterations as u64;
+        r.store(k, &s);
+        counts.add(s.edge);
+    }
+    Ok((iters, counts))
+}
+
+/// `acc += dt·f`, element by element.
+fn add_scaled(acc: &mut [f64], f: &[f64], dt: f64) {
+    for (a, f) in acc.iter_mut().zip(f) {
+        *a += dt * f;
+    }
 }
 
 /// The general split ([`predict_split`]) for what the fast paths hand over: edge states,

@@ -492,6 +492,16 @@ impl Pcg {
     /// imbalance in units of x); the implicit scheme passes `1/c_i`, the weights in which the
     /// residual is the next EOS residual (see `implicit.rs`). Weights must be > 0.
     #[allow(clippy::too_many_arguments)]
+    /// The stopping tolerance `max(rel_tol·max_i |b_i|/A_ii, abs_tol)`; without the pass over
+    /// `b` when `rel_tol` is 0 (the implicit scheme folds its relative part into the weights).
+    fn tolerance(&self, b: &[f64], rel_tol: f64, abs_tol: f64) -> f64 {
+        if rel_tol == 0.0 {
+            abs_tol
+        } else {
+            (rel_tol * self.scaled_max(b)).max(abs_tol)
+        }
+    }
+
     pub(crate) fn solve(
         &mut self,
         a: LowerCsc<'_>,
@@ -503,7 +513,7 @@ impl Pcg {
         stop_weight: Option<&[f64]>,
     ) -> PcgOutcome {
         if self.kind == Some(Preconditioner::Dilu) {
-            let tol = (rel_tol * self.scaled_max(b)).max(abs_tol);
+            let tol = self.tolerance(b, rel_tol, abs_tol);
             let Pcg {
                 inv_diag,
                 e_diag,
@@ -570,7 +580,7 @@ impl Pcg {
         for ((r, b), q) in r.iter_mut().zip(b).zip(&q) {
             *r = b - q;
         }
-        let tol = (rel_tol * self.scaled_max(b)).max(abs_tol);
+        let tol = self.tolerance(b, rel_tol, abs_tol);
         let mut res = weighted_max(&r, wts);
         let mut it = 0;
         if res > tol {
