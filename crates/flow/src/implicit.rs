@@ -36,6 +36,15 @@
 //!    iterate. This moves iterates only; the acceptance test is unchanged. The EOS pass that
 //!    follows is made only where the projections change anything (their channels, links and
 //!    neighbours), bit-identical to a full pass.
+//! 4. Patch Newton steps: once a global Newton step has been made and at most
+//!    [`ImplicitOptions::patch_newton_max`] VPs are beyond tolerance, the next correction is
+//!    the Newton step restricted to those VPs and their neighbours (the same Jacobian's rows,
+//!    the increment held at zero outside, solved by symmetric Gauss–Seidel), followed by an
+//!    EOS pass only where it changes anything — if none of them is stiff (`STIFF_RATIO`) and
+//!    while each such round halves the largest residual, up to 4 rounds; else the global
+//!    step. A fractured reference step ends with
+//!    ~60 then ~5 VPs beyond tolerance out of 5 400, which two global solves and full passes
+//!    used to serve. Again only the iterates move.
 //!
 //! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
@@ -70,6 +79,19 @@ const LIMITER_MARGIN: f64 = 1e-10;
 /// locally before the next Newton step: at 100 its EOS residual amplifies a relative pressure
 /// error 100×, beyond what the Jacobian's kinks (limiter, upwinding) leave within tolerance.
 const STIFF_RATIO: f64 = 100.0;
+
+/// Rounds of [`ImplicitSolver::patch_newton`] an attempt may make (each must halve the
+/// largest residual; then the global Newton step takes over). Measured on the fractured
+/// reference specimen: 4 and 8 rounds gave the same EOS and PCG counts within 1 %.
+const PATCH_ROUNDS: usize = 4;
+
+/// Rings of neighbours around the out-of-tolerance VPs that a patch step may move: 1, 2 and 3
+/// rings were equally fast (flow stage within 2 %); 1 is the smallest patch.
+const PATCH_RINGS: usize = 1;
+
+/// Symmetric Gauss–Seidel sweeps of a patch solve at most (it stops once a sweep changes the
+/// increment by < 1e-6 of its size; a patch of ≤ 128 VPs and a ring needs a few).
+const PATCH_SWEEPS: usize = 50;
 
 /// Linear solver of the implicit pressure system `(diag(c) + L_W) δ = rhs`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -138,7 +160,23 @@ pub struct ImplicitOptions {
     /// takes the default, which is the only value a scene can give.
     #[serde(skip, default = "default_pcg_floor")]
     pub pcg_floor: f64,
+    /// Largest number of out-of-tolerance VPs for which, after at least one global Newton
+    /// step, the next correction is a Newton step on a patch around them (those VPs and their
+    /// neighbours, the increment held at zero elsewhere) followed by an EOS pass only there,
+    /// instead of a global solve and a full pass. 0 disables it. Changes only the iterates,
+    /// never the acceptance test. Not serialised (as `pcg_floor`).
+    #[serde(skip, default = "default_patch_newton_max")]
+    pub patch_newton_max: usize,
 }
+
+fn default_patch_newton_max() -> usize {
+    PATCH_NEWTON_MAX
+}
+
+/// Default [`ImplicitOptions::patch_newton_max`]: 32, 64, 128, 256 and 512 gave −13, −16,
+/// −17, −16 and −17 % flow stage time on the fractured reference specimen (300 steps, one
+/// thread, docs/performance/flow.md "Session 12").
+pub const PATCH_NEWTON_MAX: usize = 128;
 
 fn default_pcg_floor() -> f64 {
     PCG_FLOOR
@@ -178,6 +216,7 @@ impl Default for ImplicitOptions {
             predictor_threshold: default_predictor_threshold(),
             pcg_warm_start: default_warm_start(),
             pcg_floor: PCG_FLOOR,
+            patch_newton_max: PATCH_NEWTON_MAX,
         }
     }
 }
@@ -210,6 +249,9 @@ pub struct ImplicitReport {
     /// VPs whose first-solve capacity came from the Newton predictor
     /// ([`ImplicitOptions::predictor_threshold`]), summed over attempts.
     pub predicted: usize,
+    /// Patch Newton steps ([`ImplicitOptions::patch_newton_max`]) in place of global ones,
+    /// summed over attempts; each is followed by an EOS pass counted in `iterations`.
+    pub patch_steps: usize,
 }
 
 /// Net phase mass inflows `(Σ F_q, Σ F_p)` [kg/s] of VP i from its channels (CSR order: each
@@ -386,6 +428,11 @@ pub struct ImplicitSolver {
     affected: Vec<usize>,
     /// Always make full EOS passes, also after projections (the unit test's reference).
     full_passes_only: bool,
+    /// The patch of [`ImplicitSolver::patch_newton`], its diagonal, membership and increment.
+    patch: Vec<usize>,
+    patch_diag: Vec<f64>,
+    in_patch: Vec<bool>,
+    dx: Vec<f64>,
 }
 
 impl ImplicitSolver {
@@ -429,6 +476,7 @@ impl ImplicitSolver {
             &mut self.swq,
             &mut self.swp,
             &mut self.x,
+            &mut self.dx,
         ] {
             v.resize(n, 0.0);
         }
@@ -442,6 +490,8 @@ impl ImplicitSolver {
         self.overfilled.resize(n, false);
         self.touched.clear();
         self.touched.resize(n, false);
+        self.in_patch.clear();
+        self.in_patch.resize(n, false);
         self.wc.resize(nc, [0.0; 4]);
         self.lw.resize(nl, [0.0; 2]);
         Ok(reuse)
@@ -1159,6 +1209,108 @@ impl ImplicitSolver {
         Ok(Some((max_res, ok, n_over)))
     }
 
+    /// A Newton step restricted to a patch: the VPs of `self.proj` and `PATCH_RINGS` rings of
+    /// their neighbours, with the increment held at zero outside it. Solves the current
+    /// Jacobian's rows of the patch, `A_ii δ_i − Σ_{j∈patch} W_ij δ_j = rhs_i`, by symmetric
+    /// Gauss–Seidel, adds δ to the iterate, and leaves the patch in `self.proj` (the VPs that
+    /// moved, for [`Self::local_pass`]).
+    fn patch_newton(&mut self, net: &Network) {
+        let (a, b) = (net.vp_a(), net.vp_b());
+        let (ptr, adj) = net.adjacency();
+        self.patch.clear();
+        for &i in &self.proj {
+            self.in_patch[i] = true;
+            self.patch.push(i);
+        }
+        let mut start = 0;
+        for _ in 0..PATCH_RINGS {
+            let end = self.patch.len();
+            for k in start..end {
+                let i = self.patch[k];
+                for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                    let c = (e >> 1) as usize;
+                    let j = if e & 1 == 1 { a[c] } else { b[c] } as usize;
+                    if !self.in_patch[j] {
+                        self.in_patch[j] = true;
+                        self.patch.push(j);
+                    }
+                }
+            }
+            start = end;
+        }
+        self.patch.sort_unstable();
+        self.patch_diag.clear();
+        for &i in &self.patch {
+            let mut d = self.diag[i];
+            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                d += self.w[(e >> 1) as usize];
+            }
+            self.patch_diag.push(d);
+        }
+        let row = |i: usize, dx: &[f64], w: &[f64], rhs: &[f64]| -> f64 {
+            let mut s = rhs[i];
+            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
+                let c = (e >> 1) as usize;
+                let j = if e & 1 == 1 { a[c] } else { b[c] } as usize;
+                s += w[c] * dx[j];
+            }
+            s
+        };
+        let m = self.patch.len();
+        for _ in 0..PATCH_SWEEPS {
+            let mut change: f64 = 0.0;
+            let mut size: f64 = 0.0;
+            for k in (0..m).chain((0..m).rev()) {
+                let i = self.patch[k];
+                let v = row(i, &self.dx, &self.w, &self.rhs) / self.patch_diag[k];
+                change = change.max((v - self.dx[i]).abs());
+                size = size.max(v.abs());
+                self.dx[i] = v;
+            }
+            if change <= 1e-6 * size {
+                break;
+            }
+        }
+        for &i in &self.patch {
+            self.p[i] += self.dx[i];
+            self.dx[i] = 0.0;
+            self.in_patch[i] = false;
+        }
+        std::mem::swap(&mut self.proj, &mut self.patch);
+    }
+
+    /// Whether no VP of `self.proj` is stiff (conductance above `STIFF_RATIO` × capacity): a
+    /// stiff VP's correction reaches far beyond one ring of neighbours, so a patch step there
+    /// fails and costs a pass (the small breakthrough scene: +18 % EOS passes and +3 % flow
+    /// time without this test, flow time unchanged with it).
+    fn patch_not_stiff(&self) -> bool {
+        self.proj
+            .iter()
+            .all(|&i| self.swq[i] + self.swp[i] <= STIFF_RATIO * self.cap[i])
+    }
+
+    /// Fills `self.proj` with the VPs whose last pass left them beyond tolerance, in index
+    /// order; `false` if there are more than `limit` (or none, or `limit` is 0).
+    fn collect_beyond(&mut self, opt: &ImplicitOptions, limit: usize) -> bool {
+        self.proj.clear();
+        if limit == 0 {
+            return false;
+        }
+        for (i, s) in self.split.iter().enumerate() {
+            if let Some(s) = s {
+                let r = (s.pressure - self.p[i]).abs();
+                if r > opt.abs_tol + opt.rel_tol * s.pressure.abs() {
+                    if self.proj.len() == limit {
+                        self.proj.clear();
+                        return false;
+                    }
+                    self.proj.push(i);
+                }
+            }
+        }
+        !self.proj.is_empty()
+    }
+
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
     /// PCG starts from `guess` (an increment [Pa] and the factor to scale it by) or from zero.
     fn linear_solve(
@@ -1365,6 +1517,11 @@ impl ImplicitSolver {
         let mut limited = 0;
         // A pass already made by `local_pass` (after projections).
         let mut pending = None;
+        // Patch Newton rounds made, global Newton steps made, the residual before the last
+        // patch round.
+        let mut patch_rounds = 0;
+        let mut newton_steps = 0;
+        let mut last_patch = f64::INFINITY;
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
             let pass = match pending.take() {
@@ -1458,6 +1615,30 @@ impl ImplicitSolver {
                 }
             };
             let (max_res, ok, n_over) = pass;
+            // Endgame: after a global Newton step, few VPs are left beyond tolerance (a
+            // fractured reference step: ~60, then ~5, out of 5 400), none of them stiff. A
+            // Newton step on a patch around them, then an EOS pass only there, replaces a
+            // global PCG solve and a full pass; while it halves the residual per round. The acceptance test is
+            // unchanged (docs/performance/flow.md, "Session 12").
+            if !ok
+                && n_over == 0
+                && limited == 0
+                && !self.full_passes_only
+                && patch_rounds < PATCH_ROUNDS
+                && newton_steps > 0
+                && max_res <= 0.5 * last_patch
+                && self.collect_beyond(opt, opt.patch_newton_max)
+                && self.patch_not_stiff()
+            {
+                last_patch = max_res;
+                patch_rounds += 1;
+                rep.patch_steps += 1;
+                self.patch_newton(net);
+                have_prev = true;
+                projected_last = true;
+                pending = self.local_pass(net, st, fl, dt, opt)?;
+                continue;
+            }
             have_prev = true;
             if n_over > 0 || (!ok && !projected_last) {
                 // Local projections (nonlinear Gauss–Seidel, in index order) of
@@ -1603,6 +1784,7 @@ impl ImplicitSolver {
                 self.stale_used = false;
             }
             last_res = max_res;
+            newton_steps += 1;
             self.linear_solve(opt, rep, None, &st.pressure);
             for i in 0..n {
                 self.p[i] += self.rhs[i];

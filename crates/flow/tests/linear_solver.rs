@@ -25,23 +25,24 @@ fn run(
 }
 
 /// `steps` implicit 1e-7 s steps from the test state with `opt`: the state and the PCG and EOS
-/// iterations they took.
+/// iterations and patch Newton steps they took.
 fn run_counted(
     fl: &Fluids,
     s: &flow::synthetic::SyntheticNetwork,
     aq: f64,
     opt: &ImplicitOptions,
     steps: usize,
-) -> (FlowState, usize, usize) {
+) -> (FlowState, usize, usize, usize) {
     let mut st = state(fl, s, aq);
     let mut im = ImplicitSolver::new();
-    let (mut pcg, mut eos) = (0, 0);
+    let (mut pcg, mut eos, mut patch) = (0, 0, 0);
     for _ in 0..steps {
         let r = im.step(&s.network, &mut st, fl, 1e-7, opt).unwrap();
         pcg += r.linear_iterations;
         eos += r.iterations;
+        patch += r.patch_steps;
     }
-    (st, pcg, eos)
+    (st, pcg, eos, patch)
 }
 
 /// Two 20-step runs agree in every VP's pressure within 20 steps × 2 EOS tolerances (each
@@ -202,7 +203,7 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
                 pcg_warm_start: warm,
                 ..Default::default()
             };
-            let (st, pcg, _) = run_counted(&fl, &s, aq, &opt, steps);
+            let (st, pcg, _, _) = run_counted(&fl, &s, aq, &opt, steps);
             (st, pcg)
         };
         let (cold, its_cold) = run(false, 20);
@@ -247,8 +248,8 @@ fn pcg_floor_saves_iterations_and_agrees() {
             };
             run_counted(&fl, &s, aq, &opt, 20)
         };
-        let (tight, pcg_tight, eos_tight) = run(0.0);
-        let (floored, pcg_floor, eos_floor) = run(ImplicitOptions::default().pcg_floor);
+        let (tight, pcg_tight, eos_tight, _) = run(0.0);
+        let (floored, pcg_floor, eos_floor, _) = run(ImplicitOptions::default().pcg_floor);
         println!(
             "aq {aq}: over 20 steps, no floor PCG {pcg_tight} / EOS {eos_tight}, \
              floor PCG {pcg_floor} / EOS {eos_floor}"
@@ -261,4 +262,41 @@ fn pcg_floor_saves_iterations_and_agrees() {
         assert!((mq - mq0 - floored.injected_q).abs() <= 1e-12 * mq);
         assert!((mp - mp0 - floored.injected_p).abs() <= 1e-12 * mp.max(mp0).max(1e-30));
     }
+}
+
+/// Patch Newton steps (the endgame correction on the few VPs left beyond tolerance, with an EOS
+/// pass only around them) replace global PCG solves and full passes: over 20 steps on the
+/// 400-VP network they are taken, the PCG iterations do not grow, the pressures agree with the
+/// global-only iteration within the accumulated EOS tolerance, and mass stays exact (1e-12
+/// relative: the fluxes are antisymmetric whatever the iterate).
+#[test]
+fn patch_newton_replaces_global_solves_and_agrees() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    let mut taken = 0;
+    for aq in [1.0, 0.6] {
+        let run = |max: usize| {
+            let opt = ImplicitOptions {
+                patch_newton_max: max,
+                ..Default::default()
+            };
+            run_counted(&fl, &s, aq, &opt, 20)
+        };
+        let (global, pcg_global, eos_global, none) = run(0);
+        let (patched, pcg_patch, eos_patch, steps) =
+            run(ImplicitOptions::default().patch_newton_max);
+        println!(
+            "aq {aq}: over 20 steps, global only PCG {pcg_global} / EOS {eos_global}, \
+             with patches PCG {pcg_patch} / EOS {eos_patch} / patch steps {steps}"
+        );
+        assert_eq!(none, 0, "patch_newton_max = 0 disables them");
+        taken += steps;
+        assert!(pcg_patch <= pcg_global, "{pcg_patch} vs {pcg_global}");
+        assert_agree_over_20_steps(&patched, &global, &format!("aq {aq}, patch vs global:"));
+        let (mq0, mp0) = state(&fl, &s, aq).total_mass();
+        let (mq, mp) = patched.total_mass();
+        assert!((mq - mq0 - patched.injected_q).abs() <= 1e-12 * mq);
+        assert!((mp - mp0 - patched.injected_p).abs() <= 1e-12 * mp.max(mp0).max(1e-30));
+    }
+    assert!(taken > 0, "no patch step was taken");
 }

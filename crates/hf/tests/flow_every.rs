@@ -100,7 +100,9 @@ fn split_flow_resumes_between_flow_steps_and_tracks_the_one_step_scheme() {
         resumed.coupled().unwrap().flow_counters().steps,
         (2_000 - 304) / 4 + 1
     );
-    assert!(f4.eos_iterations >= f4.steps && f4.linear_iterations >= f4.eos_iterations);
+    // Every step makes at least one EOS pass and one PCG solve (its first); a patch Newton
+    // step's pass needs no PCG, so EOS passes may outnumber PCG iterations.
+    assert!(f4.eos_iterations >= f4.steps && f4.linear_iterations >= f4.steps);
     assert_eq!(one.summary().flow_solver, Some(f1));
 
     // Mass is exact whatever the split: the flow's fluxes are antisymmetric and the local
