@@ -42,9 +42,9 @@
 //!    the increment held at zero outside, solved by symmetric Gauss–Seidel), followed by an
 //!    EOS pass only where it changes anything — if none of them is stiff (`STIFF_RATIO`) and
 //!    while each such round halves the largest residual, up to 4 rounds; else the global
-//!    step. A fractured reference step ends with
-//!    ~60 then ~5 VPs beyond tolerance out of 5 400, which two global solves and full passes
-//!    used to serve. Again only the iterates move.
+//!    step. A fractured reference step ends with ~60 then ~5 VPs beyond tolerance out of
+//!    5 400, which two global solves and full passes used to serve. Again only the iterates
+//!    move.
 //!
 //! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
@@ -173,9 +173,10 @@ fn default_patch_newton_max() -> usize {
     PATCH_NEWTON_MAX
 }
 
-/// Default [`ImplicitOptions::patch_newton_max`]: 32, 64, 128, 256 and 512 gave −13, −16,
-/// −17, −16 and −17 % flow stage time on the fractured reference specimen (300 steps, one
-/// thread, docs/performance/flow.md "Session 12").
+/// Default [`ImplicitOptions::patch_newton_max`]: on the fractured reference specimen (300
+/// steps, one thread, before the stiff-VP guard) 32, 64, 128, 256 and 512 gave a flow stage
+/// of 1.76, 1.69, 1.67, 1.70 and 1.67 s against 2.03–2.10 s without patch steps
+/// (docs/performance/flow.md, "Session 12").
 pub const PATCH_NEWTON_MAX: usize = 128;
 
 fn default_pcg_floor() -> f64 {
@@ -1618,8 +1619,8 @@ impl ImplicitSolver {
             // Endgame: after a global Newton step, few VPs are left beyond tolerance (a
             // fractured reference step: ~60, then ~5, out of 5 400), none of them stiff. A
             // Newton step on a patch around them, then an EOS pass only there, replaces a
-            // global PCG solve and a full pass; while it halves the residual per round. The acceptance test is
-            // unchanged (docs/performance/flow.md, "Session 12").
+            // global PCG solve and a full pass, while it halves the residual per round. The
+            // acceptance test is unchanged (docs/performance/flow.md, "Session 12").
             if !ok
                 && n_over == 0
                 && limited == 0
