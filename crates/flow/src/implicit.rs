@@ -1282,8 +1282,9 @@ impl ImplicitSolver {
 
     /// Whether no VP of `self.proj` is stiff (conductance above `STIFF_RATIO` × capacity): a
     /// stiff VP's correction reaches far beyond one ring of neighbours, so a patch step there
-    /// fails and costs a pass (the small breakthrough scene: +18 % EOS passes and +3 % flow
-    /// time without this test, flow time unchanged with it).
+    /// fails and costs a pass (the small breakthrough scene without this test: +30 to +37 %
+    /// EOS passes and +4 to +8 % flow time; with it +20 % EOS passes, all cheap ones, and the
+    /// flow time unchanged).
     fn patch_not_stiff(&self) -> bool {
         self.proj
             .iter()
