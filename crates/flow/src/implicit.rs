@@ -198,6 +198,14 @@ fn default_predictor_threshold() -> f64 {
     1e6
 }
 
+impl ImplicitOptions {
+    /// The EOS tolerance `abs_tol + rel_tol·|p|` [Pa] of a VP at pressure `p` [Pa].
+    #[inline]
+    pub fn eos_tolerance(&self, p: f64) -> f64 {
+        self.abs_tol + self.rel_tol * p.abs()
+    }
+}
+
 impl Default for ImplicitOptions {
     fn default() -> Self {
         Self {
@@ -429,9 +437,8 @@ pub struct ImplicitSolver {
     affected: Vec<usize>,
     /// Always make full EOS passes, also after projections (the unit test's reference).
     full_passes_only: bool,
-    /// The patch of [`ImplicitSolver::patch_newton`], its diagonal, membership and increment.
+    /// The patch of [`ImplicitSolver::patch_newton`], its membership and increment.
     patch: Vec<usize>,
-    patch_diag: Vec<f64>,
     in_patch: Vec<bool>,
     dx: Vec<f64>,
 }
@@ -1240,14 +1247,13 @@ impl ImplicitSolver {
             start = end;
         }
         self.patch.sort_unstable();
-        self.patch_diag.clear();
-        for &i in &self.patch {
-            let mut d = self.diag[i];
-            for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
-                d += self.w[(e >> 1) as usize];
-            }
-            self.patch_diag.push(d);
-        }
+        // The rows' diagonals as the last global solve's matrix holds them.
+        let l = self
+            .pattern
+            .as_ref()
+            .expect("pattern built in ensure")
+            .lower();
+        let diag = |i: usize| l.values[l.col_ptr[i]];
         let row = |i: usize, dx: &[f64], w: &[f64], rhs: &[f64]| -> f64 {
             let mut s = rhs[i];
             for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
@@ -1263,7 +1269,7 @@ impl ImplicitSolver {
             let mut size: f64 = 0.0;
             for k in (0..m).chain((0..m).rev()) {
                 let i = self.patch[k];
-                let v = row(i, &self.dx, &self.w, &self.rhs) / self.patch_diag[k];
+                let v = row(i, &self.dx, &self.w, &self.rhs) / diag(i);
                 change = change.max((v - self.dx[i]).abs());
                 size = size.max(v.abs());
                 self.dx[i] = v;
@@ -1301,7 +1307,7 @@ impl ImplicitSolver {
         for (i, s) in self.split.iter().enumerate() {
             if let Some(s) = s {
                 let r = (s.pressure - self.p[i]).abs();
-                if r > opt.abs_tol + opt.rel_tol * s.pressure.abs() {
+                if r > opt.eos_tolerance(s.pressure) {
                     if self.proj.len() == limit {
                         self.proj.clear();
                         return false;
@@ -1345,7 +1351,7 @@ impl ImplicitSolver {
                 // then `max_i |r_i|·w_i ≤ 1`.
                 let rel = opt.pcg_rel_tol * self.pcg.scaled_max(&self.rhs);
                 for ((w, c), p) in self.inv_cap.iter_mut().zip(&self.cap).zip(pressure) {
-                    let floor = opt.pcg_floor * (opt.abs_tol + opt.rel_tol * p.abs());
+                    let floor = opt.pcg_floor * opt.eos_tolerance(*p);
                     *w = 1.0 / (c * rel.max(floor).max(f64::MIN_POSITIVE));
                 }
                 let o = self.pcg.solve(
@@ -1672,7 +1678,7 @@ impl ImplicitSolver {
                         || match &self.split[i] {
                             Some(s) if !projected_last => {
                                 let r = (s.pressure - self.p[i]).abs();
-                                let tol = opt.abs_tol + opt.rel_tol * s.pressure.abs();
+                                let tol = opt.eos_tolerance(s.pressure);
                                 (r > stiff_factor * tol
                                     && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i])
                                     || (stalled && r > FAR_OFF * tol)

@@ -59,6 +59,15 @@ fn assert_agree_over_20_steps(a: &FlowState, b: &FlowState, what: &str) {
     }
 }
 
+/// Mass after a run from the test state equals the initial mass plus the injected mass, per
+/// phase, to 1e-12 relative (the fluxes are antisymmetric whatever the iterate).
+fn assert_mass_exact(fl: &Fluids, s: &flow::synthetic::SyntheticNetwork, aq: f64, st: &FlowState) {
+    let (mq0, mp0) = state(fl, s, aq).total_mass();
+    let (mq, mp) = st.total_mass();
+    assert!((mq - mq0 - st.injected_q).abs() <= 1e-12 * mq);
+    assert!((mp - mp0 - st.injected_p).abs() <= 1e-12 * mp.max(mp0).max(1e-30));
+}
+
 /// Five 1e-7 s steps on a 400-VP network with injection: PCG (both preconditioners) and
 /// Cholesky agree in pressure to twice the EOS tolerance `abs_tol + rel_tol·P` (each accepted
 /// state is within one tolerance of the exact backward-Euler solution of its own iteration),
@@ -257,10 +266,7 @@ fn pcg_floor_saves_iterations_and_agrees() {
         assert!(pcg_floor < pcg_tight, "{pcg_floor} vs {pcg_tight}");
         assert!(eos_floor <= eos_tight + 20, "{eos_floor} vs {eos_tight}");
         assert_agree_over_20_steps(&floored, &tight, &format!("aq {aq}, floor vs none:"));
-        let (mq0, mp0) = state(&fl, &s, aq).total_mass();
-        let (mq, mp) = floored.total_mass();
-        assert!((mq - mq0 - floored.injected_q).abs() <= 1e-12 * mq);
-        assert!((mp - mp0 - floored.injected_p).abs() <= 1e-12 * mp.max(mp0).max(1e-30));
+        assert_mass_exact(&fl, &s, aq, &floored);
     }
 }
 
@@ -293,10 +299,7 @@ fn patch_newton_replaces_global_solves_and_agrees() {
         taken += steps;
         assert!(pcg_patch <= pcg_global, "{pcg_patch} vs {pcg_global}");
         assert_agree_over_20_steps(&patched, &global, &format!("aq {aq}, patch vs global:"));
-        let (mq0, mp0) = state(&fl, &s, aq).total_mass();
-        let (mq, mp) = patched.total_mass();
-        assert!((mq - mq0 - patched.injected_q).abs() <= 1e-12 * mq);
-        assert!((mp - mp0 - patched.injected_p).abs() <= 1e-12 * mp.max(mp0).max(1e-30));
+        assert_mass_exact(&fl, &s, aq, &patched);
     }
     assert!(taken > 0, "no patch step was taken");
 }
