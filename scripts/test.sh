@@ -5,6 +5,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 
+# One build per fresh machine: incremental caches would add ~0.9 GB to a target directory that
+# already needs ~3 GB, and a CI linker once died of a full disk (SIGBUS). Say how much is free.
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+df -h . | sed 's/^/test.sh: disk: /' >&2
+
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace --exclude porefrac-pyhf
