@@ -15,5 +15,5 @@ cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace --exclude porefrac-pyhf
 
 # Build the extension into the venv and test it through Python.
-VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin develop --release -q
+VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin develop --profile pyext -q
 .venv/bin/python -m pytest -q python/tests
