@@ -26,6 +26,7 @@ rows=(
   "flow explicit two-phase sub-step (7 056 VPs)|flow|explicit_substep_two_phase|explicit_substep_two_phase|423.36"
   "flow implicit 1e-7 s step, liquid|flow|implicit_step_1e-7_one_phase_pcg|implicit_step_1e-7_one_phase_pcg|1000"
   "flow implicit 1e-7 s step, two-phase|flow|implicit_step_1e-7_two_phase_pcg|implicit_step_1e-7_two_phase_pcg|1000"
+  "flow implicit 1e-8 s step, reference network|flow_reference|flow_reference/implicit_step_1e-8|flow_reference/implicit_step_1e-8|1000"
   "heat explicit step|thermo|thermo_reference/explicit_step\$|thermo_reference/explicit_step|100"
 )
 for round in $(seq 1 "$ROUNDS"); do

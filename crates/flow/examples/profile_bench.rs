@@ -5,6 +5,9 @@
 //! `MODE=explicit|implicit|sequence`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
 //! threshold), `PC=dilu|ic0|jacobi` (implicit preconditioner),
 //! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
+//! `MODE=file STATE=<path> DT=<s>`: the implicit step on a state written by
+//! `benches/benches/flow_reference.rs` (`POREFRAC_BENCH_DUMP`), the reference specimen's own
+//! network, timed and counted the same way.
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, Fluids, ImplicitOptions, ImplicitSolver};
 use std::time::Instant;
@@ -16,7 +19,35 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
         .unwrap_or(d)
 }
 
+/// `MODE=file`: one warm-up step, then `reps` timed steps from copies of the stored state.
+fn from_file(reps: usize) {
+    let path: String = env("STATE", String::new());
+    let bytes = std::fs::read(&path).expect("STATE=<file written by POREFRAC_BENCH_DUMP>");
+    let (net, st, fl): (flow::Network, flow::FlowState, Fluids) =
+        postcard::from_bytes(&bytes).expect("a postcard (Network, FlowState, Fluids)");
+    let dt: f64 = env("DT", 1e-8);
+    let opt = ImplicitOptions::default();
+    let mut im = ImplicitSolver::new();
+    im.step(&net, &mut st.clone(), &fl, dt, &opt).unwrap();
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let mut s = st.clone();
+        let t = Instant::now();
+        let r = im.step(&net, &mut s, &fl, dt, &opt).unwrap();
+        best = best.min(t.elapsed().as_secs_f64());
+        println!("{r:?}");
+    }
+    println!(
+        "file: {} VPs, dt {dt:e}: best {:.3} ms",
+        net.n_vp(),
+        best * 1e3
+    );
+}
+
 fn main() {
+    if env("MODE", String::new()) == "file" {
+        return from_file(env("REPS", 3));
+    }
     let fl = Fluids::table1();
     let s = reference_like(84, 84, 1);
     let net = &s.network;
