@@ -30,15 +30,22 @@ fn from_file(reps: usize) {
     let mut im = ImplicitSolver::new();
     im.step(&net, &mut st.clone(), &fl, dt, &opt).unwrap();
     let mut best = f64::INFINITY;
+    let mut h = 0u64;
     for _ in 0..reps {
         let mut s = st.clone();
         let t = Instant::now();
         let r = im.step(&net, &mut s, &fl, dt, &opt).unwrap();
         best = best.min(t.elapsed().as_secs_f64());
         println!("{r:?}");
+        h = s
+            .pressure
+            .iter()
+            .chain(&s.m_q)
+            .chain(&s.m_p)
+            .fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
     }
     println!(
-        "file: {} VPs, dt {dt:e}: best {:.3} ms",
+        "file: {} VPs, dt {dt:e}: best {:.3} ms; state hash {h:016x}",
         net.n_vp(),
         best * 1e3
     );
