@@ -5,7 +5,7 @@
 # one table: criterion's median of each round, the median of the rounds, the target, and in how
 # many rounds the median met it. Speed targets live here, never in tests.
 #
-#   bash scripts/bench_targets.sh            # ROUNDS=3, ~6 min on 2 cores
+#   bash scripts/bench_targets.sh            # ROUNDS=3, ~10 min on 2 cores (the reference-network row prepares the main job's scene, 12 s, per run)
 #   ROUNDS=5 bash scripts/bench_targets.sh
 #
 # The machines this project runs on are VMs whose speed can swing by 3× within minutes
