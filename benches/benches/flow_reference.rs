@@ -3,11 +3,12 @@
 //! network of the same size from a cold, rippled state).
 //!
 //! The state is the README's main job, `examples/reference.toml` on its embedded defaults
-//! (1 113 grains, 40 % gas, 90 MPa injection ramped over 0.1 ms, heat on), prepared and then run
-//! `POREFRAC_BENCH_WARM_STEPS` coupled steps into injection (default 2 000, t = 20 µs; the
-//! preparation takes a few minutes on 2 cores). One iteration is one
+//! (1 113 grains, 40 % gas, 90 MPa injection ramped over 0.1 ms, heat on), prepared (≈ 12 s
+//! here) and then run `POREFRAC_BENCH_WARM_STEPS` coupled steps into injection (default 2 000;
+//! t = 0.23 ms of simulated time then, preparation included). One iteration is one
 //! `ImplicitSolver::step` from a copy of that state, with the VP volume rates of the last
-//! coupled step and the scene's solver options, at the scene's step (1e-8 s) and at 10× it.
+//! coupled step and `ImplicitOptions::default()` (what the reference scene's PCG solver runs
+//! with), at the scene's step (1e-8 s) and at 10× it.
 //! The solver's cross-step memory (the warm-start increment, the symbolic pattern) is that of
 //! the running simulation's next step: a solver that has taken one step from the same state.
 //! `POREFRAC_BENCH_CHECKPOINT=<path>` starts instead from a checkpoint of the same scene (the
@@ -26,7 +27,6 @@ fn bench(c: &mut Criterion) {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(2_000);
-    let scene = Scene::reference().expect("embedded reference scene");
     let t0 = Instant::now();
     let sim = match std::env::var("POREFRAC_BENCH_CHECKPOINT") {
         // A checkpoint of the same scene later in its run (a fractured specimen), one step on.
@@ -37,6 +37,7 @@ fn bench(c: &mut Criterion) {
             sim
         }
         Err(_) => {
+            let scene = Scene::reference().expect("embedded reference scene");
             let mut sim = Simulation::from_scene(&scene).expect("reference simulation");
             while sim.coupled().is_none() {
                 sim.run_until(Stop::Steps(1_000)).expect("preparation");

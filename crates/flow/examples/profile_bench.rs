@@ -19,6 +19,15 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
         .unwrap_or(d)
 }
 
+/// Bit-pattern hash of the pressures and masses (equal hashes: the same state, bit for bit).
+fn state_hash(st: &flow::FlowState) -> u64 {
+    st.pressure
+        .iter()
+        .chain(&st.m_q)
+        .chain(&st.m_p)
+        .fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits())
+}
+
 /// `MODE=file`: one warm-up step, then `reps` timed steps from copies of the stored state.
 fn from_file(reps: usize) {
     let path: String = env("STATE", String::new());
@@ -30,24 +39,20 @@ fn from_file(reps: usize) {
     let mut im = ImplicitSolver::new();
     im.step(&net, &mut st.clone(), &fl, dt, &opt).unwrap();
     let mut best = f64::INFINITY;
-    let mut h = 0u64;
+    let mut last = st.clone();
     for _ in 0..reps {
         let mut s = st.clone();
         let t = Instant::now();
         let r = im.step(&net, &mut s, &fl, dt, &opt).unwrap();
         best = best.min(t.elapsed().as_secs_f64());
         println!("{r:?}");
-        h = s
-            .pressure
-            .iter()
-            .chain(&s.m_q)
-            .chain(&s.m_p)
-            .fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
+        last = s;
     }
     println!(
-        "file: {} VPs, dt {dt:e}: best {:.3} ms; state hash {h:016x}",
+        "file: {} VPs, dt {dt:e}: best {:.3} ms; state hash {:016x}",
         net.n_vp(),
-        best * 1e3
+        best * 1e3,
+        state_hash(&last)
     );
 }
 
@@ -145,12 +150,7 @@ fn main() {
             last = Some((r, st));
         }
         let (r, st) = last.unwrap();
-        let h: u64 = st
-            .pressure
-            .iter()
-            .chain(&st.m_q)
-            .chain(&st.m_p)
-            .fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
+        let h = state_hash(&st);
         let dp = st
             .pressure
             .iter()
