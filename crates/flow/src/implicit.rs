@@ -36,15 +36,16 @@
 //!    iterate. This moves iterates only; the acceptance test is unchanged. The EOS pass that
 //!    follows is made only where the projections change anything (their channels, links and
 //!    neighbours), bit-identical to a full pass.
-//! 4. Patch Newton steps: once a global Newton step has been made and at most
-//!    [`ImplicitOptions::patch_newton_max`] VPs are beyond tolerance, the next correction is
+//! 4. Patch Newton steps: whenever at most [`ImplicitOptions::patch_newton_max`] VPs are
+//!    beyond tolerance after a global solve (the first one included), the next correction is
 //!    the Newton step restricted to those VPs and their neighbours (the same Jacobian's rows,
 //!    the increment held at zero outside, solved by symmetric Gauss–Seidel), followed by an
 //!    EOS pass only where it changes anything — if none of them is stiff (`STIFF_RATIO`) and
 //!    while each such round halves the largest residual, up to 4 rounds; else the global
 //!    step. A fractured reference step ends with ~60 then ~5 VPs beyond tolerance out of
-//!    5 400, which two global solves and full passes used to serve. Again only the iterates
-//!    move.
+//!    5 400, which two global solves and full passes used to serve; an unfractured one leaves
+//!    2 of 4 700 after its first solve, which took a second global solve and full pass. Again
+//!    only the iterates move.
 //!
 //! The accepted state is EOS-consistent by construction (its pressure *is* `P_eos` of its
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
@@ -160,10 +161,10 @@ pub struct ImplicitOptions {
     /// takes the default, which is the only value a scene can give.
     #[serde(skip, default = "default_pcg_floor")]
     pub pcg_floor: f64,
-    /// Largest number of out-of-tolerance VPs for which, after at least one global Newton
-    /// step, the next correction is a Newton step on a patch around them (those VPs and their
-    /// neighbours, the increment held at zero elsewhere) followed by an EOS pass only there,
-    /// instead of a global solve and a full pass. 0 disables it. Changes only the iterates,
+    /// Largest number of out-of-tolerance VPs for which, after a global solve (the step's
+    /// first included), the next correction is a Newton step on a patch around them (those
+    /// VPs and their neighbours, the increment held at zero elsewhere) followed by an EOS pass
+    /// only there, instead of a global solve and a full pass. 0 disables it. Changes only the iterates,
     /// never the acceptance test. Not serialised (as `pcg_floor`).
     #[serde(skip, default = "default_patch_newton_max")]
     pub patch_newton_max: usize,
@@ -1525,10 +1526,8 @@ impl ImplicitSolver {
         let mut limited = 0;
         // A pass already made by `local_pass` (after projections).
         let mut pending = None;
-        // Patch Newton rounds made, global Newton steps made, the residual before the last
-        // patch round.
+        // Patch Newton rounds made, the residual before the last patch round.
         let mut patch_rounds = 0;
-        let mut newton_steps = 0;
         let mut last_patch = f64::INFINITY;
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
@@ -1623,17 +1622,17 @@ impl ImplicitSolver {
                 }
             };
             let (max_res, ok, n_over) = pass;
-            // Endgame: after a global Newton step, few VPs are left beyond tolerance (a
-            // fractured reference step: ~60, then ~5, out of 5 400), none of them stiff. A
-            // Newton step on a patch around them, then an EOS pass only there, replaces a
-            // global PCG solve and a full pass, while it halves the residual per round. The
-            // acceptance test is unchanged (docs/performance/flow.md, "Session 12").
+            // Endgame: after a global solve, few VPs are left beyond tolerance (a fractured
+            // reference step: ~60, then ~5, out of 5 400; an unfractured one: 2 of 4 700 after
+            // its first solve), none of them stiff. A Newton step on a patch around them, then
+            // an EOS pass only there, replaces a global PCG solve and a full pass, while it
+            // halves the residual per round. The acceptance test is unchanged
+            // (docs/performance/flow.md, "Session 12" and "Session 14").
             if !ok
                 && n_over == 0
                 && limited == 0
                 && !self.full_passes_only
                 && patch_rounds < PATCH_ROUNDS
-                && newton_steps > 0
                 && max_res <= 0.5 * last_patch
                 && self.collect_beyond(opt, opt.patch_newton_max)
                 && self.patch_not_stiff()
@@ -1792,7 +1791,6 @@ impl ImplicitSolver {
                 self.stale_used = false;
             }
             last_res = max_res;
-            newton_steps += 1;
             self.linear_solve(opt, rep, None, &st.pressure);
             for i in 0..n {
                 self.p[i] += self.rhs[i];

@@ -303,3 +303,49 @@ fn patch_newton_replaces_global_solves_and_agrees() {
     }
     assert!(taken > 0, "no patch step was taken");
 }
+
+/// The step's first global solve counts for the patch rule (session 14): on the 400-VP network
+/// at the coupled runs' 1e-8 s step, the first solve leaves a few VPs beyond tolerance, and a
+/// step is accepted at its second EOS pass after one patch step. Before, a patch step needed a
+/// global Newton correction first, so a patched step took at least three passes and every
+/// step here took a second global solve. The patched run takes fewer PCG iterations than the
+/// global-only one (`patch_newton_max = 0`), agrees with it within 20 steps × 2 EOS
+/// tolerances, and conserves mass to 1e-12.
+#[test]
+fn first_solve_hands_its_last_vps_to_a_patch_step() {
+    let fl = Fluids::table1();
+    let s = reference_like(20, 20, 3);
+    for aq in [1.0, 0.6] {
+        let run = |max: usize| {
+            let opt = ImplicitOptions {
+                patch_newton_max: max,
+                ..Default::default()
+            };
+            let mut st = state(&fl, &s, aq);
+            let mut im = ImplicitSolver::new();
+            let (mut pcg, mut second_pass_patched) = (0, 0);
+            for _ in 0..20 {
+                let r = im.step(&s.network, &mut st, &fl, 1e-8, &opt).unwrap();
+                pcg += r.linear_iterations;
+                if r.iterations == 2 && r.patch_steps == 1 {
+                    second_pass_patched += 1;
+                }
+            }
+            (st, pcg, second_pass_patched)
+        };
+        let (global, pcg_global, none) = run(0);
+        let (patched, pcg_patch, taken) = run(ImplicitOptions::default().patch_newton_max);
+        println!(
+            "aq {aq}: 20 steps of 1e-8 s: PCG {pcg_global} global only, {pcg_patch} with \
+             patches; {taken} steps accepted at the second pass after one patch step"
+        );
+        assert_eq!(none, 0, "patch_newton_max = 0 disables them");
+        assert!(
+            taken >= 10,
+            "aq {aq}: only {taken} of 20 steps patched after the first solve"
+        );
+        assert!(pcg_patch < pcg_global, "{pcg_patch} vs {pcg_global}");
+        assert_agree_over_20_steps(&patched, &global, &format!("aq {aq}, 1e-8 s:"));
+        assert_mass_exact(&fl, &s, aq, &patched);
+    }
+}
