@@ -7,7 +7,8 @@
 //! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
 //! `MODE=file STATE=<path> DT=<s>`: the implicit step on a state written by
 //! `benches/benches/flow_reference.rs` (`POREFRAC_BENCH_DUMP`), the reference specimen's own
-//! network, timed and counted the same way.
+//! network, timed and counted the same way; `PCG_WARM=0` (no warm start) and `PCG_REL=x` apply
+//! there too.
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, Fluids, ImplicitOptions, ImplicitSolver};
 use std::time::Instant;
@@ -35,7 +36,11 @@ fn from_file(reps: usize) {
     let (net, st, fl): (flow::Network, flow::FlowState, Fluids) =
         postcard::from_bytes(&bytes).expect("a postcard (Network, FlowState, Fluids)");
     let dt: f64 = env("DT", 1e-8);
-    let opt = ImplicitOptions::default();
+    let opt = ImplicitOptions {
+        pcg_warm_start: env("PCG_WARM", 1) == 1,
+        pcg_rel_tol: env("PCG_REL", ImplicitOptions::default().pcg_rel_tol),
+        ..Default::default()
+    };
     let mut im = ImplicitSolver::new();
     im.step(&net, &mut st.clone(), &fl, dt, &opt).unwrap();
     let mut best = f64::INFINITY;
