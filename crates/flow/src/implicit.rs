@@ -164,8 +164,8 @@ pub struct ImplicitOptions {
     /// Largest number of out-of-tolerance VPs for which, after a global solve (the step's
     /// first included), the next correction is a Newton step on a patch around them (those
     /// VPs and their neighbours, the increment held at zero elsewhere) followed by an EOS pass
-    /// only there, instead of a global solve and a full pass. 0 disables it. Changes only the iterates,
-    /// never the acceptance test. Not serialised (as `pcg_floor`).
+    /// only there, instead of a global solve and a full pass. 0 disables it. Changes only the
+    /// iterates, never the acceptance test. Not serialised (as `pcg_floor`).
     #[serde(skip, default = "default_patch_newton_max")]
     pub patch_newton_max: usize,
 }

@@ -4,7 +4,8 @@
 
 use flow::synthetic::reference_like;
 use flow::{
-    FlowError, FlowState, Fluids, ImplicitOptions, ImplicitSolver, LinearSolver, Preconditioner,
+    FlowError, FlowState, Fluids, ImplicitOptions, ImplicitReport, ImplicitSolver, LinearSolver,
+    Preconditioner,
 };
 
 mod common;
@@ -24,6 +25,24 @@ fn run(
     st
 }
 
+/// `steps` implicit steps of `dt` from the test state with `opt`: the state and each step's
+/// report.
+fn run_reports(
+    fl: &Fluids,
+    s: &flow::synthetic::SyntheticNetwork,
+    aq: f64,
+    opt: &ImplicitOptions,
+    steps: usize,
+    dt: f64,
+) -> (FlowState, Vec<ImplicitReport>) {
+    let mut st = state(fl, s, aq);
+    let mut im = ImplicitSolver::new();
+    let reports = (0..steps)
+        .map(|_| im.step(&s.network, &mut st, fl, dt, opt).unwrap())
+        .collect();
+    (st, reports)
+}
+
 /// `steps` implicit 1e-7 s steps from the test state with `opt`: the state and the PCG and EOS
 /// iterations and patch Newton steps they took.
 fn run_counted(
@@ -33,16 +52,14 @@ fn run_counted(
     opt: &ImplicitOptions,
     steps: usize,
 ) -> (FlowState, usize, usize, usize) {
-    let mut st = state(fl, s, aq);
-    let mut im = ImplicitSolver::new();
-    let (mut pcg, mut eos, mut patch) = (0, 0, 0);
-    for _ in 0..steps {
-        let r = im.step(&s.network, &mut st, fl, 1e-7, opt).unwrap();
-        pcg += r.linear_iterations;
-        eos += r.iterations;
-        patch += r.patch_steps;
-    }
-    (st, pcg, eos, patch)
+    let (st, reports) = run_reports(fl, s, aq, opt, steps, 1e-7);
+    let sum = |f: fn(&ImplicitReport) -> usize| reports.iter().map(f).sum::<usize>();
+    (
+        st,
+        sum(|r| r.linear_iterations),
+        sum(|r| r.iterations),
+        sum(|r| r.patch_steps),
+    )
 }
 
 /// Two 20-step runs agree in every VP's pressure within 20 steps × 2 EOS tolerances (each
@@ -321,16 +338,12 @@ fn first_solve_hands_its_last_vps_to_a_patch_step() {
                 patch_newton_max: max,
                 ..Default::default()
             };
-            let mut st = state(&fl, &s, aq);
-            let mut im = ImplicitSolver::new();
-            let (mut pcg, mut second_pass_patched) = (0, 0);
-            for _ in 0..20 {
-                let r = im.step(&s.network, &mut st, &fl, 1e-8, &opt).unwrap();
-                pcg += r.linear_iterations;
-                if r.iterations == 2 && r.patch_steps == 1 {
-                    second_pass_patched += 1;
-                }
-            }
+            let (st, reports) = run_reports(&fl, &s, aq, &opt, 20, 1e-8);
+            let pcg: usize = reports.iter().map(|r| r.linear_iterations).sum();
+            let second_pass_patched = reports
+                .iter()
+                .filter(|r| r.iterations == 2 && r.patch_steps == 1)
+                .count();
             (st, pcg, second_pass_patched)
         };
         let (global, pcg_global, none) = run(0);
