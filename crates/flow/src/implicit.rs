@@ -126,9 +126,10 @@ pub struct ImplicitOptions {
     /// the exact EOS one); a stale factor only costs iterations, and a slow or failed iteration
     /// triggers a fresh one. 1 refactors every step.
     pub jacobian_reuse: usize,
-    /// Linear solver (default PCG with IC(0)).
+    /// Linear solver (default PCG).
     pub linear_solver: LinearSolver,
-    /// Preconditioner of [`LinearSolver::Pcg`].
+    /// Preconditioner of [`LinearSolver::Pcg`] (default [`Preconditioner::TreeDilu`], since
+    /// session 15; [`Preconditioner::Dilu`] before).
     pub preconditioner: Preconditioner,
     /// PCG stopping tolerance relative to the right-hand side, in the Jacobi-scaled maximum
     /// norm `max_i |r_i|/A_ii` (a pressure). The EOS residual is always exact, so a looser
@@ -218,7 +219,7 @@ impl Default for ImplicitOptions {
             max_halvings: 10,
             jacobian_reuse: 10,
             linear_solver: LinearSolver::Pcg,
-            preconditioner: Preconditioner::Dilu,
+            preconditioner: Preconditioner::TreeDilu,
             // 1e-4: the EOS iteration then contracts by ~1e-4 per iteration from the linear
             // solve, below the Jacobian's own error; tighter only costs CG iterations.
             pcg_rel_tol: 1e-4,

@@ -29,6 +29,7 @@ pub use state::{EdgeCounts, FlowState};
 pub mod implicit;
 mod sparse;
 pub mod steady;
+mod tree_order;
 
 pub use implicit::{ImplicitOptions, ImplicitReport, ImplicitSolver, LinearSolver};
 pub mod pcg;
