@@ -3,7 +3,7 @@
 //! counting: `valgrind --tool=callgrind --toggle-collect='*ExplicitSolver*step*'
 //! target/release/examples/profile_bench` and divide by `REPS`.
 //! `MODE=explicit|implicit|sequence`, `AQ=1|0.6`, `REPS=n`, `PRED=<Pa>|inf` (implicit predictor
-//! threshold), `PC=dilu|ic0|jacobi` (implicit preconditioner),
+//! threshold), `PC=dilu|tree|ic0|jacobi` (implicit preconditioner; also in `MODE=file`),
 //! `PCG_REL=x` (`ImplicitOptions::pcg_rel_tol`).
 //! `MODE=file STATE=<path> DT=<s>`: the implicit step on a state written by
 //! `benches/benches/flow_reference.rs` (`POREFRAC_BENCH_DUMP`), the reference specimen's own
@@ -18,6 +18,17 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(d)
+}
+
+/// `PC=dilu|tree|ic0|jacobi`, else the default.
+fn preconditioner() -> flow::Preconditioner {
+    match env("PC", String::new()).as_str() {
+        "ic0" => flow::Preconditioner::Ic0,
+        "jacobi" => flow::Preconditioner::Jacobi,
+        "dilu" => flow::Preconditioner::Dilu,
+        "tree" => flow::Preconditioner::TreeDilu,
+        _ => ImplicitOptions::default().preconditioner,
+    }
 }
 
 /// Bit-pattern hash of the pressures and masses (equal hashes: the same state, bit for bit).
@@ -39,6 +50,7 @@ fn from_file(reps: usize) {
     let opt = ImplicitOptions {
         pcg_warm_start: env("PCG_WARM", 1) == 1,
         pcg_rel_tol: env("PCG_REL", ImplicitOptions::default().pcg_rel_tol),
+        preconditioner: preconditioner(),
         ..Default::default()
     };
     let mut im = ImplicitSolver::new();
@@ -135,12 +147,7 @@ fn main() {
         let opt = ImplicitOptions {
             predictor_threshold: env("PRED", ImplicitOptions::default().predictor_threshold),
             pcg_rel_tol: env("PCG_REL", ImplicitOptions::default().pcg_rel_tol),
-            preconditioner: match env("PC", String::new()).as_str() {
-                "ic0" => flow::Preconditioner::Ic0,
-                "jacobi" => flow::Preconditioner::Jacobi,
-                "dilu" => flow::Preconditioner::Dilu,
-                _ => ImplicitOptions::default().preconditioner,
-            },
+            preconditioner: preconditioner(),
             ..Default::default()
         };
         let mut im = ImplicitSolver::new();

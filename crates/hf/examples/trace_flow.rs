@@ -5,7 +5,8 @@
 //! `cargo run --release -p porefrac-hf --example trace_flow -- OUT.ckpt STEPS [MIN_MS] [END.ckpt]`
 //! (default threshold 50 ms); the last line sums the whole leg, and with `END.ckpt` the state
 //! at the end is written there (a start for the next trace). Used for docs/coupling.md,
-//! "Session 8".
+//! "Session 8". `POREFRAC_PRECONDITIONER=dilu|tree` replays the checkpoint with that
+//! preconditioner instead of the one it was written with.
 
 use std::path::Path;
 use std::time::Instant;
@@ -16,6 +17,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: trace_flow OUT.ckpt STEPS [MIN_MS] [END.ckpt]".into());
     }
     let mut sim = hf::read_checkpoint(Path::new(&args[1]))?;
+    // A checkpoint resumes with the solver options it was written with; this replays it
+    // with another preconditioner.
+    if let Ok(pc) = std::env::var("POREFRAC_PRECONDITIONER") {
+        let o = sim
+            .implicit_options_mut()
+            .ok_or("not an implicit injection run")?;
+        o.preconditioner = match pc.as_str() {
+            "dilu" => flow::Preconditioner::Dilu,
+            "tree" => flow::Preconditioner::TreeDilu,
+            _ => return Err(format!("POREFRAC_PRECONDITIONER={pc}: expected dilu or tree").into()),
+        };
+    }
     let steps: u64 = args[2].parse()?;
     let min_ms: f64 = args.get(3).map_or(Ok(50.0), |s| s.parse())?;
     println!(

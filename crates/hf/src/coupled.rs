@@ -427,6 +427,16 @@ impl Coupled {
         self.flow_counters
     }
 
+    /// The implicit flow solver's options (`None` for an explicit scene), for drivers that
+    /// change them between steps (e.g. the preconditioner of a replay); the changed options
+    /// go into the next checkpoint.
+    pub fn implicit_options_mut(&mut self) -> Option<&mut ImplicitOptions> {
+        match &mut self.solver {
+            Solver::Implicit(_, o) => Some(o),
+            Solver::Explicit(..) => None,
+        }
+    }
+
     /// The implicit solver's report of the last flow step (`None` before the first one in this
     /// process, and with the explicit scheme).
     pub fn last_implicit_report(&self) -> Option<flow::ImplicitReport> {

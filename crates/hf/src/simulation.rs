@@ -297,6 +297,12 @@ impl Simulation {
         self.coupled.as_deref()
     }
 
+    /// The implicit flow solver's options, once the Inject stage has started with the
+    /// implicit scheme (see [`Coupled::implicit_options_mut`]).
+    pub fn implicit_options_mut(&mut self) -> Option<&mut flow::ImplicitOptions> {
+        self.coupled.as_deref_mut()?.implicit_options_mut()
+    }
+
     /// The result of the permeability test, once its stage has run.
     pub fn permeability(&self) -> Option<&PermeabilityResult> {
         self.permeability.as_ref()
