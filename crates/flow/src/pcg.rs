@@ -816,14 +816,9 @@ impl Pcg {
             if first.converged || first.iterations < TREE_SWITCH.min(max_iterations) {
                 return first;
             }
-            if !self.activate_tree(a) {
-                let rest = max_iterations - first.iterations;
-                let o = self.run_dilu(a, b, x, tol, stop_weight, rest);
-                return PcgOutcome {
-                    iterations: first.iterations + o.iterations,
-                    ..o
-                };
-            }
+            // The rest of the solve in the tree order (or on in the natural one, where the
+            // tree order cannot be used), from the iterate reached.
+            self.activate_tree(a);
             let o = self.run_dilu(a, b, x, tol, stop_weight, max_iterations - first.iterations);
             return PcgOutcome {
                 iterations: first.iterations + o.iterations,
