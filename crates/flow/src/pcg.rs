@@ -598,7 +598,7 @@ impl Pcg {
         out
     }
 
-    /// Builds (or keeps, if the channels rank as before) the tree order of the current matrix,
+    /// Builds (or keeps, if its spanning tree is the last one) the tree order of the current matrix,
     /// gathers its values and pivots in that order, and makes it the active one until the next
     /// [`Pcg::prepare`]. Returns `false`, with the natural order still active, where the tree
     /// order cannot be used (a row with more than [`ELL_MAX`] channels in it, or a pivot
@@ -1474,9 +1474,9 @@ mod tests {
         assert!(!pcg.tree_active);
     }
 
-    /// A matrix whose channels rank as before keeps the last order without a rebuild: the
+    /// A matrix whose spanning tree is the last one keeps the last order without a rebuild: the
     /// solve is bit for bit that of a fresh solver (so a resumed run, whose solver starts
-    /// fresh, reproduces an uninterrupted one); a matrix whose ranking changed gets the order
+    /// fresh, reproduces an uninterrupted one); a matrix whose tree changed gets the order
     /// a fresh solver builds.
     #[test]
     fn kept_order_equals_a_fresh_build() {

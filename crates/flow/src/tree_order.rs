@@ -65,22 +65,24 @@ fn find(parent: &mut [u32], mut v: usize) -> usize {
 }
 
 /// Work arrays of [`TreeOrder::build`], kept between builds so a rebuild allocates nothing,
-/// and the last build's pattern and sorted edges, so that a matrix whose channels rank as
-/// before keeps its order without a rebuild.
+/// and the last build's pattern, sorted edges and tree, so that a matrix with the same
+/// spanning tree keeps its order without a rebuild.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Scratch {
     /// Pattern of the last build.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
-    /// Edge slots in the last build's sorted order.
+    /// Edge slots in the last build's sorted order, and which slots are tree edges.
     sorted: Vec<u32>,
+    in_tree: Vec<bool>,
     keys: Vec<u64>,
     col_of: Vec<u32>,
     parent: Vec<u32>,
     size: Vec<u32>,
     deg: Vec<usize>,
     fill: Vec<usize>,
-    tree: Vec<(u32, u32)>,
+    /// Slots of the tree edges.
+    tree: Vec<u32>,
     adj: Vec<u32>,
     post: Vec<usize>,
     seen: Vec<bool>,
@@ -92,7 +94,7 @@ pub(crate) struct Scratch {
 /// Sort key of an edge: the strength's exponent and upper 3 mantissa bits (strengths within
 /// 1/8 of a binade count as equal), complemented so that an ascending sort puts the strongest
 /// first, then the slot (ties by slot: deterministic). The strengths span many decades, and
-/// the tree needs only their rough ranking; coarse keys keep that ranking, and so the order,
+/// the tree needs only their rough ranking; coarse keys keep that ranking, and so the tree,
 /// unchanged from step to step while the conductances drift, and sorting plain integers is
 /// several times cheaper than comparing `f64` pairs.
 fn key(strength: f64, slot: usize) -> u64 {
@@ -100,12 +102,33 @@ fn key(strength: f64, slot: usize) -> u64 {
     (hi << 32) | slot as u64
 }
 
+/// Sorts `keys` (unique) ascending by insertion, which costs one pass when they are nearly
+/// sorted (the last build's order under drifting strengths); falls back to `sort_unstable`
+/// once more than `8·len` moves were needed. The result is the sorted sequence either way.
+fn sort_nearly_sorted(keys: &mut [u64]) {
+    let limit = 8 * keys.len();
+    let mut moves = 0;
+    for i in 1..keys.len() {
+        let k = keys[i];
+        let mut j = i;
+        while j > 0 && keys[j - 1] > k {
+            keys[j] = keys[j - 1];
+            j -= 1;
+        }
+        keys[j] = k;
+        moves += i - j;
+        if moves > limit {
+            keys.sort_unstable();
+            return;
+        }
+    }
+}
+
 impl TreeOrder {
     /// Builds the ordering of `pattern` for the off-diagonal values `values` (in the lower
     /// CSC's slots; the strength of a channel is `|A_ij|`). Returns `false` if the order is
-    /// that of the last build (same pattern, the same ranking of the edges), which it then
-    /// keeps: the order is a function of the ranking alone, so the result is the same as a
-    /// rebuild.
+    /// that of the last build (the same pattern and the same spanning tree), which it then
+    /// keeps: the order is a function of the tree alone, so the result is that of a rebuild.
     pub(crate) fn build(&mut self, pattern: Pattern<'_>, values: &[f64], w: &mut Scratch) -> bool {
         let n = pattern.n();
         let (col_ptr, row_idx) = (pattern.col_ptr, pattern.row_idx);
@@ -114,17 +137,15 @@ impl TreeOrder {
             "tree order: pattern too large for 32-bit slots"
         );
         let same_pattern = w.col_ptr == col_ptr && w.row_idx == row_idx && self.perm.len() == n;
+        w.keys.clear();
         if same_pattern {
-            // The keys in the last build's order: still ascending means the same ranking.
-            w.keys.clear();
+            // The keys in the last build's sorted order: nearly sorted while the strengths
+            // drift, so the insertion sort below is about one pass.
             w.keys.extend(
                 w.sorted
                     .iter()
                     .map(|&p| key(values[p as usize], p as usize)),
             );
-            if w.keys.windows(2).all(|k| k[0] < k[1]) {
-                return false;
-            }
         } else {
             w.col_ptr.clear();
             w.col_ptr.extend_from_slice(col_ptr);
@@ -135,18 +156,19 @@ impl TreeOrder {
             for j in 0..n {
                 for p in col_ptr[j] + 1..col_ptr[j + 1] {
                     w.col_of[p] = j as u32;
-                }
-            }
-            w.keys.clear();
-            for j in 0..n {
-                for p in col_ptr[j] + 1..col_ptr[j + 1] {
                     w.keys.push(key(values[p], p));
                 }
             }
+            w.in_tree.clear();
+            w.in_tree.resize(row_idx.len(), false);
         }
         // Maximum spanning forest (Kruskal): the edges by decreasing |A_ij| (the keys are
         // unique, so any starting order sorts to the same sequence).
-        w.keys.sort_unstable();
+        if same_pattern {
+            sort_nearly_sorted(&mut w.keys);
+        } else {
+            w.keys.sort_unstable();
+        }
         w.sorted.clear();
         w.sorted
             .extend(w.keys.iter().map(|&k| (k & 0xffff_ffff) as u32));
@@ -154,8 +176,6 @@ impl TreeOrder {
         w.parent.extend(0..n as u32);
         w.size.clear();
         w.size.resize(n, 1);
-        w.deg.clear();
-        w.deg.resize(n + 1, 0);
         w.tree.clear();
         for &p in &w.sorted {
             let p = p as usize;
@@ -171,15 +191,28 @@ impl TreeOrder {
             };
             w.parent[small] = big as u32;
             w.size[big] += w.size[small];
-            w.tree.push((i as u32, j as u32));
-            w.deg[i + 1] += 1;
-            w.deg[j + 1] += 1;
+            w.tree.push(p as u32);
             if w.tree.len() + 1 == n {
                 break;
             }
         }
-        // Tree adjacency (CSR), each list in the order the edges joined the tree (strongest
-        // first).
+        // The same tree as the last build: the same order. (Both trees span the same
+        // components, so they have as many edges.)
+        if same_pattern && w.tree.iter().all(|&p| w.in_tree[p as usize]) {
+            return false;
+        }
+        w.in_tree.iter_mut().for_each(|t| *t = false);
+        for &p in &w.tree {
+            w.in_tree[p as usize] = true;
+        }
+        // Tree adjacency (CSR), each list in slot order (a function of the tree alone).
+        w.deg.clear();
+        w.deg.resize(n + 1, 0);
+        for &p in &w.tree {
+            let (i, j) = (row_idx[p as usize], w.col_of[p as usize] as usize);
+            w.deg[i + 1] += 1;
+            w.deg[j + 1] += 1;
+        }
         for v in 0..n {
             w.deg[v + 1] += w.deg[v];
         }
@@ -187,8 +220,8 @@ impl TreeOrder {
         w.adj.resize(w.deg[n], 0);
         w.fill.clear();
         w.fill.extend_from_slice(&w.deg);
-        for &(i, j) in &w.tree {
-            let (i, j) = (i as usize, j as usize);
+        for (p, _) in w.in_tree.iter().enumerate().filter(|(_, &t)| t) {
+            let (i, j) = (row_idx[p], w.col_of[p] as usize);
             w.adj[w.fill[i]] = j as u32;
             w.fill[i] += 1;
             w.adj[w.fill[j]] = i as u32;
