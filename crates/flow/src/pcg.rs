@@ -46,8 +46,10 @@ pub enum Preconditioner {
 pub(crate) struct PcgOutcome {
     /// Iterations done.
     pub iterations: usize,
-    /// Final `max_i |r_i| / A_ii` [units of x].
+    /// Final `max_i |r_i| / A_ii` [units of x] (or weighted by the stopping weights).
     pub scaled_residual: f64,
+    /// The same of the initial residual.
+    pub initial_residual: f64,
     /// Whether the tolerance was met.
     pub converged: bool,
 }
@@ -91,6 +93,11 @@ pub(crate) struct Pcg {
 /// switches to the tree order: most solves of an unfractured network end within them, and
 /// for those the order would cost more than it saves.
 const TREE_SWITCH: usize = 4;
+
+/// A solve that, at the rate of its first `TREE_SWITCH` iterations, would end within this
+/// many more stays in the natural order (the tree order's set-up and, on honeycomb networks,
+/// its wider rows would cost more than the iterations it saves).
+const TREE_FINISH: i32 = 2;
 
 /// The D-ILU system in a spanning-tree order.
 #[derive(Clone, Debug, Default)]
@@ -495,6 +502,8 @@ impl Pcg {
 
     /// The D-ILU solve by Eisenstat's trick ([`DiluSolve::run`]) in the active order: the
     /// tree order's once [`Pcg::activate_tree`] has run for this matrix, else the natural one.
+    /// At iteration `switch_at` (`usize::MAX`: never) it stops unconverged unless it is about
+    /// to finish (see [`TREE_FINISH`]).
     #[allow(clippy::too_many_arguments)]
     fn run_dilu(
         &mut self,
@@ -504,6 +513,7 @@ impl Pcg {
         tol: f64,
         stop_weight: Option<&[f64]>,
         max_iterations: usize,
+        switch_at: usize,
     ) -> PcgOutcome {
         let Pcg {
             inv_diag,
@@ -570,7 +580,7 @@ impl Pcg {
                             x_run,
                             tol,
                             wts,
-                            max_iterations,
+                            (max_iterations, switch_at),
                         )
                     };
                 }
@@ -587,7 +597,7 @@ impl Pcg {
                 x_run,
                 tol,
                 wts,
-                max_iterations,
+                (max_iterations, switch_at),
             ),
         };
         if let Some(t) = tree {
@@ -808,20 +818,27 @@ impl Pcg {
         if self.dilu() {
             let tol = self.tolerance(b, rel_tol, abs_tol);
             if self.kind != Some(Preconditioner::TreeDilu) || self.tree_active {
-                return self.run_dilu(a, b, x, tol, stop_weight, max_iterations);
+                return self.run_dilu(a, b, x, tol, stop_weight, max_iterations, usize::MAX);
             }
-            // Short solves stay in the natural order; one that runs long switches to the
-            // tree order, for itself and the rest of this matrix's solves.
-            let first = self.run_dilu(a, b, x, tol, stop_weight, max_iterations.min(TREE_SWITCH));
-            if first.converged || first.iterations < TREE_SWITCH.min(max_iterations) {
+            // Short solves stay in the natural order, as do those that at the rate of their
+            // first `TREE_SWITCH` iterations end within `TREE_FINISH` more (bit for bit the
+            // `Dilu` solve); any other stops there and switches to the tree order, for itself
+            // and the rest of this matrix's solves.
+            let first = self.run_dilu(a, b, x, tol, stop_weight, max_iterations, TREE_SWITCH);
+            if first.converged
+                || first.iterations != TREE_SWITCH
+                || first.iterations >= max_iterations
+            {
                 return first;
             }
-            // The rest of the solve in the tree order (or on in the natural one, where the
-            // tree order cannot be used), from the iterate reached.
+            // The rest in the tree order (or on in the natural one where the tree order cannot
+            // be used), from the iterate reached.
             self.activate_tree(a);
-            let o = self.run_dilu(a, b, x, tol, stop_weight, max_iterations - first.iterations);
+            let rest = max_iterations - first.iterations;
+            let o = self.run_dilu(a, b, x, tol, stop_weight, rest, usize::MAX);
             return PcgOutcome {
                 iterations: first.iterations + o.iterations,
+                initial_residual: first.initial_residual,
                 ..o
             };
         }
@@ -836,6 +853,7 @@ impl Pcg {
         }
         let tol = self.tolerance(b, rel_tol, abs_tol);
         let mut res = weighted_max(&r, wts);
+        let initial_residual = res;
         let mut it = 0;
         if res > tol {
             self.apply(a, &r, &mut z);
@@ -875,6 +893,7 @@ impl Pcg {
         PcgOutcome {
             iterations: it,
             scaled_residual: res,
+            initial_residual,
             converged: res <= tol,
         }
     }
@@ -1060,7 +1079,7 @@ impl DiluSolve<'_> {
         x: &mut [f64],
         tol: f64,
         wts: &[f64],
-        max_iterations: usize,
+        (max_iterations, switch_at): (usize, usize),
     ) -> PcgOutcome {
         let n = b.len();
         let Self {
@@ -1094,6 +1113,7 @@ impl DiluSolve<'_> {
             }
         }
         let mut res = weighted_max(u, wts);
+        let initial_residual = res;
         let mut it = 0;
         if res > tol {
             // Finite padding reads (ELL padding points at row i itself with value 0).
@@ -1157,6 +1177,15 @@ impl DiluSolve<'_> {
                 } else {
                     res = f64::INFINITY;
                 }
+                if it == switch_at {
+                    // Stop for a switch of order unless the estimate, at its rate so far,
+                    // meets the tolerance within `TREE_FINISH` more iterations.
+                    let rate = (est / initial_residual).powf(1.0 / it as f64);
+                    if !(rate < 1.0 && est * rate.powi(TREE_FINISH) <= tol) {
+                        res = f64::INFINITY;
+                        break;
+                    }
+                }
                 beta = rz_new / rz;
                 rz = rz_new;
             }
@@ -1172,6 +1201,7 @@ impl DiluSolve<'_> {
         PcgOutcome {
             iterations: it,
             scaled_residual: res,
+            initial_residual,
             converged: res <= tol,
         }
     }
