@@ -1504,6 +1504,42 @@ mod tests {
         assert!(!pcg.tree_active);
     }
 
+    /// A solve that is about to finish at its 4th iteration goes on in the natural order: the
+    /// same bits as `Dilu`, no tree built. The capacities are scaled until `Dilu` takes 5–6
+    /// iterations (a scale is found: checked).
+    #[test]
+    fn a_solve_about_to_finish_does_not_switch() {
+        let (n, edges, w, cap) = fractured_grid(4);
+        let b: Vec<f64> = (0..n).map(|i| ((i * 17) % 9) as f64 - 4.0).collect();
+        let mut pat = LaplacianPattern::new(n, &edges).unwrap();
+        let mut found = false;
+        for e in 0..40 {
+            let scale = 10f64.powf(2.0 + 0.2 * e as f64);
+            let c: Vec<f64> = cap.iter().map(|c| c * scale).collect();
+            pat.assemble(&c, &w);
+            let (od, xd) = solve_with(&pat, Preconditioner::Dilu, &b);
+            if !(5..=6).contains(&od.iterations) {
+                continue;
+            }
+            let mut pcg = Pcg::default();
+            pcg.prepare(pat.lower(), Preconditioner::TreeDilu).unwrap();
+            let mut x = vec![0.0; n];
+            let o = pcg.solve(pat.lower(), &b, &mut x, 1e-10, 0.0, 10_000, None);
+            if pcg.tree_active {
+                // This one was judged too slow to finish: it switched (allowed).
+                continue;
+            }
+            found = true;
+            assert_eq!(o, od, "scale {scale:e}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&x), bits(&xd), "scale {scale:e}");
+        }
+        assert!(
+            found,
+            "no scale gave a 5–6 iteration solve that finished in the natural order"
+        );
+    }
+
     /// A matrix whose spanning tree is the last one keeps the last order without a rebuild: the
     /// solve is bit for bit that of a fresh solver (so a resumed run, whose solver starts
     /// fresh, reproduces an uninterrupted one); a matrix whose tree changed gets the order
