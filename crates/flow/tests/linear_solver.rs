@@ -219,6 +219,10 @@ fn implicit_is_bit_identical_across_thread_counts() {
 /// network (liquid and two-phase) it takes fewer PCG iterations than the cold start and lands
 /// on the same state within the accumulated EOS tolerance, with mass exact; a state cloned
 /// mid-run (what a checkpoint stores) continues bit for bit.
+///
+/// The iteration counts are compared with the natural-order D-ILU: with `TreeDilu` a solve's
+/// count also depends on whether it switches order at its 4th iteration, which a better guess
+/// can tip either way (cold 144, warm 147 here), so it would not measure the guess.
 #[test]
 fn warm_started_pcg_saves_iterations_and_agrees() {
     let fl = Fluids::table1();
@@ -227,6 +231,7 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
         let run = |warm: bool, steps: usize| {
             let opt = ImplicitOptions {
                 pcg_warm_start: warm,
+                preconditioner: Preconditioner::Dilu,
                 ..Default::default()
             };
             let (st, pcg, _, _) = run_counted(&fl, &s, aq, &opt, steps);
@@ -242,7 +247,10 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
         assert!((mq - mq0 - warm.injected_q).abs() <= 1e-12 * mq);
         // A clone of the state after 10 steps continues with a fresh solver to the same bits:
         // the guess lives in the state, not in the solver.
-        let opt = ImplicitOptions::default();
+        let opt = ImplicitOptions {
+            preconditioner: Preconditioner::Dilu,
+            ..Default::default()
+        };
         let (mut mid, _) = run(true, 10);
         let mut resumed = mid.clone();
         let (mut a, mut b) = (ImplicitSolver::new(), ImplicitSolver::new());
@@ -252,6 +260,33 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
         }
         assert_eq!(mid.pressure, warm.pressure);
         assert_eq!(resumed.pressure, warm.pressure);
+        // The same with the default `TreeDilu`, whose solver keeps its tree order between
+        // steps: the solver that ran the first 10 steps and a fresh one on the clone agree.
+        let opt = ImplicitOptions::default();
+        let mut first = ImplicitSolver::new();
+        let mut st = state(&fl, &s, aq);
+        let mut tree_pcg = 0;
+        for _ in 0..10 {
+            tree_pcg += first
+                .step(&s.network, &mut st, &fl, 1e-7, &opt)
+                .unwrap()
+                .linear_iterations;
+        }
+        let mut resumed = st.clone();
+        let mut fresh = ImplicitSolver::new();
+        for _ in 0..10 {
+            first.step(&s.network, &mut st, &fl, 1e-7, &opt).unwrap();
+            fresh
+                .step(&s.network, &mut resumed, &fl, 1e-7, &opt)
+                .unwrap();
+        }
+        assert!(tree_pcg > 0);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&st.pressure),
+            bits(&resumed.pressure),
+            "aq {aq}: TreeDilu resume"
+        );
     }
 }
 
