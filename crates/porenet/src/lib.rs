@@ -14,6 +14,8 @@ mod forces;
 mod input;
 mod mesh;
 mod motion;
+#[cfg(target_arch = "x86_64")]
+mod motion_avx2;
 mod motion_split;
 pub mod packing;
 mod pockets;

@@ -175,24 +175,59 @@ pub(crate) fn n_parts(nv: usize) -> usize {
 /// unrotated grain's arc vertices are those of the build.
 #[inline]
 pub(crate) fn small_sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() < 0.1 {
-        // Coefficients (−1)ᵏ/(2k+1)! and (−1)ᵏ/(2k)! (rounded once; their relative error,
-        // 1e-16, multiplies terms that are at most 2e-3 of the result).
-        const S3: f64 = -1.0 / 6.0;
-        const S5: f64 = 1.0 / 120.0;
-        const S7: f64 = -1.0 / 5040.0;
-        const S9: f64 = 1.0 / 362_880.0;
-        const C2: f64 = -0.5;
-        const C4: f64 = 1.0 / 24.0;
-        const C6: f64 = -1.0 / 720.0;
-        const C8: f64 = 1.0 / 40_320.0;
-        const C10: f64 = -1.0 / 3_628_800.0;
+    if x.abs() < SMALL_ANGLE {
+        let [s3, s5, s7, s9] = SIN_TAYLOR;
+        let [c2, c4, c6, c8, c10] = COS_TAYLOR;
         let x2 = x * x;
-        let s = x + x * x2 * (S3 + x2 * (S5 + x2 * (S7 + x2 * S9)));
-        let c = 1.0 + x2 * (C2 + x2 * (C4 + x2 * (C6 + x2 * (C8 + x2 * C10))));
+        let s = x + x * x2 * (s3 + x2 * (s5 + x2 * (s7 + x2 * s9)));
+        let c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * (c8 + x2 * c10))));
         (s, c)
     } else {
         x.sin_cos()
+    }
+}
+
+/// Below this |x| [rad], [`small_sin_cos`] uses its series.
+pub(crate) const SMALL_ANGLE: f64 = 0.1;
+/// Taylor coefficients (−1)ᵏ/(2k+1)! of sin x from x³ on, and (−1)ᵏ/(2k)! of cos x from x² on
+/// (rounded once; their relative error, 1e-16, multiplies terms that are at most 2e-3 of the
+/// result).
+pub(crate) const SIN_TAYLOR: [f64; 4] = [-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
+/// See [`SIN_TAYLOR`].
+pub(crate) const COS_TAYLOR: [f64; 5] = [
+    -0.5,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40_320.0,
+    -1.0 / 3_628_800.0,
+];
+
+/// Whether the AVX2 kernels of [`crate::motion_avx2`] can run here.
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return crate::motion_avx2::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// Chord ends of grain-pair contact `[a, b, v0, v1]` by [`pair_chord_vec`] into `vx`, `vy`;
+/// `true` if its chord vanished (the vertices are then left where they were).
+#[inline]
+pub(crate) fn pair_ends(
+    (gx, gy, gr): (&[f64], &[f64], &[f64]),
+    vx: &mut [f64],
+    vy: &mut [f64],
+    [a, b, v0, v1]: [u32; 4],
+) -> bool {
+    let (a, b) = (a as usize, b as usize);
+    match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
+        Some((f, hv, _)) => {
+            let (v0, v1) = (v0 as usize, v1 as usize);
+            [vx[v0], vy[v0]] = chord_end(f, hv, 0);
+            [vx[v1], vy[v1]] = chord_end(f, hv, 1);
+            false
+        }
+        None => true,
     }
 }
 
@@ -211,7 +246,24 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
     // Equal lengths let one bounds check per index cover both coordinate arrays.
     let nv = vx.len();
     let vy = &mut vy[..nv];
-    for (i, &g) in part.arc_grain.iter().enumerate() {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if cx.avx2 {
+        #[allow(unsafe_code)]
+        // SAFETY: `cx.avx2` is `motion_avx2::available()`, so this CPU has AVX2.
+        let n = unsafe {
+            crate::motion_avx2::arcs(
+                (&part.arc_grain, &part.arc_start, &part.arc_v),
+                (&part.arc_ux, &part.arc_uy),
+                (gx, gy, gr, gt),
+                th0,
+                vx,
+                vy,
+            )
+        };
+        done = n;
+    }
+    for (i, &g) in part.arc_grain.iter().enumerate().skip(done) {
         let g = g as usize;
         let (s, c) = small_sin_cos(gt[g] - th0[g]);
         let r = gr[g];
@@ -234,10 +286,18 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
     // Chord ends by the build's formulas (`pair_chord_vec`, `wall_chord`, `chord_end`), so a
     // vertex shared with a rebuild is bit-identical.
     let mut lost = false;
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if cx.avx2 {
+        #[allow(unsafe_code)]
+        // SAFETY: as above.
+        let (n, l) = unsafe { crate::motion_avx2::pair_chords(&part.pair2, (gx, gy, gr), vx, vy) };
+        (done, lost) = (n, l);
+    }
     // Two contacts per iteration, lane by lane with `pair_chord_vec`'s operations in its order
     // (so the same bits), which lets the compiler pair the divisions and products in SSE2
     // registers; a pair with a vanished chord falls back to `pair_chord_vec` for both lanes.
-    let mut pairs = part.pair2.chunks_exact(2);
+    let mut pairs = part.pair2[done..].chunks_exact(2);
     for ch in &mut pairs {
         let ([a0, b0, p0, q0], [a1, b1, p1, q1]) = (ch[0], ch[1]);
         let (a0, b0, a1, b1) = (a0 as usize, b0 as usize, a1 as usize, b1 as usize);
@@ -255,16 +315,8 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         let q2 = [ri2[0] * inv[0] - k[0] * k[0], ri2[1] * inv[1] - k[1] * k[1]];
         // `!(x > 0)` also catches NaN, as `pair_chord_vec`'s `x <= 0` tests return before it.
         if !(d2[0] > 0.0 && d2[1] > 0.0 && q2[0] > 0.0 && q2[1] > 0.0) {
-            for &[a, b, v0, v1] in ch {
-                let (a, b) = (a as usize, b as usize);
-                match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-                    Some((f, hv, _)) => {
-                        let (v0, v1) = (v0 as usize, v1 as usize);
-                        [vx[v0], vy[v0]] = chord_end(f, hv, 0);
-                        [vx[v1], vy[v1]] = chord_end(f, hv, 1);
-                    }
-                    None => lost = true,
-                }
+            for &c in ch {
+                lost |= pair_ends((gx, gy, gr), vx, vy, c);
             }
             continue;
         }
@@ -283,16 +335,8 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         vx[q1] = fx[1] - hy[1];
         vy[q1] = fy[1] + hx[1];
     }
-    for &[a, b, v0, v1] in pairs.remainder() {
-        let (a, b) = (a as usize, b as usize);
-        match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
-            Some((f, hv, _)) => {
-                let (v0, v1) = (v0 as usize, v1 as usize);
-                [vx[v0], vy[v0]] = chord_end(f, hv, 0);
-                [vx[v1], vy[v1]] = chord_end(f, hv, 1);
-            }
-            None => lost = true,
-        }
+    for &c in pairs.remainder() {
+        lost |= pair_ends((gx, gy, gr), vx, vy, c);
     }
     for &[a, b, v, side] in &part.pair1 {
         let (a, b) = (a as usize, b as usize);
@@ -343,6 +387,8 @@ struct Ctx<'m, 'i> {
     input: &'m MeshInput<'i>,
     /// Injection slot extent in x [m].
     slot: (f64, f64),
+    /// Whether the AVX2 kernels run ([`crate::motion_avx2::available`]).
+    avx2: bool,
 }
 
 /// Moves the parts `parts` (covering vertices `parts[0].lo..`, the ranges `vx`, `vy`), halving
@@ -454,6 +500,12 @@ fn vp_update(
 /// Moves every vertex to the current grain and wall state (positions only), in parallel over
 /// the cached split (built here if the mesh has none yet). Sets `mesh.lost_contact`.
 pub(crate) fn update_positions_split(mesh: &mut Mesh, input: &MeshInput<'_>) {
+    update_positions_with(mesh, input, avx2());
+}
+
+/// [`update_positions_split`] with the AVX2 kernels on or off (`avx2` must be `false` where
+/// [`crate::motion_avx2::available`] is not).
+fn update_positions_with(mesh: &mut Mesh, input: &MeshInput<'_>, avx2: bool) {
     if mesh.motion_split.is_none() {
         mesh.motion_split = Some(split_motion(&mesh.motion, n_parts(mesh.vx.len())));
     }
@@ -463,6 +515,7 @@ pub(crate) fn update_positions_split(mesh: &mut Mesh, input: &MeshInput<'_>) {
         th0: &mesh.build.theta,
         input,
         slot: mesh.params.slot.extent(),
+        avx2,
     };
     mesh.lost_contact = move_parts(parts, &cx, &mut mesh.vx, &mut mesh.vy);
 }
@@ -470,7 +523,12 @@ pub(crate) fn update_positions_split(mesh: &mut Mesh, input: &MeshInput<'_>) {
 /// [`update_positions_split`], then the VP areas, volumes and `dV/dt` (over as many chunks as
 /// the split has parts).
 pub(crate) fn move_split(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) {
-    update_positions_split(mesh, input);
+    move_split_with(mesh, input, dt, avx2());
+}
+
+/// [`move_split`] with the AVX2 kernels on or off (see [`update_positions_with`]).
+fn move_split_with(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64, avx2: bool) {
+    update_positions_with(mesh, input, avx2);
     let parts = mesh.motion_split.as_ref().map_or(1, Vec::len);
     let out = VpOut {
         dvdt: &mut mesh.vp_dvdt,
@@ -493,12 +551,9 @@ mod tests {
     use crate::input::{MeshParams, Walls};
     use crate::packing::grown_overlapping;
 
-    /// The split update is exact, not approximate: any number of parts (cuts through grains'
-    /// arcs, chords with ends in two parts, wall contacts, corners) gives bit for bit the
-    /// vertices and VP areas, volumes and `dV/dt` of one part, on a moved dense packing (walls
-    /// and slot included), run serially and inside a 3-thread pool.
-    #[test]
-    fn any_split_gives_the_same_bits() {
+    /// A dense 412-grain packing with walls and the slot, its mesh, and the packing moved by a
+    /// deterministic nudge (every grain shifted by up to 1 µm and turned by up to 1 mrad).
+    fn dense_moved() -> (Mesh, crate::packing::Packing) {
         let w = Walls {
             x_min: 0.0,
             x_max: 8e-3,
@@ -509,13 +564,72 @@ mod tests {
         let mut prm = MeshParams::new(&p.walls, 2.0 * p.r_max());
         prm.n_seg = 16;
         let base = crate::build_mesh(&p.input(), &prm).unwrap();
-        let mut q = p.clone();
+        let mut q = p;
         for g in 0..q.len() {
             let s = (g as f64 * 0.618).fract() - 0.5;
             q.x[g] += 2e-6 * s;
             q.y[g] -= 1.5e-6 * s;
             q.theta[g] += 2e-3 * s;
         }
+        (base, q)
+    }
+
+    /// The AVX2 kernels (chord ends four contacts at a time, arc rotations four grains at a
+    /// time) give bit for bit the portable loops' vertices, VP arrays and lost-chord flag, on a
+    /// moved dense packing that also takes both kernels' fallbacks: one contact pulled apart
+    /// until its chord vanishes, and grains rotated past the series' 0.1 rad.
+    #[test]
+    fn avx2_kernels_give_the_portable_bits() {
+        if !avx2() {
+            eprintln!("no AVX2 on this CPU: only the portable loops run here");
+            return;
+        }
+        let (base, mut q) = dense_moved();
+        let f = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        let run = |q: &crate::packing::Packing, avx2: bool| {
+            let mut m = base.clone();
+            move_split_with(&mut m, &q.input(), 1e-8, avx2);
+            let arrays = [&m.vx, &m.vy, &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(|v| f(v));
+            (arrays, m.lost_contact)
+        };
+        let plain = run(&q, false);
+        assert!(!plain.1);
+        assert!(plain.0[0]
+            .iter()
+            .zip(&base.vx)
+            .any(|(a, b)| *a != b.to_bits()));
+        assert_eq!(run(&q, true), plain, "small moves");
+        // A grain-pair contact in the middle of the list, its second grain moved away along
+        // the centre line until the circles no longer cut: the chord vanishes.
+        let cs = &base.contacts;
+        let c = (0..cs.len())
+            .filter(|&c| matches!(cs.partner[c], crate::contact::Partner::Grain(_)))
+            .nth(40)
+            .unwrap();
+        let (a, b) = match (cs.a[c] as usize, cs.partner[c]) {
+            (a, crate::contact::Partner::Grain(b)) => (a, b as usize),
+            _ => unreachable!(),
+        };
+        let (dx, dy) = (q.x[b] - q.x[a], q.y[b] - q.y[a]);
+        let d = (dx * dx + dy * dy).sqrt();
+        let gap = 1.01 * (q.radius[a] + q.radius[b]) / d;
+        (q.x[b], q.y[b]) = (q.x[a] + gap * dx, q.y[a] + gap * dy);
+        // Every 7th grain rotated by 0.2 rad, beyond the series.
+        for g in (3..q.len()).step_by(7) {
+            q.theta[g] += 0.2;
+        }
+        let plain = run(&q, false);
+        assert!(plain.1, "the pulled contact's chord vanished");
+        assert_eq!(run(&q, true), plain, "a vanished chord and large rotations");
+    }
+
+    /// The split update is exact, not approximate: any number of parts (cuts through grains'
+    /// arcs, chords with ends in two parts, wall contacts, corners) gives bit for bit the
+    /// vertices and VP areas, volumes and `dV/dt` of one part, on a moved dense packing (walls
+    /// and slot included), run serially and inside a 3-thread pool.
+    #[test]
+    fn any_split_gives_the_same_bits() {
+        let (base, q) = dense_moved();
         // Bit patterns of the moved vertices and VP arrays, and the lost-chord flag.
         let run = |parts: usize| {
             let mut m = base.clone();
