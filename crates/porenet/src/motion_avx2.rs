@@ -36,6 +36,22 @@ fn lanes(v: __m256d) -> [f64; 4] {
 
 #[inline]
 #[target_feature(enable = "avx2")]
+fn half_of(v: __m256d, hi: usize) -> __m128d {
+    if hi == 0 {
+        _mm256_castpd256_pd128(v)
+    } else {
+        _mm256_extractf128_pd::<1>(v)
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn lanes2(v: __m128d) -> [f64; 2] {
+    [_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v))]
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
 fn gather(a: &[f64], i: [usize; 4]) -> __m256d {
     _mm256_set_pd(a[i[3]], a[i[2]], a[i[1]], a[i[0]])
 }
@@ -169,14 +185,33 @@ pub(crate) fn arcs(
         );
         let cs = add(one, mul(x2, pc));
         let r = gather(gr, gi);
-        let (rc, rs) = (lanes(mul(r, cs)), lanes(mul(r, sn)));
-        let (x0, y0) = (lanes(gather(gx, gi)), lanes(gather(gy, gi)));
+        let (rc, rs) = (mul(r, cs), mul(r, sn));
+        let (x0, y0) = (gather(gx, gi), gather(gy, gi));
+        // Per grain `[x0, y0]`, `[r·cos, r·sin]` and `[−r·sin, r·cos]`, so each vertex's x and
+        // y come from one packed `c + a·u0 + b·u1`: `x0 + rc·u0 + (−rs)·u1` has the bits of
+        // `x0 + rc·u0 − rs·u1` (negation and `p + (−q) = p − q` are exact).
+        let nrs = _mm256_sub_pd(_mm256_setzero_pd(), rs);
+        let pairs = |p: __m256d, q: __m256d| {
+            let (lo, hi) = (_mm256_unpacklo_pd(p, q), _mm256_unpackhi_pd(p, q));
+            [
+                half_of(lo, 0),
+                half_of(hi, 0),
+                half_of(lo, 1),
+                half_of(hi, 1),
+            ]
+        };
+        let (cxy, axy, bxy) = (pairs(x0, y0), pairs(rc, rs), pairs(nrs, rc));
         for l in 0..4 {
             let i = 4 * b + l;
             let (lo, hi) = (start[i] as usize, start[i + 1] as usize);
             for ((&vi, &u0), &u1) in v[lo..hi].iter().zip(&ux[lo..hi]).zip(&uy[lo..hi]) {
-                vx[vi as usize] = x0[l] + rc[l] * u0 - rs[l] * u1;
-                vy[vi as usize] = y0[l] + rs[l] * u0 + rc[l] * u1;
+                let p = _mm_add_pd(
+                    _mm_add_pd(cxy[l], _mm_mul_pd(axy[l], _mm_set1_pd(u0))),
+                    _mm_mul_pd(bxy[l], _mm_set1_pd(u1)),
+                );
+                let [x, y] = lanes2(p);
+                vx[vi as usize] = x;
+                vy[vi as usize] = y;
             }
         }
         done += 4;
