@@ -617,8 +617,6 @@ impl Pcg {
         let pattern = Pattern {
             col_ptr: a.col_ptr,
             row_idx: a.row_idx,
-            t_ptr: a.t_ptr,
-            t_col: a.t_col,
         };
         let t = self.tree.get_or_insert_with(Default::default);
         let changed = t.order.build(pattern, a.values, &mut t.scratch);

@@ -31,96 +31,242 @@ pub(crate) struct TreeOrder {
 }
 
 /// The pattern of a symmetric matrix: the lower CSC (`col_ptr`, `row_idx`, diagonal first in
-/// each column) and its row-wise transpose of the strictly lower part (`t_ptr`, `t_col`).
+/// each column, rows increasing).
 #[derive(Clone, Copy)]
 pub(crate) struct Pattern<'a> {
     pub col_ptr: &'a [usize],
     pub row_idx: &'a [usize],
-    pub t_ptr: &'a [usize],
-    pub t_col: &'a [usize],
 }
 
-impl Pattern<'_> {
-    fn n(&self) -> usize {
-        self.col_ptr.len() - 1
-    }
-
-    /// The off-diagonal neighbours of unknown `u` (higher ones from its column, lower ones
-    /// from its row).
-    fn neighbours(&self, u: usize) -> impl Iterator<Item = usize> + '_ {
-        self.row_idx[self.col_ptr[u] + 1..self.col_ptr[u + 1]]
-            .iter()
-            .chain(&self.t_col[self.t_ptr[u]..self.t_ptr[u + 1]])
-            .copied()
+/// Joins the sets of `x` and `y` unless they are one already (returns whether they were
+/// two): Rem's union–find with splicing (parents only increase, roots are their sets'
+/// largest unknowns), the fastest variant measured by Patwary, Blair & Manne (SEA 2010). It
+/// interleaves the two finds and stops at the first common ancestor, with no rank array.
+fn unite(parent: &mut [u32], mut x: usize, mut y: usize) -> bool {
+    loop {
+        let (px, py) = (parent[x] as usize, parent[y] as usize);
+        if px == py {
+            return false;
+        }
+        if px < py {
+            parent[x] = py as u32;
+            if x == px {
+                return true;
+            }
+            x = px;
+        } else {
+            parent[y] = px as u32;
+            if y == py {
+                return true;
+            }
+            y = py;
+        }
     }
 }
 
-/// Root of `v` with path halving.
-fn find(parent: &mut [u32], mut v: usize) -> usize {
-    while parent[v] as usize != v {
-        parent[v] = parent[parent[v] as usize];
-        v = parent[v] as usize;
-    }
-    v
-}
-
-/// Work arrays of [`TreeOrder::build`], kept between builds so a rebuild allocates nothing,
-/// and the last build's pattern, sorted edges and tree, so that a matrix with the same
-/// spanning tree keeps its order without a rebuild.
+/// Work arrays of [`TreeOrder::build`], kept between builds so a rebuild allocates nothing;
+/// the channel lists of the last build's pattern, so that they are made once per pattern;
+/// and the last build's tree, so that a matrix with the same spanning tree keeps its order
+/// without a rebuild.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Scratch {
     /// Pattern of the last build.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
-    /// Edge slots in the last build's sorted order, and which slots are tree edges.
-    sorted: Vec<u32>,
-    in_tree: Vec<bool>,
-    keys: Vec<u64>,
-    col_of: Vec<u32>,
+    /// Channel `e` (the `e`-th off-diagonal slot, in slot order): its value slot and its two
+    /// unknowns (row, column).
+    slot: Vec<u32>,
+    ends: Vec<[u32; 2]>,
+    /// Each unknown's channels as (neighbour, channel), neighbours increasing (which is the
+    /// slot order: the lower ones' columns precede the unknown's own column).
+    nb_ptr: Vec<u32>,
+    nb: Vec<[u32; 2]>,
+    /// Per build: the strengths' coarse keys, bucket starts, channels by decreasing strength.
+    coarse: Vec<u16>,
+    bucket: Vec<u32>,
+    order: Vec<u32>,
     parent: Vec<u32>,
-    size: Vec<u32>,
-    deg: Vec<usize>,
-    fill: Vec<usize>,
-    /// Slots of the tree edges.
+    /// The tree's channels (the first `n_tree`), and `stamp[e] == tree_stamp` for the last
+    /// built tree's channels (stamps instead of flags: no clearing between builds).
     tree: Vec<u32>,
-    adj: Vec<u32>,
-    post: Vec<usize>,
-    seen: Vec<bool>,
-    stack: Vec<(usize, usize)>,
-    level: Vec<u32>,
-    start: Vec<usize>,
+    n_tree: usize,
+    stamp: Vec<u32>,
+    tree_stamp: u32,
+    /// Depth-first stack (unknown, its parent, next entry of its channel list).
+    stack: Vec<[u32; 3]>,
+    post: Vec<u32>,
+    /// One more than the level of each unknown already in the postorder, 0 for the others.
+    level1: Vec<u32>,
+    start: Vec<u32>,
 }
 
-/// Sort key of an edge: the strength's exponent and upper 3 mantissa bits (strengths within
-/// 1/8 of a binade count as equal), complemented so that an ascending sort puts the strongest
-/// first, then the slot (ties by slot: deterministic). The strengths span many decades, and
-/// the tree needs only their rough ranking; coarse keys keep that ranking, and so the tree,
-/// unchanged from step to step while the conductances drift, and sorting plain integers is
-/// several times cheaper than comparing `f64` pairs.
-fn key(strength: f64, slot: usize) -> u64 {
-    let hi = !(strength.abs().to_bits() >> 49) & 0x7fff;
-    (hi << 32) | slot as u64
+/// The coarse strength of a channel: the exponent and upper 3 mantissa bits of `|A_ij|`
+/// (strengths within 1/8 of a binade count as equal; ties are broken by the slot). The
+/// strengths span many decades, and the tree needs only their rough ranking; coarse keys keep
+/// that ranking, and so the tree, unchanged from step to step while the conductances drift,
+/// and they sort by counting (at most 2^14 buckets, of which a matrix uses a few hundred).
+fn coarse(strength: f64) -> u16 {
+    (strength.abs().to_bits() >> 49) as u16
 }
 
-/// Sorts `keys` (unique) ascending by insertion, which costs one pass when they are nearly
-/// sorted (the last build's order under drifting strengths); falls back to `sort_unstable`
-/// once more than `8·len` moves were needed. The result is the sorted sequence either way.
-fn sort_nearly_sorted(keys: &mut [u64]) {
-    let limit = 8 * keys.len();
-    let mut moves = 0;
-    for i in 1..keys.len() {
-        let k = keys[i];
-        let mut j = i;
-        while j > 0 && keys[j - 1] > k {
-            keys[j] = keys[j - 1];
-            j -= 1;
+impl Scratch {
+    /// Takes a new pattern: its copy and its channel lists.
+    fn set_pattern(&mut self, col_ptr: &[usize], row_idx: &[usize]) {
+        let n = col_ptr.len() - 1;
+        self.col_ptr.clear();
+        self.col_ptr.extend_from_slice(col_ptr);
+        self.row_idx.clear();
+        self.row_idx.extend_from_slice(row_idx);
+        self.slot.clear();
+        self.ends.clear();
+        self.nb_ptr.clear();
+        self.nb_ptr.resize(n + 1, 0);
+        for j in 0..n {
+            for p in col_ptr[j] + 1..col_ptr[j + 1] {
+                let i = row_idx[p];
+                self.slot.push(p as u32);
+                self.ends.push([i as u32, j as u32]);
+                self.nb_ptr[i + 1] += 1;
+                self.nb_ptr[j + 1] += 1;
+            }
         }
-        keys[j] = k;
-        moves += i - j;
-        if moves > limit {
-            keys.sort_unstable();
-            return;
+        for v in 0..n {
+            self.nb_ptr[v + 1] += self.nb_ptr[v];
         }
+        // Filled in slot order: each list comes out with its neighbours increasing.
+        let mut fill = self.nb_ptr.clone();
+        self.nb.clear();
+        self.nb.resize(self.nb_ptr[n] as usize, [0, 0]);
+        for (e, &[i, j]) in self.ends.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            self.nb[fill[i] as usize] = [j as u32, e as u32];
+            fill[i] += 1;
+            self.nb[fill[j] as usize] = [i as u32, e as u32];
+            fill[j] += 1;
+        }
+        let m = self.ends.len();
+        self.stamp.clear();
+        self.stamp.resize(m, 0);
+        self.tree_stamp = 0;
+        self.coarse.resize(m, 0);
+        self.order.resize(m, 0);
+        self.tree.resize(n.saturating_sub(1), 0);
+        self.n_tree = 0;
+        self.parent.resize(n, 0);
+        self.post.resize(n, 0);
+    }
+
+    // The phases of a build below are kept out of line: inlined into `build`, they cost
+    // ≈ 40 k instructions more per fractured implicit step (callgrind).
+
+    /// The channels by decreasing strength, ties by slot, into `order`: a stable counting
+    /// sort by decreasing coarse key of the channels in slot order.
+    #[inline(never)]
+    fn sort_channels(&mut self, values: &[f64]) {
+        let m = self.ends.len();
+        let keys = &mut self.coarse[..m];
+        let (mut lo, mut hi) = (u16::MAX, 0);
+        for (c, &p) in keys.iter_mut().zip(&self.slot) {
+            let k = coarse(values[p as usize]);
+            *c = k;
+            lo = lo.min(k);
+            hi = hi.max(k);
+        }
+        let buckets = usize::from(hi.saturating_sub(lo)) + 1;
+        self.bucket.clear();
+        self.bucket.resize(buckets + 1, 0);
+        for &c in keys.iter() {
+            self.bucket[usize::from(hi - c) + 1] += 1;
+        }
+        for b in 0..buckets {
+            self.bucket[b + 1] += self.bucket[b];
+        }
+        let order = &mut self.order[..m];
+        for (e, &c) in keys.iter().enumerate() {
+            let b = &mut self.bucket[usize::from(hi - c)];
+            order[*b as usize] = e as u32;
+            *b += 1;
+        }
+    }
+
+    /// Kruskal's maximum spanning forest over `order`: its channels into `tree`, returns
+    /// their number.
+    #[inline(never)]
+    fn kruskal(&mut self, n: usize) -> usize {
+        let m = self.ends.len();
+        let parent = &mut self.parent[..n];
+        for (v, p) in parent.iter_mut().enumerate() {
+            *p = v as u32;
+        }
+        let tree = &mut self.tree[..n.saturating_sub(1)];
+        let mut n_tree = 0;
+        for &e in &self.order[..m] {
+            if n_tree == tree.len() {
+                break;
+            }
+            let [i, j] = self.ends[e as usize];
+            if unite(parent, i as usize, j as usize) {
+                tree[n_tree] = e;
+                n_tree += 1;
+            }
+        }
+        n_tree
+    }
+
+    /// Postorder of each tree into `post`, rooted at its lowest unknown, children in
+    /// increasing order (the tree's only visited neighbour of an unknown is its parent); each
+    /// unknown's level (one more than its lower neighbours', over all channels) into `level1`
+    /// as it is placed, when exactly its lower neighbours are placed. Returns the number of
+    /// levels.
+    #[inline(never)]
+    fn postorder(&mut self, n: usize) -> usize {
+        let stamp = self.tree_stamp;
+        let (nb_ptr, nb, stamps) = (&self.nb_ptr[..n + 1], &self.nb[..], &self.stamp[..]);
+        let level1 = &mut self.level1;
+        level1.clear();
+        level1.resize(n, 0);
+        let post = &mut self.post[..n];
+        // The current unknown, its parent (u32::MAX for a root: no unknown) and its next
+        // channel stay in registers; the stack holds those of its ancestors.
+        let mut stack = std::mem::take(&mut self.stack);
+        stack.clear();
+        let mut n_post = 0;
+        let mut n_levels = 0;
+        for root in 0..n {
+            if level1[root] != 0 {
+                continue;
+            }
+            let (mut u, mut up, mut next) = (root, u32::MAX, nb_ptr[root] as usize);
+            loop {
+                let end = nb_ptr[u + 1] as usize;
+                let child = nb[next..end]
+                    .iter()
+                    .position(|&[v, e]| v != up && stamps[e as usize] == stamp);
+                if let Some(c) = child {
+                    let k = next + c;
+                    stack.push([u as u32, up, k as u32 + 1]);
+                    (up, u) = (u as u32, nb[k][0] as usize);
+                    next = nb_ptr[u] as usize;
+                    continue;
+                }
+                let first = nb_ptr[u] as usize;
+                let l = nb[first..end]
+                    .iter()
+                    .map(|&[v, _]| level1[v as usize])
+                    .max()
+                    .unwrap_or(0);
+                level1[u] = l + 1;
+                n_levels = n_levels.max(l + 1);
+                post[n_post] = u as u32;
+                n_post += 1;
+                match stack.pop() {
+                    Some([pu, pup, pnext]) => (u, up, next) = (pu as usize, pup, pnext as usize),
+                    None => break,
+                }
+            }
+        }
+        self.stack = stack;
+        n_levels as usize
     }
 }
 
@@ -130,167 +276,53 @@ impl TreeOrder {
     /// that of the last build (the same pattern and the same spanning tree), which it then
     /// keeps: the order is a function of the tree alone, so the result is that of a rebuild.
     pub(crate) fn build(&mut self, pattern: Pattern<'_>, values: &[f64], w: &mut Scratch) -> bool {
-        let n = pattern.n();
+        let n = pattern.col_ptr.len() - 1;
         let (col_ptr, row_idx) = (pattern.col_ptr, pattern.row_idx);
         assert!(
             row_idx.len() < u32::MAX as usize && n < u32::MAX as usize,
             "tree order: pattern too large for 32-bit slots"
         );
         let same_pattern = w.col_ptr == col_ptr && w.row_idx == row_idx && self.perm.len() == n;
-        w.keys.clear();
-        if same_pattern {
-            // The keys in the last build's sorted order: nearly sorted while the strengths
-            // drift, so the insertion sort below is about one pass.
-            w.keys.extend(
-                w.sorted
-                    .iter()
-                    .map(|&p| key(values[p as usize], p as usize)),
-            );
-        } else {
-            w.col_ptr.clear();
-            w.col_ptr.extend_from_slice(col_ptr);
-            w.row_idx.clear();
-            w.row_idx.extend_from_slice(row_idx);
-            w.col_of.clear();
-            w.col_of.resize(row_idx.len(), 0);
-            for j in 0..n {
-                for p in col_ptr[j] + 1..col_ptr[j + 1] {
-                    w.col_of[p] = j as u32;
-                    w.keys.push(key(values[p], p));
-                }
-            }
-            w.in_tree.clear();
-            w.in_tree.resize(row_idx.len(), false);
+        if !same_pattern {
+            w.set_pattern(col_ptr, row_idx);
         }
-        // Maximum spanning forest (Kruskal): the edges by decreasing |A_ij| (the keys are
-        // unique, so any starting order sorts to the same sequence).
-        if same_pattern {
-            sort_nearly_sorted(&mut w.keys);
-        } else {
-            w.keys.sort_unstable();
-        }
-        w.sorted.clear();
-        w.sorted
-            .extend(w.keys.iter().map(|&k| (k & 0xffff_ffff) as u32));
-        w.parent.clear();
-        w.parent.extend(0..n as u32);
-        w.size.clear();
-        w.size.resize(n, 1);
-        w.tree.clear();
-        for &p in &w.sorted {
-            let p = p as usize;
-            let (i, j) = (row_idx[p], w.col_of[p] as usize);
-            let (ri, rj) = (find(&mut w.parent, i), find(&mut w.parent, j));
-            if ri == rj {
-                continue;
-            }
-            let (big, small) = if w.size[ri] >= w.size[rj] {
-                (ri, rj)
-            } else {
-                (rj, ri)
-            };
-            w.parent[small] = big as u32;
-            w.size[big] += w.size[small];
-            w.tree.push(p as u32);
-            if w.tree.len() + 1 == n {
-                break;
-            }
-        }
-        // The same tree as the last build: the same order. (Both trees span the same
-        // components, so they have as many edges.)
-        if same_pattern && w.tree.iter().all(|&p| w.in_tree[p as usize]) {
+        w.sort_channels(values);
+        let n_tree = w.kruskal(n);
+        let tree = &w.tree[..n_tree];
+        // The same tree as the last build: the same order.
+        if same_pattern
+            && n_tree == w.n_tree
+            && tree.iter().all(|&e| w.stamp[e as usize] == w.tree_stamp)
+        {
             return false;
         }
-        w.in_tree.iter_mut().for_each(|t| *t = false);
-        for &p in &w.tree {
-            w.in_tree[p as usize] = true;
+        if w.tree_stamp == u32::MAX {
+            w.stamp.fill(0);
+            w.tree_stamp = 0;
         }
-        // Tree adjacency (CSR), each list in slot order (a function of the tree alone).
-        w.deg.clear();
-        w.deg.resize(n + 1, 0);
-        for &p in &w.tree {
-            let (i, j) = (row_idx[p as usize], w.col_of[p as usize] as usize);
-            w.deg[i + 1] += 1;
-            w.deg[j + 1] += 1;
+        w.tree_stamp += 1;
+        for &e in tree {
+            w.stamp[e as usize] = w.tree_stamp;
         }
-        for v in 0..n {
-            w.deg[v + 1] += w.deg[v];
-        }
-        w.adj.clear();
-        w.adj.resize(w.deg[n], 0);
-        w.fill.clear();
-        w.fill.extend_from_slice(&w.deg);
-        for (p, _) in w.in_tree.iter().enumerate().filter(|(_, &t)| t) {
-            let (i, j) = (row_idx[p], w.col_of[p] as usize);
-            w.adj[w.fill[i]] = j as u32;
-            w.fill[i] += 1;
-            w.adj[w.fill[j]] = i as u32;
-            w.fill[j] += 1;
-        }
-        // Postorder of each tree, rooted at its lowest unknown.
-        w.post.clear();
-        w.seen.clear();
-        w.seen.resize(n, false);
-        for root in 0..n {
-            if w.seen[root] {
-                continue;
-            }
-            w.seen[root] = true;
-            w.stack.push((root, w.deg[root]));
-            while let Some(top) = w.stack.last_mut() {
-                let (u, next) = *top;
-                if next < w.deg[u + 1] {
-                    top.1 += 1;
-                    let v = w.adj[next] as usize;
-                    if !w.seen[v] {
-                        w.seen[v] = true;
-                        w.stack.push((v, w.deg[v]));
-                    }
-                } else {
-                    w.post.push(u);
-                    w.stack.pop();
-                }
-            }
-        }
-        // Levels in the postorder (over all channels, not only the tree's), then a stable
-        // counting sort by level.
-        let pos = &mut self.pos;
-        pos.clear();
-        pos.resize(n, 0);
-        for (k, &u) in w.post.iter().enumerate() {
-            pos[u] = k;
-        }
-        w.level.clear();
-        w.level.resize(n, 0);
-        let mut n_levels = 0;
-        for (k, &u) in w.post.iter().enumerate() {
-            let mut l = 0;
-            for v in pattern.neighbours(u) {
-                let pv = pos[v];
-                if pv < k {
-                    l = l.max(w.level[pv] + 1);
-                }
-            }
-            w.level[k] = l;
-            n_levels = n_levels.max(l as usize + 1);
-        }
+        w.n_tree = n_tree;
+        let n_levels = w.postorder(n);
+        // A stable counting sort of the postorder by level.
+        let (post, level1) = (&w.post[..n], &w.level1[..n]);
         w.start.clear();
         w.start.resize(n_levels + 1, 0);
-        for &l in &w.level {
-            w.start[l as usize + 1] += 1;
+        for &u in post {
+            w.start[level1[u as usize] as usize] += 1;
         }
         for l in 0..n_levels {
             w.start[l + 1] += w.start[l];
         }
-        self.perm.clear();
         self.perm.resize(n, 0);
-        for (k, &u) in w.post.iter().enumerate() {
-            let l = w.level[k] as usize;
-            self.perm[w.start[l]] = u;
-            w.start[l] += 1;
-        }
-        for (k, &u) in self.perm.iter().enumerate() {
-            pos[u] = k;
+        self.pos.resize(n, 0);
+        for &u in post {
+            let s = &mut w.start[level1[u as usize] as usize - 1];
+            self.perm[*s as usize] = u as usize;
+            self.pos[u as usize] = *s as usize;
+            *s += 1;
         }
         true
     }
@@ -314,8 +346,6 @@ mod tests {
         let pattern = Pattern {
             col_ptr: a.col_ptr,
             row_idx: a.row_idx,
-            t_ptr: a.t_ptr,
-            t_col: a.t_col,
         };
         assert!(o.build(pattern, a.values, &mut Scratch::default()));
         o
