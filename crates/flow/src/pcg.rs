@@ -176,23 +176,11 @@ impl EllIndex {
     /// Rebuilds `self` as the index of the matrix with its unknowns in the order `o` (row `i`
     /// is unknown `o.perm[i]`; the slots still point into the natural lower CSC's values),
     /// reusing its arrays. Returns `false` (and leaves `self` unusable) if a row has more than
-    /// [`ELL_MAX`] lower or upper entries. Each row's entries are sorted by position.
+    /// [`ELL_MAX`] lower or upper entries. Each row's entries are sorted by position. `o` is
+    /// [`TreeOrder::build`]'s order of this pattern (its width is that of the rows).
     pub(crate) fn rebuild_ordered(&mut self, a: LowerCsc<'_>, o: &TreeOrder) -> bool {
-        let n = a.n();
-        // Unknown u's higher neighbours are its column's rows (slot p), its lower ones its
-        // row's columns (slot t_slot[p]); both are given as positions in the order.
-        let mut kmax = 0;
-        for (i, &u) in o.perm.iter().enumerate() {
-            let mut lo = 0;
-            for p in a.col_ptr[u] + 1..a.col_ptr[u + 1] {
-                lo += usize::from(o.pos[a.row_idx[p]] < i);
-            }
-            for p in a.t_ptr[u]..a.t_ptr[u + 1] {
-                lo += usize::from(o.pos[a.t_col[p]] < i);
-            }
-            let all = a.col_ptr[u + 1] - a.col_ptr[u] - 1 + a.t_ptr[u + 1] - a.t_ptr[u];
-            kmax = kmax.max(lo).max(all - lo);
-        }
+        // The widest row's lower or upper entries, known from the order's build.
+        let kmax = o.width;
         let k = match kmax {
             0..=2 => 2,
             3 => 3,
@@ -201,46 +189,94 @@ impl EllIndex {
             _ => return false,
         };
         self.k = k;
-        self.diag.clear();
-        self.diag.extend(o.perm.iter().map(|&u| a.col_ptr[u]));
-        for (col, slot) in [
-            (&mut self.lo_col, &mut self.lo_slot),
-            (&mut self.up_col, &mut self.up_slot),
-        ] {
-            // Padding: the row itself, value 0.
-            col.clear();
-            for i in 0..n {
-                col.extend(std::iter::repeat_n(i, k));
-            }
-            slot.clear();
-            slot.resize(n * k, usize::MAX);
-        }
-        for (i, &u) in o.perm.iter().enumerate() {
-            let (mut lo, mut up) = (i * k, i * k);
-            let higher = (a.col_ptr[u] + 1..a.col_ptr[u + 1]).map(|p| (a.row_idx[p], p));
-            let lower = (a.t_ptr[u]..a.t_ptr[u + 1]).map(|p| (a.t_col[p], a.t_slot[p]));
-            for (v, p) in higher.chain(lower) {
-                let j = o.pos[v];
-                let (col, slot, m) = if j < i {
-                    (&mut self.lo_col, &mut self.lo_slot, &mut lo)
-                } else {
-                    (&mut self.up_col, &mut self.up_slot, &mut up)
-                };
-                // Insertion by position (at most ELL_MAX entries; the padding is i, above
-                // every lower and below every upper position, so only real entries move).
-                let mut at = *m;
-                while at > i * k && slot[at - 1] != usize::MAX && col[at - 1] > j {
-                    col[at] = col[at - 1];
-                    slot[at] = slot[at - 1];
-                    at -= 1;
-                }
-                col[at] = j;
-                slot[at] = p;
-                *m += 1;
-            }
+        match k {
+            2 => self.fill_ordered::<2>(a, o),
+            3 => self.fill_ordered::<3>(a, o),
+            4 => self.fill_ordered::<4>(a, o),
+            _ => self.fill_ordered::<ELL_MAX>(a, o),
         }
         true
     }
+
+    /// The rows of [`EllIndex::rebuild_ordered`] at width `K` (no row has more than `K`
+    /// lower or upper entries): every entry of the arrays is written, so they are resized
+    /// without clearing.
+    fn fill_ordered<const K: usize>(&mut self, a: LowerCsc<'_>, o: &TreeOrder) {
+        let n = a.n();
+        let pos = &o.pos[..n];
+        self.diag.resize(n, 0);
+        for v in [
+            &mut self.lo_col,
+            &mut self.lo_slot,
+            &mut self.up_col,
+            &mut self.up_slot,
+        ] {
+            v.resize(n * K, 0);
+        }
+        let rows = o.perm[..n]
+            .iter()
+            .zip(self.diag.iter_mut())
+            .zip(rows_mut::<K>(&mut self.lo_col))
+            .zip(rows_mut::<K>(&mut self.lo_slot))
+            .zip(rows_mut::<K>(&mut self.up_col))
+            .zip(rows_mut::<K>(&mut self.up_slot));
+        // Unknown u's higher neighbours are its column's rows (slot p), its lower ones its
+        // row's columns (slot t_slot[p]); both are given as positions in the order.
+        for (i, (((((&u, d), lc), ls), uc), us)) in rows.enumerate() {
+            *d = a.col_ptr[u];
+            let (mut lo, mut up) = (0, 0);
+            let mut put = |j: usize, p: usize| {
+                if j < i {
+                    insert_sorted(lc, ls, &mut lo, j, p);
+                } else {
+                    insert_sorted(uc, us, &mut up, j, p);
+                }
+            };
+            for p in a.col_ptr[u] + 1..a.col_ptr[u + 1] {
+                put(pos[a.row_idx[p]], p);
+            }
+            for q in a.t_ptr[u]..a.t_ptr[u + 1] {
+                put(pos[a.t_col[q]], a.t_slot[q]);
+            }
+            // Padding: the row itself, value 0.
+            for m in lo..K {
+                lc[m] = i;
+                ls[m] = usize::MAX;
+            }
+            for m in up..K {
+                uc[m] = i;
+                us[m] = usize::MAX;
+            }
+        }
+    }
+}
+
+/// `v` as rows of `K` entries, each a fixed-size array (so that the padding loops know their
+/// length).
+fn rows_mut<const K: usize>(v: &mut [usize]) -> impl Iterator<Item = &mut [usize; K]> {
+    v.chunks_exact_mut(K)
+        .map(|r| r.try_into().expect("chunks have K entries"))
+}
+
+/// Inserts column `j` at slot `p` into the first `*len` entries of a row, kept sorted by
+/// column (at most [`ELL_MAX`] entries: insertion is the cheapest sort).
+#[inline(always)]
+fn insert_sorted<const K: usize>(
+    col: &mut [usize; K],
+    slot: &mut [usize; K],
+    len: &mut usize,
+    j: usize,
+    p: usize,
+) {
+    let mut at = *len;
+    while at > 0 && col[at - 1] > j {
+        col[at] = col[at - 1];
+        slot[at] = slot[at - 1];
+        at -= 1;
+    }
+    col[at] = j;
+    slot[at] = p;
+    *len += 1;
 }
 
 /// The IC(0) elimination of a pattern, resolved once per pattern: for column j, in the order

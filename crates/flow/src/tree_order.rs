@@ -28,6 +28,8 @@
 pub(crate) struct TreeOrder {
     pub perm: Vec<usize>,
     pub pos: Vec<usize>,
+    /// The most lower (or upper) neighbours of an unknown in this order.
+    pub width: usize,
 }
 
 /// The pattern of a symmetric matrix: the lower CSC (`col_ptr`, `row_idx`, diagonal first in
@@ -217,9 +219,9 @@ impl Scratch {
     /// increasing order (the tree's only visited neighbour of an unknown is its parent); each
     /// unknown's level (one more than its lower neighbours', over all channels) into `level1`
     /// as it is placed, when exactly its lower neighbours are placed. Returns the number of
-    /// levels.
+    /// levels and the most lower or upper neighbours of an unknown.
     #[inline(never)]
-    fn postorder(&mut self, n: usize) -> usize {
+    fn postorder(&mut self, n: usize) -> (usize, usize) {
         let stamp = self.tree_stamp;
         let (nb_ptr, nb, stamps) = (&self.nb_ptr[..n + 1], &self.nb[..], &self.stamp[..]);
         let level1 = &mut self.level1;
@@ -231,7 +233,7 @@ impl Scratch {
         let mut stack = std::mem::take(&mut self.stack);
         stack.clear();
         let mut n_post = 0;
-        let mut n_levels = 0;
+        let (mut n_levels, mut width) = (0, 0);
         for root in 0..n {
             if level1[root] != 0 {
                 continue;
@@ -250,11 +252,13 @@ impl Scratch {
                     continue;
                 }
                 let first = nb_ptr[u] as usize;
-                let l = nb[first..end]
-                    .iter()
-                    .map(|&[v, _]| level1[v as usize])
-                    .max()
-                    .unwrap_or(0);
+                let (mut l, mut below) = (0, 0);
+                for &[v, _] in &nb[first..end] {
+                    let l1 = level1[v as usize];
+                    l = l.max(l1);
+                    below += usize::from(l1 != 0);
+                }
+                width = width.max(below).max(end - first - below);
                 level1[u] = l + 1;
                 n_levels = n_levels.max(l + 1);
                 post[n_post] = u as u32;
@@ -266,7 +270,7 @@ impl Scratch {
             }
         }
         self.stack = stack;
-        n_levels as usize
+        (n_levels as usize, width)
     }
 }
 
@@ -305,7 +309,8 @@ impl TreeOrder {
             w.stamp[e as usize] = w.tree_stamp;
         }
         w.n_tree = n_tree;
-        let n_levels = w.postorder(n);
+        let n_levels;
+        (n_levels, self.width) = w.postorder(n);
         // A stable counting sort of the postorder by level.
         let (post, level1) = (&w.post[..n], &w.level1[..n]);
         w.start.clear();
