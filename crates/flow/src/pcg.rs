@@ -336,14 +336,11 @@ fn active_ell<'s>(
     }
 }
 
-/// Values of a CSC-slotted array gathered into ELL order (0 for padding).
+/// Values of a CSC-slotted array gathered into ELL order (0 for padding, whose slot
+/// `usize::MAX` is out of range: one comparison serves as padding test and bounds check).
 fn gather_ell(out: &mut Vec<f64>, slots: &[usize], values: &[f64]) {
     out.clear();
-    out.extend(
-        slots
-            .iter()
-            .map(|&p| if p == usize::MAX { 0.0 } else { values[p] }),
-    );
+    out.extend(slots.iter().map(|&p| values.get(p).copied().unwrap_or(0.0)));
 }
 
 /// Lower-triangular CSC of a symmetric matrix: column j holds row j first (the diagonal), then
@@ -1070,7 +1067,7 @@ fn pivots<R: Rows>(
         // Padding reads inv_piv[i] (finite: 0 or the previous pivots') times 0.
         let d = diag[i];
         let pv = d - rows.lo_sq(i, inv_piv);
-        if !(pv > 0.0 && pv.is_finite()) {
+        if !positive_finite(pv) {
             return Err(FlowError::Solver(format!(
                 "D-ILU breakdown at unknown {i} (pivot {pv:e}): matrix not an M-matrix"
             )));
@@ -1239,6 +1236,13 @@ impl DiluSolve<'_> {
             converged: res <= tol,
         }
     }
+}
+
+/// `x > 0.0 && x.is_finite()` in two comparisons (LLVM turns `is_finite` into a chain of
+/// integer tests on the bits, ≈ 25 instructions per row of the pivot loop).
+#[inline(always)]
+fn positive_finite(x: f64) -> bool {
+    x > 0.0 && x < f64::INFINITY
 }
 
 /// `max_i |r_i|·w_i`.
