@@ -374,7 +374,7 @@ impl Pcg {
         self.inv_diag.resize(n, 0.0);
         for j in 0..n {
             let d = a.values[a.col_ptr[j]];
-            if !(d > 0.0 && d.is_finite()) {
+            if !positive_finite(d) {
                 return Err(FlowError::Solver(format!(
                     "PCG: diagonal of unknown {j} is {d:e} (must be finite and > 0)"
                 )));
@@ -456,7 +456,7 @@ impl Pcg {
         let n = a.n();
         for j in 0..n {
             let d = a.values[a.col_ptr[j]];
-            if !(d > 0.0 && d.is_finite()) {
+            if !positive_finite(d) {
                 return Err(FlowError::Solver(format!(
                     "PCG: diagonal of unknown {j} is {d:e} (must be finite and > 0)"
                 )));
@@ -1239,7 +1239,7 @@ impl DiluSolve<'_> {
 }
 
 /// `x > 0.0 && x.is_finite()` in two comparisons (LLVM turns `is_finite` into a chain of
-/// integer tests on the bits, ≈ 25 instructions per row of the pivot loop).
+/// integer tests on the bits, ≈ 25 instructions per row of the pivot and diagonal loops).
 #[inline(always)]
 fn positive_finite(x: f64) -> bool {
     x > 0.0 && x < f64::INFINITY
