@@ -894,7 +894,7 @@ fn assemble(
         pocket_triangulation,
     };
     let vp_volume = vp_area.iter().map(|a| a * t).collect();
-    let mut mesh = Mesh {
+    Ok(Mesh {
         params: *params,
         n_grains: n,
         vp_volume,
@@ -937,9 +937,7 @@ fn assemble(
         vp_area,
         solid_tri,
         solid_area,
-    };
-    crate::renumber::renumber_for_motion(&mut mesh);
-    Ok(mesh)
+    })
 }
 
 /// End vertices of the contact line that starts at region vertex `k` (CCW around the region's

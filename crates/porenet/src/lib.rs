@@ -19,7 +19,6 @@ mod motion_avx2;
 mod motion_split;
 pub mod packing;
 mod pockets;
-mod renumber;
 mod solid_region;
 mod transfer;
 mod virtual_work;

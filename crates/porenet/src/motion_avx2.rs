@@ -9,11 +9,9 @@
 //! the move. The VP area loop was tried too and was not faster: its cost is the six gathered
 //! coordinates per VP, which four lanes do not reduce.
 //!
-//! Lanes are loaded with `_mm256_set_pd` from indexed slices and stored through slices, so
+//! Lanes are loaded with `_mm256_set_pd` from indexed slices and stored back lane by lane, so
 //! every access stays bounds-checked and the kernels need no `unsafe` themselves; only the
-//! dispatch, which checks the CPU first, does. Where the build numbered a part's chord ends or
-//! arc vertices as one run ([`crate::renumber`]), the kernels store runs (whole 32-byte lanes
-//! for the chord ends) instead of going through per-vertex indices.
+//! dispatch, which checks the CPU first, does.
 
 use core::arch::x86_64::*;
 
@@ -52,15 +50,6 @@ fn lanes2(v: __m128d) -> [f64; 2] {
     [_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v))]
 }
 
-/// `dst[..8] = [e0₀, e1₀, e0₁, e1₁, e0₂, e1₂, e0₃, e1₃]`.
-#[inline]
-#[target_feature(enable = "avx2")]
-fn store_ends(dst: &mut [f64], e0: __m256d, e1: __m256d) {
-    let (lo, hi) = (_mm256_unpacklo_pd(e0, e1), _mm256_unpackhi_pd(e0, e1));
-    dst[..4].copy_from_slice(&lanes(_mm256_permute2f128_pd::<0x20>(lo, hi)));
-    dst[4..8].copy_from_slice(&lanes(_mm256_permute2f128_pd::<0x31>(lo, hi)));
-}
-
 #[inline]
 #[target_feature(enable = "avx2")]
 fn gather(a: &[f64], i: [usize; 4]) -> __m256d {
@@ -74,7 +63,6 @@ fn gather(a: &[f64], i: [usize; 4]) -> __m256d {
 #[target_feature(enable = "avx2")]
 pub(crate) fn pair_chords(
     pair2: &[[u32; 4]],
-    run: Option<usize>,
     g: (&[f64], &[f64], &[f64]),
     vx: &mut [f64],
     vy: &mut [f64],
@@ -85,104 +73,54 @@ pub(crate) fn pair_chords(
     let (gx, gy, gr) = g;
     let (gy, gr) = (&gy[..gx.len()], &gr[..gx.len()]);
     let vy = &mut vy[..vx.len()];
-    let n = pair2.len() / 4 * 4;
-    // Two passes over chunks of `CHUNK` blocks: first every block's gathers and division up to
-    // `q²`, then every block's square root and stores. In one pass, each block's
-    // division–square-root chain (≈ 60 cycles) stalled the out-of-order window.
-    const CHUNK: usize = 16;
-    let z = _mm256_setzero_pd();
-    let mut fr = [Front {
-        xi: z,
-        yi: z,
-        dx: z,
-        dy: z,
-        k: z,
-        q2: z,
-        ok: false,
-    }; CHUNK];
-    for (c, chunk) in pair2[..n].chunks(4 * CHUNK).enumerate() {
-        for (f, ch) in fr.iter_mut().zip(chunk.chunks_exact(4)) {
-            *f = front(ch, (gx, gy, gr));
-        }
-        for (j, (f, ch)) in fr.iter().zip(chunk.chunks_exact(4)).enumerate() {
-            if !f.ok {
-                lost |= fallback(ch, (gx, gy, gr), vx, vy);
-                continue;
-            }
-            let q = _mm256_sqrt_pd(f.q2);
-            let fx = _mm256_add_pd(f.xi, _mm256_mul_pd(f.k, f.dx));
-            let fy = _mm256_add_pd(f.yi, _mm256_mul_pd(f.k, f.dy));
-            let hx = _mm256_mul_pd(q, f.dx);
-            let hy = _mm256_mul_pd(q, f.dy);
-            let (e0x, e0y) = (_mm256_add_pd(fx, hy), _mm256_sub_pd(fy, hx));
-            let (e1x, e1y) = (_mm256_sub_pd(fx, hy), _mm256_add_pd(fy, hx));
-            if let Some(b) = run {
-                // Ends `b + 8·blk..b + 8·blk + 8`, in the order `e0, e1` of lanes 0, 1, 2, 3.
-                let at = b + 8 * (CHUNK * c + j);
-                store_ends(&mut vx[at..at + 8], e0x, e1x);
-                store_ends(&mut vy[at..at + 8], e0y, e1y);
-                continue;
-            }
-            let (e0x, e0y, e1x, e1y) = (lanes(e0x), lanes(e0y), lanes(e1x), lanes(e1y));
-            for l in 0..4 {
-                let (p, q) = (ch[l][2] as usize, ch[l][3] as usize);
-                vx[p] = e0x[l];
-                vy[p] = e0y[l];
-                vx[q] = e1x[l];
-                vy[q] = e1y[l];
-            }
-        }
-    }
-    (n, lost)
-}
-
-/// One block's chord up to `q²` (see [`pair_chords`]).
-#[derive(Clone, Copy)]
-struct Front {
-    xi: __m256d,
-    yi: __m256d,
-    dx: __m256d,
-    dy: __m256d,
-    k: __m256d,
-    q2: __m256d,
-    ok: bool,
-}
-
-/// [`Front`] of the block `ch`: `contact::pair_chord_vec` up to its cut test, operation for
-/// operation.
-#[inline]
-#[target_feature(enable = "avx2")]
-fn front(ch: &[[u32; 4]], (gx, gy, gr): (&[f64], &[f64], &[f64])) -> Front {
-    let ia = [0, 1, 2, 3].map(|l| ch[l][0] as usize);
-    let ib = [0, 1, 2, 3].map(|l| ch[l][1] as usize);
-    let (xi, yi, ri) = (gather(gx, ia), gather(gy, ia), gather(gr, ia));
-    let (xj, yj, rj) = (gather(gx, ib), gather(gy, ib), gather(gr, ib));
-    let dx = _mm256_sub_pd(xj, xi);
-    let dy = _mm256_sub_pd(yj, yi);
-    let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-    let inv = _mm256_div_pd(_mm256_set1_pd(1.0), d2);
-    let ri2 = _mm256_mul_pd(ri, ri);
-    let k = _mm256_mul_pd(
-        _mm256_sub_pd(_mm256_add_pd(d2, ri2), _mm256_mul_pd(rj, rj)),
-        _mm256_mul_pd(_mm256_set1_pd(0.5), inv),
-    );
-    let q2 = _mm256_sub_pd(_mm256_mul_pd(ri2, inv), _mm256_mul_pd(k, k));
-    // Ordered "greater than": false for NaN, as `pair_chord_vec`'s `<= 0` tests return
-    // before using it.
+    let one = _mm256_set1_pd(1.0);
+    let half = _mm256_set1_pd(0.5);
     let zero = _mm256_setzero_pd();
-    let ok = _mm256_and_pd(
-        _mm256_cmp_pd::<_CMP_GT_OQ>(d2, zero),
-        _mm256_cmp_pd::<_CMP_GT_OQ>(q2, zero),
-    );
-    Front {
-        xi,
-        yi,
-        dx,
-        dy,
-        k,
-        q2,
-        ok: _mm256_movemask_pd(ok) == 0b1111,
+    let mut blocks = pair2.chunks_exact(4);
+    for ch in &mut blocks {
+        let ia = [0, 1, 2, 3].map(|l| ch[l][0] as usize);
+        let ib = [0, 1, 2, 3].map(|l| ch[l][1] as usize);
+        let (xi, yi, ri) = (gather(gx, ia), gather(gy, ia), gather(gr, ia));
+        let (xj, yj, rj) = (gather(gx, ib), gather(gy, ib), gather(gr, ib));
+        // `contact::pair_chord_vec`, operation for operation.
+        let dx = _mm256_sub_pd(xj, xi);
+        let dy = _mm256_sub_pd(yj, yi);
+        let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+        let inv = _mm256_div_pd(one, d2);
+        let ri2 = _mm256_mul_pd(ri, ri);
+        let k = _mm256_mul_pd(
+            _mm256_sub_pd(_mm256_add_pd(d2, ri2), _mm256_mul_pd(rj, rj)),
+            _mm256_mul_pd(half, inv),
+        );
+        let q2 = _mm256_sub_pd(_mm256_mul_pd(ri2, inv), _mm256_mul_pd(k, k));
+        // Ordered "greater than": false for NaN, as `pair_chord_vec`'s `<= 0` tests return
+        // before using it.
+        let ok = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(d2, zero),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(q2, zero),
+        );
+        if _mm256_movemask_pd(ok) != 0b1111 {
+            lost |= fallback(ch, (gx, gy, gr), vx, vy);
+            continue;
+        }
+        let q = _mm256_sqrt_pd(q2);
+        let fx = _mm256_add_pd(xi, _mm256_mul_pd(k, dx));
+        let fy = _mm256_add_pd(yi, _mm256_mul_pd(k, dy));
+        let hx = _mm256_mul_pd(q, dx);
+        let hy = _mm256_mul_pd(q, dy);
+        let e0x = lanes(_mm256_add_pd(fx, hy));
+        let e0y = lanes(_mm256_sub_pd(fy, hx));
+        let e1x = lanes(_mm256_sub_pd(fx, hy));
+        let e1y = lanes(_mm256_add_pd(fy, hx));
+        for l in 0..4 {
+            let (p, q) = (ch[l][2] as usize, ch[l][3] as usize);
+            vx[p] = e0x[l];
+            vy[p] = e0y[l];
+            vx[q] = e1x[l];
+            vy[q] = e1y[l];
+        }
     }
+    (pair2.len() - blocks.remainder().len(), lost)
 }
 
 /// A block with a vanished chord, contact by contact (out of line, so the kernel does not keep
@@ -207,7 +145,6 @@ fn fallback(ch: &[[u32; 4]], g: (&[f64], &[f64], &[f64]), vx: &mut [f64], vy: &m
 #[target_feature(enable = "avx2")]
 pub(crate) fn arcs(
     (grain, start, v): (&[u32], &[u32], &[u32]),
-    run: Option<usize>,
     (ux, uy): (&[f64], &[f64]),
     (gx, gy, gr, gt): (&[f64], &[f64], &[f64], &[f64]),
     th0: &[f64],
@@ -267,23 +204,14 @@ pub(crate) fn arcs(
         for l in 0..4 {
             let i = 4 * b + l;
             let (lo, hi) = (start[i] as usize, start[i + 1] as usize);
-            let at = |u0: f64, u1: f64| {
+            for ((&vi, &u0), &u1) in v[lo..hi].iter().zip(&ux[lo..hi]).zip(&uy[lo..hi]) {
                 let p = _mm_add_pd(
                     _mm_add_pd(cxy[l], _mm_mul_pd(axy[l], _mm_set1_pd(u0))),
                     _mm_mul_pd(bxy[l], _mm_set1_pd(u1)),
                 );
-                lanes2(p)
-            };
-            if let Some(r) = run {
-                let (xs, ys) = (&mut vx[r + lo..r + hi], &mut vy[r + lo..r + hi]);
-                for (((x, y), &u0), &u1) in xs.iter_mut().zip(ys).zip(&ux[lo..hi]).zip(&uy[lo..hi])
-                {
-                    [*x, *y] = at(u0, u1);
-                }
-                continue;
-            }
-            for ((&vi, &u0), &u1) in v[lo..hi].iter().zip(&ux[lo..hi]).zip(&uy[lo..hi]) {
-                [vx[vi as usize], vy[vi as usize]] = at(u0, u1);
+                let [x, y] = lanes2(p);
+                vx[vi as usize] = x;
+                vy[vi as usize] = y;
             }
         }
         done += 4;

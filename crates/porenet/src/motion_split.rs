@@ -49,11 +49,6 @@ pub(crate) struct MotionPart {
     wall: Vec<(u32, Wall, [u32; 2])>,
     /// Triple points, corners, slot ends (local vertex).
     other: Vec<u32>,
-    /// `Some(b)` if `pair2[j]`'s chord ends are vertices `b + 2j` and `b + 2j + 1` for every `j`
-    /// (the build's numbering, [`crate::renumber`]): the AVX2 kernel then stores runs.
-    pair2_run: Option<u32>,
-    /// `Some(b)` if arc entry `i` is vertex `b + i` for every `i`.
-    arc_run: Option<u32>,
 }
 
 /// Relative cost of moving a vertex of each kind, to balance the parts (measured roughly:
@@ -161,19 +156,6 @@ pub(crate) fn split_motion(mo: &VertexMotion, n_parts: usize) -> Vec<MotionPart>
         let part = &mut parts[part_of(v)];
         part.other.push(v - part.lo);
     }
-    for part in &mut parts {
-        part.pair2_run = part.pair2.first().map(|p| p[2]).filter(|&b| {
-            (0..part.pair2.len() as u32).all(|j| {
-                let [_, _, v0, v1] = part.pair2[j as usize];
-                v0 == b + 2 * j && v1 == b + 2 * j + 1
-            })
-        });
-        part.arc_run = part
-            .arc_v
-            .first()
-            .copied()
-            .filter(|&b| (0..part.arc_v.len() as u32).all(|i| part.arc_v[i as usize] == b + i));
-    }
     parts
 }
 
@@ -272,7 +254,6 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         let n = unsafe {
             crate::motion_avx2::arcs(
                 (&part.arc_grain, &part.arc_start, &part.arc_v),
-                part.arc_run.map(|b| b as usize),
                 (&part.arc_ux, &part.arc_uy),
                 (gx, gy, gr, gt),
                 th0,
@@ -310,15 +291,7 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
     if cx.avx2 {
         #[allow(unsafe_code)]
         // SAFETY: as above.
-        let (n, l) = unsafe {
-            crate::motion_avx2::pair_chords(
-                &part.pair2,
-                part.pair2_run.map(|b| b as usize),
-                (gx, gy, gr),
-                vx,
-                vy,
-            )
-        };
+        let (n, l) = unsafe { crate::motion_avx2::pair_chords(&part.pair2, (gx, gy, gr), vx, vy) };
         (done, lost) = (n, l);
     }
     // Two contacts per iteration, lane by lane with `pair_chord_vec`'s operations in its order
@@ -573,14 +546,14 @@ fn move_split_with(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64, avx2: bool) 
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
     use crate::input::{MeshParams, Walls};
     use crate::packing::grown_overlapping;
 
     /// A dense 412-grain packing with walls and the slot, its mesh, and the packing moved by a
     /// deterministic nudge (every grain shifted by up to 1 µm and turned by up to 1 mrad).
-    pub(crate) fn dense_moved() -> (Mesh, crate::packing::Packing) {
+    fn dense_moved() -> (Mesh, crate::packing::Packing) {
         let w = Walls {
             x_min: 0.0,
             x_max: 8e-3,
@@ -602,10 +575,9 @@ pub(crate) mod tests {
     }
 
     /// The AVX2 kernels (chord ends four contacts at a time, arc rotations four grains at a
-    /// time), storing runs of vertices or through indices, give bit for bit the portable
-    /// loops' vertices, VP arrays and lost-chord flag, on a moved dense packing that also takes
-    /// both kernels' fallbacks: one contact pulled apart until its chord vanishes, and grains
-    /// rotated past the series' 0.1 rad.
+    /// time) give bit for bit the portable loops' vertices, VP arrays and lost-chord flag, on a
+    /// moved dense packing that also takes both kernels' fallbacks: one contact pulled apart
+    /// until its chord vanishes, and grains rotated past the series' 0.1 rad.
     #[test]
     fn avx2_kernels_give_the_portable_bits() {
         if !avx2() {
@@ -614,32 +586,19 @@ pub(crate) mod tests {
         }
         let (base, mut q) = dense_moved();
         let f = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
-        // The build numbers chord ends and arc vertices in runs (`crate::renumber`), so the
-        // kernels store runs; with `runs = false` they take their indexed path.
-        assert!(split_motion(&base.motion, 1)
-            .iter()
-            .all(|p| p.pair2_run.is_some() && p.arc_run.is_some()));
-        let run = |q: &crate::packing::Packing, avx2: bool, runs: bool| {
+        let run = |q: &crate::packing::Packing, avx2: bool| {
             let mut m = base.clone();
-            let mut parts = split_motion(&m.motion, 1);
-            if !runs {
-                parts
-                    .iter_mut()
-                    .for_each(|p| (p.pair2_run, p.arc_run) = (None, None));
-            }
-            m.motion_split = Some(parts);
             move_split_with(&mut m, &q.input(), 1e-8, avx2);
             let arrays = [&m.vx, &m.vy, &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(|v| f(v));
             (arrays, m.lost_contact)
         };
-        let plain = run(&q, false, true);
+        let plain = run(&q, false);
         assert!(!plain.1);
         assert!(plain.0[0]
             .iter()
             .zip(&base.vx)
             .any(|(a, b)| *a != b.to_bits()));
-        assert_eq!(run(&q, true, true), plain, "small moves");
-        assert_eq!(run(&q, true, false), plain, "small moves, indexed");
+        assert_eq!(run(&q, true), plain, "small moves");
         // A grain-pair contact in the middle of the list, its second grain moved away along
         // the centre line until the circles no longer cut: the chord vanishes.
         let cs = &base.contacts;
@@ -659,14 +618,9 @@ pub(crate) mod tests {
         for g in (3..q.len()).step_by(7) {
             q.theta[g] += 0.2;
         }
-        let plain = run(&q, false, true);
+        let plain = run(&q, false);
         assert!(plain.1, "the pulled contact's chord vanished");
-        assert_eq!(
-            run(&q, true, true),
-            plain,
-            "a vanished chord and large rotations"
-        );
-        assert_eq!(run(&q, true, false), plain, "the same, indexed");
+        assert_eq!(run(&q, true), plain, "a vanished chord and large rotations");
     }
 
     /// The split update is exact, not approximate: any number of parts (cuts through grains'
