@@ -378,3 +378,73 @@ fn advect_now_conduct_later_is_first_order_close_to_one_step() {
     // First order: halving the interval at least roughly halves the gap.
     assert!(d2 < 0.7 * d1, "{d2} vs {d1}");
 }
+
+#[test]
+fn a_reused_flow_order_gives_the_bits_of_a_fresh_one() {
+    // The implicit advection keeps its inflow lists and sweep order while the flux directions
+    // stay the same and only refills the weights. On the synthetic reference graph with random
+    // flux directions (cycles included) and a non-uniform field: steps whose fluxes change in
+    // size but not in sign, then a step with some directions flipped, each compared bit for
+    // bit with a fresh solver started from the same state.
+    let sp = synthetic_specimen(&SpecimenSpec::reference());
+    let g = &ValidGraph::new(sp.graph.clone()).unwrap();
+    let t = g.thickness;
+    let mq: Vec<f64> = sp.fluid_area.iter().map(|a| 600.0 * a * t).collect();
+    let mp: Vec<f64> = sp.fluid_area.iter().map(|a| 70.0 * a * t).collect();
+    let fluxes = |step: u64, flip: bool| {
+        let mut fl = OwnedFluxes::stagnant(g, 0.6);
+        for k in 0..g.n_channels() {
+            let kk = k as u64;
+            let size = 0.5 + hash_unit(1000 * step + kk);
+            let sign = if flip && k % 7 == 0 { -1.0 } else { 1.0 };
+            fl.channel_liquid[k] = sign * 1e-7 * size * (hash_unit(3 * kk) - 0.5);
+            fl.channel_gas[k] = sign * 2e-8 * size * (hash_unit(3 * kk + 1) - 0.5);
+        }
+        fl
+    };
+    let mut st = ThermalState::uniform(g, &ConstantProperties, mq, mp, 300.0, 300.0).unwrap();
+    let cap = |i: usize| {
+        st.liquid_mass[i] * FluidMaterial::table1().cp_liquid
+            + st.gas_mass[i] * FluidMaterial::table1().cp_gas
+    };
+    let caps: Vec<f64> = (0..st.fluid_temperature.len()).map(cap).collect();
+    for (i, c) in caps.iter().enumerate() {
+        let temp = 300.0 + 40.0 * hash_unit(7 * i as u64 + 5);
+        st.fluid_temperature[i] = temp;
+        st.fluid_energy[i] = c * (temp - 273.15);
+    }
+    st.ledger.initial = st.total_energy();
+    let mut reused = solver(Scheme::Implicit);
+    for step in 0..4 {
+        let fl = fluxes(step, step == 3);
+        let mut fresh_state = st.clone();
+        let fresh = solver(Scheme::Implicit)
+            .step(g, &ConstantProperties, &mut fresh_state, &fl.view(), 1e-5)
+            .unwrap();
+        let rep = reused
+            .step(g, &ConstantProperties, &mut st, &fl.view(), 1e-5)
+            .unwrap();
+        assert_eq!(rep.advection_sweeps, fresh.advection_sweeps, "step {step}");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&st.fluid_temperature),
+            bits(&fresh_state.fluid_temperature),
+            "step {step}"
+        );
+        assert_eq!(
+            bits(&st.fluid_energy),
+            bits(&fresh_state.fluid_energy),
+            "step {step}"
+        );
+        assert_eq!(
+            bits(&st.solid_temperature),
+            bits(&fresh_state.solid_temperature),
+            "step {step}"
+        );
+    }
+    // The field moved (the comparison is not of unchanged arrays).
+    assert!(st
+        .fluid_temperature
+        .iter()
+        .any(|&x| (x - 300.0).abs() > 1.0));
+}
