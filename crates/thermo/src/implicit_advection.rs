@@ -47,15 +47,6 @@ pub(crate) struct ImplicitAdvection {
     indeg: Vec<u32>,
     /// Whether a VP is pinned to its old temperature (drained: no capacity, no outflow).
     pinned: Vec<bool>,
-    /// The face pattern (upstream, downstream) the CSR and the order were built for, the VP
-    /// count, each face's slot in `in_up`/`in_w`, and whether the graph was acyclic: a solve
-    /// whose faces have the same pattern (the flux directions rarely change from one step to
-    /// the next) only refills the weights, and sweeps in the same order over the same
-    /// inflow lists, so its result is bit for bit that of a rebuild.
-    built_ends: Vec<(u32, u32)>,
-    built_nf: usize,
-    slot: Vec<u32>,
-    acyclic: bool,
 }
 
 impl ImplicitAdvection {
@@ -118,21 +109,61 @@ impl ImplicitAdvection {
                 }
             }
         }
-        let same = nf == self.built_nf
-            && self.faces.len() == self.built_ends.len()
-            && self
-                .faces
-                .iter()
-                .zip(&self.built_ends)
-                .all(|(&(u, d, _), &e)| (u, d) == e);
-        if same {
-            for (&(_, _, w), &k) in self.faces.iter().zip(&self.slot) {
-                self.in_w[k as usize] = w;
-            }
-        } else {
-            self.build_structure(nf);
+        // CSR of the faces by downstream (inflows) and by upstream (for Kahn's order).
+        self.in_ptr.clear();
+        self.in_ptr.resize(nf + 1, 0);
+        self.out_ptr.clear();
+        self.out_ptr.resize(nf + 1, 0);
+        for &(up, down, _) in &self.faces {
+            self.in_ptr[down as usize + 1] += 1;
+            self.out_ptr[up as usize + 1] += 1;
         }
-        let acyclic = self.acyclic;
+        for i in 0..nf {
+            self.in_ptr[i + 1] += self.in_ptr[i];
+            self.out_ptr[i + 1] += self.out_ptr[i];
+        }
+        let nfaces = self.faces.len();
+        self.in_up.resize(nfaces, 0);
+        self.in_w.resize(nfaces, 0.0);
+        self.out_down.resize(nfaces, 0);
+        // Fill with running cursors (taken from the pointer arrays, restored after).
+        self.indeg.clear();
+        self.indeg.extend_from_slice(&self.in_ptr[..nf]);
+        self.out_cur.clear();
+        self.out_cur.extend_from_slice(&self.out_ptr[..nf]);
+        for &(up, down, w) in &self.faces {
+            let s = &mut self.indeg[down as usize];
+            self.in_up[*s as usize] = up;
+            self.in_w[*s as usize] = w;
+            *s += 1;
+            let o = &mut self.out_cur[up as usize];
+            self.out_down[*o as usize] = down;
+            *o += 1;
+        }
+        // Kahn's algorithm; a self-loop cannot occur (a channel joins two VPs).
+        for i in 0..nf {
+            self.indeg[i] = self.in_ptr[i + 1] - self.in_ptr[i];
+        }
+        self.order.clear();
+        self.order
+            .extend((0..nf as u32).filter(|&i| self.indeg[i as usize] == 0));
+        let mut head = 0;
+        while head < self.order.len() {
+            let u = self.order[head] as usize;
+            head += 1;
+            for e in self.out_ptr[u]..self.out_ptr[u + 1] {
+                let d = self.out_down[e as usize] as usize;
+                self.indeg[d] -= 1;
+                if self.indeg[d] == 0 {
+                    self.order.push(d as u32);
+                }
+            }
+        }
+        let acyclic = self.order.len() == nf;
+        if !acyclic {
+            self.order
+                .extend((0..nf as u32).filter(|&i| self.indeg[i as usize] > 0));
+        }
         // A VP drained to round-off keeps its old temperature (as in the energy update).
         self.pinned.clear();
         self.pinned.extend((0..nf).map(|i| {
@@ -179,71 +210,5 @@ impl ImplicitAdvection {
                 });
             }
         }
-    }
-
-    /// The inflow CSR (with each face's slot), the outflow CSR and the sweep order of the
-    /// faces in `self.faces`, for `nf` VPs; records the pattern for the next solve.
-    fn build_structure(&mut self, nf: usize) {
-        // CSR of the faces by downstream (inflows) and by upstream (for Kahn's order).
-        self.in_ptr.clear();
-        self.in_ptr.resize(nf + 1, 0);
-        self.out_ptr.clear();
-        self.out_ptr.resize(nf + 1, 0);
-        for &(up, down, _) in &self.faces {
-            self.in_ptr[down as usize + 1] += 1;
-            self.out_ptr[up as usize + 1] += 1;
-        }
-        for i in 0..nf {
-            self.in_ptr[i + 1] += self.in_ptr[i];
-            self.out_ptr[i + 1] += self.out_ptr[i];
-        }
-        let nfaces = self.faces.len();
-        self.in_up.resize(nfaces, 0);
-        self.in_w.resize(nfaces, 0.0);
-        self.out_down.resize(nfaces, 0);
-        self.slot.resize(nfaces, 0);
-        // Fill with running cursors (taken from the pointer arrays, restored after).
-        self.indeg.clear();
-        self.indeg.extend_from_slice(&self.in_ptr[..nf]);
-        self.out_cur.clear();
-        self.out_cur.extend_from_slice(&self.out_ptr[..nf]);
-        for (k, &(up, down, w)) in self.faces.iter().enumerate() {
-            let s = &mut self.indeg[down as usize];
-            self.in_up[*s as usize] = up;
-            self.in_w[*s as usize] = w;
-            self.slot[k] = *s;
-            *s += 1;
-            let o = &mut self.out_cur[up as usize];
-            self.out_down[*o as usize] = down;
-            *o += 1;
-        }
-        // Kahn's algorithm; a self-loop cannot occur (a channel joins two VPs).
-        for i in 0..nf {
-            self.indeg[i] = self.in_ptr[i + 1] - self.in_ptr[i];
-        }
-        self.order.clear();
-        self.order
-            .extend((0..nf as u32).filter(|&i| self.indeg[i as usize] == 0));
-        let mut head = 0;
-        while head < self.order.len() {
-            let u = self.order[head] as usize;
-            head += 1;
-            for e in self.out_ptr[u]..self.out_ptr[u + 1] {
-                let d = self.out_down[e as usize] as usize;
-                self.indeg[d] -= 1;
-                if self.indeg[d] == 0 {
-                    self.order.push(d as u32);
-                }
-            }
-        }
-        self.acyclic = self.order.len() == nf;
-        if !self.acyclic {
-            self.order
-                .extend((0..nf as u32).filter(|&i| self.indeg[i as usize] > 0));
-        }
-        self.built_ends.clear();
-        self.built_ends
-            .extend(self.faces.iter().map(|&(u, d, _)| (u, d)));
-        self.built_nf = nf;
     }
 }
