@@ -52,7 +52,7 @@ fn bench_specimen(c: &mut Criterion, name: &str, p: &Packing) {
         eprintln!(
             "{name} n_seg {n_seg}: grains {} vertices {} VPs {} solid cells {} T2T {} S2S {} contacts {} regions {}",
             p.len(),
-            m.vx.len(),
+            m.vxy.len(),
             m.n_vp(),
             m.n_solid(),
             m.t2t.vp_a.len(),

@@ -143,8 +143,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let vp: usize = vp.parse()?;
                     let m = c.mesh();
                     let tri = m.vp_tri[vp];
-                    let cx = tri.iter().map(|&v| m.vx[v as usize]).sum::<f64>() / 3.0;
-                    let cy = tri.iter().map(|&v| m.vy[v as usize]).sum::<f64>() / 3.0;
+                    let cx = tri.iter().map(|&v| m.vxy[v as usize][0]).sum::<f64>() / 3.0;
+                    let cy = tri.iter().map(|&v| m.vxy[v as usize][1]).sum::<f64>() / 3.0;
                     let st = c.flow_state();
                     let nt = m
                         .t2t

@@ -305,7 +305,11 @@ pub fn slot_fed_vps(mesh: &Mesh) -> Vec<bool> {
 /// [m], or `None` if the fracture's pore space does not reach that high.
 pub fn slot_pore_path(mesh: &Mesh, top: f64, broken: &[bool]) -> Option<(Vec<usize>, f64)> {
     let n = mesh.n_vp();
-    let reaches = |v: usize| mesh.vp_tri[v].iter().any(|&k| mesh.vy[k as usize] >= top);
+    let reaches = |v: usize| {
+        mesh.vp_tri[v]
+            .iter()
+            .any(|&k| mesh.vxy[k as usize][1] >= top)
+    };
     let (t2t, s2s) = (&mesh.t2t, &mesh.s2s);
     let mut edges: Vec<(usize, usize, f64)> = (0..t2t.vp_a.len())
         .map(|k| (t2t.vp_a[k] as usize, t2t.vp_b[k] as usize, t2t.length[k]))
@@ -418,7 +422,7 @@ mod tests {
         let (e, src) = graph(m, broken);
         assert!(src[path[0]], "starts where the slot feeds");
         let last = *path.last().unwrap();
-        assert!(m.vp_tri[last].iter().any(|&k| m.vy[k as usize] >= top));
+        assert!(m.vp_tri[last].iter().any(|&k| m.vxy[k as usize][1] >= top));
         let mut sum = 0.0;
         for w in path.windows(2) {
             let l = e
@@ -449,7 +453,7 @@ mod tests {
             }
         }
         let best = (0..m.n_vp())
-            .filter(|&v| !src[v] && m.vp_tri[v].iter().any(|&k| m.vy[k as usize] >= top))
+            .filter(|&v| !src[v] && m.vp_tri[v].iter().any(|&k| m.vxy[k as usize][1] >= top))
             .map(|v| d[v])
             .fold(f64::INFINITY, f64::min);
         assert!(

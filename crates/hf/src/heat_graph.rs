@@ -177,7 +177,7 @@ pub fn build_heat_graph(
 ) -> Result<ThermalGraph, HfError> {
     check_params(mesh, params)?;
     check_s2s_aperture(mesh, s2s_aperture)?;
-    let pt = |v: u32| -> Point { [mesh.vx[v as usize], mesh.vy[v as usize]] };
+    let pt = |v: u32| -> Point { mesh.vxy[v as usize] };
     let tri_c = |t: [u32; 3]| centroid(pt(t[0]), pt(t[1]), pt(t[2]));
     let vp_c: Vec<Point> = mesh.vp_tri.iter().map(|&t| tri_c(t)).collect();
     let solid_c: Vec<Point> = mesh.solid_tri.iter().map(|&t| tri_c(t)).collect();

@@ -46,9 +46,8 @@ pub fn frame_of(sim: &Simulation) -> Result<Frame, HfError> {
     if let Some(c) = sim.coupled() {
         let m = c.mesh();
         let st = c.flow_state();
-        let vxy: Vec<[f64; 2]> = (0..m.vx.len()).map(|i| [m.vx[i], m.vy[i]]).collect();
         let verts =
-            Group::new("mesh_vertices", Topology::None)?.with("xy", Array::from_rows(&vxy))?;
+            Group::new("mesh_vertices", Topology::None)?.with("xy", Array::from_rows(&m.vxy))?;
         let tri = Topology::triangles("mesh_vertices", "xy", "triangles");
         let mut vps = Group::new("vps", tri.clone())?
             .with("triangles", Array::from_rows(&m.vp_tri))?

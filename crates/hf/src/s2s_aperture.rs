@@ -66,7 +66,7 @@ pub fn crack_gap_channels(
         .map(|&(i, j, u0)| ((i.min(j) as u32, i.max(j) as u32), u0))
         .collect();
     // Grains each vertex lies on (arc vertices: one; contact-line ends: two).
-    let mut owner = vec![[porenet::NONE; 2]; mesh.vx.len()];
+    let mut owner = vec![[porenet::NONE; 2]; mesh.vxy.len()];
     let gs = &mesh.grain_seg;
     for s in 0..gs.grain.len() {
         for v in [gs.v0[s], gs.v1[s]] {

@@ -13,7 +13,7 @@ pub(crate) struct VpTouch {
 impl VpTouch {
     /// The vertex → VP incidence of `mesh`.
     pub(crate) fn new(mesh: &Mesh) -> Self {
-        let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); mesh.vx.len()];
+        let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); mesh.vxy.len()];
         for (i, tri) in mesh.vp_tri.iter().enumerate() {
             for &v in tri {
                 at_vertex[v as usize].push(i as u32);

@@ -308,7 +308,7 @@ fn small_scene_runs_on_to_the_hydraulic_breakthrough() {
     let last = *h.chain.last().unwrap();
     assert!(mesh.vp_tri[last]
         .iter()
-        .any(|&k| mesh.vy[k as usize] >= top - 1e-5));
+        .any(|&k| mesh.vxy[k as usize][1] >= top - 1e-5));
     let m = c.mass_balance();
     assert!(m.rel_error <= 1e-10, "mass balance {:e}", m.rel_error);
     let e = c.heat().expect("heat stage").energy_balance();

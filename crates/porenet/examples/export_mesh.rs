@@ -42,7 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write(
         "vertices.csv",
         "x,y",
-        &mut (0..m.vx.len()).map(|v| format!("{:e},{:e}", m.vx[v], m.vy[v])),
+        &mut m.vxy.iter().map(|[x, y]| format!("{x:e},{y:e}")),
     )?;
     write(
         "vp.csv",
@@ -94,7 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{{\"grains\": {}, \"n_seg\": {}, \"vertices\": {}, \"vps\": {}, \"solid_cells\": {}, \"t2t\": {}, \"s2s\": {}, \"contacts\": {}, \"regions\": {}, \"porosity_mesh\": {}, \"build_ms\": {:.3}, \"box\": [{:e}, {:e}, {:e}, {:e}]}}",
         p.len(),
         prm.n_seg,
-        m.vx.len(),
+        m.vxy.len(),
         m.n_vp(),
         m.n_solid(),
         m.t2t.vp_a.len(),

@@ -39,8 +39,8 @@ fn vert(h: &mut H, m: &Mesh, v: u32) {
     if v == NONE {
         h.u(u64::MAX);
     } else {
-        h.f(m.vx[v as usize]);
-        h.f(m.vy[v as usize]);
+        h.f(m.vxy[v as usize][0]);
+        h.f(m.vxy[v as usize][1]);
     }
 }
 
@@ -122,11 +122,11 @@ fn mesh_hashes(m: &Mesh) -> Vec<(&'static str, u64)> {
     out.push(("segments+faces", h.0));
     let mut h = H::new();
     // The vertex set itself, in a numbering-independent order.
-    let mut p: Vec<(u64, u64)> =
-        m.vx.iter()
-            .zip(&m.vy)
-            .map(|(x, y)| (x.to_bits(), y.to_bits()))
-            .collect();
+    let mut p: Vec<(u64, u64)> = m
+        .vxy
+        .iter()
+        .map(|[x, y]| (x.to_bits(), y.to_bits()))
+        .collect();
     p.sort_unstable();
     for (x, y) in p {
         h.u(x);

@@ -583,7 +583,7 @@ fn assemble(
 ) -> Result<Mesh, MeshError> {
     let n = input.len();
     let nt = tri.v.len();
-    let (vx, vy) = (&vb.x, &vb.y);
+    let vxy: Vec<[f64; 2]> = vb.x.iter().zip(&vb.y).map(|(&x, &y)| [x, y]).collect();
     let t = params.thickness;
 
     // Classification: a triangle is a solid cell of grain g iff all three vertices belong to g's
@@ -637,14 +637,14 @@ fn assemble(
         }
     }
     let n_vp = vp_tri.len();
-    let vp_area: Vec<f64> = vp_tri.iter().map(|&tv| tri_area(vx, vy, tv)).collect();
-    let solid_area: Vec<f64> = solid_tri.iter().map(|&tv| tri_area(vx, vy, tv)).collect();
+    let vp_area: Vec<f64> = vp_tri.iter().map(|&tv| tri_area(&vxy, tv)).collect();
+    let solid_area: Vec<f64> = solid_tri.iter().map(|&tv| tri_area(&vxy, tv)).collect();
     let nonpositive = vp_area
         .iter()
         .chain(solid_area.iter())
         .filter(|&&a| a <= 0.0)
         .count();
-    let vp_cen: Vec<[f64; 2]> = vp_tri.iter().map(|&tv| tri_centroid(vx, vy, tv)).collect();
+    let vp_cen: Vec<[f64; 2]> = vp_tri.iter().map(|&tv| tri_centroid(&vxy, tv)).collect();
 
     // Edges of every triangle: channels and segments.
     let mut t2t = T2tChannels::default();
@@ -699,7 +699,7 @@ fn assemble(
                 let in_slot = wall == Wall::Bottom
                     && [a, b]
                         .iter()
-                        .all(|&v| vx[v as usize] >= slo && vx[v as usize] <= shi);
+                        .all(|&v| vxy[v as usize][0] >= slo && vxy[v as usize][0] <= shi);
                 let segs = if me_vp { &mut vp_wall } else { &mut solid_wall };
                 segs.cell.push(cell[k]);
                 segs.wall.push(wall);
@@ -717,8 +717,8 @@ fn assemble(
                         let (ca, cb) = (vp_cen[ia], vp_cen[ib]);
                         let (lx, ly) = (cb[0] - ca[0], cb[1] - ca[1]);
                         let (ex, ey) = (
-                            vx[b as usize] - vx[a as usize],
-                            vy[b as usize] - vy[a as usize],
+                            vxy[b as usize][0] - vxy[a as usize][0],
+                            vxy[b as usize][1] - vxy[a as usize][1],
                         );
                         let l = crate::mesh::len2(lx, ly);
                         let el = crate::mesh::len2(ex, ey);
@@ -794,7 +794,7 @@ fn assemble(
     slot_vps.dedup();
 
     // Contact lines and S2S channels.
-    let mut best_vp = vec![NONE; vx.len()];
+    let mut best_vp = vec![NONE; vxy.len()];
     for (i, tv) in vp_tri.iter().enumerate() {
         for &v in tv {
             let b = &mut best_vp[v as usize];
@@ -850,8 +850,8 @@ fn assemble(
                 s2s.vp_a.push(best_vp[v0 as usize]);
                 s2s.vp_b.push(best_vp[v1 as usize]);
                 s2s.length.push(crate::mesh::len2(
-                    vx[v1 as usize] - vx[v0 as usize],
-                    vy[v1 as usize] - vy[v0 as usize],
+                    vxy[v1 as usize][0] - vxy[v0 as usize][0],
+                    vxy[v1 as usize][1] - vxy[v0 as usize][1],
                 ));
                 s2s.vp_fallback.push(NONE);
             }
@@ -862,7 +862,7 @@ fn assemble(
     let slot_s2s: Vec<u32> = (0..s2s.contact.len() as u32)
         .filter(|&k| {
             let k = k as usize;
-            let (x0, x1) = (vx[s2s.v0[k] as usize], vx[s2s.v1[k] as usize]);
+            let (x0, x1) = (vxy[s2s.v0[k] as usize][0], vxy[s2s.v1[k] as usize][0]);
             contacts.partner[s2s.contact[k] as usize] == Partner::Wall(Wall::Bottom)
                 && x0.min(x1) < shi
                 && x0.max(x1) > slo
@@ -875,8 +875,7 @@ fn assemble(
     let motion = VertexMotion::new(
         std::mem::take(&mut vb.key),
         &contacts,
-        vx,
-        vy,
+        &vxy,
         input.x,
         input.y,
         input.radius,
@@ -884,7 +883,7 @@ fn assemble(
     let _ = lines;
     let grain_exact_area = per_grain.iter().map(|p| p.1).collect();
     let stats = BuildStats {
-        vertices: vx.len(),
+        vertices: vxy.len(),
         triangles: nt,
         contacts_without_line: without_line,
         constraint_conflicts: vb.conflicts,
@@ -931,8 +930,7 @@ fn assemble(
         },
         lost_contact: false,
         motion_split: None,
-        vx: vb.x,
-        vy: vb.y,
+        vxy,
         vp_tri,
         vp_area,
         solid_tri,

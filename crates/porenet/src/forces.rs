@@ -139,7 +139,7 @@ pub fn fluid_forces(
         check(s.len(), ns, "s2s_shear")?;
     }
     let t = mesh.params.thickness;
-    let (vx, vy) = (&mesh.vx, &mesh.vy);
+    let vxy = &mesh.vxy;
     out.fx.clear();
     out.fx.resize(n, 0.0);
     out.fy.clear();
@@ -155,7 +155,10 @@ pub fn fluid_forces(
         out.fy[g] += f[1];
         out.moment[g] += at[0] * f[1] - at[1] * f[0];
     };
-    let rel = |v: u32, g: usize| [vx[v as usize] - input.x[g], vy[v as usize] - input.y[g]];
+    let rel = |v: u32, g: usize| {
+        let [x, y] = vxy[v as usize];
+        [x - input.x[g], y - input.y[g]]
+    };
     // Positions relative to the grain centre keep the moment sums free of cancellation.
     let gs = &mesh.grain_seg;
     for k in 0..gs.vp.len() {
@@ -193,7 +196,7 @@ pub fn fluid_forces(
                 let mut np = 1;
                 if w == Wall::Bottom && len > 0.0 {
                     if let Some(ps) = loads.slot_pressure {
-                        let (x0, x1) = (vx[s.v0[k] as usize], vx[s.v1[k] as usize]);
+                        let (x0, x1) = (vxy[s.v0[k] as usize][0], vxy[s.v1[k] as usize][0]);
                         let (lo, hi) = (x0.min(x1), x0.max(x1));
                         let (ol, oh) = (lo.max(slo), hi.min(shi));
                         if oh > ol {

@@ -175,8 +175,7 @@ impl VertexMotion {
     pub(crate) fn new(
         key: Vec<VKey>,
         contacts: &ContactList,
-        vx: &[f64],
-        vy: &[f64],
+        vxy: &[[f64; 2]],
         gx: &[f64],
         gy: &[f64],
         gr: &[f64],
@@ -207,8 +206,8 @@ impl VertexMotion {
                     let i = fill[g] as usize;
                     fill[g] += 1;
                     m.arc_v[i] = v as u32;
-                    m.arc_ux[i] = (vx[v] - gx[g]) / gr[g];
-                    m.arc_uy[i] = (vy[v] - gy[g]) / gr[g];
+                    m.arc_ux[i] = (vxy[v][0] - gx[g]) / gr[g];
+                    m.arc_uy[i] = (vxy[v][1] - gy[g]) / gr[g];
                 }
                 VKey::Centre(g) => m.centre.push((v as u32, g)),
                 VKey::Chord(c, s) => chord_v[c as usize][s as usize] = v as u32,
@@ -249,10 +248,12 @@ pub struct Mesh {
     pub params: MeshParams,
     /// Number of grains.
     pub n_grains: usize,
-    /// Vertex x [m] (follows the grains between remeshes).
-    pub vx: Vec<f64>,
-    /// Vertex y [m].
-    pub vy: Vec<f64>,
+    /// Vertex positions `[x, y]` [m] (follow the grains between remeshes). Interleaved because
+    /// every reader (triangle areas, segment lengths, the motion update) wants both coordinates
+    /// of a vertex at once: one 16-byte access instead of two. Serialised as the two columns
+    /// `x`, `y` ([`xy_columns`]), the layout checkpoints have always had.
+    #[serde(with = "xy_columns")]
+    pub vxy: Vec<[f64; 2]>,
     /// VP triangles, counter-clockwise vertex indices.
     pub vp_tri: Vec<[u32; 3]>,
     /// VP area [m²].
@@ -327,17 +328,18 @@ impl Mesh {
     #[inline]
     pub fn seg_length(&self, a: u32, b: u32) -> f64 {
         let (a, b) = (a as usize, b as usize);
-        crate::mesh::len2(self.vx[b] - self.vx[a], self.vy[b] - self.vy[a])
+        let ([xa, ya], [xb, yb]) = (self.vxy[a], self.vxy[b]);
+        crate::mesh::len2(xb - xa, yb - ya)
     }
 
     /// Centroid of VP `i` [m].
     pub fn vp_centroid(&self, i: usize) -> [f64; 2] {
-        tri_centroid(&self.vx, &self.vy, self.vp_tri[i])
+        tri_centroid(&self.vxy, self.vp_tri[i])
     }
 
     /// Centroid of solid cell `i` [m].
     pub fn solid_centroid(&self, i: usize) -> [f64; 2] {
-        tri_centroid(&self.vx, &self.vy, self.solid_tri[i])
+        tri_centroid(&self.vxy, self.solid_tri[i])
     }
 
     /// Σ VP area [m²].
@@ -370,15 +372,42 @@ pub fn len2(x: f64, y: f64) -> f64 {
 /// Signed area of a triangle (positive if counter-clockwise) [m²], from differences to the first
 /// vertex so that far-from-origin coordinates lose no digits.
 #[inline(always)]
-pub fn tri_area(vx: &[f64], vy: &[f64], t: [u32; 3]) -> f64 {
-    let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-    let (x0, y0) = (vx[a], vy[a]);
-    0.5 * ((vx[b] - x0) * (vy[c] - y0) - (vx[c] - x0) * (vy[b] - y0))
+pub fn tri_area(vxy: &[[f64; 2]], t: [u32; 3]) -> f64 {
+    let ([x0, y0], [xb, yb], [xc, yc]) =
+        (vxy[t[0] as usize], vxy[t[1] as usize], vxy[t[2] as usize]);
+    0.5 * ((xb - x0) * (yc - y0) - (xc - x0) * (yb - y0))
 }
 
 /// Centroid of a triangle [m].
 #[inline]
-pub fn tri_centroid(vx: &[f64], vy: &[f64], t: [u32; 3]) -> [f64; 2] {
-    let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-    [(vx[a] + vx[b] + vx[c]) / 3.0, (vy[a] + vy[b] + vy[c]) / 3.0]
+pub fn tri_centroid(vxy: &[[f64; 2]], t: [u32; 3]) -> [f64; 2] {
+    let ([xa, ya], [xb, yb], [xc, yc]) =
+        (vxy[t[0] as usize], vxy[t[1] as usize], vxy[t[2] as usize]);
+    [(xa + xb + xc) / 3.0, (ya + yb + yc) / 3.0]
+}
+
+/// Serde adapter for [`Mesh::vxy`]: written as two sequences, all x then all y, so the bytes
+/// (postcard concatenates a tuple's elements) are those of the former `vx`, `vy` fields and
+/// existing checkpoints still load.
+mod xy_columns {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[[f64; 2]], s: S) -> Result<S::Ok, S::Error> {
+        let x: Vec<f64> = v.iter().map(|p| p[0]).collect();
+        let y: Vec<f64> = v.iter().map(|p| p[1]).collect();
+        (x, y).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+        let (x, y) = <(Vec<f64>, Vec<f64>)>::deserialize(d)?;
+        if x.len() != y.len() {
+            return Err(D::Error::custom(format!(
+                "mesh vertices: {} x but {} y coordinates",
+                x.len(),
+                y.len()
+            )));
+        }
+        Ok(x.into_iter().zip(y).map(|(x, y)| [x, y]).collect())
+    }
 }

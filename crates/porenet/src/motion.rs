@@ -93,7 +93,7 @@ pub fn move_mesh(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) -> Result<(), 
 /// separate from [`move_mesh`] because flow does not need it every step).
 pub fn update_solid_areas(mesh: &mut Mesh) {
     for i in 0..mesh.solid_tri.len() {
-        mesh.solid_area[i] = tri_area(&mesh.vx, &mesh.vy, mesh.solid_tri[i]);
+        mesh.solid_area[i] = tri_area(&mesh.vxy, mesh.solid_tri[i]);
     }
 }
 
@@ -153,9 +153,8 @@ pub fn needs_remesh(mesh: &Mesh, input: &MeshInput<'_>) -> Result<Option<RemeshR
             }));
         }
     }
-    let (vx, vy) = (&mesh.vx[..], &mesh.vy[..mesh.vx.len()]);
     for i in 0..mesh.solid_tri.len() {
-        if tri_area(vx, vy, mesh.solid_tri[i]) <= f * mesh.build.solid_area[i] {
+        if tri_area(&mesh.vxy, mesh.solid_tri[i]) <= f * mesh.build.solid_area[i] {
             return Ok(Some(RemeshReason::TriangleDegenerate {
                 vp: false,
                 cell: i as u32,

@@ -1,17 +1,18 @@
 //! AVX2 kernels of the per-step motion update (x86-64 only, chosen at run time).
 //!
 //! They compute exactly what the portable loops of [`crate::motion_split`] compute, four
-//! contacts or grains per instruction instead of one or two: the same IEEE operations in the
-//! same order, without fused multiply–adds, so the bits are the same on every machine
+//! contacts, grains or VPs per instruction instead of one or two: the same IEEE operations in
+//! the same order, without fused multiply–adds, so the bits are the same on every machine
 //! (`motion_split::tests::avx2_kernels_give_the_portable_bits`). Why hand-written intrinsics:
 //! the compiler packs these loops only partly (its square roots stay scalar, and so does the
 //! per-grain rotation series), and on the reference specimen the chord ends were nearly half of
-//! the move. The VP area loop was tried too and was not faster: its cost is the six gathered
-//! coordinates per VP, which four lanes do not reduce.
+//! the move. The VP areas gain from the interleaved vertex layout ([`crate::Mesh::vxy`]): a
+//! vertex is one 16-byte load, so two VPs' three corners fill three 256-bit registers.
 //!
-//! Lanes are loaded with `_mm256_set_pd` from indexed slices and stored back lane by lane, so
-//! every access stays bounds-checked and the kernels need no `unsafe` themselves; only the
-//! dispatch, which checks the CPU first, does.
+//! Lanes are loaded with `_mm256_set_pd` (or `_mm_set_pd` of an `[x, y]` pair, which compiles
+//! to one load) from indexed slices and stored back from lane arrays, so every access stays
+//! bounds-checked and the kernels need no `unsafe` themselves; only the dispatch, which checks
+//! the CPU first, does.
 
 use core::arch::x86_64::*;
 
@@ -46,6 +47,18 @@ fn half_of(v: __m256d, hi: usize) -> __m128d {
 
 #[inline]
 #[target_feature(enable = "avx2")]
+fn pairs(p: __m256d, q: __m256d) -> [__m128d; 4] {
+    let (lo, hi) = (_mm256_unpacklo_pd(p, q), _mm256_unpackhi_pd(p, q));
+    [
+        half_of(lo, 0),
+        half_of(hi, 0),
+        half_of(lo, 1),
+        half_of(hi, 1),
+    ]
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
 fn lanes2(v: __m128d) -> [f64; 2] {
     [_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v))]
 }
@@ -57,22 +70,20 @@ fn gather(a: &[f64], i: [usize; 4]) -> __m256d {
 }
 
 /// Grain-pair chord ends, four contacts per step: `pair2` entries `[a, b, v0, v1]`, grain
-/// arrays `g = (x, y, r)`, vertex arrays `vx`, `vy`. Returns how many leading entries (a
+/// arrays `g = (x, y, r)`, vertex positions `vxy`. Returns how many leading entries (a
 /// multiple of 4) it handled and whether a chord vanished. A block with a vanished chord is
 /// redone contact by contact with [`crate::contact::pair_chord_vec`].
 #[target_feature(enable = "avx2")]
 pub(crate) fn pair_chords(
     pair2: &[[u32; 4]],
     g: (&[f64], &[f64], &[f64]),
-    vx: &mut [f64],
-    vy: &mut [f64],
+    vxy: &mut [[f64; 2]],
 ) -> (usize, bool) {
     let mut lost = false;
     // Equal lengths let one bounds check per index cover all three grain arrays (and both
     // vertex arrays).
     let (gx, gy, gr) = g;
     let (gy, gr) = (&gy[..gx.len()], &gr[..gx.len()]);
-    let vy = &mut vy[..vx.len()];
     let one = _mm256_set1_pd(1.0);
     let half = _mm256_set1_pd(0.5);
     let zero = _mm256_setzero_pd();
@@ -100,7 +111,7 @@ pub(crate) fn pair_chords(
             _mm256_cmp_pd::<_CMP_GT_OQ>(q2, zero),
         );
         if _mm256_movemask_pd(ok) != 0b1111 {
-            lost |= fallback(ch, (gx, gy, gr), vx, vy);
+            lost |= fallback(ch, (gx, gy, gr), vxy);
             continue;
         }
         let q = _mm256_sqrt_pd(q2);
@@ -108,16 +119,12 @@ pub(crate) fn pair_chords(
         let fy = _mm256_add_pd(yi, _mm256_mul_pd(k, dy));
         let hx = _mm256_mul_pd(q, dx);
         let hy = _mm256_mul_pd(q, dy);
-        let e0x = lanes(_mm256_add_pd(fx, hy));
-        let e0y = lanes(_mm256_sub_pd(fy, hx));
-        let e1x = lanes(_mm256_sub_pd(fx, hy));
-        let e1y = lanes(_mm256_add_pd(fy, hx));
+        let e0 = pairs(_mm256_add_pd(fx, hy), _mm256_sub_pd(fy, hx));
+        let e1 = pairs(_mm256_sub_pd(fx, hy), _mm256_add_pd(fy, hx));
         for l in 0..4 {
             let (p, q) = (ch[l][2] as usize, ch[l][3] as usize);
-            vx[p] = e0x[l];
-            vy[p] = e0y[l];
-            vx[q] = e1x[l];
-            vy[q] = e1y[l];
+            vxy[p] = lanes2(e0[l]);
+            vxy[q] = lanes2(e1[l]);
         }
     }
     (pair2.len() - blocks.remainder().len(), lost)
@@ -127,10 +134,10 @@ pub(crate) fn pair_chords(
 /// its scalar loads alive for it).
 #[cold]
 #[inline(never)]
-fn fallback(ch: &[[u32; 4]], g: (&[f64], &[f64], &[f64]), vx: &mut [f64], vy: &mut [f64]) -> bool {
+fn fallback(ch: &[[u32; 4]], g: (&[f64], &[f64], &[f64]), vxy: &mut [[f64; 2]]) -> bool {
     let mut lost = false;
     for &c in ch {
-        lost |= crate::motion_split::pair_ends(g, vx, vy, c);
+        lost |= crate::motion_split::pair_ends(g, vxy, c);
     }
     lost
 }
@@ -148,13 +155,11 @@ pub(crate) fn arcs(
     (ux, uy): (&[f64], &[f64]),
     (gx, gy, gr, gt): (&[f64], &[f64], &[f64], &[f64]),
     th0: &[f64],
-    vx: &mut [f64],
-    vy: &mut [f64],
+    vxy: &mut [[f64; 2]],
 ) -> usize {
     use crate::motion_split::{COS_TAYLOR, SIN_TAYLOR, SMALL_ANGLE};
     let n = gx.len();
     let (gy, gr, gt, th0) = (&gy[..n], &gr[..n], &gt[..n], &th0[..n]);
-    let vy = &mut vy[..vx.len()];
     let (ux, uy) = (&ux[..v.len()], &uy[..v.len()]);
     let s = SIN_TAYLOR.map(|x| _mm256_set1_pd(x));
     let c = COS_TAYLOR.map(|x| _mm256_set1_pd(x));
@@ -191,15 +196,6 @@ pub(crate) fn arcs(
         // y come from one packed `c + a·u0 + b·u1`: `x0 + rc·u0 + (−rs)·u1` has the bits of
         // `x0 + rc·u0 − rs·u1` (negation and `p + (−q) = p − q` are exact).
         let nrs = _mm256_sub_pd(_mm256_setzero_pd(), rs);
-        let pairs = |p: __m256d, q: __m256d| {
-            let (lo, hi) = (_mm256_unpacklo_pd(p, q), _mm256_unpackhi_pd(p, q));
-            [
-                half_of(lo, 0),
-                half_of(hi, 0),
-                half_of(lo, 1),
-                half_of(hi, 1),
-            ]
-        };
         let (cxy, axy, bxy) = (pairs(x0, y0), pairs(rc, rs), pairs(nrs, rc));
         for l in 0..4 {
             let i = 4 * b + l;
@@ -209,12 +205,65 @@ pub(crate) fn arcs(
                     _mm_add_pd(cxy[l], _mm_mul_pd(axy[l], _mm_set1_pd(u0))),
                     _mm_mul_pd(bxy[l], _mm_set1_pd(u1)),
                 );
-                let [x, y] = lanes2(p);
-                vx[vi as usize] = x;
-                vy[vi as usize] = y;
+                vxy[vi as usize] = lanes2(p);
             }
         }
         done += 4;
     }
     done
+}
+
+/// `[x_i, y_i, x_j, y_j]` of vertices `i`, `j`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn two(v: &[[f64; 2]], i: u32, j: u32) -> __m256d {
+    let (p, q) = (v[i as usize], v[j as usize]);
+    _mm256_set_m128d(_mm_set_pd(q[1], q[0]), _mm_set_pd(p[1], p[0]))
+}
+
+/// The two products of [`crate::mesh::tri_area`]'s cross product for triangles `p` (lanes 0, 1)
+/// and `q` (lanes 2, 3): `[(x_b − x_0)(y_c − y_0), (y_b − y_0)(x_c − x_0)]` each.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn cross(v: &[[f64; 2]], p: [u32; 3], q: [u32; 3]) -> __m256d {
+    let (a, b, c) = (two(v, p[0], q[0]), two(v, p[1], q[1]), two(v, p[2], q[2]));
+    let d1 = _mm256_sub_pd(b, a);
+    let d2 = _mm256_sub_pd(c, a);
+    _mm256_mul_pd(d1, _mm256_permute_pd::<0b0101>(d2))
+}
+
+/// VP areas, four VPs per step: `tri` the triangles, `vxy` the vertices; writes each VP's area
+/// `a`, volume `V = a·t` and `dV/dt = (V − V_old)·inv_dt` (`vol` holds `V_old` on entry), with
+/// [`crate::mesh::tri_area`]'s operations (the cross product's difference by `hsub`, which
+/// subtracts lane 1 from lane 0 as `tri_area` does). Returns how many leading VPs (a multiple
+/// of 4) it handled.
+#[target_feature(enable = "avx2")]
+pub(crate) fn vp_areas(
+    tri: &[[u32; 3]],
+    v: &[[f64; 2]],
+    (dvdt, vol, area): (&mut [f64], &mut [f64], &mut [f64]),
+    (t, inv_dt): (f64, f64),
+) -> usize {
+    let n = tri.len();
+    let (dvdt, vol, area) = (&mut dvdt[..n], &mut vol[..n], &mut area[..n]);
+    let half = _mm256_set1_pd(0.5);
+    let tt = _mm256_set1_pd(t);
+    let idt = _mm256_set1_pd(inv_dt);
+    let m = n / 4 * 4;
+    for (((t4, d4), v4), a4) in tri[..m]
+        .chunks_exact(4)
+        .zip(dvdt[..m].chunks_exact_mut(4))
+        .zip(vol[..m].chunks_exact_mut(4))
+        .zip(area[..m].chunks_exact_mut(4))
+    {
+        let h = _mm256_hsub_pd(cross(v, t4[0], t4[1]), cross(v, t4[2], t4[3]));
+        let ar = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_mul_pd(half, h));
+        let vn = _mm256_mul_pd(ar, tt);
+        let old = _mm256_set_pd(v4[3], v4[2], v4[1], v4[0]);
+        let dv = _mm256_mul_pd(_mm256_sub_pd(vn, old), idt);
+        d4.copy_from_slice(&lanes(dv));
+        v4.copy_from_slice(&lanes(vn));
+        a4.copy_from_slice(&lanes(ar));
+    }
+    m
 }

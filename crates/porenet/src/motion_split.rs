@@ -210,30 +210,28 @@ fn avx2() -> bool {
     false
 }
 
-/// Chord ends of grain-pair contact `[a, b, v0, v1]` by [`pair_chord_vec`] into `vx`, `vy`;
+/// Chord ends of grain-pair contact `[a, b, v0, v1]` by [`pair_chord_vec`] into `vxy`;
 /// `true` if its chord vanished (the vertices are then left where they were).
 #[inline]
 pub(crate) fn pair_ends(
     (gx, gy, gr): (&[f64], &[f64], &[f64]),
-    vx: &mut [f64],
-    vy: &mut [f64],
+    vxy: &mut [[f64; 2]],
     [a, b, v0, v1]: [u32; 4],
 ) -> bool {
     let (a, b) = (a as usize, b as usize);
     match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
         Some((f, hv, _)) => {
-            let (v0, v1) = (v0 as usize, v1 as usize);
-            [vx[v0], vy[v0]] = chord_end(f, hv, 0);
-            [vx[v1], vy[v1]] = chord_end(f, hv, 1);
+            vxy[v0 as usize] = chord_end(f, hv, 0);
+            vxy[v1 as usize] = chord_end(f, hv, 1);
             false
         }
         None => true,
     }
 }
 
-/// Moves the vertices of one part (`vx`, `vy` are the part's range). Returns `true` if a
+/// Moves the vertices of one part (`vxy` is the part's range). Returns `true` if a
 /// contact chord vanished.
-fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]) -> bool {
+fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool {
     let (input, key) = (cx.input, cx.key);
     let n = input.x.len();
     let th0 = &cx.th0[..n];
@@ -243,9 +241,6 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         &input.radius[..n],
         &input.theta[..n],
     );
-    // Equal lengths let one bounds check per index cover both coordinate arrays.
-    let nv = vx.len();
-    let vy = &mut vy[..nv];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if cx.avx2 {
@@ -257,8 +252,7 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
                 (&part.arc_ux, &part.arc_uy),
                 (gx, gy, gr, gt),
                 th0,
-                vx,
-                vy,
+                vxy,
             )
         };
         done = n;
@@ -275,13 +269,11 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
             .zip(&part.arc_ux[lo..hi])
             .zip(&part.arc_uy[lo..hi])
         {
-            vx[v as usize] = x0 + rc * u0 - rs * u1;
-            vy[v as usize] = y0 + rs * u0 + rc * u1;
+            vxy[v as usize] = [x0 + rc * u0 - rs * u1, y0 + rs * u0 + rc * u1];
         }
     }
     for &(v, g) in &part.centre {
-        vx[v as usize] = gx[g as usize];
-        vy[v as usize] = gy[g as usize];
+        vxy[v as usize] = [gx[g as usize], gy[g as usize]];
     }
     // Chord ends by the build's formulas (`pair_chord_vec`, `wall_chord`, `chord_end`), so a
     // vertex shared with a rebuild is bit-identical.
@@ -291,7 +283,7 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
     if cx.avx2 {
         #[allow(unsafe_code)]
         // SAFETY: as above.
-        let (n, l) = unsafe { crate::motion_avx2::pair_chords(&part.pair2, (gx, gy, gr), vx, vy) };
+        let (n, l) = unsafe { crate::motion_avx2::pair_chords(&part.pair2, (gx, gy, gr), vxy) };
         (done, lost) = (n, l);
     }
     // Two contacts per iteration, lane by lane with `pair_chord_vec`'s operations in its order
@@ -316,7 +308,7 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         // `!(x > 0)` also catches NaN, as `pair_chord_vec`'s `x <= 0` tests return before it.
         if !(d2[0] > 0.0 && d2[1] > 0.0 && q2[0] > 0.0 && q2[1] > 0.0) {
             for &c in ch {
-                lost |= pair_ends((gx, gy, gr), vx, vy, c);
+                lost |= pair_ends((gx, gy, gr), vxy, c);
             }
             continue;
         }
@@ -326,24 +318,20 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         let hx = [q[0] * dx[0], q[1] * dx[1]];
         let hy = [q[0] * dy[0], q[1] * dy[1]];
         let (p0, q0, p1, q1) = (p0 as usize, q0 as usize, p1 as usize, q1 as usize);
-        vx[p0] = fx[0] + hy[0];
-        vy[p0] = fy[0] - hx[0];
-        vx[q0] = fx[0] - hy[0];
-        vy[q0] = fy[0] + hx[0];
-        vx[p1] = fx[1] + hy[1];
-        vy[p1] = fy[1] - hx[1];
-        vx[q1] = fx[1] - hy[1];
-        vy[q1] = fy[1] + hx[1];
+        vxy[p0] = [fx[0] + hy[0], fy[0] - hx[0]];
+        vxy[q0] = [fx[0] - hy[0], fy[0] + hx[0]];
+        vxy[p1] = [fx[1] + hy[1], fy[1] - hx[1]];
+        vxy[q1] = [fx[1] - hy[1], fy[1] + hx[1]];
     }
     for &c in pairs.remainder() {
-        lost |= pair_ends((gx, gy, gr), vx, vy, c);
+        lost |= pair_ends((gx, gy, gr), vxy, c);
     }
     for &[a, b, v, side] in &part.pair1 {
         let (a, b) = (a as usize, b as usize);
         match pair_chord_vec(gx[a], gy[a], gr[a], gx[b], gy[b], gr[b]) {
             Some((f, hv, _)) => {
                 let v = v as usize;
-                [vx[v], vy[v]] = chord_end(f, hv, side as u8);
+                vxy[v] = chord_end(f, hv, side as u8);
             }
             None => lost = true,
         }
@@ -353,12 +341,10 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
         match wall_chord(gx[a], gy[a], gr[a], w, input.walls.position(w)) {
             Some((f, nn, h)) => {
                 if v0 != NONE {
-                    vx[v0 as usize] = f[0] + h * nn[1];
-                    vy[v0 as usize] = f[1] - h * nn[0];
+                    vxy[v0 as usize] = [f[0] + h * nn[1], f[1] - h * nn[0]];
                 }
                 if v1 != NONE {
-                    vx[v1 as usize] = f[0] - h * nn[1];
-                    vy[v1 as usize] = f[1] + h * nn[0];
+                    vxy[v1 as usize] = [f[0] - h * nn[1], f[1] + h * nn[0]];
                 }
             }
             None => lost = true,
@@ -368,13 +354,12 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]
     for &v in &part.other {
         let v = v as usize;
         let p = match key[part.lo as usize + v] {
-            VKey::Triple(gs) => triple_position(input, gs, [vx[v], vy[v]]),
+            VKey::Triple(gs) => triple_position(input, gs, vxy[v]),
             VKey::Corner(a, b) => corner_position(&input.walls, a, b),
             VKey::SlotEnd(s) => [if s == 0 { slo } else { shi }, input.walls.y_min],
-            _ => [vx[v], vy[v]],
+            _ => vxy[v],
         };
-        vx[v] = p[0];
-        vy[v] = p[1];
+        vxy[v] = p;
     }
     lost
 }
@@ -391,20 +376,19 @@ struct Ctx<'m, 'i> {
     avx2: bool,
 }
 
-/// Moves the parts `parts` (covering vertices `parts[0].lo..`, the ranges `vx`, `vy`), halving
+/// Moves the parts `parts` (covering vertices `parts[0].lo..`, the range `vxy`), halving
 /// the list over `rayon::join`. Returns `true` if a contact chord vanished in any part.
-fn move_parts(parts: &[MotionPart], cx: &Ctx<'_, '_>, vx: &mut [f64], vy: &mut [f64]) -> bool {
+fn move_parts(parts: &[MotionPart], cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool {
     match parts {
         [] => false,
-        [one] => move_part(one, cx, vx, vy),
+        [one] => move_part(one, cx, vxy),
         _ => {
             let mid = parts.len() / 2;
             let at = (parts[mid].lo - parts[0].lo) as usize;
-            let (xa, xb) = vx.split_at_mut(at);
-            let (ya, yb) = vy.split_at_mut(at);
+            let (va, vb) = vxy.split_at_mut(at);
             let (la, lb) = rayon::join(
-                || move_parts(&parts[..mid], cx, xa, ya),
-                || move_parts(&parts[mid..], cx, xb, yb),
+                || move_parts(&parts[..mid], cx, va),
+                || move_parts(&parts[mid..], cx, vb),
             );
             la || lb
         }
@@ -422,48 +406,31 @@ struct VpOut<'a> {
 /// split into `parts` chunks over `rayon::join` (each VP is written by its own chunk only).
 fn vp_update(
     tri: &[[u32; 3]],
-    vx: &[f64],
-    vy: &[f64],
+    vxy: &[[f64; 2]],
     out: VpOut<'_>,
     (t, inv_dt): (f64, f64),
-    parts: usize,
+    (parts, avx2): (usize, bool),
 ) {
     if parts <= 1 {
-        // Equal lengths let one bounds check per index cover both coordinate arrays.
-        let vy = &vy[..vx.len()];
         let n = tri.len();
         let (dv, vo, ar) = (&mut out.dvdt[..n], &mut out.volume[..n], &mut out.area[..n]);
-        // Two VPs per iteration, lane by lane with `tri_area`'s operations in its order (the
-        // same bits), which lets the compiler pair the arithmetic in SSE2 registers.
-        let pairs = n / 2;
-        for (((t2, d2), v2), a2) in tri[..2 * pairs]
-            .chunks_exact(2)
-            .zip(dv.chunks_exact_mut(2))
-            .zip(vo.chunks_exact_mut(2))
-            .zip(ar.chunks_exact_mut(2))
-        {
-            let (p, q) = (t2[0].map(|i| i as usize), t2[1].map(|i| i as usize));
-            let (x0, y0) = ([vx[p[0]], vx[q[0]]], [vy[p[0]], vy[q[0]]]);
-            let (xb, yb) = ([vx[p[1]], vx[q[1]]], [vy[p[1]], vy[q[1]]]);
-            let (xc, yc) = ([vx[p[2]], vx[q[2]]], [vy[p[2]], vy[q[2]]]);
-            let a = [
-                0.5 * ((xb[0] - x0[0]) * (yc[0] - y0[0]) - (xc[0] - x0[0]) * (yb[0] - y0[0])),
-                0.5 * ((xb[1] - x0[1]) * (yc[1] - y0[1]) - (xc[1] - x0[1]) * (yb[1] - y0[1])),
-            ];
-            let v = [a[0] * t, a[1] * t];
-            // Whole-chunk reads and writes, so the compiler keeps the lanes packed.
-            let old: [f64; 2] = [v2[0], v2[1]];
-            d2.copy_from_slice(&[(v[0] - old[0]) * inv_dt, (v[1] - old[1]) * inv_dt]);
-            v2.copy_from_slice(&v);
-            a2.copy_from_slice(&a);
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            #[allow(unsafe_code)]
+            // SAFETY: `avx2` is `motion_avx2::available()` (see `move_split_with`).
+            let m = unsafe {
+                crate::motion_avx2::vp_areas(tri, vxy, (&mut *dv, &mut *vo, &mut *ar), (t, inv_dt))
+            };
+            done = m;
         }
-        for (((&tv, dvdt), vol), area) in tri[2 * pairs..]
+        for (((&tv, dvdt), vol), area) in tri[done..]
             .iter()
-            .zip(dv[2 * pairs..].iter_mut())
-            .zip(vo[2 * pairs..].iter_mut())
-            .zip(ar[2 * pairs..].iter_mut())
+            .zip(dv[done..].iter_mut())
+            .zip(vo[done..].iter_mut())
+            .zip(ar[done..].iter_mut())
         {
-            let a = tri_area(vx, vy, tv);
+            let a = tri_area(vxy, tv);
             let v = a * t;
             *dvdt = (v - *vol) * inv_dt;
             *vol = v;
@@ -484,7 +451,7 @@ fn vp_update(
                 volume: va,
                 area: aa,
             };
-            vp_update(ta, vx, vy, o, (t, inv_dt), half)
+            vp_update(ta, vxy, o, (t, inv_dt), (half, avx2))
         },
         || {
             let o = VpOut {
@@ -492,7 +459,7 @@ fn vp_update(
                 volume: vb,
                 area: ab,
             };
-            vp_update(tb, vx, vy, o, (t, inv_dt), parts - half)
+            vp_update(tb, vxy, o, (t, inv_dt), (parts - half, avx2))
         },
     );
 }
@@ -507,7 +474,7 @@ pub(crate) fn update_positions_split(mesh: &mut Mesh, input: &MeshInput<'_>) {
 /// [`crate::motion_avx2::available`] is not).
 fn update_positions_with(mesh: &mut Mesh, input: &MeshInput<'_>, avx2: bool) {
     if mesh.motion_split.is_none() {
-        mesh.motion_split = Some(split_motion(&mesh.motion, n_parts(mesh.vx.len())));
+        mesh.motion_split = Some(split_motion(&mesh.motion, n_parts(mesh.vxy.len())));
     }
     let parts = mesh.motion_split.as_deref().unwrap_or(&[]);
     let cx = Ctx {
@@ -517,7 +484,7 @@ fn update_positions_with(mesh: &mut Mesh, input: &MeshInput<'_>, avx2: bool) {
         slot: mesh.params.slot.extent(),
         avx2,
     };
-    mesh.lost_contact = move_parts(parts, &cx, &mut mesh.vx, &mut mesh.vy);
+    mesh.lost_contact = move_parts(parts, &cx, &mut mesh.vxy);
 }
 
 /// [`update_positions_split`], then the VP areas, volumes and `dV/dt` (over as many chunks as
@@ -537,11 +504,10 @@ fn move_split_with(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64, avx2: bool) 
     };
     vp_update(
         &mesh.vp_tri,
-        &mesh.vx,
-        &mesh.vy,
+        &mesh.vxy,
         out,
         (mesh.params.thickness, 1.0 / dt),
-        parts,
+        (parts, avx2),
     );
 }
 
@@ -575,7 +541,7 @@ mod tests {
     }
 
     /// The AVX2 kernels (chord ends four contacts at a time, arc rotations four grains at a
-    /// time) give bit for bit the portable loops' vertices, VP arrays and lost-chord flag, on a
+    /// time, VP areas four VPs at a time) give bit for bit the portable loops' vertices, VP arrays and lost-chord flag, on a
     /// moved dense packing that also takes both kernels' fallbacks: one contact pulled apart
     /// until its chord vanishes, and grains rotated past the series' 0.1 rad.
     #[test]
@@ -589,14 +555,14 @@ mod tests {
         let run = |q: &crate::packing::Packing, avx2: bool| {
             let mut m = base.clone();
             move_split_with(&mut m, &q.input(), 1e-8, avx2);
-            let arrays = [&m.vx, &m.vy, &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(|v| f(v));
+            let arrays = [m.vxy.as_flattened(), &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(f);
             (arrays, m.lost_contact)
         };
         let plain = run(&q, false);
         assert!(!plain.1);
         assert!(plain.0[0]
             .iter()
-            .zip(&base.vx)
+            .zip(base.vxy.as_flattened())
             .any(|(a, b)| *a != b.to_bits()));
         assert_eq!(run(&q, true), plain, "small moves");
         // A grain-pair contact in the middle of the list, its second grain moved away along
@@ -636,7 +602,7 @@ mod tests {
             m.motion_split = Some(split_motion(&m.motion, parts));
             move_split(&mut m, &q.input(), 1e-8);
             let f = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
-            let arrays = [&m.vx, &m.vy, &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(|v| f(v));
+            let arrays = [m.vxy.as_flattened(), &m.vp_area, &m.vp_volume, &m.vp_dvdt].map(f);
             (arrays, m.lost_contact)
         };
         // The cuts do split contacts across parts (the one-end path is exercised).
@@ -647,7 +613,7 @@ mod tests {
         // The move really moved the vertices (so the comparison is not of unchanged arrays).
         assert!(one.0[0]
             .iter()
-            .zip(&base.vx)
+            .zip(base.vxy.as_flattened())
             .any(|(a, b)| *a != b.to_bits()));
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(3)
@@ -763,8 +729,7 @@ mod tests {
                 if let Some((f, hv, _)) = pair_chord_vec(x[a], y[a], r[a], x[b], y[b], r[b]) {
                     for (side, v) in [(0, v0), (1, v1)] {
                         let e = chord_end(f, hv, side);
-                        assert_eq!(m.vx[v as usize].to_bits(), e[0].to_bits());
-                        assert_eq!(m.vy[v as usize].to_bits(), e[1].to_bits());
+                        assert_eq!(m.vxy[v as usize].map(f64::to_bits), e.map(f64::to_bits));
                     }
                 }
             }

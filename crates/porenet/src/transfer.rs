@@ -143,7 +143,7 @@ fn vertex_map(okeys: &[u128], nkeys: &[u128]) -> Vec<u32> {
 }
 
 fn tri_pts(m: &Mesh, t: [u32; 3]) -> [[f64; 2]; 3] {
-    t.map(|v| [m.vx[v as usize], m.vy[v as usize]])
+    t.map(|v| m.vxy[v as usize])
 }
 
 /// Relative area agreement required to accept a key match as identical (both meshes compute
@@ -441,7 +441,7 @@ pub fn transfer_map(old: &Mesh, new: &Mesh) -> TransferMap {
 fn nearest_cell(m: &Mesh, tris: &[[u32; 3]], c: [f64; 2]) -> u32 {
     let mut best = (f64::INFINITY, 0u32);
     for (j, &t) in tris.iter().enumerate() {
-        let q = tri_centroid(&m.vx, &m.vy, t);
+        let q = tri_centroid(&m.vxy, t);
         let d = (q[0] - c[0]).powi(2) + (q[1] - c[1]).powi(2);
         if d < best.0 {
             best = (d, j as u32);
@@ -537,7 +537,7 @@ pub fn remesh_and_transfer(
     update_positions(mesh, input)?;
     crate::motion::update_solid_areas(mesh);
     for i in 0..mesh.n_vp() {
-        mesh.vp_area[i] = crate::mesh::tri_area(&mesh.vx, &mesh.vy, mesh.vp_tri[i]);
+        mesh.vp_area[i] = crate::mesh::tri_area(&mesh.vxy, mesh.vp_tri[i]);
     }
     let mut new = crate::build::build_mesh(input, &mesh.params)?;
     let mut map = transfer_map(mesh, &new);

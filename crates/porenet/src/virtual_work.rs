@@ -49,7 +49,7 @@ fn rigid_with(key: &VKey, g: u32) -> bool {
 impl VirtualWork {
     /// The shared solid cells of `mesh` at its current vertex positions.
     pub fn new(mesh: &Mesh) -> Self {
-        let nv = mesh.vx.len();
+        let nv = mesh.vxy.len();
         let key = &mesh.motion.key;
         // The VP that owns each non-rigid vertex: S2S end VPs first (with the fallbacks of
         // `s2s_mean_pressure`), then the first VP triangle that holds the vertex.
@@ -139,7 +139,7 @@ impl VirtualWork {
                 out.w.push(w);
             }
             out.start.push(out.vp.len() as u32);
-            out.area_ref.push(tri_area(&mesh.vx, &mesh.vy, *tri));
+            out.area_ref.push(tri_area(&mesh.vxy, *tri));
         }
         out
     }
@@ -150,13 +150,11 @@ impl VirtualWork {
         out.clear();
         out.resize(mesh.n_vp(), 0.0);
         let t = mesh.params.thickness;
-        // Equal lengths let one bounds check per index cover every array.
-        let vx = &mesh.vx[..];
-        let vy = &mesh.vy[..vx.len()];
+        // Equal lengths let one bounds check per index cover both arrays.
         let (vp, w) = (&self.vp[..], &self.w[..self.vp.len()]);
         let mut q = 0usize;
         for (j, (&tri, &a_ref)) in self.tri.iter().zip(&self.area_ref).enumerate() {
-            let da = (tri_area(vx, vy, tri) - a_ref) * t;
+            let da = (tri_area(&mesh.vxy, tri) - a_ref) * t;
             let end = self.start[j + 1] as usize;
             while q < end {
                 out[vp[q] as usize] += w[q] * da;
@@ -188,16 +186,15 @@ impl VirtualWork {
             });
         }
         let t = mesh.params.thickness;
-        let nv = mesh.vx.len();
-        // Equal lengths let one bounds check per index cover every array.
-        let (vx, vy) = (&mesh.vx[..nv], &mesh.vy[..nv]);
+        let nv = mesh.vxy.len();
+        let vxy = &mesh.vxy[..];
         // Per vertex: Σ over its triangles of w·t·∂A/∂v, in the caller's reused buffer.
         let mut fbuf = std::mem::take(&mut out.scratch.0);
         fbuf.clear();
         fbuf.resize(nv, [0.0f64; 2]);
         let f = &mut fbuf[..nv];
         for (&tri, &p) in mesh.vp_tri.iter().zip(vp_pressure) {
-            add_area_gradient(vx, vy, f, tri, 0.5 * p * t);
+            add_area_gradient(vxy, f, tri, 0.5 * p * t);
         }
         let (vp, wq) = (&self.vp[..], &self.w[..self.vp.len()]);
         let mut q = 0usize;
@@ -205,7 +202,7 @@ impl VirtualWork {
             let end = self.start[j + 1] as usize;
             let w: f64 = (q..end).map(|q| wq[q] * vp_pressure[vp[q] as usize]).sum();
             q = end;
-            add_area_gradient(vx, vy, f, tri, 0.5 * w * t);
+            add_area_gradient(vxy, f, tri, 0.5 * w * t);
         }
         let f = &fbuf[..nv];
         out.fx.clear();
@@ -228,7 +225,8 @@ impl VirtualWork {
                 let fv = f[v];
                 sx += fv[0];
                 sy += fv[1];
-                sm += (vx[v] - x0) * fv[1] - (vy[v] - y0) * fv[0];
+                let [x, y] = vxy[v];
+                sm += (x - x0) * fv[1] - (y - y0) * fv[0];
             }
             fx[g] = sx;
             fy[g] = sy;
@@ -257,7 +255,8 @@ impl VirtualWork {
                     continue;
                 }
                 let v = v as usize;
-                let s = if (vx[v] - foot[0]) * ep[0] + (vy[v] - foot[1]) * ep[1] >= 0.0 {
+                let [x, y] = vxy[v];
+                let s = if (x - foot[0]) * ep[0] + (y - foot[1]) * ep[1] >= 0.0 {
                     1.0
                 } else {
                     -1.0
@@ -291,7 +290,8 @@ impl VirtualWork {
                     continue;
                 }
                 let v = v as usize;
-                let sg = if (vx[v] - foot[0]) * tau[0] + (vy[v] - foot[1]) * tau[1] >= 0.0 {
+                let [x, y] = vxy[v];
+                let sg = if (x - foot[0]) * tau[0] + (y - foot[1]) * tau[1] >= 0.0 {
                     1.0
                 } else {
                     -1.0
@@ -324,7 +324,7 @@ impl VirtualWork {
                         } else {
                             (g, gx[g], gy[g] + sgn * eps)
                         };
-                        pos[side] = triple_position_moved(input, gens, [vx[v], vy[v]], moved);
+                        pos[side] = triple_position_moved(input, gens, vxy[v], moved);
                     }
                     grad[dir] = ((pos[0][0] - pos[1][0]) * f[v][0]
                         + (pos[0][1] - pos[1][1]) * f[v][1])
@@ -346,10 +346,9 @@ impl VirtualWork {
 /// Adds `h·∂(2A)/∂v` of triangle `tri` to the three vertex entries of `f` (`2A` the doubled
 /// signed area, so `h = w·t/2` gives `w·t·∂A/∂v`). Always inlined into the triangle loops.
 #[inline(always)]
-fn add_area_gradient(vx: &[f64], vy: &[f64], f: &mut [[f64; 2]], tri: [u32; 3], h: f64) {
+fn add_area_gradient(vxy: &[[f64; 2]], f: &mut [[f64; 2]], tri: [u32; 3], h: f64) {
     let [a, b, c] = tri.map(|v| v as usize);
-    let (xa, xb, xc) = (vx[a], vx[b], vx[c]);
-    let (ya, yb, yc) = (vy[a], vy[b], vy[c]);
+    let ([xa, ya], [xb, yb], [xc, yc]) = (vxy[a], vxy[b], vxy[c]);
     f[a][0] += h * (yb - yc);
     f[a][1] += h * (xc - xb);
     f[b][0] += h * (yc - ya);
@@ -378,7 +377,7 @@ fn slot_correction(
         }
         let ga = mesh.contacts.a[c] as usize;
         let (v0, v1) = (s.v0[k] as usize, s.v1[k] as usize);
-        let (x0, x1) = (mesh.vx[v0], mesh.vx[v1]);
+        let (x0, x1) = (mesh.vxy[v0][0], mesh.vxy[v1][0]);
         let (lo, hi) = (x0.min(x1), x0.max(x1));
         let (ol, oh) = (lo.max(slo), hi.min(shi));
         if oh <= ol || hi <= lo {

@@ -70,8 +70,11 @@ pub fn segment_volume_changes(
     out.clear();
     out.resize(mesh.n_vp(), 0.0);
     let t = mesh.params.thickness;
-    let (vx, vy) = (&mesh.vx, &mesh.vy);
-    let rel = |v: u32, g: usize| [vx[v as usize] - input.x[g], vy[v as usize] - input.y[g]];
+    let vxy = &mesh.vxy;
+    let rel = |v: u32, g: usize| {
+        let [x, y] = vxy[v as usize];
+        [x - input.x[g], y - input.y[g]]
+    };
     // Work of a unit-pressure force `f` at arm `r` on grain g.
     let work = |g: usize, f: [f64; 2], r: [f64; 2]| -> f64 {
         f[0] * d.dx[g] + f[1] * d.dy[g] + (r[0] * f[1] - r[1] * f[0]) * d.dtheta[g]
@@ -114,7 +117,7 @@ pub fn segment_volume_changes(
                 // On the slot part of a bottom cut the reservoir pressure replaces the VPs'.
                 let len = crate::mesh::len2(ex, ey);
                 if slot && w == Wall::Bottom && len > 0.0 {
-                    let (x0, x1) = (vx[s.v0[k] as usize], vx[s.v1[k] as usize]);
+                    let (x0, x1) = (vxy[s.v0[k] as usize][0], vxy[s.v1[k] as usize][0]);
                     let (lo, hi) = (x0.min(x1), x0.max(x1));
                     let (ol, oh) = (lo.max(slo), hi.min(shi));
                     if oh > ol {

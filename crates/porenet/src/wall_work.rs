@@ -18,7 +18,7 @@ use crate::solid_region::{triple_position, VKey};
 pub(crate) fn wall_forces(mesh: &Mesh, input: &MeshInput<'_>, f: &[[f64; 2]]) -> [f64; 4] {
     // Generalised force on each wall's coordinate (x for left/right, y for bottom/top).
     let mut g = [0.0f64; 4];
-    let (vx, vy) = (&mesh.vx, &mesh.vy);
+    let vxy = &mesh.vxy;
     let (gx, gy, gr) = (input.x, input.y, input.radius);
     let mo = &mesh.motion;
     let axis = |w: Wall| usize::from(matches!(w, Wall::Bottom | Wall::Top));
@@ -38,7 +38,8 @@ pub(crate) fn wall_forces(mesh: &Mesh, input: &MeshInput<'_>, f: &[[f64; 2]]) ->
                 continue;
             }
             let v = v as usize;
-            let sg = if (vx[v] - foot[0]) * tau[0] + (vy[v] - foot[1]) * tau[1] >= 0.0 {
+            let [x, y] = vxy[v];
+            let sg = if (x - foot[0]) * tau[0] + (y - foot[1]) * tau[1] >= 0.0 {
                 1.0
             } else {
                 -1.0
@@ -72,7 +73,7 @@ pub(crate) fn wall_forces(mesh: &Mesh, input: &MeshInput<'_>, f: &[[f64; 2]]) ->
                     for (side, sgn) in [(0, 1.0), (1, -1.0)] {
                         let walls = shifted(input.walls, w, sgn * eps);
                         let inp = MeshInput { walls, ..*input };
-                        pos[side] = triple_position(&inp, gens, [vx[v], vy[v]]);
+                        pos[side] = triple_position(&inp, gens, vxy[v]);
                     }
                     g[w as usize] += ((pos[0][0] - pos[1][0]) * f[v][0]
                         + (pos[0][1] - pos[1][1]) * f[v][1])

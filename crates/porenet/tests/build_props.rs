@@ -270,8 +270,7 @@ fn build_is_deterministic_across_thread_counts() {
             .install(|| build_mesh(&p.input(), &prm).unwrap())
     };
     let (a, b) = (build(1), build(2));
-    assert_eq!(a.vx, b.vx);
-    assert_eq!(a.vy, b.vy);
+    assert_eq!(a.vxy, b.vxy);
     assert_eq!(a.vp_tri, b.vp_tri);
     assert_eq!(a.solid_tri, b.solid_tri);
     assert_eq!(a.t2t, b.t2t);

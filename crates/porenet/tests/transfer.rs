@@ -347,14 +347,14 @@ fn moved_vertices_match_a_rebuild() {
             m.solid_tri, fresh.solid_tri,
             "seed {seed}: topology changed"
         );
-        for v in 0..m.vx.len() {
+        for v in 0..m.vxy.len() {
             // Arc vertices: the build's offsets rotated by a Taylor series vs the grid angle
             // evaluated directly, both on ~1e-2 m coordinates (ulp 2e-18 m); 1e-15 m allows a few
             // hundred ulps and is 1e-12 of the grain size. Other vertices use the build's own
             // formulas.
-            let d = (m.vx[v] - fresh.vx[v])
+            let d = (m.vxy[v][0] - fresh.vxy[v][0])
                 .abs()
-                .max((m.vy[v] - fresh.vy[v]).abs());
+                .max((m.vxy[v][1] - fresh.vxy[v][1]).abs());
             assert!(d < 1e-15, "seed {seed}: vertex {v} off by {d:e} m");
         }
         for i in 0..m.n_vp() {
