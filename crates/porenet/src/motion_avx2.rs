@@ -10,9 +10,9 @@
 //! vertex is one 16-byte load, so two VPs' three corners fill three 256-bit registers.
 //!
 //! Lanes are loaded with `_mm256_set_pd` (or `_mm_set_pd` of an `[x, y]` pair, which compiles
-//! to one load) from indexed slices and stored back from lane arrays, so every access stays
-//! bounds-checked and the kernels need no `unsafe` themselves; only the dispatch, which checks
-//! the CPU first, does.
+//! to one load) from indexed slices and stored back from lane arrays. Every access is
+//! bounds-checked except the VP kernel's vertex reads, whose indices are checked once per call
+//! ([`vp_areas`]); the dispatch, which checks the CPU first, is the other `unsafe`.
 
 use core::arch::x86_64::*;
 
@@ -214,19 +214,29 @@ pub(crate) fn arcs(
 }
 
 /// `[x_i, y_i, x_j, y_j]` of vertices `i`, `j`.
+///
+/// # Safety
+/// `i` and `j` are below `v.len()`.
+#[allow(unsafe_code)]
 #[inline]
 #[target_feature(enable = "avx2")]
-fn two(v: &[[f64; 2]], i: u32, j: u32) -> __m256d {
-    let (p, q) = (v[i as usize], v[j as usize]);
+unsafe fn two(v: &[[f64; 2]], i: u32, j: u32) -> __m256d {
+    // SAFETY: the caller's.
+    let (p, q) = unsafe { (*v.get_unchecked(i as usize), *v.get_unchecked(j as usize)) };
     _mm256_set_m128d(_mm_set_pd(q[1], q[0]), _mm_set_pd(p[1], p[0]))
 }
 
 /// The two products of [`crate::mesh::tri_area`]'s cross product for triangles `p` (lanes 0, 1)
 /// and `q` (lanes 2, 3): `[(x_b − x_0)(y_c − y_0), (y_b − y_0)(x_c − x_0)]` each.
+///
+/// # Safety
+/// Every index of `p` and `q` is below `v.len()`.
+#[allow(unsafe_code)]
 #[inline]
 #[target_feature(enable = "avx2")]
-fn cross(v: &[[f64; 2]], p: [u32; 3], q: [u32; 3]) -> __m256d {
-    let (a, b, c) = (two(v, p[0], q[0]), two(v, p[1], q[1]), two(v, p[2], q[2]));
+unsafe fn cross(v: &[[f64; 2]], p: [u32; 3], q: [u32; 3]) -> __m256d {
+    // SAFETY: the caller's.
+    let (a, b, c) = unsafe { (two(v, p[0], q[0]), two(v, p[1], q[1]), two(v, p[2], q[2])) };
     let d1 = _mm256_sub_pd(b, a);
     let d2 = _mm256_sub_pd(c, a);
     _mm256_mul_pd(d1, _mm256_permute_pd::<0b0101>(d2))
@@ -236,7 +246,13 @@ fn cross(v: &[[f64; 2]], p: [u32; 3], q: [u32; 3]) -> __m256d {
 /// `a`, volume `V = a·t` and `dV/dt = (V − V_old)·inv_dt` (`vol` holds `V_old` on entry), with
 /// [`crate::mesh::tri_area`]'s operations (the cross product's difference by `hsub`, which
 /// subtracts lane 1 from lane 0 as `tri_area` does). Returns how many leading VPs (a multiple
-/// of 4) it handled.
+/// of 4) it handled: none if a vertex index is out of range, which the caller's bounds-checked
+/// loop then reports.
+///
+/// The vertex reads are unchecked, after one pass that finds the largest index: twelve bounds
+/// checks per four VPs were a sixth of this loop's instructions (−1.1 µs of ≈ 6.7 on the
+/// reference specimen), the pass costs ≈ 0.2 µs.
+#[allow(unsafe_code)]
 #[target_feature(enable = "avx2")]
 pub(crate) fn vp_areas(
     tri: &[[u32; 3]],
@@ -246,6 +262,11 @@ pub(crate) fn vp_areas(
 ) -> usize {
     let n = tri.len();
     let (dvdt, vol, area) = (&mut dvdt[..n], &mut vol[..n], &mut area[..n]);
+    // A max reduction, which the compiler vectorises (an early-exit `any` it does not).
+    let top = tri.as_flattened().iter().fold(0, |m, &i| m.max(i));
+    if !tri.is_empty() && top as usize >= v.len() {
+        return 0;
+    }
     let half = _mm256_set1_pd(0.5);
     let tt = _mm256_set1_pd(t);
     let idt = _mm256_set1_pd(inv_dt);
@@ -256,7 +277,9 @@ pub(crate) fn vp_areas(
         .zip(vol[..m].chunks_exact_mut(4))
         .zip(area[..m].chunks_exact_mut(4))
     {
-        let h = _mm256_hsub_pd(cross(v, t4[0], t4[1]), cross(v, t4[2], t4[3]));
+        // SAFETY: every index is at most `top`, below `v.len()`.
+        let (c01, c23) = unsafe { (cross(v, t4[0], t4[1]), cross(v, t4[2], t4[3])) };
+        let h = _mm256_hsub_pd(c01, c23);
         let ar = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_mul_pd(half, h));
         let vn = _mm256_mul_pd(ar, tt);
         let old = _mm256_set_pd(v4[3], v4[2], v4[1], v4[0]);
@@ -266,4 +289,45 @@ pub(crate) fn vp_areas(
         a4.copy_from_slice(&lanes(ar));
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`vp_areas`] gives `tri_area`'s bits on valid triangles, and touches nothing (returning
+    /// 0, so the caller's checked loop reports the index) when one index is out of range: its
+    /// reads are unchecked, so the range check is what keeps them in bounds.
+    #[test]
+    #[allow(unsafe_code)]
+    fn vp_areas_checks_the_indices_first() {
+        if !available() {
+            return;
+        }
+        let v: Vec<[f64; 2]> = (0..9)
+            .map(|i| [0.1 * (i as f64).sin() + i as f64, 0.3 * (i * i) as f64])
+            .collect();
+        let mut tri = vec![[0, 1, 2], [2, 3, 4], [5, 6, 7], [8, 0, 4], [1, 5, 8]];
+        let run = |tri: &[[u32; 3]]| {
+            let (mut d, mut vol, mut a) = (vec![7.0; 5], vec![1.0; 5], vec![7.0; 5]);
+            // SAFETY: the test returned above unless this CPU has AVX2.
+            let n = unsafe { vp_areas(tri, &v, (&mut d, &mut vol, &mut a), (2.0, 0.5)) };
+            (n, d, vol, a)
+        };
+        let (n, d, vol, a) = run(&tri);
+        assert_eq!(n, 4);
+        for i in 0..4 {
+            let ar = crate::mesh::tri_area(&v, tri[i]);
+            assert_eq!(a[i].to_bits(), ar.to_bits());
+            assert_eq!(vol[i].to_bits(), (ar * 2.0).to_bits());
+            assert_eq!(d[i].to_bits(), ((ar * 2.0 - 1.0) * 0.5).to_bits());
+        }
+        assert_eq!(
+            (d[4], vol[4], a[4]),
+            (7.0, 1.0, 7.0),
+            "the fifth VP is the caller's"
+        );
+        tri[2][1] = 9;
+        assert_eq!(run(&tri), (0, vec![7.0; 5], vec![1.0; 5], vec![7.0; 5]));
+    }
 }
