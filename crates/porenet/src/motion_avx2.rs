@@ -69,10 +69,64 @@ fn gather(a: &[f64], i: [usize; 4]) -> __m256d {
     _mm256_set_pd(a[i[3]], a[i[2]], a[i[1]], a[i[0]])
 }
 
+/// [`gather`] without bounds checks.
+///
+/// # Safety
+/// Every index of `i` is below `a.len()`.
+#[allow(unsafe_code)]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn gather_unchecked(a: &[f64], i: [usize; 4]) -> __m256d {
+    // SAFETY: the caller's.
+    unsafe {
+        _mm256_set_pd(
+            *a.get_unchecked(i[3]),
+            *a.get_unchecked(i[2]),
+            *a.get_unchecked(i[1]),
+            *a.get_unchecked(i[0]),
+        )
+    }
+}
+
+/// The largest entry of each of the four columns of `rows` (zeros if empty): two rows per
+/// `vpmaxud` (written out: the compiler's own vectorisation of the fold transposes the rows
+/// first, at three times the instructions).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn column_max(rows: &[[u32; 4]]) -> [u32; 4] {
+    let mut acc = _mm256_setzero_si256();
+    let mut pairs = rows.chunks_exact(2);
+    for c in &mut pairs {
+        let [p, q] = [c[0], c[1]].map(|r| r.map(|x| x as i32));
+        let v = _mm256_set_epi32(q[3], q[2], q[1], q[0], p[3], p[2], p[1], p[0]);
+        acc = _mm256_max_epu32(acc, v);
+    }
+    let m = _mm_max_epu32(
+        _mm256_castsi256_si128(acc),
+        _mm256_extracti128_si256::<1>(acc),
+    );
+    let mut top = [
+        _mm_extract_epi32::<0>(m),
+        _mm_extract_epi32::<1>(m),
+        _mm_extract_epi32::<2>(m),
+        _mm_extract_epi32::<3>(m),
+    ]
+    .map(|x| x as u32);
+    for r in pairs.remainder() {
+        top = [0, 1, 2, 3].map(|k| top[k].max(r[k]));
+    }
+    top
+}
+
 /// Grain-pair chord ends, four contacts per step: `pair2` entries `[a, b, v0, v1]`, grain
 /// arrays `g = (x, y, r)`, vertex positions `vxy`. Returns how many leading entries (a
 /// multiple of 4) it handled and whether a chord vanished. A block with a vanished chord is
-/// redone contact by contact with [`crate::contact::pair_chord_vec`].
+/// redone contact by contact with [`crate::contact::pair_chord_vec`]. Handles none if an index
+/// is out of range (the caller's checked loop then reports it).
+///
+/// Its grain reads and vertex writes are unchecked, after one pass for the largest indices
+/// (as in [`vp_areas`]): sixteen bounds checks per four contacts.
+#[allow(unsafe_code)]
 #[target_feature(enable = "avx2")]
 pub(crate) fn pair_chords(
     pair2: &[[u32; 4]],
@@ -80,10 +134,14 @@ pub(crate) fn pair_chords(
     vxy: &mut [[f64; 2]],
 ) -> (usize, bool) {
     let mut lost = false;
-    // Equal lengths let one bounds check per index cover all three grain arrays (and both
-    // vertex arrays).
     let (gx, gy, gr) = g;
     let (gy, gr) = (&gy[..gx.len()], &gr[..gx.len()]);
+    let top = column_max(pair2);
+    if !pair2.is_empty()
+        && (top[0].max(top[1]) as usize >= gx.len() || top[2].max(top[3]) as usize >= vxy.len())
+    {
+        return (0, false);
+    }
     let one = _mm256_set1_pd(1.0);
     let half = _mm256_set1_pd(0.5);
     let zero = _mm256_setzero_pd();
@@ -91,8 +149,17 @@ pub(crate) fn pair_chords(
     for ch in &mut blocks {
         let ia = [0, 1, 2, 3].map(|l| ch[l][0] as usize);
         let ib = [0, 1, 2, 3].map(|l| ch[l][1] as usize);
-        let (xi, yi, ri) = (gather(gx, ia), gather(gy, ia), gather(gr, ia));
-        let (xj, yj, rj) = (gather(gx, ib), gather(gy, ib), gather(gr, ib));
+        // SAFETY: grain indices are at most `top[0]` or `top[1]`, below the arrays' length.
+        let (xi, yi, ri, xj, yj, rj) = unsafe {
+            (
+                gather_unchecked(gx, ia),
+                gather_unchecked(gy, ia),
+                gather_unchecked(gr, ia),
+                gather_unchecked(gx, ib),
+                gather_unchecked(gy, ib),
+                gather_unchecked(gr, ib),
+            )
+        };
         // `contact::pair_chord_vec`, operation for operation.
         let dx = _mm256_sub_pd(xj, xi);
         let dy = _mm256_sub_pd(yj, yi);
@@ -123,8 +190,11 @@ pub(crate) fn pair_chords(
         let e1 = pairs(_mm256_sub_pd(fx, hy), _mm256_add_pd(fy, hx));
         for l in 0..4 {
             let (p, q) = (ch[l][2] as usize, ch[l][3] as usize);
-            vxy[p] = lanes2(e0[l]);
-            vxy[q] = lanes2(e1[l]);
+            // SAFETY: vertex indices are at most `top[2]` or `top[3]`, below `vxy.len()`.
+            unsafe {
+                *vxy.get_unchecked_mut(p) = lanes2(e0[l]);
+                *vxy.get_unchecked_mut(q) = lanes2(e1[l]);
+            }
         }
     }
     (pair2.len() - blocks.remainder().len(), lost)
@@ -142,8 +212,9 @@ fn fallback(ch: &[[u32; 4]], g: (&[f64], &[f64], &[f64]), vxy: &mut [[f64; 2]]) 
     lost
 }
 
-/// Arc vertices, four grains per step: grain `grain[i]`'s vertices are entries
-/// `start[i]..start[i + 1]` of `v` (vertex) and `u = (ux, uy)` (build-time unit offsets);
+/// Arc vertices and centres, four grains per step: grain `grain[i]`'s vertices are entries
+/// `start[i]..start[i + 1]` of `v` (vertex) and `u = (ux, uy)` (build-time unit offsets), its
+/// centre vertex `centre[i]` ([`crate::mesh::NONE`] if none);
 /// `g = (x, y, r, θ)` the grains, `th0` their build orientations. Each grain's rotation is
 /// `motion_split::small_sin_cos` of `θ − θ₀` in four lanes. Returns how many leading grains (a
 /// multiple of 4) it handled; a block with a rotation beyond the series' range is left to the
@@ -151,7 +222,7 @@ fn fallback(ch: &[[u32; 4]], g: (&[f64], &[f64], &[f64]), vxy: &mut [[f64; 2]]) 
 #[allow(clippy::type_complexity)]
 #[target_feature(enable = "avx2")]
 pub(crate) fn arcs(
-    (grain, start, v): (&[u32], &[u32], &[u32]),
+    (grain, start, v, centre): (&[u32], &[u32], &[u32], &[u32]),
     (ux, uy): (&[f64], &[f64]),
     (gx, gy, gr, gt): (&[f64], &[f64], &[f64], &[f64]),
     th0: &[f64],
@@ -199,6 +270,9 @@ pub(crate) fn arcs(
         let (cxy, axy, bxy) = (pairs(x0, y0), pairs(rc, rs), pairs(nrs, rc));
         for l in 0..4 {
             let i = 4 * b + l;
+            if centre[i] != crate::mesh::NONE {
+                vxy[centre[i] as usize] = lanes2(cxy[l]);
+            }
             let (lo, hi) = (start[i] as usize, start[i + 1] as usize);
             for ((&vi, &u0), &u1) in v[lo..hi].iter().zip(&ux[lo..hi]).zip(&uy[lo..hi]) {
                 let p = _mm_add_pd(
@@ -329,5 +403,66 @@ mod tests {
         );
         tri[2][1] = 9;
         assert_eq!(run(&tri), (0, vec![7.0; 5], vec![1.0; 5], vec![7.0; 5]));
+    }
+
+    /// [`column_max`] is the per-column maximum (odd and even row counts, empty), and
+    /// [`pair_chords`] writes nothing when a grain or vertex index is out of range.
+    #[test]
+    #[allow(unsafe_code)]
+    fn pair_chords_checks_the_indices_first() {
+        if !available() {
+            return;
+        }
+        let rows: Vec<[u32; 4]> = (0..9u32)
+            .map(|i| [i * 7 % 5, (i * 3 + 1) % 8, 100 - i, i * i])
+            .collect();
+        for n in [0, 1, 2, 8, 9] {
+            let want = rows[..n].iter().fold([0; 4], |m: [u32; 4], r| {
+                [0, 1, 2, 3].map(|k| m[k].max(r[k]))
+            });
+            // SAFETY: the test returned above unless this CPU has AVX2.
+            assert_eq!(unsafe { column_max(&rows[..n]) }, want, "{n} rows");
+        }
+        // Four pairs of unit discs 1.5 apart on a line: every chord exists.
+        let gx: Vec<f64> = (0..8).map(|i| 1.5 * i as f64).collect();
+        let (gy, gr) = (vec![0.0; 8], vec![1.0; 8]);
+        let mut pair2: Vec<[u32; 4]> = (0..4)
+            .map(|k| [2 * k, 2 * k + 1, 2 * k, 2 * k + 1])
+            .collect();
+        let run = |pair2: &[[u32; 4]]| {
+            let mut v = vec![[9.0, 9.0]; 8];
+            // SAFETY: as above.
+            let r = unsafe { pair_chords(pair2, (&gx, &gy, &gr), &mut v) };
+            (r, v)
+        };
+        let (r, v) = run(&pair2);
+        assert_eq!(r, (4, false));
+        // The chord of two unit circles 1.5 apart: x = 0.75 from the first, half-length √0.4375.
+        let h = 0.4375f64.sqrt();
+        for k in 0..4 {
+            let x = 1.5 * (2 * k) as f64 + 0.75;
+            let (e0, e1) = (v[2 * k], v[2 * k + 1]);
+            assert!(
+                (e0[0] - x).abs() < 1e-14 && (e0[1] + h).abs() < 1e-14,
+                "{e0:?}"
+            );
+            assert!(
+                (e1[0] - x).abs() < 1e-14 && (e1[1] - h).abs() < 1e-14,
+                "{e1:?}"
+            );
+        }
+        pair2[3][1] = 8;
+        assert_eq!(
+            run(&pair2),
+            ((0, false), vec![[9.0, 9.0]; 8]),
+            "grain index 8 of 8"
+        );
+        pair2[3][1] = 7;
+        pair2[2][3] = 8;
+        assert_eq!(
+            run(&pair2),
+            ((0, false), vec![[9.0, 9.0]; 8]),
+            "vertex index 8 of 8"
+        );
     }
 }

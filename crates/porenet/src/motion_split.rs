@@ -39,7 +39,10 @@ pub(crate) struct MotionPart {
     arc_v: Vec<u32>,
     arc_ux: Vec<f64>,
     arc_uy: Vec<f64>,
-    /// Grain centres: local vertex, grain.
+    /// The centre vertex (local) of grain `arc_grain[i]`, [`NONE`] if it is in another part:
+    /// written with the grain's arc vertices, whose rotation set-up already holds the centre.
+    arc_centre: Vec<u32>,
+    /// The other grain centres (grains without arc vertices in the range): local vertex, grain.
     centre: Vec<(u32, u32)>,
     /// Grain pairs with both chord ends in the range: `[a, b, v0, v1]` (local vertices).
     pair2: Vec<[u32; 4]>,
@@ -114,9 +117,16 @@ pub(crate) fn split_motion(mo: &VertexMotion, n_parts: usize) -> Vec<MotionPart>
             part.arc_start.push(part.arc_v.len() as u32);
         }
     }
+    for part in &mut parts {
+        part.arc_centre = vec![NONE; part.arc_grain.len()];
+    }
     for &(v, g) in &mo.centre {
         let part = &mut parts[part_of(v)];
-        part.centre.push((v - part.lo, g));
+        // `arc_grain` is in increasing grain order.
+        match part.arc_grain.binary_search(&g) {
+            Ok(i) => part.arc_centre[i] = v - part.lo,
+            Err(_) => part.centre.push((v - part.lo, g)),
+        }
     }
     for &[a, b, v0, v1] in &mo.pair {
         let (p0, p1) = (
@@ -248,7 +258,12 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool 
         // SAFETY: `cx.avx2` is `motion_avx2::available()`, so this CPU has AVX2.
         let n = unsafe {
             crate::motion_avx2::arcs(
-                (&part.arc_grain, &part.arc_start, &part.arc_v),
+                (
+                    &part.arc_grain,
+                    &part.arc_start,
+                    &part.arc_v,
+                    &part.arc_centre,
+                ),
                 (&part.arc_ux, &part.arc_uy),
                 (gx, gy, gr, gt),
                 th0,
@@ -263,6 +278,9 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool 
         let r = gr[g];
         let (rc, rs) = (r * c, r * s);
         let (x0, y0) = (gx[g], gy[g]);
+        if part.arc_centre[i] != NONE {
+            vxy[part.arc_centre[i] as usize] = [x0, y0];
+        }
         let (lo, hi) = (part.arc_start[i] as usize, part.arc_start[i + 1] as usize);
         for ((&v, &u0), &u1) in part.arc_v[lo..hi]
             .iter()
