@@ -11,8 +11,10 @@
 //!
 //! Lanes are loaded with `_mm256_set_pd` (or `_mm_set_pd` of an `[x, y]` pair, which compiles
 //! to one load) from indexed slices and stored back from lane arrays. Every access is
-//! bounds-checked except the VP kernel's vertex reads, whose indices are checked once per call
-//! ([`vp_areas`]); the dispatch, which checks the CPU first, is the other `unsafe`.
+//! bounds-checked except the VP kernel's vertex reads and the chord kernel's grain reads and
+//! vertex writes, whose indices are range-checked once per call, before the loop
+//! ([`vp_areas`], [`pair_chords`]); the dispatch, which checks the CPU first, is the other
+//! `unsafe`.
 
 use core::arch::x86_64::*;
 
