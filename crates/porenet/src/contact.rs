@@ -105,13 +105,17 @@ pub(crate) fn pair_chord_vec(
         return None;
     }
     let inv = 1.0 / d2;
-    // k = a/d = (d² + r_i² − r_j²)/(2d²); q² = h²/d² = r_i²/d² − k².
-    let k = (d2 + ri * ri - rj * rj) * (0.5 * inv);
-    let q2 = ri * ri * inv - k * k;
+    // k = a/d = k′/d² with k′ = (d² + r_i² − r_j²)/2, and q = h/d = √(r_i²·d² − k′²)/d²: the
+    // division and the square root do not wait for each other (the motion update's chord
+    // kernel is bound by that chain, docs/performance/porenet.md "Session 18").
+    let ri2 = ri * ri;
+    let kp = (d2 + ri2 - rj * rj) * 0.5;
+    let q2 = ri2 * d2 - kp * kp;
     if q2 <= 0.0 {
         return None;
     }
-    let q = q2.sqrt();
+    let k = kp * inv;
+    let q = q2.sqrt() * inv;
     Some(([xi + k * dx, yi + k * dy], [q * dx, q * dy], q))
 }
 

@@ -148,6 +148,7 @@ pub(crate) fn pair_chords(
     let half = _mm256_set1_pd(0.5);
     let zero = _mm256_setzero_pd();
     let mut blocks = pair2.chunks_exact(4);
+    let mut pending: Option<Pending<'_>> = None;
     for ch in &mut blocks {
         let ia = [0, 1, 2, 3].map(|l| ch[l][0] as usize);
         let ib = [0, 1, 2, 3].map(|l| ch[l][1] as usize);
@@ -168,11 +169,12 @@ pub(crate) fn pair_chords(
         let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
         let inv = _mm256_div_pd(one, d2);
         let ri2 = _mm256_mul_pd(ri, ri);
-        let k = _mm256_mul_pd(
+        let kp = _mm256_mul_pd(
             _mm256_sub_pd(_mm256_add_pd(d2, ri2), _mm256_mul_pd(rj, rj)),
-            _mm256_mul_pd(half, inv),
+            half,
         );
-        let q2 = _mm256_sub_pd(_mm256_mul_pd(ri2, inv), _mm256_mul_pd(k, k));
+        let q2 = _mm256_sub_pd(_mm256_mul_pd(ri2, d2), _mm256_mul_pd(kp, kp));
+        let k = _mm256_mul_pd(kp, inv);
         // Ordered "greater than": false for NaN, as `pair_chord_vec`'s `<= 0` tests return
         // before using it.
         let ok = _mm256_and_pd(
@@ -180,26 +182,54 @@ pub(crate) fn pair_chords(
             _mm256_cmp_pd::<_CMP_GT_OQ>(q2, zero),
         );
         if _mm256_movemask_pd(ok) != 0b1111 {
+            if let Some(p) = pending.take() {
+                // SAFETY: vertex indices are at most `top[2]` or `top[3]`, below `vxy.len()`.
+                unsafe { chord_store(p, vxy) };
+            }
             lost |= fallback(ch, (gx, gy, gr), vxy);
             continue;
         }
-        let q = _mm256_sqrt_pd(q2);
+        let q = _mm256_mul_pd(_mm256_sqrt_pd(q2), inv);
         let fx = _mm256_add_pd(xi, _mm256_mul_pd(k, dx));
         let fy = _mm256_add_pd(yi, _mm256_mul_pd(k, dy));
-        let hx = _mm256_mul_pd(q, dx);
-        let hy = _mm256_mul_pd(q, dy);
-        let e0 = pairs(_mm256_add_pd(fx, hy), _mm256_sub_pd(fy, hx));
-        let e1 = pairs(_mm256_sub_pd(fx, hy), _mm256_add_pd(fy, hx));
-        for l in 0..4 {
-            let (p, q) = (ch[l][2] as usize, ch[l][3] as usize);
-            // SAFETY: vertex indices are at most `top[2]` or `top[3]`, below `vxy.len()`.
-            unsafe {
-                *vxy.get_unchecked_mut(p) = lanes2(e0[l]);
-                *vxy.get_unchecked_mut(q) = lanes2(e1[l]);
-            }
+        // Software-pipelined: the previous block's ends are stored now, so their operations,
+        // whose square root has long finished, do not wait in the scheduler behind this one's.
+        if let Some(p) = pending.replace((ch, q, fx, fy, dx, dy)) {
+            // SAFETY: as in the fallback branch.
+            unsafe { chord_store(p, vxy) };
         }
     }
+    if let Some(p) = pending {
+        // SAFETY: as in the fallback branch.
+        unsafe { chord_store(p, vxy) };
+    }
     (pair2.len() - blocks.remainder().len(), lost)
+}
+
+/// A block of [`pair_chords`] whose ends are not stored yet: its rows, `q`, the feet `fx`, `fy`
+/// and the centre offsets `dx`, `dy`.
+type Pending<'a> = (&'a [[u32; 4]], __m256d, __m256d, __m256d, __m256d, __m256d);
+
+/// Stores a [`Pending`] block's chord ends.
+///
+/// # Safety
+/// Every vertex index of its rows is below `vxy.len()`.
+#[allow(unsafe_code)]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn chord_store((ch, q, fx, fy, dx, dy): Pending<'_>, vxy: &mut [[f64; 2]]) {
+    let hx = _mm256_mul_pd(q, dx);
+    let hy = _mm256_mul_pd(q, dy);
+    let e0 = pairs(_mm256_add_pd(fx, hy), _mm256_sub_pd(fy, hx));
+    let e1 = pairs(_mm256_sub_pd(fx, hy), _mm256_add_pd(fy, hx));
+    for l in 0..4 {
+        let (p, q) = (ch[l][2] as usize, ch[l][3] as usize);
+        // SAFETY: the caller's.
+        unsafe {
+            *vxy.get_unchecked_mut(p) = lanes2(e0[l]);
+            *vxy.get_unchecked_mut(q) = lanes2(e1[l]);
+        }
+    }
 }
 
 /// A block with a vanished chord, contact by contact (out of line, so the kernel does not keep

@@ -318,11 +318,14 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool 
         let d2 = [dx[0] * dx[0] + dy[0] * dy[0], dx[1] * dx[1] + dy[1] * dy[1]];
         let inv = [1.0 / d2[0], 1.0 / d2[1]];
         let ri2 = [ri[0] * ri[0], ri[1] * ri[1]];
-        let k = [
-            (d2[0] + ri2[0] - rj[0] * rj[0]) * (0.5 * inv[0]),
-            (d2[1] + ri2[1] - rj[1] * rj[1]) * (0.5 * inv[1]),
+        let kp = [
+            (d2[0] + ri2[0] - rj[0] * rj[0]) * 0.5,
+            (d2[1] + ri2[1] - rj[1] * rj[1]) * 0.5,
         ];
-        let q2 = [ri2[0] * inv[0] - k[0] * k[0], ri2[1] * inv[1] - k[1] * k[1]];
+        let q2 = [
+            ri2[0] * d2[0] - kp[0] * kp[0],
+            ri2[1] * d2[1] - kp[1] * kp[1],
+        ];
         // `!(x > 0)` also catches NaN, as `pair_chord_vec`'s `x <= 0` tests return before it.
         if !(d2[0] > 0.0 && d2[1] > 0.0 && q2[0] > 0.0 && q2[1] > 0.0) {
             for &c in ch {
@@ -330,7 +333,8 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool 
             }
             continue;
         }
-        let q = [q2[0].sqrt(), q2[1].sqrt()];
+        let k = [kp[0] * inv[0], kp[1] * inv[1]];
+        let q = [q2[0].sqrt() * inv[0], q2[1].sqrt() * inv[1]];
         let fx = [xi[0] + k[0] * dx[0], xi[1] + k[1] * dx[1]];
         let fy = [yi[0] + k[0] * dy[0], yi[1] + k[1] * dy[1]];
         let hx = [q[0] * dx[0], q[1] * dx[1]];
