@@ -379,7 +379,22 @@ impl ExplicitSolver {
     }
 
     /// Advances the state by `dt` [s], sub-cycling at the stability limit if needed.
+    ///
+    /// Runs on a thread of rayon's pool (entered once per call, a no-op when called from one):
+    /// the sub-step's four parallel regions then start from a pool thread instead of each
+    /// handing its work from the calling thread to the pool and waiting to be woken.
     pub fn step(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ExplicitOptions,
+    ) -> Result<ExplicitReport, FlowError> {
+        rayon::scope(|_| self.step_in_pool(net, st, fl, dt, opt))
+    }
+
+    fn step_in_pool(
         &mut self,
         net: &Network,
         st: &mut FlowState,
