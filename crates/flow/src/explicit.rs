@@ -36,6 +36,7 @@ use crate::state::{
     par_rows, predict_split, EdgeCounts, FlowState, Prior, ReservoirFluid, VpCoefficients,
     VpRowsMut, VP_CHUNK,
 };
+use crate::vex;
 use rayon::prelude::*;
 
 /// Largest relative change of the mixture modulus per sub-step (see the module docs).
@@ -152,27 +153,32 @@ impl ExplicitSolver {
             .par_chunks_mut(VP_CHUNK)
             .enumerate()
             .for_each(|(k, mob)| {
-                let i0 = k * VP_CHUNK;
-                let n = mob.len();
-                let (aq, ap, rq, rp) = (
-                    &aq[i0..i0 + n],
-                    &ap[i0..i0 + n],
-                    &rq[i0..i0 + n],
-                    &rp[i0..i0 + n],
-                );
-                for m in 0..n {
-                    let (q, p) = (aq[m], ap[m]);
-                    let (gq, gp) = if p == 0.0 {
-                        (q * q * q * i12q, 0.0)
-                    } else if q == 0.0 {
-                        (0.0, p * p * p * i12p)
-                    } else {
-                        // h²·α_q·α_p/(4(μ_q h_p + μ_p h_q)) per h³, times h_q resp. h_p.
-                        let s = q * p / (4.0 * (mu_q * p + mu_p * q));
-                        (q * q * q * i12q + s * q, p * p * p * i12p + s * p)
-                    };
-                    mob[m] = [rq[m] * gq, rp[m] * gp];
-                }
+                vex::dispatch(
+                    #[inline(always)]
+                    move || {
+                        let i0 = k * VP_CHUNK;
+                        let n = mob.len();
+                        let (aq, ap, rq, rp) = (
+                            &aq[i0..i0 + n],
+                            &ap[i0..i0 + n],
+                            &rq[i0..i0 + n],
+                            &rp[i0..i0 + n],
+                        );
+                        for m in 0..n {
+                            let (q, p) = (aq[m], ap[m]);
+                            let (gq, gp) = if p == 0.0 {
+                                (q * q * q * i12q, 0.0)
+                            } else if q == 0.0 {
+                                (0.0, p * p * p * i12p)
+                            } else {
+                                // h²·α_q·α_p/(4(μ_q h_p + μ_p h_q)) per h³, times h_q resp. h_p.
+                                let s = q * p / (4.0 * (mu_q * p + mu_p * q));
+                                (q * q * q * i12q + s * q, p * p * p * i12p + s * p)
+                            };
+                            mob[m] = [rq[m] * gq, rp[m] * gp];
+                        }
+                    },
+                )
             });
         let (pr, mob) = (&st.pressure, &self.mob);
         self.cw
@@ -181,27 +187,32 @@ impl ExplicitSolver {
             .zip(st.flux_p.par_chunks_mut(CH_CHUNK))
             .enumerate()
             .for_each(|(k, ((cw, fq), fp))| {
-                let c0 = k * CH_CHUNK;
-                let m = cw.len();
-                let (a, b, h, tl) = (
-                    &a[c0..c0 + m],
-                    &b[c0..c0 + m],
-                    &h[c0..c0 + m],
-                    &tl[c0..c0 + m],
-                );
-                for c in 0..m {
-                    let (ia, ib) = (a[c] as usize, b[c] as usize);
-                    let dp = pr[ia] - pr[ib];
-                    let up = if dp >= 0.0 { ia } else { ib };
-                    let [lq, lp] = mob[up];
-                    let h3tl = h[c] * h[c] * h[c] * tl[c];
-                    let w_q = lq * h3tl;
-                    let w_p = lp * h3tl;
-                    let (f_q, f_p) = (w_q * dp, w_p * dp);
-                    cw[c] = [f_q, f_p, w_q, w_p];
-                    fq[c] = f_q;
-                    fp[c] = f_p;
-                }
+                vex::dispatch(
+                    #[inline(always)]
+                    move || {
+                        let c0 = k * CH_CHUNK;
+                        let m = cw.len();
+                        let (a, b, h, tl) = (
+                            &a[c0..c0 + m],
+                            &b[c0..c0 + m],
+                            &h[c0..c0 + m],
+                            &tl[c0..c0 + m],
+                        );
+                        for c in 0..m {
+                            let (ia, ib) = (a[c] as usize, b[c] as usize);
+                            let dp = pr[ia] - pr[ib];
+                            let up = if dp >= 0.0 { ia } else { ib };
+                            let [lq, lp] = mob[up];
+                            let h3tl = h[c] * h[c] * h[c] * tl[c];
+                            let w_q = lq * h3tl;
+                            let w_p = lp * h3tl;
+                            let (f_q, f_p) = (w_q * dp, w_p * dp);
+                            cw[c] = [f_q, f_p, w_q, w_p];
+                            fq[c] = f_q;
+                            fp[c] = f_p;
+                        }
+                    },
+                )
             });
         let lv = net.link_vp();
         let lr = net.link_reservoir();
@@ -242,74 +253,81 @@ impl ExplicitSolver {
             .zip(self.net_p.par_chunks_mut(VP_CHUNK))
             .enumerate()
             .map(|(k, (net_q, net_p))| {
-                let i0 = k * VP_CHUNK;
-                let len = net_q.len();
-                // Chunk-local views of exactly `len` (+1) entries: no per-array bounds checks.
-                let ptr = &ptr[i0..i0 + len + 1];
-                let lptr = &lptr[i0..i0 + len + 1];
-                let vr = i0..i0 + len;
-                let (m_q, m_p, dq, dp) = (
-                    &st.m_q[vr.clone()],
-                    &st.m_p[vr.clone()],
-                    &st.dp_dm_q[vr.clone()],
-                    &st.dp_dm_p[vr.clone()],
-                );
-                let (vol, bk, dvdt, ap) = (
-                    &st.volume[vr.clone()],
-                    &st.bulk_modulus[vr.clone()],
-                    &st.dvdt[vr.clone()],
-                    &st.alpha_p[vr],
-                );
-                let mut best = (0.0, i0);
-                for (m, (nq_out, np_out)) in net_q.iter_mut().zip(net_p.iter_mut()).enumerate() {
-                    let i = i0 + m;
-                    let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) =
-                        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-                    for &e in &adj[ptr[m] as usize..ptr[m + 1] as usize] {
-                        let x = cw[(e >> 1) as usize];
-                        // ±1 is exact: the same sums as negating the a→b flux.
-                        let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
-                        let (fq, fp) = (sign * x[0], sign * x[1]);
-                        nq += fq;
-                        np += fp;
-                        swq += x[2];
-                        swp += x[3];
-                        oq += (-fq).max(0.0);
-                        op += (-fp).max(0.0);
-                    }
-                    for &l in &lidx[lptr[m] as usize..lptr[m + 1] as usize] {
-                        let l = l as usize;
-                        let (fq, fp) = (st.link_flux_q[l], st.link_flux_p[l]);
-                        nq += fq;
-                        np += fp;
-                        swq += lwq[l];
-                        swp += lwp[l];
-                        oq += (-fq).max(0.0);
-                        op += (-fp).max(0.0);
-                    }
-                    *nq_out = nq;
-                    *np_out = np;
-                    let local = VpLocal {
-                        m_q: m_q[m],
-                        m_p: m_p[m],
-                        dp_dm_q: dq[m],
-                        dp_dm_p: dp[m],
-                        volume: vol[m],
-                        bulk_modulus: bk[m],
-                        dvdt: dvdt[m],
-                        alpha_p: ap[m],
-                    };
-                    let g = [nq, np, swq, swp, oq, op];
-                    let r = vp_rate(fl, st, i, inv_safety, g, &local);
-                    if r > best.0 {
-                        best = (r, i);
-                    }
-                }
-                if best.0 > 0.0 {
-                    best
-                } else {
-                    (0.0, 0)
-                }
+                vex::dispatch(
+                    #[inline(always)]
+                    move || {
+                        let i0 = k * VP_CHUNK;
+                        let len = net_q.len();
+                        // Chunk-local views of exactly `len` (+1) entries: no per-array bounds checks.
+                        let ptr = &ptr[i0..i0 + len + 1];
+                        let lptr = &lptr[i0..i0 + len + 1];
+                        let vr = i0..i0 + len;
+                        let (m_q, m_p, dq, dp) = (
+                            &st.m_q[vr.clone()],
+                            &st.m_p[vr.clone()],
+                            &st.dp_dm_q[vr.clone()],
+                            &st.dp_dm_p[vr.clone()],
+                        );
+                        let (vol, bk, dvdt, ap) = (
+                            &st.volume[vr.clone()],
+                            &st.bulk_modulus[vr.clone()],
+                            &st.dvdt[vr.clone()],
+                            &st.alpha_p[vr],
+                        );
+                        let mut best = (0.0, i0);
+                        for (m, (nq_out, np_out)) in
+                            net_q.iter_mut().zip(net_p.iter_mut()).enumerate()
+                        {
+                            let i = i0 + m;
+                            let (mut nq, mut np, mut swq, mut swp, mut oq, mut op) =
+                                (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+                            for &e in &adj[ptr[m] as usize..ptr[m + 1] as usize] {
+                                let x = cw[(e >> 1) as usize];
+                                // ±1 is exact: the same sums as negating the a→b flux.
+                                let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
+                                let (fq, fp) = (sign * x[0], sign * x[1]);
+                                nq += fq;
+                                np += fp;
+                                swq += x[2];
+                                swp += x[3];
+                                oq += (-fq).max(0.0);
+                                op += (-fp).max(0.0);
+                            }
+                            for &l in &lidx[lptr[m] as usize..lptr[m + 1] as usize] {
+                                let l = l as usize;
+                                let (fq, fp) = (st.link_flux_q[l], st.link_flux_p[l]);
+                                nq += fq;
+                                np += fp;
+                                swq += lwq[l];
+                                swp += lwp[l];
+                                oq += (-fq).max(0.0);
+                                op += (-fp).max(0.0);
+                            }
+                            *nq_out = nq;
+                            *np_out = np;
+                            let local = VpLocal {
+                                m_q: m_q[m],
+                                m_p: m_p[m],
+                                dp_dm_q: dq[m],
+                                dp_dm_p: dp[m],
+                                volume: vol[m],
+                                bulk_modulus: bk[m],
+                                dvdt: dvdt[m],
+                                alpha_p: ap[m],
+                            };
+                            let g = [nq, np, swq, swp, oq, op];
+                            let r = vp_rate(fl, st, i, inv_safety, g, &local);
+                            if r > best.0 {
+                                best = (r, i);
+                            }
+                        }
+                        if best.0 > 0.0 {
+                            best
+                        } else {
+                            (0.0, 0)
+                        }
+                    },
+                )
             })
             .reduce(|| (0.0, 0usize), pick);
         (
@@ -477,7 +495,7 @@ impl ExplicitSolver {
 /// The inverse explicit limit `1/Δt_i` of VP `i` [1/s] (with the safety factor θ given as
 /// `1/θ`) from its gathered sums `[net_q, net_p, Σw_q, Σw_p, out_q, out_p]`: the largest of
 /// the convex-combination, linearisation and positivity rates (module docs); 0 if unbounded.
-#[inline]
+#[inline(always)]
 fn vp_rate(
     fl: &Fluids,
     st: &FlowState,
@@ -559,8 +577,22 @@ fn absent_pair(
 
 /// The sub-step's VP update of one range of rows: masses and volume advanced by `dt` with the
 /// gathered net fluxes `net_q`, `net_p` (indexed by VP), then the phase split. Returns the
-/// split iterations and edge counts of the range.
+/// split iterations and edge counts of the range. Compiled for AVX2 where the CPU has it
+/// ([`crate::vex`]).
 fn update_rows(
+    r: VpRowsMut<'_>,
+    net_q: &[f64],
+    net_p: &[f64],
+    dt: f64,
+) -> Result<(u64, EdgeCounts), FlowError> {
+    vex::dispatch(
+        #[inline(always)]
+        move || update_rows_impl(r, net_q, net_p, dt),
+    )
+}
+
+#[inline(always)]
+fn update_rows_impl(
     r: VpRowsMut<'_>,
     net_q: &[f64],
     net_p: &[f64],
@@ -692,5 +724,70 @@ pub(crate) fn absent_dp_dm(fl: &Fluids, st: &FlowState, i: usize, branch: Branch
         Ok(rho) if rho > 0.0 => k / rho,
         // No root on that branch (liquid below its spinodal): the ideal-gas value bounds it.
         _ => ideal.max(k / eos.max_density()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sub-cycled steps with injection from `aq` (liquid fraction per VP) and a shrinking
+    /// volume: the final state and the reports.
+    fn run(aq_of: impl Fn(usize) -> f64) -> (FlowState, Vec<ExplicitReport>) {
+        let fl = Fluids::table1();
+        let s = crate::synthetic::reference_like(40, 40, 7);
+        let net = &s.network;
+        let n = net.n_vp();
+        let p: Vec<f64> = (0..n)
+            .map(|i| 15e6 + 0.3e6 * ((i as f64) * 0.37).sin())
+            .collect();
+        let aq: Vec<f64> = (0..n).map(aq_of).collect();
+        let dvdt: Vec<f64> = (0..n)
+            .map(|i| -1e-3 * s.volume[i] * (i % 3) as f64)
+            .collect();
+        let mut st =
+            FlowState::from_pressure(net, &fl, s.volume.clone(), dvdt, &p, &aq, vec![343.15; n])
+                .unwrap();
+        let mut ex = ExplicitSolver::new(net);
+        let opt = ExplicitOptions::default();
+        let (lim, _) = ex.stability_limit(net, &mut st, &fl, opt.safety).unwrap();
+        let reports = (0..4)
+            .map(|_| ex.step(net, &mut st, &fl, 3.3 * lim, &opt).unwrap())
+            .collect();
+        (st, reports)
+    }
+
+    /// The AVX2 copies of the sub-step's kernels ([`crate::vex`]) give the bits of the
+    /// baseline copies, for a two-phase and a liquid-filled network (the two fast paths of the
+    /// VP update). On a CPU without AVX2 both runs would take the baseline copy; the test
+    /// checks that an AVX2 CPU does run the AVX2 copy.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx2_copies_give_the_baseline_bits() {
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::env::var("POREFRAC_NO_AVX2").map_or(true, |v| v != "1")
+        {
+            assert!(
+                vex::available(),
+                "the AVX2 copies are not chosen on an AVX2 CPU"
+            );
+        }
+        let two_phase = |i: usize| 0.3 + 0.6 * ((i % 7) as f64 / 7.0);
+        let liquid = |_: usize| 1.0;
+        for (name, aq) in [
+            ("two-phase", two_phase as fn(usize) -> f64),
+            ("liquid", liquid),
+        ] {
+            let (fast, rf) = run(aq);
+            vex::force_baseline(true);
+            let (base, rb) = run(aq);
+            vex::force_baseline(false);
+            assert!(rb.iter().all(|r| r.substeps >= 2), "{name}: not sub-cycled");
+            assert_eq!(rf, rb, "{name}: reports differ");
+            assert!(
+                fast == base,
+                "{name}: states differ between the AVX2 and baseline copies"
+            );
+        }
     }
 }

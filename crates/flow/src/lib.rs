@@ -19,6 +19,7 @@ pub mod network;
 pub mod phase_split;
 mod split_memo;
 pub mod state;
+mod vex;
 
 pub use aperture::ApertureLaw;
 pub use channel_flow::{layer_conductances, poiseuille_flow, reynolds, two_layer, TwoLayerFlow};

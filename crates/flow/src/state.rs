@@ -819,7 +819,7 @@ impl<'a> VpRowsMut<'a> {
 
     /// The same rows with every slice cut to exactly `len()` entries, so that after inlining
     /// the compiler can drop the per-array bounds checks of a `0..len()` loop.
-    #[inline]
+    #[inline(always)]
     pub fn exact(self) -> Self {
         let n = self.m_q.len();
         Self {
@@ -845,7 +845,7 @@ impl<'a> VpRowsMut<'a> {
     }
 
     /// The prior state of local row `k`.
-    #[inline]
+    #[inline(always)]
     pub fn prior(&self, k: usize) -> Prior {
         Prior {
             m_q: self.m_q[k],
@@ -864,7 +864,7 @@ impl<'a> VpRowsMut<'a> {
     }
 
     /// Stores a phase split into local row `k` (the caller counts its edge state).
-    #[inline]
+    #[inline(always)]
     pub fn store(&mut self, k: usize, s: &PhaseSplit) {
         self.pressure[k] = s.pressure;
         self.alpha_q[k] = s.alpha_q;
