@@ -32,6 +32,17 @@ impl VpCoefficients {
     }
 }
 
+/// [`FlowState::coef_t`]: a cache, equal to any other (two states with the same coefficient
+/// records are equal whether or not their caches are filled).
+#[derive(Clone, Debug, Default)]
+struct CoefTemperatures(Vec<f64>);
+
+impl PartialEq for CoefTemperatures {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// A fingerprint of the fluid constants the cache was built with.
 fn fluids_key(fl: &Fluids) -> [f64; 10] {
     let (q, p) = (&fl.liquid, &fl.gas);
@@ -158,6 +169,11 @@ pub struct FlowState {
     pub injected_p: f64,
     coef: Vec<VpCoefficients>,
     coef_key: [f64; 10],
+    /// `coef[i].t` of every VP, contiguous, so the per-step check reads 8 bytes per VP instead
+    /// of one ~200-byte coefficient record (the records outgrow the L2 cache at the reference
+    /// size). A cache of `coef`: not serialised, and ignored by `==`.
+    #[serde(skip)]
+    coef_t: CoefTemperatures,
     /// Last phase split per VP with what it is the split of ([`crate::split_memo`]).
     memo: SplitMemo,
     /// The implicit scheme's first pressure increment of its last (sub-)step per VP [Pa] and
@@ -243,6 +259,7 @@ impl FlowState {
             injected_p: 0.0,
             coef: Vec::new(),
             coef_key: [f64::NAN; 10],
+            coef_t: CoefTemperatures::default(),
             memo: SplitMemo::default(),
             warm_increment: Vec::new(),
             warm_dt: 0.0,
@@ -337,6 +354,7 @@ impl FlowState {
                 .map(|&t| VpCoefficients::new(fluids, t))
                 .collect();
             self.coef_key = key;
+            self.coef_t.0.clear();
             // New fluid constants: no stored split is valid (the key only has T).
             self.memo.reset(self.n_vp());
             return;
@@ -344,9 +362,20 @@ impl FlowState {
         if self.memo.len() != self.n_vp() {
             self.memo.reset(self.n_vp());
         }
-        for i in 0..self.n_vp() {
-            if self.coef[i].t != self.temperature[i] {
-                self.coef[i] = VpCoefficients::new(fluids, self.temperature[i]);
+        let ct = &mut self.coef_t.0;
+        if ct.len() != self.coef.len() {
+            // Empty after deserialisation or a rebuild of `coef`.
+            ct.clear();
+            ct.extend(self.coef.iter().map(|c| c.t));
+        }
+        // One vectorised comparison in the common case of unchanged temperatures (a NaN
+        // temperature never compares equal: its record is rebuilt every time, as before).
+        if *ct != self.temperature {
+            for (i, (t, &tn)) in ct.iter_mut().zip(&self.temperature).enumerate() {
+                if *t != tn {
+                    self.coef[i] = VpCoefficients::new(fluids, tn);
+                    *t = tn;
+                }
             }
         }
     }
