@@ -7,8 +7,9 @@
 //! compiled with the VEX encoding (three-operand forms) runs the same IEEE operations in the
 //! same order — Rust never contracts `a*b + c` into a fused multiply–add, and LLVM does not
 //! reorder floating-point reductions — so the bits do not depend on which copy runs
-//! (`tests/explicit.rs` compares both). Why not `-C target-cpu=x86-64-v3` for the workspace: a
-//! binary built that way would not start on a CPU without AVX2.
+//! (`explicit::tests::avx2_copies_give_the_baseline_bits` compares both). Why not
+//! `-C target-cpu=x86-64-v3` for the workspace: a binary built that way would not start on a
+//! CPU without AVX2.
 
 /// Calls `f` in a function compiled with AVX2 enabled if this CPU has it, else directly.
 /// `f` should be `#[inline(always)]` (closure or function) so that its body is compiled into
