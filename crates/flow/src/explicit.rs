@@ -258,7 +258,8 @@ impl ExplicitSolver {
                     move || {
                         let i0 = k * VP_CHUNK;
                         let len = net_q.len();
-                        // Chunk-local views of exactly `len` (+1) entries: no per-array bounds checks.
+                        // Chunk-local views of exactly `len` (+1) entries: no per-array
+                        // bounds checks.
                         let ptr = &ptr[i0..i0 + len + 1];
                         let lptr = &lptr[i0..i0 + len + 1];
                         let vr = i0..i0 + len;
