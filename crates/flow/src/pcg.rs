@@ -29,7 +29,9 @@ pub enum Preconditioner {
     /// synthetic networks, and the dual graph of a triangulation except around vertices shared
     /// by only three triangles — IC(0) drops every off-diagonal update, so this is IC(0) itself
     /// at about half its cost per iteration; elsewhere it differs from IC(0) only in the
-    /// triangles' off-diagonals.
+    /// triangles' off-diagonals. The sweeps run in the natural order regrouped by level
+    /// (`TreeOrder::natural_levels`: the same preconditioner, with consecutive rows
+    /// independent, so they run on throughput instead of latency).
     Dilu,
     /// [`Preconditioner::Dilu`] with the unknowns reordered along a maximum spanning tree of
     /// the channel conductances (postorder, regrouped by level; see `tree_order.rs`), made
@@ -82,11 +84,15 @@ pub(crate) struct Pcg {
     piv: Vec<f64>,
     inv_piv: Vec<f64>,
     e_piv: Vec<f64>,
-    /// [`Preconditioner::TreeDilu`]: the order, the ELL index in it, and the right-hand
-    /// side, iterate and stopping weights permuted into it.
+    /// [`Preconditioner::TreeDilu`]: the order and the ELL index in it.
     tree: Option<TreeSystem>,
     /// Whether the tree order is the active one for the current matrix.
     tree_active: bool,
+    /// The right-hand side, iterate and stopping weights permuted into the active order (the
+    /// tree's or the natural levels').
+    pb: Vec<f64>,
+    px: Vec<f64>,
+    pw: Vec<f64>,
 }
 
 /// Iterations a [`Preconditioner::TreeDilu`] solve runs in the natural order before it
@@ -106,9 +112,29 @@ struct TreeSystem {
     scratch: Scratch,
     /// `None` if a row has too many channels for the ELL kernels.
     ell: Option<EllIndex>,
-    b: Vec<f64>,
-    x: Vec<f64>,
-    w: Vec<f64>,
+}
+
+/// The ELL index of the natural order regrouped by level ([`TreeOrder::natural_levels`]),
+/// built once per pattern: the natural-order D-ILU runs in it (the same preconditioner; the
+/// sweeps' consecutive rows independent).
+#[derive(Clone, Debug)]
+pub(crate) struct LevelEll {
+    order: TreeOrder,
+    ell: EllIndex,
+}
+
+impl LevelEll {
+    /// The level order of `a`'s pattern and its ELL index; `None` if a row is too wide for
+    /// the ELL kernels.
+    pub(crate) fn new(a: LowerCsc<'_>) -> Option<Self> {
+        let order = TreeOrder::natural_levels(Pattern {
+            col_ptr: a.col_ptr,
+            row_idx: a.row_idx,
+        });
+        let mut ell = EllIndex::default();
+        ell.rebuild_ordered(a, &order)
+            .then_some(Self { order, ell })
+    }
 }
 
 /// Padded row-wise (ELLPACK) index of the off-diagonal entries: every row has exactly `k`
@@ -324,15 +350,26 @@ impl Ic0Symbolic {
     }
 }
 
-/// The ELL index the D-ILU kernels run on: the tree order's, else the pattern's.
-fn active_ell<'s>(
+/// The order and ELL index the D-ILU kernels run on: the tree order's if active, else the
+/// natural levels' (`None` for the order: the pattern's own index, in the natural order).
+/// Only D-ILU (`dilu`) runs in a permuted order.
+fn active_system<'s>(
     tree: &'s Option<TreeSystem>,
     tree_active: bool,
+    dilu: bool,
     a: LowerCsc<'s>,
-) -> Option<&'s EllIndex> {
-    match tree {
-        Some(t) if tree_active => t.ell.as_ref(),
-        _ => a.ell,
+) -> (Option<&'s TreeOrder>, Option<&'s EllIndex>) {
+    match (tree, a.level) {
+        (
+            Some(TreeSystem {
+                order,
+                ell: Some(e),
+                ..
+            }),
+            _,
+        ) if tree_active => (Some(order), Some(e)),
+        (_, Some(l)) if dilu => (Some(&l.order), Some(&l.ell)),
+        _ => (None, a.ell),
     }
 }
 
@@ -353,6 +390,8 @@ pub(crate) struct LowerCsc<'a> {
     pub t_col: &'a [usize],
     pub t_slot: &'a [usize],
     pub ell: Option<&'a EllIndex>,
+    /// `ell` in the natural order regrouped by level (for D-ILU).
+    pub level: Option<&'a LevelEll>,
     pub ic0: &'a Ic0Symbolic,
     pub values: &'a [f64],
 }
@@ -463,13 +502,14 @@ impl Pcg {
             }
             self.inv_diag[j] = 1.0 / d;
         }
+        let dilu = self.dilu();
         let Pcg {
             e_diag,
             tree,
             tree_active,
             ..
         } = self;
-        let ell = active_ell(tree, *tree_active, a);
+        let (_, ell) = active_system(tree, *tree_active, dilu, a);
         if let Some(e) = ell {
             e_diag.clear();
             e_diag.extend(e.diag.iter().map(|&s| a.values[s]));
@@ -504,6 +544,7 @@ impl Pcg {
         for v in [&mut self.piv, &mut self.inv_piv, &mut self.e_piv] {
             v.resize(n, 0.0);
         }
+        let dilu = self.dilu();
         let Pcg {
             e_alo,
             e_aup,
@@ -517,7 +558,7 @@ impl Pcg {
             ..
         } = self;
         let out = (&mut piv[..], &mut inv_piv[..], &mut e_piv[..]);
-        let ell = active_ell(tree, *tree_active, a);
+        let (_, ell) = active_system(tree, *tree_active, dilu, a);
         match ell {
             // The ELL diagonal is gathered with the off-diagonals (prepare, refresh).
             Some(e) => match e.k {
@@ -563,9 +604,12 @@ impl Pcg {
             q,
             tree,
             tree_active,
+            pb,
+            px,
+            pw,
             ..
         } = self;
-        let tree = if *tree_active { tree.as_mut() } else { None };
+        let (order, ell) = active_system(tree, *tree_active, true, a);
         let wts = stop_weight.unwrap_or(inv_diag);
         let diag_csr: Vec<f64>;
         let diag: &[f64] = if a.ell.is_some() {
@@ -584,24 +628,17 @@ impl Pcg {
             t: z,
             u: q,
         };
-        // In the tree order: the right-hand side, iterate and weights permuted in, the
+        // In a permuted order: the right-hand side, iterate and weights permuted in, the
         // iterate permuted back out.
-        let (ell, b, x_run, wts) = match tree {
-            Some(TreeSystem {
-                order,
-                ell: Some(e),
-                b: tb,
-                x: tx,
-                w: tw,
-                ..
-            }) => {
-                for (v, src) in [(&mut *tb, b), (&mut *tx, &*x), (&mut *tw, wts)] {
+        let (b, x_run, wts) = match order {
+            Some(o) => {
+                for (v, src) in [(&mut *pb, b), (&mut *px, &*x), (&mut *pw, wts)] {
                     v.clear();
-                    v.extend(order.perm.iter().map(|&u| src[u]));
+                    v.extend(o.perm.iter().map(|&u| src[u]));
                 }
-                (Some(&*e), &tb[..], &mut tx[..], &tw[..])
+                (&pb[..], &mut px[..], &pw[..])
             }
-            _ => (a.ell, b, &mut x[..], wts),
+            None => (b, &mut x[..], wts),
         };
         let out = match ell {
             Some(e) => {
@@ -633,8 +670,8 @@ impl Pcg {
                 (max_iterations, switch_at),
             ),
         };
-        if let Some(t) = tree {
-            for (&u, &v) in t.order.perm.iter().zip(&t.x) {
+        if let Some(o) = order {
+            for (&u, &v) in o.perm.iter().zip(&px[..]) {
                 x[u] = v;
             }
         }
@@ -680,9 +717,11 @@ impl Pcg {
         )
     }
 
-    /// Gathers the matrix values into the ELL arrays the D-ILU kernels run on (the tree
-    /// order's, else the pattern's): off-diagonals and diagonal.
+    /// Gathers the matrix values into the ELL arrays the kernels run on (D-ILU: the tree
+    /// order's if active, else the natural levels'; the others: the pattern's): off-diagonals
+    /// and diagonal.
     fn gather_values(&mut self, a: LowerCsc<'_>) {
+        let dilu = self.dilu();
         let Pcg {
             e_alo,
             e_aup,
@@ -691,7 +730,7 @@ impl Pcg {
             tree_active,
             ..
         } = self;
-        let ell = active_ell(tree, *tree_active, a);
+        let (_, ell) = active_system(tree, *tree_active, dilu, a);
         if let Some(e) = ell {
             gather_ell(e_alo, &e.lo_slot, a.values);
             gather_ell(e_aup, &e.up_slot, a.values);
@@ -1401,6 +1440,75 @@ mod tests {
 
     /// Unknowns, edges, channel weights and capacities of a test network.
     type Network = (usize, Vec<(u32, u32)>, Vec<f64>, Vec<f64>);
+
+    /// D-ILU run in the natural order's level regrouping is the natural order's
+    /// preconditioner: on a 30 × 30 grid numbered row by row (weights over 4 decades,
+    /// capacities over 2) every fixed number of iterations gives the iterate of the same
+    /// solve on the pattern's own index to 1e-12 of its largest entry (round-off: the sums of
+    /// the dot products run in another order), and the two solves to 1e-10 take the same
+    /// number of iterations.
+    #[test]
+    fn level_order_is_the_natural_preconditioner() {
+        let side = 30;
+        let n = side * side;
+        let mut edges = Vec::new();
+        let mut w = Vec::new();
+        for y in 0..side {
+            for x in 0..side {
+                let i = (y * side + x) as u32;
+                if x + 1 < side {
+                    edges.push((i, i + 1));
+                    w.push(10f64.powf(((i * 7) % 13) as f64 / 3.0 - 2.0));
+                }
+                if y + 1 < side {
+                    edges.push((i, i + side as u32));
+                    w.push(10f64.powf(((i * 5) % 11) as f64 / 2.5 - 2.0));
+                }
+            }
+        }
+        let cap: Vec<f64> = (0..n)
+            .map(|i| 10f64.powf(((i * 3) % 7) as f64 / 3.0 - 3.0))
+            .collect();
+        let b: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let mut pat = LaplacianPattern::new(n, &edges).unwrap();
+        pat.assemble(&cap, &w);
+        let levels = pat.lower();
+        assert!(
+            levels.level.is_some(),
+            "a grid has an ELL index, so a level order"
+        );
+        let natural = LowerCsc {
+            level: None,
+            ..levels
+        };
+        let run = |a: LowerCsc<'_>, iterations: usize, tol: f64| {
+            let mut pcg = Pcg::default();
+            pcg.prepare(a, Preconditioner::Dilu).unwrap();
+            let mut x = vec![0.0; n];
+            let o = pcg.solve(a, &b, &mut x, tol, 0.0, iterations, None);
+            (o, x)
+        };
+        for iterations in [1, 2, 5, 10] {
+            let (ol, xl) = run(levels, iterations, 0.0);
+            let (on, xn) = run(natural, iterations, 0.0);
+            assert_eq!(ol.iterations, iterations);
+            assert_eq!(on.iterations, iterations);
+            let scale = xn.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            let diff = xl
+                .iter()
+                .zip(&xn)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                diff <= 1e-12 * scale,
+                "{iterations} iterations: level order differs by {diff:e} (scale {scale:e})"
+            );
+        }
+        let (ol, _) = run(levels, 1000, 1e-10);
+        let (on, _) = run(natural, 1000, 1e-10);
+        assert!(ol.converged && on.converged, "{ol:?} {on:?}");
+        assert_eq!(ol.iterations, on.iterations);
+    }
 
     /// A solve from zero with a fresh solver; `TreeDilu` with its tree order active from the
     /// start (not after the natural order's first `TREE_SWITCH` iterations).

@@ -4,7 +4,7 @@
 //! topology is unchanged; each step refactors numerically only.
 
 use crate::error::FlowError;
-use crate::pcg::{EllIndex, Ic0Symbolic, LowerCsc};
+use crate::pcg::{EllIndex, Ic0Symbolic, LevelEll, LowerCsc};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -27,6 +27,9 @@ pub(crate) struct LaplacianPattern {
     /// Padded (ELLPACK) index of the off-diagonal entries for the PCG kernels, if the largest
     /// degree is small (see [`EllIndex`]).
     ell: Option<EllIndex>,
+    /// The same index in the natural order regrouped by level, for the D-ILU sweeps (see
+    /// [`LevelEll`]); with `ell`.
+    level: Option<LevelEll>,
     /// Symbolic IC(0): the value updates of the right-looking elimination in execution order.
     ic0: Ic0Symbolic,
     diag_slot: Vec<usize>,
@@ -139,7 +142,7 @@ impl LaplacianPattern {
         }
         let ic0 = Ic0Symbolic::new(&col_ptr, &row_idx);
         let nnz = row_idx.len();
-        Ok(Self {
+        let mut pat = Self {
             n,
             col_ptr,
             row_idx,
@@ -155,7 +158,12 @@ impl LaplacianPattern {
             edges: edges.to_vec(),
             chol: None,
             values: vec![0.0; nnz],
-        })
+            level: None,
+        };
+        if pat.ell.is_some() {
+            pat.level = LevelEll::new(pat.lower());
+        }
+        Ok(pat)
     }
 
     /// The assembled matrix as a lower-triangular CSC view (for PCG).
@@ -167,6 +175,7 @@ impl LaplacianPattern {
             t_col: &self.t_col,
             t_slot: &self.t_slot,
             ell: self.ell.as_ref(),
+            level: self.level.as_ref(),
             ic0: &self.ic0,
             values: &self.values,
         }

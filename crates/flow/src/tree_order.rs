@@ -275,6 +275,48 @@ impl Scratch {
 }
 
 impl TreeOrder {
+    /// The natural order regrouped by level (a row's level is one more than its lower
+    /// neighbours'), stably: a topological order of the natural lower/upper relation, so
+    /// D-ILU in it is the natural order's preconditioner, while consecutive rows of a level
+    /// are independent and the triangular sweeps run on throughput instead of on the latency
+    /// of each row's dependence on the row before it (a honeycomb numbered row by row:
+    /// nearly every row). A function of the pattern alone.
+    pub(crate) fn natural_levels(pattern: Pattern<'_>) -> Self {
+        let (col_ptr, row_idx) = (pattern.col_ptr, pattern.row_idx);
+        let n = col_ptr.len() - 1;
+        // Column j lists the rows i > j that have j as a lower neighbour; visited in
+        // increasing j, a column's level is final before it is passed to its rows.
+        let mut level = vec![0u32; n];
+        let mut lower = vec![0usize; n];
+        let mut width = 0;
+        for j in 0..n {
+            let rows = &row_idx[col_ptr[j] + 1..col_ptr[j + 1]];
+            width = width.max(rows.len());
+            let next = level[j] + 1;
+            for &i in rows {
+                level[i] = level[i].max(next);
+                lower[i] += 1;
+            }
+        }
+        width = width.max(lower.iter().copied().max().unwrap_or(0));
+        let n_levels = level.iter().map(|&l| l as usize + 1).max().unwrap_or(0);
+        let mut start = vec![0usize; n_levels + 1];
+        for &l in &level {
+            start[l as usize + 1] += 1;
+        }
+        for l in 0..n_levels {
+            start[l + 1] += start[l];
+        }
+        let (mut perm, mut pos) = (vec![0; n], vec![0; n]);
+        for (u, &l) in level.iter().enumerate() {
+            let s = &mut start[l as usize];
+            perm[*s] = u;
+            pos[u] = *s;
+            *s += 1;
+        }
+        Self { perm, pos, width }
+    }
+
     /// Builds the ordering of `pattern` for the off-diagonal values `values` (in the lower
     /// CSC's slots; the strength of a channel is `|A_ij|`). Returns `false` if the order is
     /// that of the last build (the same pattern and the same spanning tree), which it then
@@ -378,6 +420,63 @@ mod tests {
             higher[pa.min(pb)] += 1;
         }
         assert!(higher.iter().all(|&h| h <= 1), "{higher:?}");
+    }
+
+    /// The natural levels of a grid numbered row by row: a permutation that keeps every
+    /// channel's orientation (so each row keeps its lower and upper neighbours), with no
+    /// channel between two consecutive positions except where a level ends; in the natural
+    /// order nearly every row is joined to the row before it.
+    #[test]
+    fn natural_levels_keep_the_order_and_part_consecutive_rows() {
+        let side = 20;
+        let n = side * side;
+        let mut edges = Vec::new();
+        for y in 0..side {
+            for x in 0..side {
+                let i = (y * side + x) as u32;
+                if x + 1 < side {
+                    edges.push((i, i + 1));
+                }
+                if y + 1 < side {
+                    edges.push((i, i + side as u32));
+                }
+            }
+        }
+        let pat = laplacian(n, &edges, &vec![1.0; edges.len()]);
+        let a = pat.lower();
+        let o = TreeOrder::natural_levels(Pattern {
+            col_ptr: a.col_ptr,
+            row_idx: a.row_idx,
+        });
+        let mut sorted = o.perm.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+        for (k, &u) in o.perm.iter().enumerate() {
+            assert_eq!(o.pos[u], k);
+        }
+        assert_eq!(o.width, 2);
+        let joined = |p: &dyn Fn(u32) -> usize| {
+            let mut adj = std::collections::HashSet::new();
+            for &(a, b) in &edges {
+                let (pa, pb) = (p(a), p(b));
+                adj.insert((pa.min(pb), pa.max(pb)));
+            }
+            (0..n - 1).filter(|&k| adj.contains(&(k, k + 1))).count()
+        };
+        for &(a, b) in &edges {
+            assert!(
+                o.pos[a as usize] < o.pos[b as usize],
+                "edge ({a}, {b}) reversed"
+            );
+        }
+        // Levels of a row-by-row grid are its anti-diagonals: 2·side − 1 of them.
+        let natural = joined(&|u| u as usize);
+        let levelled = joined(&|u| o.pos[u as usize]);
+        assert_eq!(natural, side * (side - 1));
+        assert!(
+            levelled < 2 * side - 1,
+            "{levelled} consecutive pairs joined"
+        );
     }
 
     /// On a cycle the weakest edge is the one left out of the tree: it is the only edge whose
