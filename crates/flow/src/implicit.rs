@@ -2,15 +2,18 @@
 //! SPD solve, exact mass conservation and iteration to EOS consistency.
 //!
 //! Unknown: `P^{n+1}`. Composition (upstream fractions and densities) is frozen at level n
-//! (IMPES-like), pressures are implicit. Per channel the mass conductance
-//! `W_c = ρ_q,up·C_q + ρ_p,up·C_p` [kg/(s·Pa)] (two-layer conductances, upwinding at level n) is
-//! symmetric, and per VP the capacity is `c_i = V_i/(Δt·s_i)` with `s_i = V·∂P/∂m` the
-//! conductance-weighted mean over the phases (`∂P/∂ρ` for a single phase; `K/ρ_k` for phase k
-//! of a mixture, Wood's modulus K). Writing the mass balance in mass units makes the Jacobian
-//! `diag(c) + L_W` (L_W the weighted graph Laplacian, reservoir links on the diagonal) SPD, and
-//! exact for a single phase whatever the upstream/local density ratio:
+//! (IMPES-like), pressures are implicit. Per channel the phase mass conductances
+//! `w_k = ρ_k,up·C_k` [kg/(s·Pa)] (two-layer conductances, upwinding at level n), and per VP
+//! the capacity `c_i = V_i/(Δt·s_i)` with `s_i = V·∂P/∂m_q` the liquid's (`K/ρ_q` in a
+//! mixture, Wood's modulus K; from the EOS where the VP holds no liquid). Each VP's row is its
+//! mass balance in liquid-mass units: a channel enters it as `w_q + (ρ_q/ρ_p)_i·w_p` (the
+//! phase factors, `ImplicitSolver::phase_factors`), exact for any channel's phase mix; the
+//! matrix takes the mean of a channel's two entries (equal for a liquid channel, a few %
+//! apart for a gas one), so the Jacobian `diag(c) + L_W` (L_W the weighted graph Laplacian,
+//! reservoir links on the diagonal) is SPD, and exact for liquid flow whatever the
+//! upstream/local density ratio:
 //!
-//! 1. Linear backward Euler: `(diag(c) + L_W) δ = Σ_c M_c(P^n) − (K_i/s_i)·dV_i/dt`,
+//! 1. Linear backward Euler: `(diag(c) + L_W) δ = Σ_c Σ_k σ_k,i·M_k,c(P^n) − (K_i/s_i)·dV_i/dt`,
 //!    `P¹ = P^n + δ`. Newton predictor: at a VP whose Jacobi estimate `|rhs_i/A_ii|` of the
 //!    change exceeds [`ImplicitOptions::predictor_threshold`] (the injection VP's jump of tens
 //!    of MPa) the level-n tangent `c_i` is replaced by the secant of a local nonlinear
@@ -51,7 +54,9 @@
 //! masses) and the fluxes reported are those that moved the mass. A positivity limiter scales
 //! a donor's outgoing flux of a phase if it would remove more than the donor holds at level n
 //! plus what it receives within the step (counted). If the iteration fails (no convergence, an
-//! overfilled VP no pressure can empty), the step is retried as two half steps, recursively.
+//! overfilled VP no pressure can empty, or a residual that stops falling), the step is taken in
+//! consecutive parts of `Δt/2^k`, halving a part that fails and growing back after successes
+//! (`ImplicitSolver::step_parts`).
 
 use crate::channel_flow::layer_conductances;
 use crate::eos::Branch;
@@ -80,6 +85,20 @@ const LIMITER_MARGIN: f64 = 1e-10;
 /// locally before the next Newton step: at 100 its EOS residual amplifies a relative pressure
 /// error 100×, beyond what the Jacobian's kinks (limiter, upwinding) leave within tolerance.
 const STIFF_RATIO: f64 = 100.0;
+
+/// Newton steps (each after an EOS pass, and after the projections that pass triggered, if
+/// any) within which a part's iteration must reach a new low of its largest residual, below
+/// [`STALL_FACTOR`] × the low before them; else the part is abandoned and halved (not at the
+/// last level). The slowest converging iteration seen (the README's main job, step 78 077:
+/// 0.71 per Newton step) gains 0.13 in 6; the two-cycles it cuts short repeat the same two
+/// residuals.
+const STALL_WINDOW: usize = 6;
+
+/// See [`STALL_WINDOW`].
+const STALL_FACTOR: f64 = 0.9;
+
+/// Most halvings of a step (a part of `dt/2^63` is below any physical time scale anyway).
+const MAX_LEVELS: usize = 62;
 
 /// Rounds of [`ImplicitSolver::patch_newton`] an attempt may make (each must halve the
 /// largest residual; then the global Newton step takes over). Measured on the fractured
@@ -263,6 +282,9 @@ pub struct ImplicitReport {
     /// Patch Newton steps ([`ImplicitOptions::patch_newton_max`]) in place of global ones,
     /// summed over attempts; each is followed by an EOS pass counted in `iterations`.
     pub patch_steps: usize,
+    /// Attempts that failed and were retried (at half their size, or with a fresh
+    /// factorisation); their EOS passes are counted in `iterations`.
+    pub failed_attempts: usize,
 }
 
 /// Net phase mass inflows `(Σ F_q, Σ F_p)` [kg/s] of VP i from its channels (CSR order: each
@@ -401,6 +423,12 @@ pub struct ImplicitSolver {
     lw: Vec<[f64; 2]>,
     /// Per VP the summed link mass conductance of the current Jacobian (on its diagonal).
     link_diag: Vec<f64>,
+    /// Per VP the phase factors of its Jacobian row (see [`ImplicitSolver::phase_factors`]),
+    /// from level n for the first solve, then from each iterate (as the capacities).
+    sig_q: Vec<f64>,
+    sig_p: Vec<f64>,
+    /// Per VP without liquid at level n the liquid's `V·∂P/∂m` from the EOS (NaN elsewhere).
+    sq_absent: Vec<f64>,
     out_q: Vec<f64>,
     out_p: Vec<f64>,
     lam_q: Vec<f64>,
@@ -467,6 +495,9 @@ impl ImplicitSolver {
             &mut self.cap,
             &mut self.inv_cap,
             &mut self.link_diag,
+            &mut self.sig_q,
+            &mut self.sig_p,
+            &mut self.sq_absent,
             &mut self.diag,
             &mut self.p,
             &mut self.rhs,
@@ -565,40 +596,85 @@ impl ImplicitSolver {
             symbolic_reused: reused,
             ..Default::default()
         };
-        self.step_rec(net, st, fl, dt, opt, 0, &mut rep)?;
+        self.step_parts(net, st, fl, dt, opt, &mut rep)?;
         Ok(rep)
     }
 
+    /// Takes the step as consecutive parts of `dt/2^k` (k ≤ `max_halvings`): a failed part
+    /// is retried at half its size; after a run of successes a part grows back by one level
+    /// where the position allows it (parts stay aligned to their size, so the last one ends
+    /// exactly at `dt`). The run of successes a growth needs starts at 2 and doubles after
+    /// every growth that fails. Until session 21 the step was halved recursively — both halves
+    /// of a failed part starting again at the failed part's half — which re-tried every
+    /// failing size once per node of the halving tree: in the README's main job at step
+    /// ≈ 78 070 a step of 64 parts of 1.56e-10 s made 63 failed attempts of 40 EOS iterations
+    /// (80 % of its 3 129); in sequence it makes one per level, plus the failed growths.
     #[allow(clippy::too_many_arguments)]
-    fn step_rec(
+    fn step_parts(
         &mut self,
         net: &Network,
         st: &mut FlowState,
         fl: &Fluids,
         dt: f64,
         opt: &ImplicitOptions,
-        depth: usize,
         rep: &mut ImplicitReport,
     ) -> Result<(), FlowError> {
-        match self.attempt(net, st, fl, dt, opt, rep) {
-            Ok(()) => {
-                rep.substeps += 1;
-                Ok(())
+        let levels = opt.max_halvings.min(MAX_LEVELS);
+        // Position and part size in units of the smallest part, dt/2^levels.
+        let total = 1u64 << levels;
+        let (mut pos, mut depth) = (0u64, 0usize);
+        let (mut streak, mut need, mut grown) = (0usize, 2usize, false);
+        while pos < total {
+            let size = 1u64 << (levels - depth);
+            // A power-of-two scaling: exact.
+            let part = dt / (1u64 << depth) as f64;
+            match self.attempt(net, st, fl, part, opt, depth == levels, rep) {
+                Ok(()) => {
+                    rep.substeps += 1;
+                    pos += size;
+                    streak += 1;
+                    grown = false;
+                    if depth > 0 && streak >= need && pos % (2 * size) == 0 {
+                        depth -= 1;
+                        streak = 0;
+                        grown = true;
+                    }
+                }
+                Err(_) if self.stale_used && !self.force_fresh => {
+                    // A reused factorisation may be too stale for this part: retry it with a
+                    // fresh one.
+                    rep.failed_attempts += 1;
+                    self.force_fresh = true;
+                    let r = self.attempt(net, st, fl, part, opt, depth == levels, rep);
+                    self.force_fresh = false;
+                    match r {
+                        Ok(()) => {
+                            rep.substeps += 1;
+                            pos += size;
+                            streak += 1;
+                            grown = false;
+                        }
+                        Err(e) if depth == levels => return Err(e),
+                        Err(_) => {
+                            rep.failed_attempts += 1;
+                            depth += 1;
+                            streak = 0;
+                        }
+                    }
+                }
+                Err(e) if depth == levels => return Err(e),
+                Err(_) => {
+                    rep.failed_attempts += 1;
+                    if grown {
+                        need *= 2;
+                    }
+                    grown = false;
+                    depth += 1;
+                    streak = 0;
+                }
             }
-            Err(_) if self.stale_used && !self.force_fresh => {
-                // A reused factorisation may be too stale for this step: retry with a fresh one.
-                self.force_fresh = true;
-                let r = self.step_rec(net, st, fl, dt, opt, depth, rep);
-                self.force_fresh = false;
-                r
-            }
-            Err(e) if depth < opt.max_halvings => {
-                let _ = e;
-                self.step_rec(net, st, fl, 0.5 * dt, opt, depth + 1, rep)?;
-                self.step_rec(net, st, fl, 0.5 * dt, opt, depth + 1, rep)
-            }
-            Err(e) => Err(e),
         }
+        Ok(())
     }
 
     /// Mass fluxes at pressures `self.p` with upwinding by the iterate and level-n composition,
@@ -803,25 +879,17 @@ impl ImplicitSolver {
         limited
     }
 
-    /// The Jacobian's conductances at the iterate's flow directions (upwind by `self.p`, as
-    /// in [`Self::mass_fluxes`], which must have run at this iterate): channel weights `w`,
-    /// the per-VP link diagonal `link_diag` and the per-phase sums `swq, swp` that weight
-    /// `V·∂P/∂m`. Returns whether any channel weight changed (a flow reversed within the step).
-    fn iterate_conductances(&mut self, net: &Network) -> bool {
+    /// The per-phase conductance sums `swq, swp` at the iterate's flow directions (upwind by
+    /// `self.p`, as in [`Self::mass_fluxes`], which must have run at this iterate) that
+    /// weight `V·∂P/∂m` and the phase factors.
+    fn iterate_sums(&mut self, net: &Network) {
         let (a, b) = (net.vp_a(), net.vp_b());
         self.swq.iter_mut().for_each(|x| *x = 0.0);
         self.swp.iter_mut().for_each(|x| *x = 0.0);
-        self.link_diag.iter_mut().for_each(|x| *x = 0.0);
-        let mut changed = false;
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
             let k = if self.p[ia] - self.p[ib] >= 0.0 { 0 } else { 2 };
             let (wq, wp) = (self.wc[c][k], self.wc[c][k + 1]);
-            let w = wq + wp;
-            if w != self.w[c] {
-                changed = true;
-                self.w[c] = w;
-            }
             self.swq[ia] += wq;
             self.swq[ib] += wq;
             self.swp[ia] += wp;
@@ -829,23 +897,64 @@ impl ImplicitSolver {
         }
         for (l, &i) in net.link_vp().iter().enumerate() {
             let (i, [wq, wp]) = (i as usize, self.lw[l]);
-            self.link_diag[i] += wq + wp;
             self.swq[i] += wq;
             self.swp[i] += wp;
+        }
+    }
+
+    /// The Jacobian's conductances at the iterate's flow directions with the current phase
+    /// factors: channel weights `w` and the per-VP link diagonal `link_diag`. Returns whether
+    /// any channel weight changed (a flow reversed within the step, or a two-phase VP's
+    /// factors moved).
+    fn iterate_weights(&mut self, net: &Network) -> bool {
+        let (a, b) = (net.vp_a(), net.vp_b());
+        let mut changed = false;
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let k = if self.p[ia] - self.p[ib] >= 0.0 { 0 } else { 2 };
+            let (wq, wp) = (self.wc[c][k], self.wc[c][k + 1]);
+            let w = self.sym_weight(ia, ib, wq, wp);
+            if w != self.w[c] {
+                changed = true;
+                self.w[c] = w;
+            }
+        }
+        self.link_diag.iter_mut().for_each(|x| *x = 0.0);
+        for (l, &i) in net.link_vp().iter().enumerate() {
+            let (i, [wq, wp]) = (i as usize, self.lw[l]);
+            self.link_diag[i] += self.sig_q[i] * wq + self.sig_p[i] * wp;
         }
         changed
     }
 
-    /// `V·∂P/∂m` seen by VP i for inflow with the phase mix of its conductances: the
-    /// conductance-weighted mean of `V·∂P/∂m_k` (absent phases from the EOS).
-    fn dp_dm_eff(
+    /// The row scale `d` [Pa·m³/kg] of VP i's Jacobian row (its capacity is `V/(Δt·d)`) and
+    /// its phase factors `σ_k = (V·∂P/∂m_k)/d`: a channel carrying mass conductances
+    /// `(w_q, w_p)` enters the row exactly as `σ_q·w_q + σ_p·w_p`. The scale is the liquid's
+    /// `d = V·∂P/∂m_q` (from the EOS at the VP's pressure where it holds no liquid,
+    /// `sq_absent`), so `σ_q = 1` and, in any ordinary state (Wood: `V·∂P/∂m_k = K/ρ_k`),
+    /// `σ_p = ρ_q/ρ_p`: each row is its VP's balance in liquid-mass units. A liquid channel
+    /// enters both of its rows exactly (the mass form, exact for one phase whatever the
+    /// upstream/local density ratio, which the stiff liquid slivers need: a volume form was
+    /// tried and cost the 1e-8 s endgame its one-patch acceptance); a gas channel's two
+    /// entries differ by the two VPs' `ρ_q/ρ_p`, a few % between neighbours, and the matrix
+    /// takes their mean ([`Self::sym_weight`]).
+    ///
+    /// Until session 21 the scale was the conductance-weighted mean of `V·∂P/∂m_k` and a
+    /// channel entered every row as `w_q + w_p`, off by up to the factor `ρ_q/ρ_p` ≈ 7 (at
+    /// 13 MPa) for a channel whose phase mix differs from the VP's mean. In the README's main
+    /// job at step 78 077 (a 9 fL VP, `W/c` ≈ 125, fed gas through one channel and liquid
+    /// through the others) every Newton step left that VP 700 tolerances off and the step
+    /// failed after ten halvings.
+    #[allow(clippy::too_many_arguments)]
+    fn phase_factors(
         fl: &Fluids,
         st: &FlowState,
         s: Option<&PhaseSplit>,
         i: usize,
         swq: f64,
         swp: f64,
-    ) -> f64 {
+        sq_absent: f64,
+    ) -> (f64, f64, f64) {
         let (m_q, m_p, dq0, dp0, k, rho) = match s {
             Some(s) => (
                 s.rho_q,
@@ -864,8 +973,12 @@ impl ImplicitSolver {
                 (st.m_q[i] + st.m_p[i]) / st.volume[i],
             ),
         };
-        let dq = if swq > 0.0 && m_q == 0.0 {
-            absent_dp_dm(fl, st, i, Branch::Liquid)
+        let dq = if m_q == 0.0 {
+            if sq_absent.is_nan() {
+                absent_dp_dm(fl, st, i, Branch::Liquid)
+            } else {
+                sq_absent
+            }
         } else {
             dq0
         };
@@ -874,16 +987,38 @@ impl ImplicitSolver {
         } else {
             dp0
         };
-        let sw = swq + swp;
-        let d = if sw > 0.0 {
-            (dq * swq + dp * swp) / sw
+        let d = if dq > 0.0 && dq.is_finite() {
+            dq
+        } else if swq + swp > 0.0 {
+            (dq.max(0.0) * swq + dp * swp) / (swq + swp)
         } else if rho > 0.0 && k > 0.0 {
             k / rho
         } else {
             st.gas_rt_over_w(i)
         };
         // Never zero: a vanishing ∂P/∂m (cavitating VP) would make the capacity infinite.
-        d.max(st.gas_rt_over_w(i) * 1e-6)
+        let d = d.max(st.gas_rt_over_w(i) * 1e-6);
+        let f = |x: f64| if x > 0.0 && x.is_finite() { x / d } else { 1.0 };
+        if d == dq {
+            (d, 1.0, f(dp))
+        } else {
+            (d, f(dq), f(dp))
+        }
+    }
+
+    /// The Jacobian's symmetric weight of a channel between VPs `ia` and `ib` carrying mass
+    /// conductances `(wq, wp)`: the mean of its two rows' exact entries `σ_q·w_q + σ_p·w_p`
+    /// (see [`Self::phase_factors`]), so the matrix stays SPD.
+    #[inline]
+    fn sym_weight(&self, ia: usize, ib: usize, wq: f64, wp: f64) -> f64 {
+        0.5 * ((self.sig_q[ia] + self.sig_q[ib]) * wq + (self.sig_p[ia] + self.sig_p[ib]) * wp)
+    }
+
+    /// The conductance part of VP i's Jacobian row, `Σ_k σ_k·Σ w_k` [kg/(s·Pa)] over the
+    /// iterate's sums: what `STIFF_RATIO` compares with the capacity.
+    #[inline]
+    fn row_conductance(&self, i: usize) -> f64 {
+        self.sig_q[i] * self.swq[i] + self.sig_p[i] * self.swp[i]
     }
 
     /// Secant capacity [kg/(s·Pa)] of VP i over its locally predicted pressure change δ: with
@@ -907,8 +1042,15 @@ impl ImplicitSolver {
         opt: &ImplicitOptions,
     ) -> Option<f64> {
         let (wq, wp) = (self.out_q[i], self.out_p[i]);
-        let w = wq + wp;
-        if !(w > 0.0) {
+        // The conductance part of the row's diagonal as assembled (symmetric channel weights,
+        // so not `σ_q·w_q + σ_p·w_p` where the neighbours' phase factors differ).
+        let (ptr, adj) = net.adjacency();
+        let w = self.link_diag[i]
+            + adj[ptr[i] as usize..ptr[i + 1] as usize]
+                .iter()
+                .map(|&e| self.w[(e >> 1) as usize])
+                .sum::<f64>();
+        if !(w > 0.0 && wq + wp > 0.0) {
             return None;
         }
         let v1 = self.v1[i];
@@ -917,7 +1059,6 @@ impl ImplicitSolver {
         // frozen conductances of the assembly; each flux changes by −w_k·δ with the
         // neighbours held at level n.
         let (mut m0q, mut m0p) = (0.0, 0.0);
-        let (ptr, adj) = net.adjacency();
         let (a, b) = (net.vp_a(), net.vp_b());
         for &e in &adj[ptr[i] as usize..ptr[i + 1] as usize] {
             let c = (e >> 1) as usize;
@@ -1296,7 +1437,7 @@ impl ImplicitSolver {
     fn patch_not_stiff(&self) -> bool {
         self.proj
             .iter()
-            .all(|&i| self.swq[i] + self.swp[i] <= STIFF_RATIO * self.cap[i])
+            .all(|&i| self.row_conductance(i) <= STIFF_RATIO * self.cap[i])
     }
 
     /// Fills `self.proj` with the VPs whose last pass left them beyond tolerance, in index
@@ -1382,6 +1523,7 @@ impl ImplicitSolver {
         fl: &Fluids,
         dt: f64,
         opt: &ImplicitOptions,
+        last_level: bool,
         rep: &mut ImplicitReport,
     ) -> Result<(), FlowError> {
         let n = net.n_vp();
@@ -1421,19 +1563,21 @@ impl ImplicitSolver {
                     }
                 }
             });
+        // Two passes: the per-phase conductance sums first, which weight each VP's `V·∂P/∂m`
+        // and so its phase factors (`phase_factors`), then the Jacobian's channel weights and
+        // the first right-hand side with those factors.
         for c in 0..a.len() {
             let (ia, ib) = (a[c] as usize, b[c] as usize);
-            let dp = st.pressure[ia] - st.pressure[ib];
-            let k = if dp >= 0.0 { 0 } else { 2 };
+            let k = if st.pressure[ia] - st.pressure[ib] >= 0.0 {
+                0
+            } else {
+                2
+            };
             let (wq, wp) = (self.wc[c][k], self.wc[c][k + 1]);
-            let w = wq + wp;
-            self.w[c] = w;
             self.out_q[ia] += wq;
             self.out_q[ib] += wq;
             self.out_p[ia] += wp;
             self.out_p[ib] += wp;
-            self.rhs[ia] -= w * dp;
-            self.rhs[ib] += w * dp;
         }
         let (lv, lr, lh, ltl) = (
             net.link_vp(),
@@ -1447,18 +1591,53 @@ impl ImplicitSolver {
             let dp = r.pressure - st.pressure[i];
             let (aq, ap, rq, rp) = r.upwind(st, i, dp);
             let (cq, cp) = layer_conductances(lh[l], aq, ap, fl.mu_q, fl.mu_p);
-            let (wq, wp) = (rq * cq * ltl[l], rp * cp * ltl[l]);
-            self.out_q[i] += wq;
-            self.out_p[i] += wp;
-            self.link_diag[i] += wq + wp;
-            self.rhs[i] += (wq + wp) * dp;
+            self.lw[l] = [rq * cq * ltl[l], rp * cp * ltl[l]];
+            self.out_q[i] += self.lw[l][0];
+            self.out_p[i] += self.lw[l][1];
         }
         for i in 0..n {
-            let d = Self::dp_dm_eff(fl, st, None, i, self.out_q[i], self.out_p[i]);
+            // The liquid's `V·∂P/∂m` of a VP without liquid depends on level n only: once
+            // per attempt (an EOS root).
+            self.sq_absent[i] = if st.m_q[i] == 0.0 {
+                absent_dp_dm(fl, st, i, Branch::Liquid)
+            } else {
+                f64::NAN
+            };
+            let (d, fq, fp) = Self::phase_factors(
+                fl,
+                st,
+                None,
+                i,
+                self.out_q[i],
+                self.out_p[i],
+                self.sq_absent[i],
+            );
+            self.sig_q[i] = fq;
+            self.sig_p[i] = fp;
             self.cap[i] = self.v1[i] / (d * dt);
-            self.diag[i] = self.link_diag[i] + self.cap[i];
             // Volume change at fixed mass, in mass-equivalent units: −(K/(V∂P/∂m))·dV/dt.
-            self.rhs[i] -= st.bulk_modulus[i] / d * st.dvdt[i];
+            self.rhs[i] = -st.bulk_modulus[i] / d * st.dvdt[i];
+        }
+        for c in 0..a.len() {
+            let (ia, ib) = (a[c] as usize, b[c] as usize);
+            let dp = st.pressure[ia] - st.pressure[ib];
+            let k = if dp >= 0.0 { 0 } else { 2 };
+            let (wq, wp) = (self.wc[c][k], self.wc[c][k + 1]);
+            self.w[c] = self.sym_weight(ia, ib, wq, wp);
+            // Each row's own factors: the right-hand side needs no symmetry.
+            self.rhs[ia] -= (self.sig_q[ia] * wq + self.sig_p[ia] * wp) * dp;
+            self.rhs[ib] += (self.sig_q[ib] * wq + self.sig_p[ib] * wp) * dp;
+        }
+        for l in 0..lv.len() {
+            let i = lv[l] as usize;
+            let dp = self.res[lr[l] as usize].pressure - st.pressure[i];
+            let [wq, wp] = self.lw[l];
+            let wl = self.sig_q[i] * wq + self.sig_p[i] * wp;
+            self.link_diag[i] += wl;
+            self.rhs[i] += wl * dp;
+        }
+        for i in 0..n {
+            self.diag[i] = self.link_diag[i] + self.cap[i];
             self.net_q[i] = self.out_q[i];
             self.net_p[i] = self.out_p[i];
         }
@@ -1472,7 +1651,7 @@ impl ImplicitSolver {
         // decided by the EOS residual.
         for i in 0..n {
             // |rhs/A_ii| > threshold, without a division per VP.
-            let a_ii = self.cap[i] + self.out_q[i] + self.out_p[i];
+            let a_ii = self.cap[i] + self.sig_q[i] * self.out_q[i] + self.sig_p[i] * self.out_p[i];
             if self.rhs[i].abs() > opt.predictor_threshold * a_ii {
                 let dj = self.rhs[i] / a_ii;
                 if let Some(c) = self.local_secant(net, st, fl, i, dt, dj, opt) {
@@ -1530,6 +1709,8 @@ impl ImplicitSolver {
         // Patch Newton rounds made, the residual before the last patch round.
         let mut patch_rounds = 0;
         let mut last_patch = f64::INFINITY;
+        // The largest residual of every pass that reached the convergence test.
+        let mut history: Vec<f64> = Vec::new();
         for _ in 0..opt.max_iterations {
             rep.iterations += 1;
             let pass = match pending.take() {
@@ -1680,7 +1861,7 @@ impl ImplicitSolver {
                                 let r = (s.pressure - self.p[i]).abs();
                                 let tol = opt.eos_tolerance(s.pressure);
                                 (r > stiff_factor * tol
-                                    && self.swq[i] + self.swp[i] > STIFF_RATIO * self.cap[i])
+                                    && self.row_conductance(i) > STIFF_RATIO * self.cap[i])
                                     || (stalled && r > FAR_OFF * tol)
                             }
                             _ => false,
@@ -1740,9 +1921,22 @@ impl ImplicitSolver {
                 rep.residual = rep.residual.max(max_res);
                 return Ok(());
             }
-            // Diverging iterations are abandoned early (the caller halves the step).
+            // Diverging iterations are abandoned early (the caller halves the step), and so
+            // are stagnating ones unless no smaller part is left: no new low of the residual
+            // by STALL_FACTOR within STALL_WINDOW passes (the Newton steps and projections
+            // that alternate between two overfilled or drained VPs repeat the same two
+            // residuals for all 40 iterations).
             if max_res > 1e3 * last_res.max(1.0) {
                 break;
+            }
+            history.push(max_res);
+            if !last_level && history.len() > STALL_WINDOW {
+                let k = history.len() - STALL_WINDOW;
+                let before = history[..k].iter().fold(f64::INFINITY, |a, &b| a.min(b));
+                let recent = history[k..].iter().fold(f64::INFINITY, |a, &b| a.min(b));
+                if recent > STALL_FACTOR * before {
+                    break;
+                }
             }
             if pcg || max_res > 0.3 * last_res {
                 // Slow convergence: the modulus changed over the step (a gas pocket being
@@ -1755,20 +1949,26 @@ impl ImplicitSolver {
                 // contracts by 1 − W_true/W_level-n per iteration (0.58 at the injection VP
                 // of tests/stiff_link.rs, whose slot link turned from two-phase outflow to
                 // liquid inflow) or diverges where the true conductance is twice or more.
-                let w_changed = self.iterate_conductances(net);
+                self.iterate_sums(net);
                 for i in 0..n {
-                    let d = Self::dp_dm_eff(
+                    let (d, fq, fp) = Self::phase_factors(
                         fl,
                         st,
                         self.split[i].as_ref(),
                         i,
                         self.swq[i],
                         self.swp[i],
+                        self.sq_absent[i],
                     );
+                    self.sig_q[i] = fq;
+                    self.sig_p[i] = fp;
                     let cap = self.v1[i] / (d * dt);
-                    self.diag[i] = self.link_diag[i] + cap;
                     self.rhs[i] *= cap / self.cap_f[i];
                     self.cap[i] = cap;
+                }
+                let w_changed = self.iterate_weights(net);
+                for i in 0..n {
+                    self.diag[i] = self.link_diag[i] + self.cap[i];
                 }
                 let pat = self.pattern.as_mut().expect("pattern built in ensure");
                 if pcg && !w_changed {
@@ -1820,7 +2020,12 @@ mod tests {
         let s = reference_like(84, 84, 1);
         let net = &s.network;
         let st0 = s.ripple_state(&fl, 1.0).unwrap();
-        let opt = ImplicitOptions::default();
+        // Without patch steps, which full passes never take (with the phase factors the
+        // second step's endgame takes one).
+        let opt = ImplicitOptions {
+            patch_newton_max: 0,
+            ..Default::default()
+        };
         let run = |full: bool| {
             let mut im = ImplicitSolver {
                 full_passes_only: full,

@@ -294,13 +294,17 @@ fn warm_started_pcg_saves_iterations_and_agrees() {
 /// solve are solved only until their error in the next EOS residual is a tenth of what the
 /// acceptance test allows, not to `pcg_rel_tol` of their own small right-hand side. On 20
 /// steps of 1e-7 s with injection into the 400-VP network (liquid and two-phase) it takes
-/// fewer PCG iterations than without a floor (`pcg_floor = 0`), no more EOS iterations than
-/// one extra per step, lands on the same state within the accumulated EOS tolerance (each
-/// accepted state is within one tolerance of its step's answer), and mass stays exact.
+/// no more PCG iterations than without a floor (`pcg_floor = 0`) in either case and fewer in
+/// all (liquid 218 → 147; two-phase 59 → 57 before session 21's phase factors, 60 → 60 with
+/// them: its corrections there are solved in a few iterations anyway), no more EOS
+/// iterations than one extra per step, lands on the same state within the accumulated EOS
+/// tolerance (each accepted state is within one tolerance of its step's answer), and mass
+/// stays exact.
 #[test]
 fn pcg_floor_saves_iterations_and_agrees() {
     let fl = Fluids::table1();
     let s = reference_like(20, 20, 3);
+    let (mut all_tight, mut all_floor) = (0, 0);
     for aq in [1.0, 0.6] {
         let run = |floor: f64| {
             let opt = ImplicitOptions {
@@ -315,11 +319,14 @@ fn pcg_floor_saves_iterations_and_agrees() {
             "aq {aq}: over 20 steps, no floor PCG {pcg_tight} / EOS {eos_tight}, \
              floor PCG {pcg_floor} / EOS {eos_floor}"
         );
-        assert!(pcg_floor < pcg_tight, "{pcg_floor} vs {pcg_tight}");
+        assert!(pcg_floor <= pcg_tight, "{pcg_floor} vs {pcg_tight}");
         assert!(eos_floor <= eos_tight + 20, "{eos_floor} vs {eos_tight}");
         assert_agree_over_20_steps(&floored, &tight, &format!("aq {aq}, floor vs none:"));
         assert_mass_exact(&fl, &s, aq, &floored);
+        all_tight += pcg_tight;
+        all_floor += pcg_floor;
     }
+    assert!(all_floor < all_tight, "{all_floor} vs {all_tight}");
 }
 
 /// Patch Newton steps (the endgame correction on the few VPs left beyond tolerance, with an EOS
