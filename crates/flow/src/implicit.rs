@@ -903,7 +903,9 @@ impl ImplicitSolver {
     }
 
     /// The Jacobian's conductances at the iterate's flow directions with the current phase
-    /// factors: channel weights `w` and the per-VP link diagonal `link_diag`. Returns whether
+    /// factors: channel weights `w` and the per-VP link diagonal `link_diag`, which it also
+    /// adds to `diag` (which must hold the capacities; VPs without links keep a zero
+    /// `link_diag` from the attempt's start). Returns whether
     /// any channel weight changed (a flow reversed within the step, or a two-phase VP's
     /// factors moved).
     fn iterate_weights(&mut self, net: &Network) -> bool {
@@ -919,10 +921,14 @@ impl ImplicitSolver {
                 self.w[c] = w;
             }
         }
-        self.link_diag.iter_mut().for_each(|x| *x = 0.0);
+        for &i in net.link_vp() {
+            self.link_diag[i as usize] = 0.0;
+        }
         for (l, &i) in net.link_vp().iter().enumerate() {
             let (i, [wq, wp]) = (i as usize, self.lw[l]);
-            self.link_diag[i] += self.sig_q[i] * wq + self.sig_p[i] * wp;
+            let wl = self.sig_q[i] * wq + self.sig_p[i] * wp;
+            self.link_diag[i] += wl;
+            self.diag[i] += wl;
         }
         changed
     }
@@ -975,7 +981,7 @@ impl ImplicitSolver {
         };
         let dq = if m_q == 0.0 {
             if sq_absent.is_nan() {
-                absent_dp_dm(fl, st, i, Branch::Liquid)
+                st.absent_liquid_dp_dm(fl, i)
             } else {
                 sq_absent
             }
@@ -1599,7 +1605,7 @@ impl ImplicitSolver {
             // The liquid's `V·∂P/∂m` of a VP without liquid depends on level n only: once
             // per attempt (an EOS root).
             self.sq_absent[i] = if st.m_q[i] == 0.0 {
-                absent_dp_dm(fl, st, i, Branch::Liquid)
+                st.absent_liquid_dp_dm(fl, i)
             } else {
                 f64::NAN
             };
@@ -1951,25 +1957,37 @@ impl ImplicitSolver {
                 // liquid inflow) or diverges where the true conductance is twice or more.
                 self.iterate_sums(net);
                 for i in 0..n {
-                    let (d, fq, fp) = Self::phase_factors(
-                        fl,
-                        st,
-                        self.split[i].as_ref(),
-                        i,
-                        self.swq[i],
-                        self.swp[i],
-                        self.sq_absent[i],
-                    );
+                    let s = self.split[i].as_ref();
+                    let (d, fq, fp) = match s {
+                        // Liquid only, and only liquid flowing: the mass form as it was.
+                        // (`phase_factors` gives the same: σ_p multiplies only zero gas
+                        // conductances here.)
+                        Some(s)
+                            if self.swp[i] == 0.0
+                                && s.rho_q > 0.0
+                                && s.dp_dm_q.is_finite()
+                                && s.dp_dm_q > st.gas_rt_over_w(i) * 1e-6 =>
+                        {
+                            (s.dp_dm_q, 1.0, 1.0)
+                        }
+                        _ => Self::phase_factors(
+                            fl,
+                            st,
+                            s,
+                            i,
+                            self.swq[i],
+                            self.swp[i],
+                            self.sq_absent[i],
+                        ),
+                    };
                     self.sig_q[i] = fq;
                     self.sig_p[i] = fp;
                     let cap = self.v1[i] / (d * dt);
                     self.rhs[i] *= cap / self.cap_f[i];
                     self.cap[i] = cap;
+                    self.diag[i] = cap;
                 }
                 let w_changed = self.iterate_weights(net);
-                for i in 0..n {
-                    self.diag[i] = self.link_diag[i] + self.cap[i];
-                }
                 let pat = self.pattern.as_mut().expect("pattern built in ensure");
                 if pcg && !w_changed {
                     // Only the diagonal changed: re-sum it, keep the step's preconditioner.
@@ -2009,6 +2027,42 @@ impl ImplicitSolver {
 mod tests {
     use super::*;
     use crate::synthetic::reference_like;
+
+    /// The liquid's `V·∂P/∂m_q` where a VP holds none, by Newton from the saturated liquid
+    /// (`FlowState::absent_liquid_dp_dm`, the implicit step's row scale of a gas-only VP),
+    /// equals the cubic-root value of `absent_dp_dm` to 1e-9 relative over 0.5–150 MPa and
+    /// 280–600 K (above the critical temperature both are the same function: the fallback).
+    #[test]
+    fn absent_liquid_derivative_matches_the_cubic_root() {
+        let fl = Fluids::table1();
+        let s = reference_like(12, 12, 5);
+        let n = s.network.n_vp();
+        let mut worst: f64 = 0.0;
+        for t in [280.0, 343.15, 450.0, 600.0] {
+            let p: Vec<f64> = (0..n)
+                .map(|i| 0.5e6 + 149.5e6 * (i as f64) / (n as f64 - 1.0))
+                .collect();
+            let mut st = FlowState::from_pressure(
+                &s.network,
+                &fl,
+                s.volume.clone(),
+                vec![0.0; n],
+                &p,
+                &vec![0.0; n],
+                vec![t; n],
+            )
+            .unwrap();
+            st.refresh_coefficients(&fl);
+            for i in 0..n {
+                let fast = st.absent_liquid_dp_dm(&fl, i);
+                let slow = absent_dp_dm(&fl, &st, i, Branch::Liquid);
+                let rel = (fast - slow).abs() / slow;
+                assert!(rel <= 1e-9, "T {t} P {:e}: {fast:e} vs {slow:e}", p[i]);
+                worst = worst.max(rel);
+            }
+        }
+        println!("worst relative difference {worst:e}");
+    }
 
     /// The EOS pass after local projections, made only where the projections change anything
     /// (`local_pass`), gives the full pass's state bit for bit: two 1e-7 s steps of the

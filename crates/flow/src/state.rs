@@ -524,6 +524,39 @@ impl FlowState {
     /// `RT/W` of the gas at VP `i`'s temperature [Pa·m³/kg] (ideal-gas `∂P/∂ρ`), from the
     /// cached coefficients (no `a(T)` evaluation).
     #[inline]
+    /// The liquid's `V·∂P/∂m_q = K/ρ_q` [Pa·m³/kg] at VP i's level-n pressure and modulus
+    /// where it holds no liquid — [`crate::explicit::absent_dp_dm`]'s value (to ~1e-9 of ρ_q)
+    /// by Newton on the liquid branch from the saturated liquid's molar volume with the
+    /// cached coefficients, instead of the cubic's trigonometric roots and a fresh `a(T)`
+    /// (the implicit step needs it for every VP without liquid, every attempt). Falls back to
+    /// `absent_dp_dm` above the critical temperature or if Newton does not settle.
+    pub(crate) fn absent_liquid_dp_dm(&self, fl: &Fluids, i: usize) -> f64 {
+        let (p, k) = (self.pressure[i], self.bulk_modulus[i]);
+        let c = &self.coef[i];
+        if let (true, Some(sat)) = (p > 0.0 && k > 0.0, c.sat) {
+            let e = &c.eq;
+            // P(v) is decreasing and convex on the liquid branch: from either side of the
+            // root Newton lands left of it, then climbs monotonically.
+            let mut v = e.molar_volume(sat.rho_liquid);
+            for _ in 0..30 {
+                let dv = (e.pressure_molar(v) - p) / e.dp_dv(v);
+                let next = v - dv;
+                if !(next > e.b) {
+                    break;
+                }
+                v = next;
+                if dv.abs() <= 1e-12 * v {
+                    let rho = e.density_of_molar(v);
+                    if rho > 0.0 && rho.is_finite() {
+                        return k / rho;
+                    }
+                    break;
+                }
+            }
+        }
+        crate::explicit::absent_dp_dm(fl, self, i, crate::eos::Branch::Liquid)
+    }
+
     pub(crate) fn gas_rt_over_w(&self, i: usize) -> f64 {
         let eg = &self.coef[i].eg;
         eg.rt / eg.w
