@@ -24,6 +24,9 @@ pub struct FlowCounters {
     pub max_eos_iterations: u64,
     /// Implicit: the most sub-steps one flow step was halved into.
     pub max_substeps: u64,
+    /// Implicit: attempts that failed and were retried smaller (or with a fresh
+    /// factorisation); their EOS iterations are in `eos_iterations`.
+    pub failed_attempts: u64,
 }
 
 impl FlowCounters {
@@ -36,6 +39,7 @@ impl FlowCounters {
         self.linear_unconverged += r.linear_unconverged as u64;
         self.max_eos_iterations = self.max_eos_iterations.max(r.iterations as u64);
         self.max_substeps = self.max_substeps.max(r.substeps as u64);
+        self.failed_attempts += r.failed_attempts as u64;
     }
 
     /// Adds one explicit flow step of `substeps` sub-cycles.
