@@ -628,7 +628,9 @@ impl ImplicitSolver {
             let size = 1u64 << (levels - depth);
             // A power-of-two scaling: exact.
             let part = dt / (1u64 << depth) as f64;
-            match self.attempt(net, st, fl, part, opt, depth == levels, rep) {
+            let r = self.attempt(net, st, fl, part, opt, depth == levels, rep);
+            let fresh = std::mem::take(&mut self.force_fresh);
+            match r {
                 Ok(()) => {
                     rep.substeps += 1;
                     pos += size;
@@ -640,27 +642,11 @@ impl ImplicitSolver {
                         grown = true;
                     }
                 }
-                Err(_) if self.stale_used && !self.force_fresh => {
-                    // A reused factorisation may be too stale for this part: retry it with a
-                    // fresh one.
+                Err(_) if self.stale_used && !fresh => {
+                    // A reused factorisation may be too stale for this part: retry it, same
+                    // size, with a fresh one.
                     rep.failed_attempts += 1;
                     self.force_fresh = true;
-                    let r = self.attempt(net, st, fl, part, opt, depth == levels, rep);
-                    self.force_fresh = false;
-                    match r {
-                        Ok(()) => {
-                            rep.substeps += 1;
-                            pos += size;
-                            streak += 1;
-                            grown = false;
-                        }
-                        Err(e) if depth == levels => return Err(e),
-                        Err(_) => {
-                            rep.failed_attempts += 1;
-                            depth += 1;
-                            streak = 0;
-                        }
-                    }
                 }
                 Err(e) if depth == levels => return Err(e),
                 Err(_) => {
@@ -961,6 +947,14 @@ impl ImplicitSolver {
         swp: f64,
         sq_absent: f64,
     ) -> (f64, f64, f64) {
+        let floor = st.gas_rt_over_w(i) * 1e-6;
+        // The common row, liquid only flowing through a VP holding liquid, first and cheaply:
+        // what the general path gives (σ_p multiplies only zero gas conductances there).
+        if let Some(s) = s {
+            if swp == 0.0 && s.rho_q > 0.0 && s.dp_dm_q.is_finite() && s.dp_dm_q > floor {
+                return (s.dp_dm_q, 1.0, 1.0);
+            }
+        }
         let (m_q, m_p, dq0, dp0, k, rho) = match s {
             Some(s) => (
                 s.rho_q,
@@ -1003,7 +997,7 @@ impl ImplicitSolver {
             st.gas_rt_over_w(i)
         };
         // Never zero: a vanishing ∂P/∂m (cavitating VP) would make the capacity infinite.
-        let d = d.max(st.gas_rt_over_w(i) * 1e-6);
+        let d = d.max(floor);
         let f = |x: f64| if x > 0.0 && x.is_finite() { x / d } else { 1.0 };
         if d == dq {
             (d, 1.0, f(dp))
@@ -1957,29 +1951,15 @@ impl ImplicitSolver {
                 // liquid inflow) or diverges where the true conductance is twice or more.
                 self.iterate_sums(net);
                 for i in 0..n {
-                    let s = self.split[i].as_ref();
-                    let (d, fq, fp) = match s {
-                        // Liquid only, and only liquid flowing: the mass form as it was.
-                        // (`phase_factors` gives the same: σ_p multiplies only zero gas
-                        // conductances here.)
-                        Some(s)
-                            if self.swp[i] == 0.0
-                                && s.rho_q > 0.0
-                                && s.dp_dm_q.is_finite()
-                                && s.dp_dm_q > st.gas_rt_over_w(i) * 1e-6 =>
-                        {
-                            (s.dp_dm_q, 1.0, 1.0)
-                        }
-                        _ => Self::phase_factors(
-                            fl,
-                            st,
-                            s,
-                            i,
-                            self.swq[i],
-                            self.swp[i],
-                            self.sq_absent[i],
-                        ),
-                    };
+                    let (d, fq, fp) = Self::phase_factors(
+                        fl,
+                        st,
+                        self.split[i].as_ref(),
+                        i,
+                        self.swq[i],
+                        self.swp[i],
+                        self.sq_absent[i],
+                    );
                     self.sig_q[i] = fq;
                     self.sig_p[i] = fp;
                     let cap = self.v1[i] / (d * dt);
