@@ -204,6 +204,15 @@ fn feed_temperatures(flow: &mut FlowState, fluids: &Fluids, t: &[f64]) -> Result
     Ok(())
 }
 
+/// Whether a heat step hands its VP temperatures to the flow state at once (and so recomputes
+/// its EOS), or leaves that to the caller ([`HeatStage::flush`], followed by
+/// [`HeatStage::mix_clusters`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Feed {
+    Yes,
+    No,
+}
+
 /// Every pore region whose VP masses `m_q`, `m_p` [kg] differ from `mq_t`, `mp_t` (the masses
 /// `e_f` [J] belongs to) gets its fluid energy re-derived for the new masses at the region's
 /// capacity-weighted mean temperature; the region's energy is kept when its capacity is.
@@ -380,7 +389,7 @@ impl HeatStage {
         if self.pending < self.every {
             return Ok(());
         }
-        self.advance(mesh, net, flow, fluids)?;
+        self.advance(mesh, net, flow, fluids, Feed::Yes)?;
         if let Some(x) = &mut self.expansion {
             x.apply(world, &self.graph, &self.state)?;
         }
@@ -404,6 +413,11 @@ impl HeatStage {
     /// the conduction of the interval waits for the next regular heat step, so
     /// `physics.heat_every` still thins the conduction solves of a scene with clusters (which
     /// mix on nearly every step); the other schemes take a whole heat step, as before.
+    ///
+    /// The flow state's temperatures and EOS are left as they were: [`HeatStage::mix_clusters`],
+    /// which must follow, feeds the mixed temperatures and recomputes the EOS once. Feeding
+    /// them here as well was a whole EOS pass over the VPs per step, every one of them redone
+    /// by the mix (4.6 % of a step of the main job, docs/performance.md "Session 22").
     pub fn flush(
         &mut self,
         mesh: &Mesh,
@@ -412,7 +426,7 @@ impl HeatStage {
         fluids: &Fluids,
     ) -> Result<(), HfError> {
         if self.options.scheme != Scheme::Implicit {
-            return self.advance(mesh, net, flow, fluids);
+            return self.advance(mesh, net, flow, fluids, Feed::No);
         }
         let dt = flow.transport_time;
         if dt <= 0.0 {
@@ -429,7 +443,7 @@ impl HeatStage {
         debug_assert_eq!(report.substeps, 1);
         self.advections += 1;
         self.unconducted_s += dt;
-        self.consumed(flow, fluids)
+        self.consumed(flow, fluids, Feed::No)
     }
 
     /// Advection-only flushes so far (see [`HeatStage::flush`]).
@@ -475,6 +489,7 @@ impl HeatStage {
         net: &PoreNetwork,
         flow: &mut FlowState,
         fluids: &Fluids,
+        feed: Feed,
     ) -> Result<(), HfError> {
         self.pending = 0;
         let dt = flow.transport_time + self.unconducted_s;
@@ -492,7 +507,7 @@ impl HeatStage {
         self.heat_steps += 1;
         self.substeps += report.substeps as u64;
         self.unconducted_s = 0.0;
-        self.consumed(flow, fluids)
+        self.consumed(flow, fluids, feed)
     }
 
     /// Before a heat step or a flush: the solver for the current options, the S2S widths of
@@ -532,12 +547,20 @@ impl HeatStage {
     }
 
     /// After a heat step or a flush consumed the flow's transport: reset it, make the heat
-    /// stage's masses the flow's exactly, and give the flow the new VP temperatures.
-    fn consumed(&mut self, flow: &mut FlowState, fluids: &Fluids) -> Result<(), HfError> {
+    /// stage's masses the flow's exactly, and (with [`Feed::Yes`]) give the flow the new VP
+    /// temperatures.
+    fn consumed(
+        &mut self,
+        flow: &mut FlowState,
+        fluids: &Fluids,
+        feed: Feed,
+    ) -> Result<(), HfError> {
         flow.reset_transport();
         self.state
             .sync_masses(&self.graph, &ConstantProperties, &flow.m_q, &flow.m_p)?;
-        feed_temperatures(flow, fluids, &self.state.fluid_temperature)?;
+        if feed == Feed::Yes {
+            feed_temperatures(flow, fluids, &self.state.fluid_temperature)?;
+        }
         Ok(())
     }
 
@@ -550,7 +573,7 @@ impl HeatStage {
         flow: &mut FlowState,
         fluids: &Fluids,
     ) -> Result<HeatTransfer, HfError> {
-        self.advance(mesh, net, flow, fluids)?;
+        self.advance(mesh, net, flow, fluids, Feed::Yes)?;
         let s = &self.state;
         let g = &self.graph;
         let cap: Vec<f64> = (0..g.n_solid())

@@ -253,6 +253,16 @@ fn sliver_clusters_advect_every_step_and_conduct_at_the_heat_cadence() {
         for &t in st.fluid_temperature.iter().chain(&st.solid_temperature) {
             assert!((INJECTED - 1e-9..=ROCK + 1e-9).contains(&t), "T = {t}");
         }
+        // The flush leaves the flow's temperatures to the mix that follows it: after a step
+        // the flow state's VP temperatures are the heat stage's, bit for bit.
+        let tf = &c.flow_state().temperature;
+        assert_eq!(tf.len(), st.fluid_temperature.len());
+        let off = tf
+            .iter()
+            .zip(&st.fluid_temperature)
+            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .count();
+        assert_eq!(off, 0, "VPs whose flow temperature is not the heat stage's");
     }
     let coldest = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
     let (ta, tb) = (
