@@ -70,10 +70,20 @@ pub struct PoreNetwork {
     /// Eq. 9's.
     pub t2t_crack: Vec<(u32, f64)>,
     link_source: Vec<LinkSource>,
+    /// Per DEM contact (by its index in the list of the last update), the mesh contact it
+    /// matched: the next update tries it first ([`porenet::ContactList::find_hinted`]); the
+    /// binary searches were 2.4 % of a step of the main job. A cache: not checkpointed.
+    #[serde(skip)]
+    contact_hint: Vec<u32>,
 }
 
 /// The mesh contact matching a DEM contact's pair, if the mesh has it.
 pub(crate) fn mesh_contact(mesh: &Mesh, c: &Contact) -> Option<usize> {
+    mesh_contact_hinted(mesh, c, usize::MAX)
+}
+
+/// [`mesh_contact`], trying mesh contact `hint` first.
+fn mesh_contact_hinted(mesh: &Mesh, c: &Contact, hint: usize) -> Option<usize> {
     let partner = match c.b {
         ContactPartner::Particle(j) => Partner::Grain(j as u32),
         ContactPartner::Wall(side) => Partner::Wall(match side {
@@ -83,15 +93,29 @@ pub(crate) fn mesh_contact(mesh: &Mesh, c: &Contact) -> Option<usize> {
             WallSide::Top => Wall::Top,
         }),
     };
-    mesh.contacts.find(c.a as u32, partner)
+    mesh.contacts.find_hinted(c.a as u32, partner, hint)
 }
 
 /// Normal stress of every mesh contact, Pa: `σn = Fn / (chord length · t)` of the DEM contact of
 /// the same pair (spec §2), 0 where the DEM lists none or the chord has no length.
 pub fn contact_normal_stress(mesh: &Mesh, contacts: &[Contact], thickness: f64) -> Vec<f64> {
+    contact_normal_stress_hinted(mesh, contacts, thickness, &mut Vec::new())
+}
+
+/// [`contact_normal_stress`], with `hint[i]` the mesh contact DEM contact `i` matched last
+/// time (tried first, then updated; [`u32::MAX`] for none).
+fn contact_normal_stress_hinted(
+    mesh: &Mesh,
+    contacts: &[Contact],
+    thickness: f64,
+    hint: &mut Vec<u32>,
+) -> Vec<f64> {
+    hint.resize(contacts.len(), u32::MAX);
     let mut sigma = vec![0.0; mesh.contacts.len()];
-    for c in contacts {
-        if let Some(k) = mesh_contact(mesh, c) {
+    for (c, h) in contacts.iter().zip(hint.iter_mut()) {
+        let found = mesh_contact_hinted(mesh, c, *h as usize);
+        *h = found.map_or(u32::MAX, |k| k as u32);
+        if let Some(k) = found {
             let l = c.chord_length();
             if l > 0.0 {
                 sigma[k] = c.normal_force / (l * thickness);
@@ -203,6 +227,7 @@ impl PoreNetwork {
             contact_opening: opening,
             t2t_crack: Vec::new(),
             link_source,
+            contact_hint: Vec::new(),
         })
     }
 
@@ -242,7 +267,8 @@ impl PoreNetwork {
         aperture: &S2sAperture,
     ) -> Result<(), HfError> {
         let t = self.network.thickness();
-        self.contact_stress = contact_normal_stress(mesh, contacts, t);
+        self.contact_stress =
+            contact_normal_stress_hinted(mesh, contacts, t, &mut self.contact_hint);
         self.contact_opening = contact_opening(mesh, contacts);
         let (sigma, opening) = (&self.contact_stress, &self.contact_opening);
         let s2s_h = |c: u32| aperture.of(sigma[c as usize], opening[c as usize]);

@@ -51,10 +51,20 @@ impl ContactList {
     /// Index of the contact between grain `a` and `partner` (grain pairs in either order), if
     /// any. Binary search: O(log n).
     pub fn find(&self, a: u32, partner: Partner) -> Option<usize> {
+        self.find_hinted(a, partner, usize::MAX)
+    }
+
+    /// [`ContactList::find`], trying index `hint` first (e.g. where the same pair was found on
+    /// the last step): one comparison instead of the search when it is right, the same answer
+    /// whatever `hint` is.
+    pub fn find_hinted(&self, a: u32, partner: Partner, hint: usize) -> Option<usize> {
         let (a, p) = match partner {
             Partner::Grain(b) if b < a => (b, Partner::Grain(a)),
             _ => (a, partner),
         };
+        if hint < self.a.len() && self.a[hint] == a && self.partner[hint] == p {
+            return Some(hint);
+        }
         let key = (a, partner_code(p));
         let mut lo = 0usize;
         let mut hi = self.a.len();

@@ -64,6 +64,23 @@ fn near_tangent(p: &mut Packing) {
 
 fn check_mesh(name: &str, p: &Packing, m: &Mesh) {
     let box_area = p.walls.area();
+    // Every contact is found from either grain, and a hint (right, wrong, out of range) never
+    // changes the answer; a pair that is not a contact is not found.
+    let cs = &m.contacts;
+    for k in 0..cs.len() {
+        let (a, partner) = (cs.a[k], cs.partner[k]);
+        let mut asks = vec![(a, partner)];
+        if let Partner::Grain(b) = partner {
+            asks.push((b, Partner::Grain(a)));
+        }
+        for (x, q) in asks {
+            for hint in [k, k.wrapping_sub(1), k + 1, 0, usize::MAX] {
+                assert_eq!(cs.find_hinted(x, q, hint), Some(k), "{name}: contact {k}");
+            }
+        }
+        let stranger = Partner::Grain(p.len() as u32 + 1);
+        assert_eq!(cs.find_hinted(a, stranger, k), None, "{name}");
+    }
     // Every triangle positive (spade's exact predicates give CCW triangles; the f64 area of a
     // 1e-9 m sliver is still far above round-off).
     assert_eq!(m.stats.nonpositive_triangles, 0, "{name}");
