@@ -104,6 +104,11 @@ impl ForceCells {
         let mut merged = false;
         for &p in &order {
             let mut r = find(&mut parent, p);
+            // Already stable (most VPs): the loop below would stop before its first merge, so
+            // its candidate lists are not built (they were 5 % of a fractured step).
+            if vol[r as usize] >= v_min[p as usize] {
+                continue;
+            }
             // Grow p's cluster across p's own longest edges until it is stable.
             let mut cand = nb[p as usize].clone();
             cand.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
