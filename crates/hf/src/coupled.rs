@@ -871,6 +871,11 @@ impl Coupled {
             self.density_cap,
             &mut heat_moved.vp,
         );
+        // With heat, the new flow state starts at the transferred temperatures.
+        let temperature = match &mut self.heat {
+            Some(h) => h.after_remesh(&self.mesh, &self.net, heat_moved, (&m_q, &m_p))?,
+            None => vec![self.fluid_temperature; n],
+        };
         self.state = FlowState::from_masses(
             &self.net.network,
             &self.fluids,
@@ -878,7 +883,7 @@ impl Coupled {
             vec![0.0; n],
             m_q,
             m_p,
-            vec![self.fluid_temperature; n],
+            temperature,
         )?;
         self.solver = match &self.solver {
             Solver::Implicit(_, o) => Solver::Implicit(Box::new(ImplicitSolver::new()), *o),
@@ -886,15 +891,6 @@ impl Coupled {
                 Solver::Explicit(Box::new(ExplicitSolver::new(&self.net.network)), *o)
             }
         };
-        if let Some(h) = &mut self.heat {
-            h.after_remesh(
-                &self.mesh,
-                &self.net,
-                heat_moved,
-                &mut self.state,
-                &self.fluids,
-            )?;
-        }
         self.fracture.refresh_slot(world, &self.mesh);
         Ok(())
     }

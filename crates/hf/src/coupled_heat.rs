@@ -190,6 +190,14 @@ fn feed_temperatures(flow: &mut FlowState, fluids: &Fluids, t: &[f64]) -> Result
             ),
         ));
     }
+    check_temperatures(t)?;
+    flow.temperature.copy_from_slice(t);
+    flow.update_eos(fluids)?;
+    Ok(())
+}
+
+/// Every VP temperature `t` [K] finite and > 0, else an error naming the first that is not.
+fn check_temperatures(t: &[f64]) -> Result<(), HfError> {
     let ok = |x: f64| x.is_finite() && x > 0.0;
     if !t.iter().fold(true, |a, &x| a & ok(x)) {
         let i = t.iter().position(|&x| !ok(x)).unwrap_or(0);
@@ -199,8 +207,6 @@ fn feed_temperatures(flow: &mut FlowState, fluids: &Fluids, t: &[f64]) -> Result
             "a VP temperature must be finite and > 0 K",
         ));
     }
-    flow.temperature.copy_from_slice(t);
-    flow.update_eos(fluids)?;
     Ok(())
 }
 
@@ -573,7 +579,9 @@ impl HeatStage {
         flow: &mut FlowState,
         fluids: &Fluids,
     ) -> Result<HeatTransfer, HfError> {
-        self.advance(mesh, net, flow, fluids, Feed::Yes)?;
+        // The old flow state is replaced after the transfer, which moves masses, not pressures:
+        // feeding it the temperatures would be an EOS pass for nothing.
+        self.advance(mesh, net, flow, fluids, Feed::No)?;
         let s = &self.state;
         let g = &self.graph;
         let cap: Vec<f64> = (0..g.n_solid())
@@ -615,17 +623,17 @@ impl HeatStage {
         Ok(())
     }
 
-    /// After the transfer and the new flow state: the graph of the new mesh, the energies
-    /// (made consistent with the flow's final masses, see the module doc), the flow state's
-    /// temperatures.
+    /// After the transfer, before the new flow state: the graph of the new mesh and the
+    /// energies (made consistent with the flow's final masses `m_q`, `m_p` [kg], see the module
+    /// doc). Returns the VP temperatures [K] the new flow state starts from (so its one EOS pass
+    /// is at these: building it at a uniform temperature and feeding these after was two).
     pub fn after_remesh(
         &mut self,
         mesh: &Mesh,
         net: &PoreNetwork,
         moved: HeatTransfer,
-        flow: &mut FlowState,
-        fluids: &Fluids,
-    ) -> Result<(), HfError> {
+        (m_q, m_p): (&[f64], &[f64]),
+    ) -> Result<Vec<f64>, HfError> {
         let [e_f, mq_t, mp_t]: [Vec<f64>; 3] = moved.vp.try_into().map_err(|v: Vec<_>| {
             HfError::invalid("heat transfer VP fields", v.len(), "must be 3")
         })?;
@@ -636,7 +644,8 @@ impl HeatStage {
         let fm = graph.fluid_material;
         let n = mesh.n_vp();
         for (name, len) in [
-            ("flow.m_q", flow.m_q.len()),
+            ("flow m_q", m_q.len()),
+            ("flow m_p", m_p.len()),
             ("heat transfer E_f", e_f.len()),
             ("heat transfer m_q", mq_t.len()),
             ("heat transfer m_p", mp_t.len()),
@@ -648,7 +657,7 @@ impl HeatStage {
         // Regions whose masses the coupling changed after the transfer: energy follows the masses
         // at the region's mean temperature.
         let mut e_fluid = e_f;
-        energy_follows_region_masses(mesh, fm, &mut e_fluid, &mq_t, &mp_t, &flow.m_q, &flow.m_p);
+        energy_follows_region_masses(mesh, fm, &mut e_fluid, &mq_t, &mp_t, m_q, m_p);
         // Solid: capacity-weighted mean temperature of the old cells, then each grain's energy
         // restored by a uniform shift over its cells.
         let ns = graph.n_solid();
@@ -693,8 +702,8 @@ impl HeatStage {
         self.state = ThermalState::from_energies(
             &graph,
             &ConstantProperties,
-            flow.m_q.clone(),
-            flow.m_p.clone(),
+            m_q.to_vec(),
+            m_p.to_vec(),
             e_fluid,
             e_solid,
             self.state.time,
@@ -702,7 +711,7 @@ impl HeatStage {
         )?;
         self.graph = graph;
         self.pending = 0;
-        feed_temperatures(flow, fluids, &self.state.fluid_temperature)?;
-        Ok(())
+        check_temperatures(&self.state.fluid_temperature)?;
+        Ok(self.state.fluid_temperature.clone())
     }
 }
