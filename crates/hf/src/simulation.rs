@@ -316,7 +316,14 @@ impl Simulation {
     /// One mechanical step of the current stage, then the stage's criterion at its check
     /// interval (moving on to the next stage when met). Returns the stage that was stepped, or
     /// `None` if every stage was already done (then nothing happens).
+    ///
+    /// The step runs on a thread of rayon's pool (see [`on_pool`]).
     pub fn step(&mut self) -> Result<Option<StageKind>, HfError> {
+        on_pool(|| self.step_here())
+    }
+
+    /// [`Simulation::step`] on the calling thread.
+    fn step_here(&mut self) -> Result<Option<StageKind>, HfError> {
         let Some(stage) = self.current_stage() else {
             return Ok(None);
         };
@@ -356,6 +363,12 @@ impl Simulation {
 
     /// Step until `stop`; returns why it stopped.
     pub fn run_until(&mut self, stop: Stop) -> Result<StopReason, HfError> {
+        on_pool(|| self.run_until_here(stop))
+    }
+
+    /// [`Simulation::run_until`] on the calling thread (one hand-off to the pool for the whole
+    /// loop instead of one per step).
+    fn run_until_here(&mut self, stop: Stop) -> Result<StopReason, HfError> {
         let mut taken = 0u64;
         let reason = loop {
             if self.current_stage().is_none() {
@@ -368,7 +381,7 @@ impl Simulation {
                 Stop::Time(t) if self.time >= t => break StopReason::TimeLimit,
                 _ => {}
             }
-            self.step()?;
+            self.step_here()?;
             taken += 1;
         };
         self.last_stop = Some(reason.clone());
@@ -837,4 +850,16 @@ fn platens(world: &World) -> Result<(f64, f64), HfError> {
             "a calibration test needs a bottom and a top platen",
         )),
     }
+}
+
+/// Runs `op` on a thread of rayon's global pool (inline if the caller is one already).
+///
+/// The stages' parallel loops (the flow's EOS passes, the pore mesh's motion, the DEM forces)
+/// are rayon iterators. Called from a thread outside the pool, each one hands its work to the
+/// pool and sleeps until it is done: two thread wake-ups per loop, ≈ 15 loops per coupled
+/// step. From a pool thread they run in place. On the main job's state at step 57 000 with
+/// one thread that was 12 % of the step (docs/performance.md, "Session 22"); the results are
+/// bit for bit the same.
+fn on_pool<R: Send>(op: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| op())
 }
