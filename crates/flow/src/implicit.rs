@@ -539,7 +539,22 @@ impl ImplicitSolver {
     }
 
     /// Advances the state by `dt` [s] with backward Euler.
+    ///
+    /// Runs on a thread of rayon's pool (entered once per call, a no-op when called from one),
+    /// as [`crate::ExplicitSolver::step`] does: its EOS passes then start from a pool thread
+    /// instead of each handing its work to the pool and waiting to be woken.
     pub fn step(
+        &mut self,
+        net: &Network,
+        st: &mut FlowState,
+        fl: &Fluids,
+        dt: f64,
+        opt: &ImplicitOptions,
+    ) -> Result<ImplicitReport, FlowError> {
+        rayon::scope(|_| self.step_in_pool(net, st, fl, dt, opt))
+    }
+
+    fn step_in_pool(
         &mut self,
         net: &Network,
         st: &mut FlowState,
