@@ -211,8 +211,9 @@ fn check_temperatures(t: &[f64]) -> Result<(), HfError> {
 }
 
 /// Whether a heat step hands its VP temperatures to the flow state at once (and so recomputes
-/// its EOS), or leaves that to the caller ([`HeatStage::flush`], followed by
-/// [`HeatStage::mix_clusters`]).
+/// its EOS), or does not because the caller makes that pass itself: [`HeatStage::flush`],
+/// followed by [`HeatStage::mix_clusters`], and [`HeatStage::before_remesh`], whose flow state
+/// the remesh replaces by one built at [`HeatStage::after_remesh`]'s temperatures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Feed {
     Yes,
