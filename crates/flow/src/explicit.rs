@@ -758,37 +758,44 @@ mod tests {
         (st, reports)
     }
 
-    /// The AVX2 copies of the sub-step's kernels ([`crate::vex`]) give the bits of the
-    /// baseline copies, for a two-phase and a liquid-filled network (the two fast paths of the
-    /// VP update). On a CPU without AVX2 both runs would take the baseline copy; the test
-    /// checks that an AVX2 CPU does run the AVX2 copy.
+    /// The AVX2 and AVX-512 copies of the sub-step's kernels ([`crate::vex`]) give the bits
+    /// of the baseline copies, for a two-phase and a liquid-filled network (the two fast paths
+    /// of the VP update). Each copy this CPU lacks is skipped; the test checks that the widest
+    /// supported copy is the one chosen.
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn avx2_copies_give_the_baseline_bits() {
-        if std::arch::is_x86_feature_detected!("avx2")
-            && std::env::var("POREFRAC_NO_AVX2").map_or(true, |v| v != "1")
-        {
-            assert!(
-                vex::available(),
-                "the AVX2 copies are not chosen on an AVX2 CPU"
-            );
-        }
+    fn vector_copies_give_the_baseline_bits() {
+        use vex::Level;
+        let widest = vex::supported();
+        assert_eq!(
+            vex::level(),
+            widest,
+            "the widest supported copy is not chosen"
+        );
+        let levels: Vec<Level> = [Level::Avx2, Level::Avx512]
+            .into_iter()
+            .filter(|&l| l as u8 <= widest as u8)
+            .collect();
         let two_phase = |i: usize| 0.3 + 0.6 * ((i % 7) as f64 / 7.0);
         let liquid = |_: usize| 1.0;
         for (name, aq) in [
             ("two-phase", two_phase as fn(usize) -> f64),
             ("liquid", liquid),
         ] {
-            let (fast, rf) = run(aq);
-            vex::force_baseline(true);
+            vex::force(Some(Level::Baseline));
             let (base, rb) = run(aq);
-            vex::force_baseline(false);
+            vex::force(None);
             assert!(rb.iter().all(|r| r.substeps >= 2), "{name}: not sub-cycled");
-            assert_eq!(rf, rb, "{name}: reports differ");
-            assert!(
-                fast == base,
-                "{name}: states differ between the AVX2 and baseline copies"
-            );
+            for &l in &levels {
+                vex::force(Some(l));
+                let (fast, rf) = run(aq);
+                vex::force(None);
+                assert_eq!(rf, rb, "{name}: reports differ ({l:?})");
+                assert!(
+                    fast == base,
+                    "{name}: states differ between the {l:?} and baseline copies"
+                );
+            }
         }
     }
 }
