@@ -10,6 +10,9 @@
 #
 # The machines this project runs on are VMs whose speed can swing by 3× within minutes
 # (docs/performance.md, "Session 11"), so one round proves little; quote the table.
+# On a bimodal machine (docs/performance.md, "Session 23") separate runs cannot vouch for each
+# other: `cargo bench -p porefrac-benches --bench porenet_paired` reads issue 3's rows beside
+# the DEM step in one process, round by round.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS=${ROUNDS:-3}
