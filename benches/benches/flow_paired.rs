@@ -3,7 +3,7 @@
 //! (`common`: why, and how the table reads). The rows are those of the `flow` benchmark, timed
 //! the same way: each call starts from a fresh copy of one state, the copy outside the timing.
 //!
-//! `cargo bench -p porefrac-benches --bench flow_paired` (≈ 2 min; `ROUNDS=N`, default 30).
+//! `cargo bench -p porefrac-benches --bench flow_paired` (≈ 30 s; `ROUNDS=N`, default 30).
 //! Run it with `RAYON_NUM_THREADS=1` for the one-thread column. Prints a table; asserts
 //! nothing.
 

@@ -5,17 +5,12 @@
 //! 115 × 115 mm).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use porenet::packing::{grown_overlapping, read_packing_csv, Packing};
+mod packings;
+
+use packings::{nudged, reference};
+use porenet::packing::{grown_overlapping, Packing};
 use porenet::*;
 use std::hint::black_box;
-
-fn reference() -> Packing {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/data/packing_reference_5pct.csv"
-    );
-    read_packing_csv(std::path::Path::new(path), None).expect("reference packing")
-}
 
 fn large() -> Packing {
     let w = Walls {
@@ -31,19 +26,6 @@ fn params(p: &Packing, n_seg: usize) -> MeshParams {
     let mut m = MeshParams::new(&p.walls, 2.0 * p.r_max());
     m.n_seg = n_seg;
     m
-}
-
-/// The packing with every grain nudged by a deterministic pattern (≤ 2 µm, 2 mrad), as between
-/// two remeshes.
-fn nudged(p: &Packing) -> Packing {
-    let mut q = p.clone();
-    for g in 0..q.len() {
-        let s = (g as f64 * 0.618).fract() - 0.5;
-        q.x[g] += 4e-6 * s;
-        q.y[g] -= 3e-6 * s;
-        q.theta[g] += 4e-3 * s;
-    }
-    q
 }
 
 fn bench_specimen(c: &mut Criterion, name: &str, p: &Packing) {

@@ -7,32 +7,13 @@
 //! table; asserts nothing (speed targets live in benchmarks, never in tests).
 
 mod common;
+mod packings;
 
 use common::{block, block_with_setup, Row};
-use porenet::packing::{read_packing_csv, Packing};
+use packings::{nudged, reference};
 use porenet::*;
 use std::hint::black_box;
 use std::time::Duration;
-
-fn reference() -> Packing {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/data/packing_reference_5pct.csv"
-    );
-    read_packing_csv(std::path::Path::new(path), None).expect("reference packing")
-}
-
-/// The same nudge as the `porenet` benchmark: every grain moved by ≤ 2 µm and 2 mrad.
-fn nudged(p: &Packing) -> Packing {
-    let mut q = p.clone();
-    for g in 0..q.len() {
-        let s = (g as f64 * 0.618).fract() - 0.5;
-        q.x[g] += 4e-6 * s;
-        q.y[g] -= 3e-6 * s;
-        q.theta[g] += 4e-3 * s;
-    }
-    q
-}
 
 fn main() {
     let rounds = common::rounds(40);
