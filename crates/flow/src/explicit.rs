@@ -31,10 +31,8 @@ use crate::eos::Branch;
 use crate::error::FlowError;
 use crate::fluids::Fluids;
 use crate::network::Network;
-use crate::phase_split::{liquid_only, two_phase_predicted, PhaseSplit};
 use crate::state::{
-    par_rows, predict_split, EdgeCounts, FlowState, Prior, ReservoirFluid, VpCoefficients,
-    VpRowsMut, VP_CHUNK,
+    par_rows, split_fast, EdgeCounts, FlowState, ReservoirFluid, VpRowsMut, VP_CHUNK,
 };
 use crate::vex;
 use rayon::prelude::*;
@@ -623,19 +621,7 @@ fn update_rows_impl(
         // give a negative zero-crossing here, which is round-off of a vanished phase.
         let mq = if mq < 0.0 && mq > -1e-300 { 0.0 } else { mq };
         let mp = if mp < 0.0 && mp > -1e-300 { 0.0 } else { mp };
-        let prior = r.prior(k);
-        let c = &r.coef[k];
-        let fast = match predicted_volumes(&prior, mq, mp, v) {
-            Some((x, y)) => {
-                two_phase_predicted(&c.eq, &c.eg, c.sat, c.supercritical, mq, mp, v, x, y)
-            }
-            None if mp == 0.0 && mq > 0.0 => liquid_only(&c.eq, c.sat, c.supercritical, mq, v),
-            None => None,
-        };
-        let s = match fast {
-            Some(s) => s,
-            None => split_general(c, &prior, i, mq, mp, v)?,
-        };
+        let s = split_fast(&r.coef[k], &r.prior(k), i, mq, mp, v)?;
         r.m_q[k] = mq;
         r.m_p[k] = mp;
         r.volume[k] = v;
@@ -651,47 +637,6 @@ fn add_scaled(acc: &mut [f64], f: &[f64], dt: f64) {
     for (a, f) in acc.iter_mut().zip(f) {
         *a += dt * f;
     }
-}
-
-/// The general split ([`predict_split`]) for what the fast paths hand over: edge states,
-/// phases appearing or vanishing, large changes. Out of line, so that the sub-step's VP loop
-/// keeps the fast paths' values in registers.
-#[cold]
-#[inline(never)]
-fn split_general(
-    c: &VpCoefficients,
-    prior: &Prior,
-    i: usize,
-    m_q: f64,
-    m_p: f64,
-    v: f64,
-) -> Result<PhaseSplit, FlowError> {
-    predict_split(c, prior, i, m_q, m_p, v)
-}
-
-/// The first-order prediction of the phase volumes `(V_q, V_p)` of a VP that stays two-phase
-/// (the predictor of [`predict_split`] in volumes): `ΔP = (V∂P/∂m_q·Δm_q + V∂P/∂m_p·Δm_p −
-/// K·ΔV)/V` and the minority phase's volume `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`, the other one `V`
-/// minus it, with one division. `None` if the VP is not two-phase before and after.
-#[inline(always)]
-fn predicted_volumes(o: &Prior, m_q: f64, m_p: f64, volume: f64) -> Option<(f64, f64)> {
-    if !(o.m_q > 0.0 && o.m_p > 0.0 && m_q > 0.0 && m_p > 0.0 && o.kq > 0.0 && o.kp > 0.0) {
-        return None;
-    }
-    let v0 = o.volume;
-    let (dmq, dmp, dv) = (m_q - o.m_q, m_p - o.m_p, volume - v0);
-    let vdp = o.dq * dmq + o.dp * dmp - o.k * dv;
-    // V_k + (Δm_k·K_k·V − V_k·ρ_k·V·ΔP)/(ρ_k·K_k·V), V·ΔP = vdp.
-    let minor = |vk: f64, dm: f64, rho: f64, kk: f64| {
-        vk + (dm * kk * v0 - vk * rho * vdp) / (rho * kk * v0)
-    };
-    Some(if o.alpha_q <= o.alpha_p {
-        let x = minor(o.alpha_q * v0, dmq, o.rho_q, o.kq);
-        (x, volume - x)
-    } else {
-        let y = minor(o.alpha_p * v0, dmp, o.rho_p, o.kp);
-        (volume - y, y)
-    })
 }
 
 /// The per-VP state the limit needs, loaded by the gather from chunk-local slices.

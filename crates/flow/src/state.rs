@@ -6,7 +6,7 @@ use crate::eos::{Branch, PrAt};
 use crate::error::{non_negative_f, positive_f, FlowError};
 use crate::fluids::{Fluids, SaturationPoint};
 use crate::network::{Network, Reservoir};
-use crate::phase_split::{split_with, EdgeState, PhaseSplit};
+use crate::phase_split::{liquid_only, split_with, two_phase_predicted, EdgeState, PhaseSplit};
 use crate::split_memo::{Found, MemoKey, SplitMemo};
 
 /// Temperature-dependent EOS data of one VP, cached so the sub-step kernels do not recompute
@@ -453,7 +453,7 @@ impl FlowState {
             Some((mq, mp, v, s)) => Prior::of(&[mq.to_bits(), mp.to_bits(), v.to_bits(), 0], s),
             None => self.prior(i),
         };
-        predict_split(&self.coef[i], &prior, i, m_q, m_p, volume)
+        split_fast(&self.coef[i], &prior, i, m_q, m_p, volume)
     }
 
     /// Files the split just stored into VP `i` (its current masses, volume and temperature)
@@ -780,6 +780,74 @@ pub(crate) fn predict_split(
         m_p,
         volume,
         temperature: c.t,
+    })
+}
+
+/// The phase split of VP `i` from its prior state by the fast paths of the explicit sub-step
+/// ([`two_phase_predicted`] from [`predicted_volumes`], [`liquid_only`]), else the general
+/// [`predict_split`]. The fast paths accept only what lands within the split's own tolerance
+/// (`SPLIT_REL_TOL`·P), so the answer is [`predict_split`]'s to within it, with about half the
+/// divisions; both the explicit sub-step and the implicit EOS pass split through here.
+#[inline(always)]
+pub(crate) fn split_fast(
+    c: &VpCoefficients,
+    prior: &Prior,
+    i: usize,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+) -> Result<PhaseSplit, FlowError> {
+    let fast = match predicted_volumes(prior, m_q, m_p, v) {
+        Some((x, y)) => {
+            two_phase_predicted(&c.eq, &c.eg, c.sat, c.supercritical, m_q, m_p, v, x, y)
+        }
+        None if m_p == 0.0 && m_q > 0.0 => liquid_only(&c.eq, c.sat, c.supercritical, m_q, v),
+        None => None,
+    };
+    match fast {
+        Some(s) => Ok(s),
+        None => split_general(c, prior, i, m_q, m_p, v),
+    }
+}
+
+/// The general split ([`predict_split`]) for what the fast paths hand over: edge states,
+/// phases appearing or vanishing, large changes. Out of line, so that the sub-step's VP loop
+/// keeps the fast paths' values in registers.
+#[cold]
+#[inline(never)]
+fn split_general(
+    c: &VpCoefficients,
+    prior: &Prior,
+    i: usize,
+    m_q: f64,
+    m_p: f64,
+    v: f64,
+) -> Result<PhaseSplit, FlowError> {
+    predict_split(c, prior, i, m_q, m_p, v)
+}
+
+/// The first-order prediction of the phase volumes `(V_q, V_p)` of a VP that stays two-phase
+/// (the predictor of [`predict_split`] in volumes): `ΔP = (V∂P/∂m_q·Δm_q + V∂P/∂m_p·Δm_p −
+/// K·ΔV)/V` and the minority phase's volume `V_k + Δm_k/ρ_k − V_k·ΔP/K_k`, the other one `V`
+/// minus it, with one division. `None` if the VP is not two-phase before and after.
+#[inline(always)]
+fn predicted_volumes(o: &Prior, m_q: f64, m_p: f64, volume: f64) -> Option<(f64, f64)> {
+    if !(o.m_q > 0.0 && o.m_p > 0.0 && m_q > 0.0 && m_p > 0.0 && o.kq > 0.0 && o.kp > 0.0) {
+        return None;
+    }
+    let v0 = o.volume;
+    let (dmq, dmp, dv) = (m_q - o.m_q, m_p - o.m_p, volume - v0);
+    let vdp = o.dq * dmq + o.dp * dmp - o.k * dv;
+    // V_k + (Δm_k·K_k·V − V_k·ρ_k·V·ΔP)/(ρ_k·K_k·V), V·ΔP = vdp.
+    let minor = |vk: f64, dm: f64, rho: f64, kk: f64| {
+        vk + (dm * kk * v0 - vk * rho * vdp) / (rho * kk * v0)
+    };
+    Some(if o.alpha_q <= o.alpha_p {
+        let x = minor(o.alpha_q * v0, dmq, o.rho_q, o.kq);
+        (x, volume - x)
+    } else {
+        let y = minor(o.alpha_p * v0, dmp, o.rho_p, o.kp);
+        (volume - y, y)
     })
 }
 
