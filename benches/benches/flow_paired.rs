@@ -1,17 +1,21 @@
-//! Issue 4's synthetic-network targets read beside the DEM step in the same process, in short
-//! alternating blocks, so that each reading comes with the machine's speed at that moment
-//! (`common`: why, and how the table reads). The rows are those of the `flow` benchmark, timed
-//! the same way: each call starts from a fresh copy of one state, the copy outside the timing.
+//! Issue 4's targets read beside the DEM step in the same process, in short alternating
+//! blocks, so that each reading comes with the machine's speed at that moment (`common`: why,
+//! and how the table reads). The rows are those of the `flow` benchmark (synthetic network)
+//! and of `flow_reference` (the reference specimen's own network, prepared as there: ≈ 25 s),
+//! timed the same way: each call starts from a fresh copy of one state, the copy outside the
+//! timing.
 //!
-//! `cargo bench -p porefrac-benches --bench flow_paired` (≈ 30 s; `ROUNDS=N`, default 30).
+//! `cargo bench -p porefrac-benches --bench flow_paired` (≈ 60 s; `ROUNDS=N`, default 30).
 //! Run it with `RAYON_NUM_THREADS=1` for the one-thread column. Prints a table; asserts
 //! nothing.
 
 mod common;
+mod reference_flow;
 
 use common::{block_with_setup, Row};
 use flow::synthetic::reference_like;
 use flow::{ExplicitOptions, ExplicitSolver, Fluids, ImplicitOptions, ImplicitSolver};
+use reference_flow::reference_flow;
 use std::time::Duration;
 
 /// 60 ns per VP on the synthetic network's 7 056 VPs [µs].
@@ -48,6 +52,19 @@ fn main() {
             (st0, im)
         })
         .collect();
+    // `flow_reference`'s rows: the main job's state 0.23 ms into injection, a solver that has
+    // taken the step once from it, at the scene's step and at 10× it.
+    let rf = reference_flow();
+    println!("{}", rf.describe());
+    let mut reference: Vec<(f64, ImplicitSolver)> = [1e-8, 1e-7]
+        .into_iter()
+        .map(|dt| {
+            let mut im = ImplicitSolver::new();
+            im.step(&rf.net, &mut rf.state.clone(), &rf.fluids, dt, &iopt)
+                .expect("implicit step on the reference network");
+            (dt, im)
+        })
+        .collect();
     canary();
     let mut all = Vec::with_capacity(rounds);
     for _ in 0..rounds {
@@ -74,6 +91,18 @@ fn main() {
                 },
             ));
         }
+        for (dt, im) in &mut reference {
+            let dt = *dt;
+            r.push(block_with_setup(
+                9,
+                || rf.state.clone(),
+                |mut st| {
+                    im.step(&rf.net, &mut st, &rf.fluids, dt, &iopt)
+                        .expect("implicit step on the reference network");
+                    st
+                },
+            ));
+        }
         all.push(r);
         std::thread::sleep(Duration::from_millis(200));
     }
@@ -88,6 +117,14 @@ fn main() {
         },
         Row {
             name: "implicit 1e-7 s step, two-phase",
+            target_us: 1000.0,
+        },
+        Row {
+            name: "reference network, implicit 1e-8 s step",
+            target_us: 1000.0,
+        },
+        Row {
+            name: "reference network, implicit 1e-7 s step",
             target_us: 1000.0,
         },
     ];
