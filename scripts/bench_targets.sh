@@ -12,7 +12,8 @@
 # (docs/performance.md, "Session 11"), so one round proves little; quote the table.
 # On a bimodal machine (docs/performance.md, "Session 23") separate runs cannot vouch for each
 # other: `cargo bench -p porefrac-benches --bench porenet_paired` reads issue 3's rows beside
-# the DEM step in one process, round by round.
+# the DEM step in one process, round by round; `--bench flow_paired` does the same for issue 4's
+# flow rows, the reference network's included.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS=${ROUNDS:-3}

@@ -1,11 +1,11 @@
 //! Issue 4's targets read beside the DEM step in the same process, in short alternating
 //! blocks, so that each reading comes with the machine's speed at that moment (`common`: why,
 //! and how the table reads). The rows are those of the `flow` benchmark (synthetic network)
-//! and of `flow_reference` (the reference specimen's own network, prepared as there: ≈ 25 s),
+//! and of `flow_reference` (the reference specimen's own network, prepared as there: ≈ 12 s),
 //! timed the same way: each call starts from a fresh copy of one state, the copy outside the
 //! timing.
 //!
-//! `cargo bench -p porefrac-benches --bench flow_paired` (≈ 60 s; `ROUNDS=N`, default 30).
+//! `cargo bench -p porefrac-benches --bench flow_paired` (≈ 30 s; `ROUNDS=N`, default 30).
 //! Run it with `RAYON_NUM_THREADS=1` for the one-thread column. Prints a table; asserts
 //! nothing.
 

@@ -3,7 +3,7 @@
 //! "implicit step on the reference specimen's network".
 //!
 //! The state is the README's main job, `examples/reference.toml` on its embedded defaults
-//! (1 113 grains, 40 % gas, 90 MPa injection ramped over 0.1 ms, heat on), prepared (≈ 12 s)
+//! (1 113 grains, 40 % gas, 90 MPa injection ramped over 0.1 ms, heat on), prepared (≈ 11 s)
 //! and then run `POREFRAC_BENCH_WARM_STEPS` coupled steps into injection (default 2 000;
 //! t = 0.23 ms of simulated time then, preparation included).
 //! `POREFRAC_BENCH_CHECKPOINT=<path>` starts instead from a checkpoint of the same scene (the
