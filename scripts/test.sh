@@ -12,6 +12,9 @@ df -h . | sed 's/^/test.sh: disk: /' >&2
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+# Rustdoc with broken or private intra-doc links as errors (units in doc comments are written
+# `\[Pa\]`, escaped, so that rustdoc does not read them as links).
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --document-private-items -q
 cargo test --workspace --exclude porefrac-pyhf
 
 # Build the extension into the venv and test it through Python.

@@ -20,7 +20,7 @@ use thermo::{
 const T_REF: f64 = 293.15;
 /// Zero-stress S2S aperture `β·h0` (Eq. 8 with σn = 0, spec §6: 0.22 · 3.25e-7 m).
 const H_S2S: f64 = 0.22 * 3.25e-7;
-/// Plausible phase densities at the initial pore pressure of 15 MPa and ~300 K [kg/m³]: water
+/// Plausible phase densities at the initial pore pressure of 15 MPa and ~300 K \[kg/m³\]: water
 /// (slightly compressed from 977 kg/m³ at 0.1 MPa) and air (ideal gas, P·M/(R·T) = 174 kg/m³).
 /// The tests only need positive, realistic masses, not the Peng–Robinson values.
 const RHO_LIQUID: f64 = 984.0;
@@ -387,7 +387,7 @@ fn dry_graph(mesh: &Mesh, walls: &[(Wall, f64)]) -> ValidGraph {
     ValidGraph::new(g).unwrap()
 }
 
-/// Heat into the cells through the Dirichlet faces at temperature `tb` [W].
+/// Heat into the cells through the Dirichlet faces at temperature `tb` \[W\].
 fn boundary_power(vg: &ValidGraph, st: &ThermalState, tb: f64) -> f64 {
     let d = &vg.dirichlet;
     (0..d.cell.len())

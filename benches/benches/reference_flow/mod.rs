@@ -23,11 +23,11 @@ pub struct ReferenceFlow {
     pub state: FlowState,
     /// The scene's fluids.
     pub fluids: Fluids,
-    /// Coupled steps taken, and the simulated time [s].
+    /// Coupled steps taken, and the simulated time \[s\].
     pub steps: u64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
-    /// Wall time of the preparation [s].
+    /// Wall time of the preparation \[s\].
     pub setup_s: f64,
     /// The implicit solver's report of the last coupled step.
     pub last: Option<ImplicitReport>,

@@ -178,7 +178,7 @@ impl crate::world::World {
     }
 
     /// Every bond ever made (intact or broken), sorted by `(i, j)`: a stable order, since bonds
-    /// are only created by [`World::bond_overlapping`] / [`World::add_bonds`].
+    /// are only created by [`crate::World::bond_overlapping`] / [`crate::World::add_bonds`].
     pub fn bonds(&self) -> Vec<Bond> {
         self.pairs
             .iter()

@@ -63,7 +63,7 @@ impl crate::world::World {
         out
     }
 
-    /// As [`World::contacts`], reusing `out`'s allocation.
+    /// As [`crate::World::contacts`], reusing `out`'s allocation.
     pub fn contacts_into(&self, out: &mut Vec<Contact>) {
         out.clear();
         let p = &self.particles;

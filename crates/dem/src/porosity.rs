@@ -4,7 +4,7 @@
 //! its disc clipped by the radical line of every overlapping neighbour (the contact lines of the
 //! pore mesh) and by the box. Two disjoint circles have their radical line between them, so only
 //! overlapping neighbours clip. The pieces tile the union exactly, even with triple overlaps,
-//! and each piece's area is computed in closed form ([`crate::geometry`]).
+//! and each piece's area is computed in closed form (`crate::geometry`).
 
 use crate::geometry::{clipped_disc_area, HalfPlane};
 use crate::neighbour::candidate_pairs;

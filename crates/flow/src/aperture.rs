@@ -11,9 +11,9 @@ pub const EQ8_STRESS_COEFFICIENT: f64 = 1.5e-7;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ApertureLaw {
-    /// Hydraulic aperture at infinite normal stress h_inf [m].
+    /// Hydraulic aperture at infinite normal stress h_inf \[m\].
     pub h_inf: f64,
-    /// Hydraulic aperture at zero normal stress h0 [m].
+    /// Hydraulic aperture at zero normal stress h0 \[m\].
     pub h0: f64,
     /// Aperture coefficient β of Eq. 8 [-].
     pub beta: f64,
@@ -49,7 +49,7 @@ impl ApertureLaw {
         Ok(())
     }
 
-    /// S2S aperture [m] from the contact normal stress σn [Pa] (compressive positive), Eq. 8:
+    /// S2S aperture \[m\] from the contact normal stress σn \[Pa\] (compressive positive), Eq. 8:
     /// `h = β·(h_inf + (h0 − h_inf)·exp(−1.5e-7·σn))`. At 20 MPa, `exp(−3)` gives
     /// h = 8.78e-9 m; at zero stress h = β·h0 = 7.15e-8 m (spec §2). Tension (σn < 0) is
     /// treated as zero stress, so the aperture never exceeds β·h0.
@@ -62,7 +62,7 @@ impl ApertureLaw {
         self.beta * (self.h_inf + (self.h0 - self.h_inf) * (-EQ8_STRESS_COEFFICIENT * s).exp())
     }
 
-    /// T2T aperture [m] from the shared edge length e [m] and the angle ω [rad] between the edge
+    /// T2T aperture \[m\] from the shared edge length e \[m\] and the angle ω \[rad\] between the edge
     /// and the centroid line, Eq. 9: `h = γ·e·sin ω`.
     pub fn t2t(&self, edge_length: f64, omega: f64) -> Result<f64, FlowError> {
         non_negative("t2t.edge_length", edge_length)?;

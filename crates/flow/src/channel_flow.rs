@@ -12,11 +12,11 @@ pub struct TwoLayerFlow {
     pub q_liquid: f64,
     /// Gas volumetric flow Q_p [m³/s].
     pub q_gas: f64,
-    /// Interface velocity u_i [m/s].
+    /// Interface velocity u_i \[m/s\].
     pub u_interface: f64,
-    /// Shear stress on the wall wetted by the liquid [Pa], in the flow direction.
+    /// Shear stress on the wall wetted by the liquid \[Pa\], in the flow direction.
     pub tau_wall_liquid: f64,
-    /// Shear stress on the wall wetted by the gas [Pa], in the flow direction.
+    /// Shear stress on the wall wetted by the gas \[Pa\], in the flow direction.
     pub tau_wall_gas: f64,
 }
 
@@ -87,7 +87,7 @@ pub fn two_layer(
 }
 
 /// Reynolds number of one layer, `Re = ρ·ū·D_h/μ` with the slit hydraulic diameter `D_h = 2h_k`
-/// and `ū = Q_k/(h_k·t)`, i.e. `Re = 2·|ρ·Q_k|/(μ·t)` [-]; `mass_flow = ρ·Q_k` [kg/s].
+/// and `ū = Q_k/(h_k·t)`, i.e. `Re = 2·|ρ·Q_k|/(μ·t)` [-]; `mass_flow = ρ·Q_k` \[kg/s\].
 #[inline]
 pub fn reynolds(mass_flow: f64, mu: f64, thickness: f64) -> f64 {
     2.0 * mass_flow.abs() / (mu * thickness)

@@ -13,11 +13,11 @@ use crate::state::FlowState;
 pub struct ChannelDiagnostics {
     /// Largest layer Reynolds number `2|ρQ_k|/(μ_k t)` [-].
     pub reynolds: Vec<f64>,
-    /// Wall shear stress on the liquid-wetted wall [Pa], positive in the a→b direction.
+    /// Wall shear stress on the liquid-wetted wall \[Pa\], positive in the a→b direction.
     pub tau_wall_liquid: Vec<f64>,
-    /// Wall shear stress on the gas-wetted wall [Pa], positive in the a→b direction.
+    /// Wall shear stress on the gas-wetted wall \[Pa\], positive in the a→b direction.
     pub tau_wall_gas: Vec<f64>,
-    /// Interface velocity [m/s], a→b positive.
+    /// Interface velocity \[m/s\], a→b positive.
     pub u_interface: Vec<f64>,
     /// Largest Reynolds number over all channels and the channel it occurs in.
     pub max_reynolds: (f64, usize),

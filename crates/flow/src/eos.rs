@@ -43,9 +43,9 @@ pub enum Branch {
 pub struct PengRobinson {
     /// Molar mass W [kg/kmol].
     pub molar_mass: f64,
-    /// Critical temperature Tc [K].
+    /// Critical temperature Tc \[K\].
     pub critical_temperature: f64,
-    /// Critical pressure Pc [Pa].
+    /// Critical pressure Pc \[Pa\].
     pub critical_pressure: f64,
     /// Acentric factor ω [-].
     pub acentric: f64,
@@ -74,7 +74,7 @@ pub struct PrAt {
 }
 
 impl PrAt {
-    /// Pressure [Pa] at PR molar volume `v` [m³/kmol] (Eq. 16).
+    /// Pressure \[Pa\] at PR molar volume `v` [m³/kmol] (Eq. 16).
     #[inline]
     pub fn pressure_molar(&self, v: f64) -> f64 {
         self.rt / (v - self.b) - self.a / (v * v + 2.0 * self.b * v - self.b * self.b)
@@ -94,13 +94,13 @@ impl PrAt {
         self.w / rho + self.s
     }
 
-    /// Density [kg/m³] of PR molar volume `v`: `ρ = W/(v − s)`.
+    /// Density \[kg/m³\] of PR molar volume `v`: `ρ = W/(v − s)`.
     #[inline]
     pub fn density_of_molar(&self, v: f64) -> f64 {
         self.w / (v - self.s)
     }
 
-    /// Pressure [Pa] at density `rho` [kg/m³]. `rho = 0` gives 0.
+    /// Pressure \[Pa\] at density `rho` \[kg/m³\]. `rho = 0` gives 0.
     #[inline]
     pub fn pressure(&self, rho: f64) -> f64 {
         if rho <= 0.0 {
@@ -109,7 +109,7 @@ impl PrAt {
         self.pressure_molar(self.molar_volume(rho))
     }
 
-    /// Pressure [Pa] and `∂P/∂ρ` [Pa·m³/kg] at density `rho`. At `rho = 0` the ideal-gas limit
+    /// Pressure \[Pa\] and `∂P/∂ρ` [Pa·m³/kg] at density `rho`. At `rho = 0` the ideal-gas limit
     /// `(0, RT/W)` (from `v → ∞`).
     #[inline]
     pub fn pressure_and_dp_drho(&self, rho: f64) -> (f64, f64) {
@@ -125,7 +125,7 @@ impl PrAt {
         (p, -dpdv * self.w / (rho * rho))
     }
 
-    /// Largest representable density [kg/m³]: the covolume limit `V_PR → b`.
+    /// Largest representable density \[kg/m³\]: the covolume limit `V_PR → b`.
     #[inline]
     pub fn max_density(&self) -> f64 {
         self.w / (self.b - self.s)
@@ -231,7 +231,7 @@ impl PengRobinson {
         (self.ac * s * s, self.ac * 2.0 * s * ds_dx * dx_dt)
     }
 
-    /// The coefficients at temperature `t` [K].
+    /// The coefficients at temperature `t` \[K\].
     #[inline]
     pub fn at(&self, t: f64) -> PrAt {
         let (a, _) = self.attraction(t);
@@ -244,7 +244,7 @@ impl PengRobinson {
         }
     }
 
-    /// Pressure [Pa] at density `rho` [kg/m³] and temperature `t` [K] (Eq. 16).
+    /// Pressure \[Pa\] at density `rho` \[kg/m³\] and temperature `t` \[K\] (Eq. 16).
     pub fn pressure(&self, rho: f64, t: f64) -> f64 {
         self.at(t).pressure(rho)
     }
@@ -265,7 +265,7 @@ impl PengRobinson {
         R_GAS / (v - self.b) - da / d
     }
 
-    /// Isothermal bulk modulus `K = ρ·∂P/∂ρ` [Pa].
+    /// Isothermal bulk modulus `K = ρ·∂P/∂ρ` \[Pa\].
     pub fn bulk_modulus(&self, rho: f64, t: f64) -> f64 {
         rho * self.dp_drho(rho, t)
     }
@@ -275,7 +275,7 @@ impl PengRobinson {
         self.molar_mass / rho + self.volume_shift
     }
 
-    /// Largest density [kg/m³] (covolume limit).
+    /// Largest density \[kg/m³\] (covolume limit).
     pub fn max_density(&self) -> f64 {
         self.molar_mass / (self.b - self.volume_shift)
     }
@@ -381,14 +381,14 @@ impl PengRobinson {
         Ok(v)
     }
 
-    /// Density [kg/m³] at (P, T) on `branch` (see [`PengRobinson::molar_volume_at`]).
+    /// Density \[kg/m³\] at (P, T) on `branch` (see [`PengRobinson::molar_volume_at`]).
     pub fn density(&self, p: f64, t: f64, branch: Branch) -> Result<f64, FlowError> {
         let v = self.molar_volume_at(p, t, branch)?;
         Ok(self.molar_mass / (v - self.volume_shift))
     }
 
     /// The liquid spinodal at `t` < Tc: the PR molar volume where `∂P/∂v = 0` on the liquid side,
-    /// returned as (density [kg/m³], pressure [Pa]). `None` at or above Tc.
+    /// returned as (density \[kg/m³\], pressure \[Pa\]). `None` at or above Tc.
     pub fn liquid_spinodal(&self, t: f64) -> Option<(f64, f64)> {
         if !(t > 0.0 && t < self.critical_temperature) {
             return None;
@@ -452,7 +452,7 @@ impl PengRobinson {
     }
 
     /// Vapour–liquid saturation at `t` < Tc by equal fugacities (the Péneloux shift of a pure
-    /// fluid does not change the equilibrium pressure). Returns (P_sat [Pa], ρ_liquid, ρ_vapour)
+    /// fluid does not change the equilibrium pressure). Returns (P_sat \[Pa\], ρ_liquid, ρ_vapour)
     /// or `None` at or above Tc or if no three-root region with P > 0 exists.
     pub fn saturation(&self, t: f64) -> Option<(f64, f64, f64)> {
         let (_, p_sp_l) = self.liquid_spinodal(t)?;

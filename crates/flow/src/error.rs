@@ -43,13 +43,13 @@ pub enum FlowError {
     Overfilled {
         /// Virtual pore index.
         vp: usize,
-        /// Liquid mass [kg].
+        /// Liquid mass \[kg\].
         m_q: f64,
-        /// Gas mass [kg].
+        /// Gas mass \[kg\].
         m_p: f64,
-        /// Volume [m³].
+        /// Volume \[m³\].
         volume: f64,
-        /// Temperature [K].
+        /// Temperature \[K\].
         temperature: f64,
     },
     /// A state of a virtual pore that the model cannot represent.
@@ -59,13 +59,13 @@ pub enum FlowError {
         vp: usize,
         /// What is wrong.
         state: &'static str,
-        /// Liquid mass [kg].
+        /// Liquid mass \[kg\].
         m_q: f64,
-        /// Gas mass [kg].
+        /// Gas mass \[kg\].
         m_p: f64,
-        /// Volume [m³].
+        /// Volume \[m³\].
         volume: f64,
-        /// Temperature [K].
+        /// Temperature \[K\].
         temperature: f64,
     },
     /// The equation of state has no root on the requested branch.
@@ -73,9 +73,9 @@ pub enum FlowError {
     NoDensityRoot {
         /// `liquid` or `gas`.
         branch: &'static str,
-        /// Pressure [Pa].
+        /// Pressure \[Pa\].
         pressure: f64,
-        /// Temperature [K].
+        /// Temperature \[K\].
         temperature: f64,
     },
     /// An explicit step above the stability limit was asked for with sub-cycling switched off.
@@ -84,9 +84,9 @@ pub enum FlowError {
          (set by VP {vp}); enable sub-cycling or use the implicit scheme"
     )]
     StepAboveLimit {
-        /// Requested step [s].
+        /// Requested step \[s\].
         requested: f64,
-        /// Stability limit [s].
+        /// Stability limit \[s\].
         limit: f64,
         /// The virtual pore that sets the limit.
         vp: usize,
@@ -94,11 +94,11 @@ pub enum FlowError {
     /// Sub-cycling would need more sub-steps than allowed.
     #[error("explicit flow step dt = {requested:e} s needs more than max_substeps = {max_substeps} sub-steps (limit {limit:e} s)")]
     TooManySubsteps {
-        /// Requested step [s].
+        /// Requested step \[s\].
         requested: f64,
         /// The allowed number of sub-steps.
         max_substeps: usize,
-        /// The last stability limit [s].
+        /// The last stability limit \[s\].
         limit: f64,
     },
     /// The sparse linear solve failed (matrix not positive definite, usually a VP network
@@ -108,11 +108,11 @@ pub enum FlowError {
     /// The implicit iteration did not reach EOS consistency.
     #[error("implicit step dt = {dt:e} s did not converge after {iterations} iterations (pressure residual {residual:e} Pa)")]
     NotConverged {
-        /// Step [s].
+        /// Step \[s\].
         dt: f64,
         /// Iterations done.
         iterations: usize,
-        /// Final max pressure residual [Pa].
+        /// Final max pressure residual \[Pa\].
         residual: f64,
     },
 }

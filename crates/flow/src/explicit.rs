@@ -2,7 +2,7 @@
 //!
 //! # Stability limit
 //! Linearise the mass balance of VP i about the current state. With `V·∂P/∂m_k = K/ρ_k`
-//! (Wood's mixture modulus K, phase density ρ_k; see [`crate::phase_split`]) and the channel mass
+//! (Wood's mixture modulus K, phase density ρ_k; see [`mod@crate::phase_split`]) and the channel mass
 //! flux `M_k = ρ_k,up·C_k·(P_j − P_i)` (C_k the two-layer conductance of phase k),
 //!
 //! `dP_i/dt = Σ_c D_ic·(P_j − P_i)`, with `D_ic = Σ_k (V·∂P/∂m_k)_i·ρ_k,up·C_k / V_i`.
@@ -64,15 +64,15 @@ impl Default for ExplicitOptions {
 /// What an explicit step did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExplicitReport {
-    /// The step asked for [s].
+    /// The step asked for \[s\].
     pub dt_requested: f64,
     /// Number of sub-steps taken.
     pub substeps: usize,
-    /// Smallest sub-step used [s].
+    /// Smallest sub-step used \[s\].
     pub dt_min: f64,
-    /// Largest sub-step used [s].
+    /// Largest sub-step used \[s\].
     pub dt_max: f64,
-    /// Stability limit (with the safety factor) at the start of the step [s].
+    /// Stability limit (with the safety factor) at the start of the step \[s\].
     pub limit_initial: f64,
     /// The VP that set the initial limit.
     pub limiting_vp: usize,
@@ -380,7 +380,7 @@ impl ExplicitSolver {
         Ok(())
     }
 
-    /// The explicit stability limit of the current state [s] (with the safety factor) and the
+    /// The explicit stability limit of the current state \[s\] (with the safety factor) and the
     /// VP that sets it. Also leaves the current fluxes in `st.flux_*`.
     pub fn stability_limit(
         &mut self,
@@ -395,7 +395,7 @@ impl ExplicitSolver {
         Ok(self.gather(net, st, fl, safety))
     }
 
-    /// Advances the state by `dt` [s], sub-cycling at the stability limit if needed.
+    /// Advances the state by `dt` \[s\], sub-cycling at the stability limit if needed.
     ///
     /// Runs on a thread of rayon's pool (entered once per call, a no-op when called from one):
     /// the sub-step's four parallel regions then start from a pool thread instead of each
@@ -491,7 +491,7 @@ impl ExplicitSolver {
     }
 }
 
-/// The inverse explicit limit `1/Δt_i` of VP `i` [1/s] (with the safety factor θ given as
+/// The inverse explicit limit `1/Δt_i` of VP `i` \[1/s\] (with the safety factor θ given as
 /// `1/θ`) from its gathered sums `[net_q, net_p, Σw_q, Σw_p, out_q, out_p]`: the largest of
 /// the convex-combination, linearisation and positivity rates (module docs); 0 if unbounded.
 #[inline(always)]

@@ -24,16 +24,16 @@ pub struct SaturationTable {
 /// Saturation properties at one temperature.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SaturationPoint {
-    /// Vapour pressure [Pa].
+    /// Vapour pressure \[Pa\].
     pub pressure: f64,
-    /// Saturated liquid density [kg/m³].
+    /// Saturated liquid density \[kg/m³\].
     pub rho_liquid: f64,
-    /// Liquid spinodal density [kg/m³] (below it the liquid branch of PR is unstable).
+    /// Liquid spinodal density \[kg/m³\] (below it the liquid branch of PR is unstable).
     pub rho_spinodal: f64,
 }
 
 impl SaturationTable {
-    /// Tabulates `eos` from `t_min` [K] to 0.999·Tc.
+    /// Tabulates `eos` from `t_min` \[K\] to 0.999·Tc.
     pub fn new(eos: &PengRobinson, t_min: f64) -> Result<Self, FlowError> {
         positive("saturation.t_min", t_min)?;
         let t_max = 0.999 * eos.critical_temperature;
@@ -74,7 +74,7 @@ impl SaturationTable {
         })
     }
 
-    /// Saturation point at `t` [K]; `None` above the table (near-critical or supercritical).
+    /// Saturation point at `t` \[K\]; `None` above the table (near-critical or supercritical).
     /// Below `t_min` the `t_min` values are returned.
     #[inline]
     pub fn at(&self, t: f64) -> Option<SaturationPoint> {
@@ -100,9 +100,9 @@ pub struct Fluids {
     pub liquid: PengRobinson,
     /// Gas (air) EOS.
     pub gas: PengRobinson,
-    /// Liquid dynamic viscosity μ_q [Pa·s].
+    /// Liquid dynamic viscosity μ_q \[Pa·s\].
     pub mu_q: f64,
-    /// Gas dynamic viscosity μ_p [Pa·s].
+    /// Gas dynamic viscosity μ_p \[Pa·s\].
     pub mu_p: f64,
     /// Saturation curve of the liquid.
     pub liquid_saturation: SaturationTable,

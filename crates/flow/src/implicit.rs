@@ -136,7 +136,7 @@ pub struct ImplicitOptions {
     pub max_iterations: usize,
     /// Relative pressure tolerance of the EOS consistency.
     pub rel_tol: f64,
-    /// Absolute pressure tolerance [Pa].
+    /// Absolute pressure tolerance \[Pa\].
     pub abs_tol: f64,
     /// How many times a failing step may be halved.
     pub max_halvings: usize,
@@ -157,7 +157,7 @@ pub struct ImplicitOptions {
     /// PCG iteration cap per solve (an unconverged solve is still used as the Newton
     /// correction; the EOS residual decides acceptance).
     pub pcg_max_iterations: usize,
-    /// Newton predictor threshold [Pa]: a VP whose linear (Jacobi) estimate of the step's
+    /// Newton predictor threshold \[Pa\]: a VP whose linear (Jacobi) estimate of the step's
     /// pressure change `|rhs_i/A_ii|` exceeds it gets, in the first solve, the secant capacity
     /// of a local nonlinear prediction instead of the level-n tangent (the injection VP's jump
     /// of tens of MPa). `f64::INFINITY` disables it. Changes only the Jacobian, never the
@@ -220,7 +220,7 @@ fn default_predictor_threshold() -> f64 {
 }
 
 impl ImplicitOptions {
-    /// The EOS tolerance `abs_tol + rel_tol·|p|` [Pa] of a VP at pressure `p` [Pa].
+    /// The EOS tolerance `abs_tol + rel_tol·|p|` \[Pa\] of a VP at pressure `p` \[Pa\].
     #[inline]
     pub fn eos_tolerance(&self, p: f64) -> f64 {
         self.abs_tol + self.rel_tol * p.abs()
@@ -254,7 +254,7 @@ impl Default for ImplicitOptions {
 /// What an implicit step did.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct ImplicitReport {
-    /// Step [s].
+    /// Step \[s\].
     pub dt: f64,
     /// Sub-steps after halving (1 if none).
     pub substeps: usize,
@@ -264,7 +264,7 @@ pub struct ImplicitReport {
     pub factorizations: usize,
     /// Whether the symbolic factorisation was reused (same topology as the previous call).
     pub symbolic_reused: bool,
-    /// Largest final pressure residual [Pa].
+    /// Largest final pressure residual \[Pa\].
     pub residual: f64,
     /// Fluxes scaled by the positivity limiter.
     pub limited_fluxes: u64,
@@ -287,7 +287,7 @@ pub struct ImplicitReport {
     pub failed_attempts: usize,
 }
 
-/// Net phase mass inflows `(Σ F_q, Σ F_p)` [kg/s] of VP i from its channels (CSR order: each
+/// Net phase mass inflows `(Σ F_q, Σ F_p)` \[kg/s\] of VP i from its channels (CSR order: each
 /// channel's flux added at `vp_b`, subtracted at `vp_a`) and reservoir links.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -433,7 +433,7 @@ pub struct ImplicitSolver {
     out_p: Vec<f64>,
     lam_q: Vec<f64>,
     lam_p: Vec<f64>,
-    /// Per VP the phase inflows [kg/s] the positivity limiter credits (scaled by the donors'
+    /// Per VP the phase inflows \[kg/s\] the positivity limiter credits (scaled by the donors'
     /// factors), and the part from reservoirs (never limited).
     in_q: Vec<f64>,
     in_p: Vec<f64>,
@@ -538,7 +538,7 @@ impl ImplicitSolver {
         Ok(reuse)
     }
 
-    /// Advances the state by `dt` [s] with backward Euler.
+    /// Advances the state by `dt` \[s\] with backward Euler.
     ///
     /// Runs on a thread of rayon's pool (entered once per call, a no-op when called from one),
     /// as [`crate::ExplicitSolver::step`] does: its EOS passes then start from a pool thread
@@ -1119,7 +1119,7 @@ impl ImplicitSolver {
         (converged && c > 0.0 && c.is_finite() && delta.abs() > 1e3 * opt.abs_tol).then_some(c)
     }
 
-    /// The pressure [Pa] of VP i at which its own EOS residual
+    /// The pressure \[Pa\] of VP i at which its own EOS residual
     /// `g(p) = P_eos(m(p), V^{n+1}) − p` vanishes, with every neighbour (and reservoir) held
     /// at the iterate `self.p` and the fluxes upwinded and weighted as in
     /// [`Self::mass_fluxes`] (the limiter only as far as it empties a phase of this VP).
@@ -1478,7 +1478,7 @@ impl ImplicitSolver {
     }
 
     /// Solves `(diag(c) + L_W) δ = rhs` in place with the current factor or preconditioner.
-    /// PCG starts from `guess` (an increment [Pa] and the factor to scale it by) or from zero.
+    /// PCG starts from `guess` (an increment \[Pa\] and the factor to scale it by) or from zero.
     fn linear_solve(
         &mut self,
         opt: &ImplicitOptions,

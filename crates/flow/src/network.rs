@@ -11,9 +11,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Reservoir {
-    /// Pressure [Pa].
+    /// Pressure \[Pa\].
     pub pressure: f64,
-    /// Temperature [K].
+    /// Temperature \[K\].
     pub temperature: f64,
     /// Liquid volume fraction of the fluid it delivers [-] (1 for the injection slot).
     pub alpha_q: f64,
@@ -52,9 +52,9 @@ pub struct Channels {
     pub vp_a: Vec<u32>,
     /// Second VP of each channel.
     pub vp_b: Vec<u32>,
-    /// Channel length L [m] (centroid distance for T2T, contact-line length for S2S).
+    /// Channel length L \[m\] (centroid distance for T2T, contact-line length for S2S).
     pub length: Vec<f64>,
-    /// Hydraulic aperture h [m] (Eq. 9 for T2T, Eq. 8 for S2S). 0 closes the channel.
+    /// Hydraulic aperture h \[m\] (Eq. 9 for T2T, Eq. 8 for S2S). 0 closes the channel.
     pub aperture: Vec<f64>,
 }
 
@@ -65,14 +65,14 @@ pub struct Links {
     pub vp: Vec<u32>,
     /// The reservoir index.
     pub reservoir: Vec<u32>,
-    /// Link length L [m].
+    /// Link length L \[m\].
     pub length: Vec<f64>,
-    /// Link aperture h [m].
+    /// Link aperture h \[m\].
     pub aperture: Vec<f64>,
 }
 
 impl Network {
-    /// Validates and builds the network. `thickness` is the out-of-plane depth t [m]
+    /// Validates and builds the network. `thickness` is the out-of-plane depth t \[m\]
     /// (spec: `t = 2·R_max`), shared by every channel.
     pub fn new(
         n_vp: usize,
@@ -249,7 +249,7 @@ impl Network {
     pub fn n_links(&self) -> usize {
         self.link_vp.len()
     }
-    /// Out-of-plane thickness t [m].
+    /// Out-of-plane thickness t \[m\].
     pub fn thickness(&self) -> f64 {
         self.thickness
     }
@@ -261,11 +261,11 @@ impl Network {
     pub fn vp_b(&self) -> &[u32] {
         &self.ch_b
     }
-    /// Channel lengths [m].
+    /// Channel lengths \[m\].
     pub fn lengths(&self) -> &[f64] {
         &self.ch_length
     }
-    /// Channel apertures [m].
+    /// Channel apertures \[m\].
     pub fn apertures(&self) -> &[f64] {
         &self.ch_aperture
     }
@@ -285,11 +285,11 @@ impl Network {
     pub fn link_reservoir(&self) -> &[u32] {
         &self.link_reservoir
     }
-    /// Link lengths [m].
+    /// Link lengths \[m\].
     pub fn link_lengths(&self) -> &[f64] {
         &self.link_length
     }
-    /// Link apertures [m].
+    /// Link apertures \[m\].
     pub fn link_apertures(&self) -> &[f64] {
         &self.link_aperture
     }
@@ -305,7 +305,7 @@ impl Network {
         (&self.vlink_ptr, &self.vlink)
     }
 
-    /// Replaces every channel aperture [m] (e.g. Eq. 8 from new contact stresses); validated
+    /// Replaces every channel aperture \[m\] (e.g. Eq. 8 from new contact stresses); validated
     /// (finite, ≥ 0), the network is unchanged on error.
     pub fn set_apertures(&mut self, apertures: &[f64]) -> Result<(), FlowError> {
         check_apertures("apertures", "channel", apertures, self.ch_a.len())?;
@@ -313,7 +313,7 @@ impl Network {
         Ok(())
     }
 
-    /// Replaces every reservoir-link aperture [m] (e.g. Eq. 8 of the slot contacts); validated
+    /// Replaces every reservoir-link aperture \[m\] (e.g. Eq. 8 of the slot contacts); validated
     /// like [`Network::set_apertures`]. With it a coupled run refreshes the geometry in place
     /// instead of rebuilding the network (topology, lengths and CSR indices are unchanged).
     pub fn set_link_apertures(&mut self, apertures: &[f64]) -> Result<(), FlowError> {

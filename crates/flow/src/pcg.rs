@@ -1,6 +1,6 @@
 //! Preconditioned conjugate gradients for the implicit pressure matrix `diag + L_W` (an SPD
 //! weighted graph Laplacian plus a positive diagonal), stored as the lower-triangular CSC of
-//! [`crate::sparse::LaplacianPattern`].
+//! `crate::sparse::LaplacianPattern`.
 //!
 //! Why hand-written: the matrix is a symmetric M-matrix (positive diagonal, non-positive
 //! off-diagonal, strictly diagonally dominant thanks to the capacity `V/(Δt·∂P/∂m)`), for which

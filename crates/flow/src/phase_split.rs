@@ -39,21 +39,21 @@ pub enum EdgeState {
 /// Result of the phase split of one virtual pore.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PhaseSplit {
-    /// Common pressure [Pa].
+    /// Common pressure \[Pa\].
     pub pressure: f64,
     /// Liquid volume fraction α_q [-].
     pub alpha_q: f64,
     /// Gas volume fraction α_p [-] (= 1 − α_q, carried separately for precision).
     pub alpha_p: f64,
-    /// Liquid density [kg/m³] (0 if no liquid).
+    /// Liquid density \[kg/m³\] (0 if no liquid).
     pub rho_q: f64,
-    /// Gas density [kg/m³] (0 if no gas).
+    /// Gas density \[kg/m³\] (0 if no gas).
     pub rho_p: f64,
-    /// Isothermal mixture bulk modulus [Pa]: `1/K = α_q/K_q + α_p/K_p` (Wood).
+    /// Isothermal mixture bulk modulus \[Pa\]: `1/K = α_q/K_q + α_p/K_p` (Wood).
     pub bulk_modulus: f64,
-    /// Liquid bulk modulus `ρ_q·∂P/∂ρ_q` [Pa] (0 if absent).
+    /// Liquid bulk modulus `ρ_q·∂P/∂ρ_q` \[Pa\] (0 if absent).
     pub bulk_modulus_q: f64,
-    /// Gas bulk modulus `ρ_p·∂P/∂ρ_p` [Pa] (0 if absent).
+    /// Gas bulk modulus `ρ_p·∂P/∂ρ_p` \[Pa\] (0 if absent).
     pub bulk_modulus_p: f64,
     /// `V·∂P/∂m_q` at fixed V and m_p [Pa·m³/kg]; 0 when the liquid is absent (computed on
     /// demand from the EOS by the stability limit).
@@ -99,7 +99,7 @@ impl SplitFailure {
 
 /// Relative pressure tolerance of the two-phase solve.
 pub const SPLIT_REL_TOL: f64 = 1e-9;
-/// Absolute pressure tolerance of the two-phase solve [Pa].
+/// Absolute pressure tolerance of the two-phase solve \[Pa\].
 pub const SPLIT_ABS_TOL: f64 = 1e-6;
 /// Iteration cap (bisection alone needs ~1100 halvings to span the full double range; the
 /// safeguarded Newton typically needs 1–4 iterations warm-started).
@@ -107,7 +107,7 @@ const MAX_ITER: u32 = 400;
 
 /// Solves the phase split of one virtual pore.
 ///
-/// `m_q`, `m_p` [kg], `volume` [m³], `temperature` [K]; `guess = (α_q, α_p)` from the previous
+/// `m_q`, `m_p` \[kg\], `volume` \[m³\], `temperature` \[K\]; `guess = (α_q, α_p)` from the previous
 /// state (warm start; any values in [0, 1] are accepted).
 pub fn phase_split(
     fluids: &Fluids,

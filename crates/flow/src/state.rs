@@ -108,33 +108,33 @@ impl EdgeCounts {
 /// `Vec<f64>` indexed by VP (length `n_vp`) or by channel / link.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FlowState {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
-    /// VP volume V [m³] (area · t); advanced by `dvdt` in each step (Eq. 25).
+    /// VP volume V \[m³\] (area · t); advanced by `dvdt` in each step (Eq. 25).
     pub volume: Vec<f64>,
     /// dV/dt [m³/s] from the moving mesh.
     pub dvdt: Vec<f64>,
-    /// Liquid mass m_q [kg].
+    /// Liquid mass m_q \[kg\].
     pub m_q: Vec<f64>,
-    /// Gas mass m_p [kg].
+    /// Gas mass m_p \[kg\].
     pub m_p: Vec<f64>,
-    /// Temperature T [K] (set by the heat solver).
+    /// Temperature T \[K\] (set by the heat solver).
     pub temperature: Vec<f64>,
-    /// Pressure P [Pa] (derived).
+    /// Pressure P \[Pa\] (derived).
     pub pressure: Vec<f64>,
     /// Liquid volume fraction α_q (derived).
     pub alpha_q: Vec<f64>,
     /// Gas volume fraction α_p = 1 − α_q (derived, carried separately for precision).
     pub alpha_p: Vec<f64>,
-    /// Liquid density ρ_q [kg/m³] (derived; 0 if absent).
+    /// Liquid density ρ_q \[kg/m³\] (derived; 0 if absent).
     pub rho_q: Vec<f64>,
-    /// Gas density ρ_p [kg/m³] (derived; 0 if absent).
+    /// Gas density ρ_p \[kg/m³\] (derived; 0 if absent).
     pub rho_p: Vec<f64>,
-    /// Mixture bulk modulus K [Pa] (derived).
+    /// Mixture bulk modulus K \[Pa\] (derived).
     pub bulk_modulus: Vec<f64>,
-    /// Liquid bulk modulus K_q [Pa] (derived; 0 if absent).
+    /// Liquid bulk modulus K_q \[Pa\] (derived; 0 if absent).
     pub bulk_modulus_q: Vec<f64>,
-    /// Gas bulk modulus K_p [Pa] (derived; 0 if absent).
+    /// Gas bulk modulus K_p \[Pa\] (derived; 0 if absent).
     pub bulk_modulus_p: Vec<f64>,
     /// V·∂P/∂m_q [Pa·m³/kg] (derived).
     pub dp_dm_q: Vec<f64>,
@@ -144,28 +144,28 @@ pub struct FlowState {
     pub edge: Vec<EdgeState>,
     /// Cumulative edge-state counts over all phase splits done.
     pub counts: EdgeCounts,
-    /// Liquid mass flux of the last (sub-)step per channel [kg/s], positive from `vp_a` to `vp_b`.
+    /// Liquid mass flux of the last (sub-)step per channel \[kg/s\], positive from `vp_a` to `vp_b`.
     pub flux_q: Vec<f64>,
-    /// Gas mass flux of the last (sub-)step per channel [kg/s], same sign convention.
+    /// Gas mass flux of the last (sub-)step per channel \[kg/s\], same sign convention.
     pub flux_p: Vec<f64>,
-    /// Liquid mass flux per link [kg/s], positive from the reservoir into the VP.
+    /// Liquid mass flux per link \[kg/s\], positive from the reservoir into the VP.
     pub link_flux_q: Vec<f64>,
-    /// Gas mass flux per link [kg/s], positive into the VP.
+    /// Gas mass flux per link \[kg/s\], positive into the VP.
     pub link_flux_p: Vec<f64>,
     /// Liquid mass carried through each channel since the last [`FlowState::reset_transport`]
-    /// [kg], a→b positive: exactly what the mass update used (for the heat solver's advection).
+    /// \[kg\], a→b positive: exactly what the mass update used (for the heat solver's advection).
     pub transported_q: Vec<f64>,
-    /// Gas mass carried through each channel since the last reset [kg].
+    /// Gas mass carried through each channel since the last reset \[kg\].
     pub transported_p: Vec<f64>,
-    /// Liquid mass carried through each link since the last reset [kg], into the VP positive.
+    /// Liquid mass carried through each link since the last reset \[kg\], into the VP positive.
     pub link_transported_q: Vec<f64>,
-    /// Gas mass carried through each link since the last reset [kg].
+    /// Gas mass carried through each link since the last reset \[kg\].
     pub link_transported_p: Vec<f64>,
-    /// Time covered by the transported masses [s].
+    /// Time covered by the transported masses \[s\].
     pub transport_time: f64,
-    /// Cumulative liquid mass that entered from reservoirs [kg] (negative if it left).
+    /// Cumulative liquid mass that entered from reservoirs \[kg\] (negative if it left).
     pub injected_q: f64,
-    /// Cumulative gas mass that entered from reservoirs [kg].
+    /// Cumulative gas mass that entered from reservoirs \[kg\].
     pub injected_p: f64,
     coef: Vec<VpCoefficients>,
     coef_key: [f64; 10],
@@ -176,8 +176,8 @@ pub struct FlowState {
     coef_t: CoefTemperatures,
     /// Last phase split per VP with what it is the split of ([`crate::split_memo`]).
     memo: SplitMemo,
-    /// The implicit scheme's first pressure increment of its last (sub-)step per VP [Pa] and
-    /// that step's length [s] (0: none): the next step's first linear solve starts from it,
+    /// The implicit scheme's first pressure increment of its last (sub-)step per VP \[Pa\] and
+    /// that step's length \[s\] (0: none): the next step's first linear solve starts from it,
     /// scaled to its own length. State, not a cache, so a checkpoint resumes bit for bit;
     /// empty in a new state (a remeshed network starts cold). A channel that appears or goes
     /// between remeshes keeps the VP numbering, so the guess stays a guess.
@@ -645,7 +645,7 @@ impl FlowState {
         self.transport_time = 0.0;
     }
 
-    /// Total liquid and gas mass in the VPs [kg] (summed in VP order).
+    /// Total liquid and gas mass in the VPs \[kg\] (summed in VP order).
     pub fn total_mass(&self) -> (f64, f64) {
         (self.m_q.iter().sum(), self.m_p.iter().sum())
     }
@@ -663,7 +663,7 @@ pub(crate) struct ReservoirFluid {
 
 impl ReservoirFluid {
     /// Upwind phase fractions and densities `(α_q, α_p, ρ_q, ρ_p)` of a reservoir link into
-    /// VP `i` for the pressure drop `dp = P_reservoir − P_i` [Pa]: the reservoir's when it
+    /// VP `i` for the pressure drop `dp = P_reservoir − P_i` \[Pa\]: the reservoir's when it
     /// feeds the VP (`dp ≥ 0`), the VP's otherwise.
     #[inline]
     pub(crate) fn upwind(&self, st: &FlowState, i: usize, dp: f64) -> (f64, f64, f64, f64) {
@@ -1035,14 +1035,14 @@ where
 }
 
 impl FlowState {
-    /// The last implicit step's first pressure increment [Pa] scaled to a step of `dt` [s], if
+    /// The last implicit step's first pressure increment \[Pa\] scaled to a step of `dt` \[s\], if
     /// one is stored for this many VPs.
     pub(crate) fn warm_increment(&self, dt: f64) -> Option<(&[f64], f64)> {
         (self.warm_dt > 0.0 && self.warm_increment.len() == self.n_vp())
             .then(|| (self.warm_increment.as_slice(), dt / self.warm_dt))
     }
 
-    /// Stores a step's first pressure increment [Pa] for a step of `dt` [s].
+    /// Stores a step's first pressure increment \[Pa\] for a step of `dt` \[s\].
     pub(crate) fn set_warm_increment(&mut self, increment: &[f64], dt: f64) {
         self.warm_increment.clear();
         self.warm_increment.extend_from_slice(increment);

@@ -8,7 +8,7 @@ use crate::sparse::LaplacianPattern;
 /// Steady single-phase solution.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SteadyFlow {
-    /// VP pressures [Pa]; VPs not connected to any reservoir are reported as 0 with
+    /// VP pressures \[Pa\]; VPs not connected to any reservoir are reported as 0 with
     /// `connected = false` (their pressure is undetermined).
     pub pressure: Vec<f64>,
     /// Whether each VP is hydraulically connected (open channels) to a reservoir.
@@ -21,7 +21,7 @@ pub struct SteadyFlow {
     pub reservoir_outflow: Vec<f64>,
 }
 
-/// Solves steady single-phase flow of viscosity `viscosity` [Pa·s] with the reservoirs as
+/// Solves steady single-phase flow of viscosity `viscosity` \[Pa·s\] with the reservoirs as
 /// fixed pressures and Eq. 10 conductances `C = h³·t/(12·μ·L)`.
 pub fn steady_single_phase(net: &Network, viscosity: f64) -> Result<SteadyFlow, FlowError> {
     positive("viscosity", viscosity)?;
@@ -142,9 +142,9 @@ pub fn steady_single_phase(net: &Network, viscosity: f64) -> Result<SteadyFlow, 
     })
 }
 
-/// Darcy permeability of Eq. 55: `κ = (Q/A)·μ·L/ΔP` [m²] from the flow rate `Q` [m³/s], the
-/// cross-section `A` [m²], the viscosity `μ` [Pa·s], the length `L` [m] and the pressure drop
-/// `ΔP` [Pa].
+/// Darcy permeability of Eq. 55: `κ = (Q/A)·μ·L/ΔP` \[m²\] from the flow rate `Q` [m³/s], the
+/// cross-section `A` \[m²\], the viscosity `μ` \[Pa·s\], the length `L` \[m\] and the pressure drop
+/// `ΔP` \[Pa\].
 pub fn darcy_permeability(
     flow_rate: f64,
     area: f64,
@@ -169,13 +169,13 @@ pub fn darcy_permeability(
 /// Result of a permeability test.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Permeability {
-    /// κ [m²].
+    /// κ \[m²\].
     pub permeability: f64,
     /// Flow rate through the specimen [m³/s] (out of the inlet reservoir).
     pub flow_rate: f64,
     /// Relative imbalance |Q_in − Q_out|/Q_in (steady state: round-off).
     pub imbalance: f64,
-    /// Cross-section A = width·t [m²].
+    /// Cross-section A = width·t \[m²\].
     pub area: f64,
     /// The steady solution.
     pub steady: SteadyFlow,
@@ -183,7 +183,7 @@ pub struct Permeability {
 
 /// The permeability test of spec §3.3 in one call: steady single-phase flow between the
 /// `inlet` and `outlet` reservoirs (their pressures as set in `net`), zero flux elsewhere;
-/// `κ` from Eq. 55 with `A = width·t` and `L = height` [m].
+/// `κ` from Eq. 55 with `A = width·t` and `L = height` \[m\].
 pub fn permeability_test(
     net: &Network,
     viscosity: f64,

@@ -20,7 +20,7 @@ use crate::state::FlowState;
 pub struct SyntheticNetwork {
     /// The network (reservoir 0 is the injection slot).
     pub network: Network,
-    /// VP volumes [m³].
+    /// VP volumes \[m³\].
     pub volume: Vec<f64>,
     /// VPs per lattice row.
     pub nx: usize,

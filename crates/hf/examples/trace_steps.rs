@@ -4,8 +4,8 @@
 //!
 //! `cargo run --release -p porefrac-hf --example trace_steps -- OUT.ckpt STEPS [EVERY]`
 //! prints one line every `EVERY` steps (default 1) and the error, if the run stops on one; each
-//! line ends with the highest-pressure VP: index, fluid volume and mesh volume [m³], liquid
-//! density [kg/m³], liquid fraction, how many VPs its pore region has, the highest pressure
+//! line ends with the highest-pressure VP: index, fluid volume and mesh volume \[m³\], liquid
+//! density \[kg/m³\], liquid fraction, how many VPs its pore region has, the highest pressure
 //! among its channel neighbours [MPa], and its mass and fluid-volume change over the step
 //! (relative; `nan` across a remesh, when the VPs are renumbered).
 //! Used for docs/coupling.md, "Session 7".

@@ -112,7 +112,7 @@ pub struct Coupled {
     fluid_temperature: f64,
     slot_pressure: f64,
     /// The slot's ramp: `(initial pore pressure [Pa], target [Pa], ramp time [s], start time
-    /// [s] once the first coupled step has run)`.
+    /// \[s\] once the first coupled step has run)`.
     slot_ramp: (f64, f64, f64, Option<f64>),
     fracture: FractureTracker,
     contacts: Vec<dem::Contact>,
@@ -139,7 +139,7 @@ pub struct Coupled {
     heat: Option<HeatStage>,
     /// The fluid pushes the walls (`walls.total_stress`).
     walls_take_fluid_load: bool,
-    /// The fluid's load on each wall as the servos see it (relaxed) [N], and whether it has
+    /// The fluid's load on each wall as the servos see it (relaxed) \[N\], and whether it has
     /// been set (the first step takes the load as it is: the start is in equilibrium).
     wall_load: [f64; 4],
     wall_load_started: bool,
@@ -150,7 +150,7 @@ pub struct Coupled {
     /// Segment rule: the fraction of the fluid volume's offset from the mesh volume kept each
     /// step, `1 − 1/network.volume_relaxation_steps`.
     volume_keep: f64,
-    /// Segment rule: grain positions before the step (x, y, θ) and the VP volume changes [m³].
+    /// Segment rule: grain positions before the step (x, y, θ) and the VP volume changes \[m³\].
     #[serde(skip)]
     before: (Vec<f64>, Vec<f64>, Vec<f64>),
     #[serde(skip)]
@@ -162,7 +162,7 @@ pub struct Coupled {
     /// they were sized for.
     force_cells: ForceCells,
     cell_params: (f64, f64, f64),
-    /// The pressures the fluid forces use (scratch) [Pa].
+    /// The pressures the fluid forces use (scratch) \[Pa\].
     force_pressure: Vec<f64>,
     /// Mechanical steps since the last flow step (`time.flow_every`).
     flow_pending: u32,
@@ -479,7 +479,7 @@ impl Coupled {
         }
     }
 
-    /// The slot pressure at `time` [s] on its ramp (`injection.ramp_time`), in the forces and
+    /// The slot pressure at `time` \[s\] on its ramp (`injection.ramp_time`), in the forces and
     /// in the flow's reservoir.
     fn ramp_slot(&mut self, time: f64) -> Result<(), HfError> {
         let (p0, p1, ramp, _) = self.slot_ramp;
@@ -896,7 +896,7 @@ impl Coupled {
     }
 }
 
-/// Holds every pressure in `p` [Pa] at most at `cap` [Pa]; returns how many were above it.
+/// Holds every pressure in `p` \[Pa\] at most at `cap` \[Pa\]; returns how many were above it.
 /// A NaN stays NaN (the flow stage reports those).
 fn cap_pressures(p: &mut [f64], cap: f64) -> u64 {
     let mut n = 0;

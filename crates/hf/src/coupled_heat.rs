@@ -54,7 +54,7 @@ use crate::heat_graph::{build_heat_graph, HeatGraphParams};
 use crate::scene::{HeatScheme, Scene};
 use crate::thermal_expansion::ThermalExpansion;
 
-/// Energy bookkeeping of the heat stage [J] (energies relative to `physics.t_ref`).
+/// Energy bookkeeping of the heat stage \[J\] (energies relative to `physics.t_ref`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EnergyBalance {
     /// Energy in fluid and solid now.
@@ -77,15 +77,15 @@ pub struct EnergyBalance {
 /// Per-VP and per-solid-cell fields of the heat stage for output.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeatFields<'a> {
-    /// VP temperature [K].
+    /// VP temperature \[K\].
     pub vp_temperature: &'a [f64],
-    /// Net advected enthalpy into each VP over the last heat step [W].
+    /// Net advected enthalpy into each VP over the last heat step \[W\].
     pub vp_advection_power: Vec<f64>,
-    /// Conduction into each VP (from VPs and grains) over the last heat step [W].
+    /// Conduction into each VP (from VPs and grains) over the last heat step \[W\].
     pub vp_diffusion_power: Vec<f64>,
-    /// Solid cell temperature [K].
+    /// Solid cell temperature \[K\].
     pub solid_temperature: &'a [f64],
-    /// Area-weighted mean temperature of each grain [K].
+    /// Area-weighted mean temperature of each grain \[K\].
     pub grain_temperature: Vec<f64>,
 }
 
@@ -93,9 +93,9 @@ pub struct HeatFields<'a> {
 /// fields `[E_s, C_s]`, extensive, in old-mesh order before and new-mesh order after.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct HeatTransfer {
-    /// VP energy [J], liquid and gas mass [kg].
+    /// VP energy \[J\], liquid and gas mass \[kg\].
     pub vp: Vec<Vec<f64>>,
-    /// Solid energy [J] and heat capacity [J/K].
+    /// Solid energy \[J\] and heat capacity [J/K].
     pub solid: Vec<Vec<f64>>,
 }
 
@@ -129,16 +129,16 @@ pub struct HeatStage {
     expansion: Option<ThermalExpansion>,
     heat_steps: u64,
     substeps: u64,
-    /// Σ over remeshes of the solid energy the mesh's change of grain area added [J].
+    /// Σ over remeshes of the solid energy the mesh's change of grain area added \[J\].
     remesh_solid_j: f64,
-    /// Time already advected by [`HeatStage::flush`] but not yet conducted [s]: the next heat
+    /// Time already advected by [`HeatStage::flush`] but not yet conducted \[s\]: the next heat
     /// step conducts over it as well.
     unconducted_s: f64,
     /// Advection-only flushes so far.
     advections: u64,
 }
 
-/// The S2S apertures [m] indexed like `mesh.s2s`, from the flow network's S2S channels (0 for
+/// The S2S apertures \[m\] indexed like `mesh.s2s`, from the flow network's S2S channels (0 for
 /// S2S channels that are not network channels: they carry no flux).
 fn mesh_s2s_apertures(mesh: &Mesh, net: &PoreNetwork) -> Vec<f64> {
     let mut h = vec![0.0; mesh.s2s.vp_a.len()];
@@ -175,7 +175,7 @@ fn graph_of(mesh: &Mesh, net: &PoreNetwork, t_ref: f64) -> Result<ValidGraph, Hf
     Ok(ValidGraph::new(g)?)
 }
 
-/// The VP temperatures [K] into the flow state, pressures recomputed from the unchanged masses.
+/// The VP temperatures \[K\] into the flow state, pressures recomputed from the unchanged masses.
 /// `FlowState::set_temperatures` does the same but formats a field name per VP for its check
 /// (60 % of its cost on the 10 × 10 mm scene): one branch-free check here instead, the
 /// diagnostic search only on failure.
@@ -196,7 +196,7 @@ fn feed_temperatures(flow: &mut FlowState, fluids: &Fluids, t: &[f64]) -> Result
     Ok(())
 }
 
-/// Every VP temperature `t` [K] finite and > 0, else an error naming the first that is not.
+/// Every VP temperature `t` \[K\] finite and > 0, else an error naming the first that is not.
 fn check_temperatures(t: &[f64]) -> Result<(), HfError> {
     let ok = |x: f64| x.is_finite() && x > 0.0;
     if !t.iter().fold(true, |a, &x| a & ok(x)) {
@@ -220,8 +220,8 @@ enum Feed {
     No,
 }
 
-/// Every pore region whose VP masses `m_q`, `m_p` [kg] differ from `mq_t`, `mp_t` (the masses
-/// `e_f` [J] belongs to) gets its fluid energy re-derived for the new masses at the region's
+/// Every pore region whose VP masses `m_q`, `m_p` \[kg\] differ from `mq_t`, `mp_t` (the masses
+/// `e_f` \[J\] belongs to) gets its fluid energy re-derived for the new masses at the region's
 /// capacity-weighted mean temperature; the region's energy is kept when its capacity is.
 fn energy_follows_region_masses(
     mesh: &Mesh,
@@ -272,7 +272,7 @@ fn heat_options(scheme: HeatScheme) -> HeatOptions {
 
 impl HeatStage {
     /// The stage on the pore mesh and network just built, with the flow state's masses, the
-    /// fluid at `fluid_temperature` [K] and the rock at `rock_temperature` [K]; thermal expansion
+    /// fluid at `fluid_temperature` \[K\] and the rock at `rock_temperature` \[K\]; thermal expansion
     /// (when the scene asks) is referenced to the current radii at the rock temperature.
     pub fn new(
         world: &World,
@@ -519,7 +519,7 @@ impl HeatStage {
 
     /// Before a heat step or a flush: the solver for the current options, the S2S widths of
     /// this step into the graph, and the flow's accumulated transport as mean fluxes over `dt`
-    /// [s] (`transported / dt`: the masses advance by exactly the transport).
+    /// \[s\] (`transported / dt`: the masses advance by exactly the transport).
     fn load_fluxes(
         &mut self,
         mesh: &Mesh,
@@ -599,7 +599,7 @@ impl HeatStage {
     }
 
     /// Between the coupling's mass fixes after a remesh transfer (before the overflow moves mass
-    /// across regions): every region whose masses `m_q`, `m_p` [kg] differ from the transferred
+    /// across regions): every region whose masses `m_q`, `m_p` \[kg\] differ from the transferred
     /// ones in `moved` gets its fluid energy re-derived at the region's mean temperature, and
     /// `moved`'s mass copies become `m_q`, `m_p`. Exact when the fix kept the region's totals
     /// (`equalise_overfilled` does); the overflow then moves energy and copies together.
@@ -625,8 +625,8 @@ impl HeatStage {
     }
 
     /// After the transfer, before the new flow state: the graph of the new mesh and the
-    /// energies (made consistent with the flow's final masses `m_q`, `m_p` [kg], see the module
-    /// doc). Returns the VP temperatures [K] the new flow state starts from (so its one EOS pass
+    /// energies (made consistent with the flow's final masses `m_q`, `m_p` \[kg\], see the module
+    /// doc). Returns the VP temperatures \[K\] the new flow state starts from (so its one EOS pass
     /// is at these: building it at a uniform temperature and feeding these after was two).
     pub fn after_remesh(
         &mut self,

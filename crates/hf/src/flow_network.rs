@@ -137,7 +137,7 @@ fn wall_distance(walls: &Walls, w: Wall, p: [f64; 2]) -> f64 {
 
 impl PoreNetwork {
     /// Builds the network of `mesh` (whose T2T apertures were made with `aperture.law.gamma`)
-    /// with the S2S apertures from the DEM `contacts`, thickness `t` [m], and the `reservoirs`.
+    /// with the S2S apertures from the DEM `contacts`, thickness `t` \[m\], and the `reservoirs`.
     pub fn build(
         mesh: &Mesh,
         walls: &Walls,

@@ -42,8 +42,8 @@ impl ForceCells {
     }
 
     /// Clusters for `mesh`: a VP whose cluster volume is below `K·(e·t)²·dt²/(s·m_min)`
-    /// (`bulk_modulus` K [Pa], `dt` [s], `m_min` the lightest grain [kg], `s` =
-    /// [`SPRING_SAFETY`]) joins the neighbour across its longest shared T2T edge, smallest VPs
+    /// (`bulk_modulus` K \[Pa\], `dt` \[s\], `m_min` the lightest grain \[kg\], `s` =
+    /// `SPRING_SAFETY`) joins the neighbour across its longest shared T2T edge, smallest VPs
     /// first (ties by index: deterministic).
     pub fn new(mesh: &Mesh, bulk_modulus: f64, dt: f64, m_min: f64) -> Self {
         let n = mesh.n_vp();
@@ -156,9 +156,9 @@ impl ForceCells {
             .count()
     }
 
-    /// Spreads each cluster's total fluid-volume change (`change`, [m³], the virtual-work
+    /// Spreads each cluster's total fluid-volume change (`change`, \[m³\], the virtual-work
     /// shares of [`porenet::VirtualWork::volume_change`]) over its VPs in proportion to their
-    /// mesh volumes `mesh_volume` [m³]. A sliver that owns a contact end would otherwise take a
+    /// mesh volumes `mesh_volume` \[m³\]. A sliver that owns a contact end would otherwise take a
     /// whole film's change (comparable to a normal VP) and its fluid volume could reach zero;
     /// the cluster totals, hence the forces and the work, are unchanged.
     pub fn spread_volume_change(&self, mesh_volume: &[f64], change: &mut [f64]) {
@@ -166,7 +166,7 @@ impl ForceCells {
     }
 
     /// Spreads each cluster's liquid and gas masses over its VPs in proportion to `volume`
-    /// [m³] (the volumes the coming flow step starts from), so a cluster is one well-mixed pore
+    /// \[m³\] (the volumes the coming flow step starts from), so a cluster is one well-mixed pore
     /// for the flow as well: a sliver squeezed by the grains passes its fluid to the rest of
     /// the cluster instead of being compressed past the covolume. Conservative: each cluster's
     /// totals are kept (to round-off). Returns whether anything changed.
@@ -198,7 +198,7 @@ impl ForceCells {
         self.merged
     }
 
-    /// Spreads each cluster's total of `field` (an extensive quantity, e.g. fluid energy [J])
+    /// Spreads each cluster's total of `field` (an extensive quantity, e.g. fluid energy \[J\])
     /// over its VPs in proportion to `weight` (e.g. their heat capacities after the masses were
     /// mixed), so the cluster is at one intensive value; totals kept to round-off. A cluster
     /// whose weights sum to zero is left as it is.
@@ -222,7 +222,7 @@ impl ForceCells {
     }
 
     /// The pressure each VP's fluid force uses: its cluster's volume-weighted mean of
-    /// `pressure` [Pa] over `volume` [m³], written into `out`.
+    /// `pressure` \[Pa\] over `volume` \[m³\], written into `out`.
     pub fn pressures(&self, pressure: &[f64], volume: &[f64], out: &mut Vec<f64>) {
         out.clear();
         if !self.merged {

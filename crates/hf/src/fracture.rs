@@ -117,7 +117,7 @@ impl FractureTracker {
         slot_pore_path(mesh, walls.y_max - self.d_max, &none).is_some()
     }
 
-    /// Look for the fracture's fluid path ([`slot_pore_path`]) at simulated time `time` [s],
+    /// Look for the fracture's fluid path ([`slot_pore_path`]) at simulated time `time` \[s\],
     /// with the walls now at `walls`: after a remesh and after a bond broke (the two events
     /// that change it), once a first bond has broken.
     pub fn update_pores(&mut self, world: &World, mesh: &Mesh, walls: &Walls, time: f64) {
@@ -180,7 +180,7 @@ impl FractureTracker {
         self.slot_grains.get(g).copied().unwrap_or(false)
     }
 
-    /// Look at the bonds after a step at simulated time `time` [s]; the chain search runs only
+    /// Look at the bonds after a step at simulated time `time` \[s\]; the chain search runs only
     /// when a bond has broken since the last look. Returns whether one has.
     pub fn update(&mut self, world: &World, time: f64) -> bool {
         let broken = world.broken_bond_count();
@@ -298,11 +298,11 @@ pub fn slot_fed_vps(mesh: &Mesh) -> Vec<bool> {
 
 /// The fracture's shortest fluid path (Dijkstra, ties to the lower VP index, so it is
 /// deterministic) from the VPs the slot feeds (its VPs and the ends of the bottom-wall contact
-/// lines over it) to a VP with a vertex at `y >= top` [m], through open pore space (VPs joined
+/// lines over it) to a VP with a vertex at `y >= top` \[m\], through open pore space (VPs joined
 /// by T2T channels) and along broken contacts (the S2S channels of the mesh contacts flagged in
 /// `broken`, one flag per [`Mesh::contacts`] entry). Steps weigh the distance between VP
 /// centroids (a T2T channel's length). Returns the path's VPs from the slot on and its length
-/// [m], or `None` if the fracture's pore space does not reach that high.
+/// \[m\], or `None` if the fracture's pore space does not reach that high.
 pub fn slot_pore_path(mesh: &Mesh, top: f64, broken: &[bool]) -> Option<(Vec<usize>, f64)> {
     let n = mesh.n_vp();
     let reaches = |v: usize| {

@@ -37,16 +37,16 @@ use crate::error::HfError;
 pub struct FixedWall {
     /// The wall.
     pub wall: Wall,
-    /// Its temperature [K].
+    /// Its temperature \[K\].
     pub temperature: f64,
 }
 
 /// What the heat graph needs besides the mesh.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeatGraphParams {
-    /// Out-of-plane thickness `t` [m] (spec: `2·R_max`); must equal the mesh's.
+    /// Out-of-plane thickness `t` \[m\] (spec: `2·R_max`); must equal the mesh's.
     pub thickness: f64,
-    /// Reference temperature of the energy `E = C·(T − T_ref)` [K] (Eqs. 31, 50).
+    /// Reference temperature of the energy `E = C·(T − T_ref)` \[K\] (Eqs. 31, 50).
     pub t_ref: f64,
     /// Rock volumetric heat capacity `ρ_s·c_p,s` [J/(m³·K)] (Table 1: 2600·960).
     pub rock_rho_cp: f64,
@@ -54,7 +54,7 @@ pub struct HeatGraphParams {
     pub rock_conductivity: f64,
     /// Liquid and gas properties.
     pub fluid: FluidMaterial,
-    /// Temperature of the fluid the injection slot delivers [K]; `Some` adds one reservoir link
+    /// Temperature of the fluid the injection slot delivers \[K\]; `Some` adds one reservoir link
     /// per slot VP, `None` none (a closed system).
     pub injection_temperature: Option<f64>,
     /// Walls at a fixed temperature (empty: all walls adiabatic).
@@ -62,7 +62,7 @@ pub struct HeatGraphParams {
 }
 
 impl HeatGraphParams {
-    /// Table 1's rock and fluids, thickness `t` [m], `T_ref` [K], no injection link, adiabatic
+    /// Table 1's rock and fluids, thickness `t` \[m\], `T_ref` \[K\], no injection link, adiabatic
     /// walls.
     pub fn table1(thickness: f64, t_ref: f64) -> Self {
         Self {
@@ -88,7 +88,7 @@ pub fn network_s2s(mesh: &Mesh) -> Vec<u32> {
         .collect()
 }
 
-/// Channel widths [m] in the heat graph's channel order: T2T edge lengths `e`, then the S2S
+/// Channel widths \[m\] in the heat graph's channel order: T2T edge lengths `e`, then the S2S
 /// apertures `h` (Eq. 8) of the `network_s2s` channels; for
 /// [`thermo::ValidGraph::set_channel_widths`] after an aperture update. `s2s_aperture` is
 /// indexed like `mesh.s2s` and must be finite and ≥ 0.
@@ -161,7 +161,7 @@ fn check_params(mesh: &Mesh, p: &HeatGraphParams) -> Result<(), HfError> {
 }
 
 /// Builds the thermal graph of `mesh` (see the module doc for the cell, channel, link and face
-/// order). `s2s_aperture[k]` [m] is the Eq. 8 aperture of S2S channel `k` of `mesh.s2s` (the
+/// order). `s2s_aperture[k]` \[m\] is the Eq. 8 aperture of S2S channel `k` of `mesh.s2s` (the
 /// S2S channel width, Eq. 40). Geometry: solid areas are `mesh.solid_area`; centroid-to-face
 /// distances come from [`thermo::geometry::face_geometry`]; T2T widths and lengths are porenet's
 /// `e` and `L`, S2S lengths the contact-line lengths.

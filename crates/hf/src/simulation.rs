@@ -317,7 +317,7 @@ impl Simulation {
     /// interval (moving on to the next stage when met). Returns the stage that was stepped, or
     /// `None` if every stage was already done (then nothing happens).
     ///
-    /// The step runs on a thread of rayon's pool (see [`on_pool`]).
+    /// The step runs on a thread of rayon's pool (see `on_pool`).
     pub fn step(&mut self) -> Result<Option<StageKind>, HfError> {
         on_pool(|| self.step_here())
     }

@@ -11,27 +11,27 @@ use std::time::Instant;
 /// Seconds of wall time per stage of the coupled step (spec §5 / Fig. 5 order).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct StageTimes {
-    /// (1) Fluid forces on the grains and the DEM step [s].
+    /// (1) Fluid forces on the grains and the DEM step \[s\].
     pub mechanics: f64,
-    /// (3) Moving the pore mesh and checking the remesh triggers [s].
+    /// (3) Moving the pore mesh and checking the remesh triggers \[s\].
     pub mesh_motion: f64,
-    /// (3) Remeshes with their mass and energy transfer, and the network rebuilt on them [s].
+    /// (3) Remeshes with their mass and energy transfer, and the network rebuilt on them \[s\].
     pub remesh: f64,
-    /// (4) S2S apertures and the VP volume changes between remeshes [s].
+    /// (4) S2S apertures and the VP volume changes between remeshes \[s\].
     pub apertures: f64,
     /// (5) Sliver clusters mixed into one pore each, with the heat step this needs first
-    /// (`network.sliver_clusters`; with heat, a heat step on every step that mixes) [s].
+    /// (`network.sliver_clusters`; with heat, a heat step on every step that mixes) \[s\].
     pub clusters: f64,
-    /// (5) The flow step, or between flow steps the pressures at fixed mass [s].
+    /// (5) The flow step, or between flow steps the pressures at fixed mass \[s\].
     pub flow: f64,
-    /// (2, 6) Heat step and thermal expansion [s].
+    /// (2, 6) Heat step and thermal expansion \[s\].
     pub heat: f64,
-    /// (7) Fracture tracking [s].
+    /// (7) Fracture tracking \[s\].
     pub diagnostics: f64,
 }
 
 impl StageTimes {
-    /// Sum over the stages [s].
+    /// Sum over the stages \[s\].
     pub fn total(&self) -> f64 {
         self.mechanics
             + self.mesh_motion

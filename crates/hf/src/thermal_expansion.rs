@@ -12,20 +12,20 @@ use crate::error::HfError;
 pub struct ThermalExpansion {
     /// Linear expansion coefficient `α_exp` [1/K] (Table 1: 8.3e-6).
     pub alpha: f64,
-    /// Radius of each grain at its reference temperature [m].
+    /// Radius of each grain at its reference temperature \[m\].
     pub r0: Vec<f64>,
-    /// Reference temperature of each grain [K].
+    /// Reference temperature of each grain \[K\].
     pub t0: Vec<f64>,
-    /// Work array: grain mean temperatures [K].
+    /// Work array: grain mean temperatures \[K\].
     #[serde(skip)]
     t_grain: Vec<f64>,
-    /// Work array: new radii [m].
+    /// Work array: new radii \[m\].
     #[serde(skip)]
     radii: Vec<f64>,
 }
 
 impl ThermalExpansion {
-    /// Reference state: the grains' current radii `r0` [m] at the temperatures `t0` [K].
+    /// Reference state: the grains' current radii `r0` \[m\] at the temperatures `t0` \[K\].
     pub fn new(alpha: f64, r0: Vec<f64>, t0: Vec<f64>) -> Result<Self, HfError> {
         if r0.len() != t0.len() {
             return Err(HfError::invalid(

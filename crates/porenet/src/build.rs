@@ -216,7 +216,7 @@ pub fn build_mesh(input: &MeshInput<'_>, params: &MeshParams) -> Result<Mesh, Me
     )
 }
 
-/// Exact clipped-disc area of every grain [m²] (no triangulation): for porosity measurements.
+/// Exact clipped-disc area of every grain \[m²\] (no triangulation): for porosity measurements.
 pub fn exact_solid_areas(input: &MeshInput<'_>) -> Result<Vec<f64>, MeshError> {
     let (contacts, _) = detect_contacts(input, 0.0)?;
     let lines = contact_lines(input, &contacts);

@@ -6,7 +6,7 @@
 //! that never occur here. Each clip line adds at most one vertex, so the output has at most 6
 //! vertices (the buffers hold 9 for safety).
 
-/// Area of a polygon given as points, computed relative to its first vertex [m²].
+/// Area of a polygon given as points, computed relative to its first vertex \[m²\].
 pub fn polygon_area(p: &[[f64; 2]]) -> f64 {
     if p.len() < 3 {
         return 0.0;
@@ -20,7 +20,7 @@ pub fn polygon_area(p: &[[f64; 2]]) -> f64 {
     0.5 * a
 }
 
-/// Area of the intersection of two counter-clockwise triangles [m²] (≥ 0).
+/// Area of the intersection of two counter-clockwise triangles \[m²\] (≥ 0).
 pub fn clip_triangles(s: [[f64; 2]; 3], c: [[f64; 2]; 3]) -> f64 {
     let mut buf_a = [[0.0f64; 2]; 9];
     let mut buf_b = [[0.0f64; 2]; 9];

@@ -25,7 +25,7 @@ pub struct ContactList {
     pub a: Vec<u32>,
     /// The partner (grain with a larger index, or wall).
     pub partner: Vec<Partner>,
-    /// Overlap at detection [m]: `Ra + Rb − d` for pairs, `R − distance to wall` for walls.
+    /// Overlap at detection \[m\]: `Ra + Rb − d` for pairs, `R − distance to wall` for walls.
     pub overlap: Vec<f64>,
 }
 

@@ -33,7 +33,7 @@ pub enum MeshError {
     BadRadius {
         /// Grain index.
         grain: usize,
-        /// Offending value [m].
+        /// Offending value \[m\].
         value: f64,
     },
     /// A grain centre lies on or outside the box.
@@ -41,21 +41,21 @@ pub enum MeshError {
     CentreOutsideBox {
         /// Grain index.
         grain: usize,
-        /// Centre x [m].
+        /// Centre x \[m\].
         x: f64,
-        /// Centre y [m].
+        /// Centre y \[m\].
         y: f64,
     },
     /// The box walls are not finite or not ordered.
     #[error("walls: need finite x_min < x_max and y_min < y_max, got x {x_min}..{x_max}, y {y_min}..{y_max}")]
     BadWalls {
-        /// Left wall position [m].
+        /// Left wall position \[m\].
         x_min: f64,
-        /// Right wall position [m].
+        /// Right wall position \[m\].
         x_max: f64,
-        /// Bottom wall position [m].
+        /// Bottom wall position \[m\].
         y_min: f64,
-        /// Top wall position [m].
+        /// Top wall position \[m\].
         y_max: f64,
     },
     /// A grain lies inside another one, so the power bisector does not cut both discs and the
@@ -66,11 +66,11 @@ pub enum MeshError {
         inner: usize,
         /// The enclosing grain.
         outer: usize,
-        /// Centre distance [m].
+        /// Centre distance \[m\].
         distance: f64,
-        /// Radius of the enclosed grain [m].
+        /// Radius of the enclosed grain \[m\].
         r_inner: f64,
-        /// Radius of the enclosing grain [m].
+        /// Radius of the enclosing grain \[m\].
         r_outer: f64,
     },
     /// A parameter is out of range.

@@ -16,31 +16,31 @@ use crate::mesh::{Mesh, NONE};
 /// The fluid state that loads the grains.
 #[derive(Debug, Clone, Copy)]
 pub struct FluidLoads<'a> {
-    /// Pressure per VP [Pa].
+    /// Pressure per VP \[Pa\].
     pub vp_pressure: &'a [f64],
-    /// Pressure per S2S channel [Pa]; `None` = [`s2s_mean_pressure`].
+    /// Pressure per S2S channel \[Pa\]; `None` = [`s2s_mean_pressure`].
     pub s2s_pressure: Option<&'a [f64]>,
-    /// Reservoir pressure on grain wall cuts inside the injection slot [Pa]; `None` = the S2S
+    /// Reservoir pressure on grain wall cuts inside the injection slot \[Pa\]; `None` = the S2S
     /// pressure of that wall contact.
     pub slot_pressure: Option<f64>,
-    /// Wall shear stress per T2T channel [Pa], positive for flow from `vp_a` to `vp_b`.
+    /// Wall shear stress per T2T channel \[Pa\], positive for flow from `vp_a` to `vp_b`.
     pub t2t_shear: Option<&'a [f64]>,
-    /// Wall shear stress per S2S channel [Pa], positive for flow from the `v0` end to `v1`.
+    /// Wall shear stress per S2S channel \[Pa\], positive for flow from the `v0` end to `v1`.
     pub s2s_shear: Option<&'a [f64]>,
 }
 
 /// Fluid force and moment per grain, and normal force per wall.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FluidForces {
-    /// Force x per grain [N].
+    /// Force x per grain \[N\].
     pub fx: Vec<f64>,
-    /// Force y per grain [N].
+    /// Force y per grain \[N\].
     pub fy: Vec<f64>,
     /// Moment about the grain centre [N·m] (counter-clockwise positive).
     pub moment: Vec<f64>,
-    /// Outward normal force on each wall (index `Wall as usize`) [N].
+    /// Outward normal force on each wall (index `Wall as usize`) \[N\].
     pub wall_force: [f64; 4],
-    /// Shear force that found no grain segment to act on (VPs bordering no grain) [N].
+    /// Shear force that found no grain segment to act on (VPs bordering no grain) \[N\].
     pub shear_unapplied: f64,
     /// Working buffer of [`crate::VirtualWork::forces`] (per-vertex forces), kept here so that
     /// the per-step call allocates nothing: the caller reuses its `FluidForces`.
@@ -72,14 +72,14 @@ impl std::fmt::Debug for Scratch {
 }
 
 /// Mean pressure of each S2S channel: the average of its end VPs, the one end if only one
-/// exists, the fallback VP otherwise [Pa].
+/// exists, the fallback VP otherwise \[Pa\].
 pub fn s2s_mean_pressure(mesh: &Mesh, vp_pressure: &[f64]) -> Vec<f64> {
     (0..mesh.s2s.contact.len())
         .map(|k| s2s_mean_pressure_of(mesh, vp_pressure, k))
         .collect()
 }
 
-/// [`s2s_mean_pressure`] of S2S channel `k` alone [Pa].
+/// [`s2s_mean_pressure`] of S2S channel `k` alone \[Pa\].
 #[inline]
 pub(crate) fn s2s_mean_pressure_of(mesh: &Mesh, vp_pressure: &[f64], k: usize) -> f64 {
     let s = &mesh.s2s;

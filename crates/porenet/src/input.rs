@@ -39,26 +39,26 @@ impl Wall {
     }
 }
 
-/// Positions of the four walls of the axis-aligned box [m].
+/// Positions of the four walls of the axis-aligned box \[m\].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Walls {
-    /// Left wall x [m].
+    /// Left wall x \[m\].
     pub x_min: f64,
-    /// Right wall x [m].
+    /// Right wall x \[m\].
     pub x_max: f64,
-    /// Bottom wall y [m].
+    /// Bottom wall y \[m\].
     pub y_min: f64,
-    /// Top wall y [m].
+    /// Top wall y \[m\].
     pub y_max: f64,
 }
 
 impl Walls {
-    /// The box area [m²].
+    /// The box area \[m²\].
     pub fn area(&self) -> f64 {
         (self.x_max - self.x_min) * (self.y_max - self.y_min)
     }
 
-    /// Position of a wall along its normal axis [m].
+    /// Position of a wall along its normal axis \[m\].
     pub fn position(&self, w: Wall) -> f64 {
         match w {
             Wall::Left => self.x_min,
@@ -98,9 +98,9 @@ impl Walls {
 /// centred on the bottom wall). Its x position is fixed in space; it follows the bottom wall in y.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct InjectionSlot {
-    /// Slot centre x [m].
+    /// Slot centre x \[m\].
     pub x_center: f64,
-    /// Slot width [m].
+    /// Slot width \[m\].
     pub width: f64,
 }
 
@@ -113,7 +113,7 @@ impl InjectionSlot {
         }
     }
 
-    /// The x extent `(x_lo, x_hi)` [m].
+    /// The x extent `(x_lo, x_hi)` \[m\].
     pub fn extent(&self) -> (f64, f64) {
         (
             self.x_center - 0.5 * self.width,
@@ -125,13 +125,13 @@ impl InjectionSlot {
 /// The grains and walls the mesh is built from or moved to (borrowed, structure of arrays).
 #[derive(Debug, Clone, Copy)]
 pub struct MeshInput<'a> {
-    /// Grain centre x [m].
+    /// Grain centre x \[m\].
     pub x: &'a [f64],
-    /// Grain centre y [m].
+    /// Grain centre y \[m\].
     pub y: &'a [f64],
-    /// Grain radius (mid-plane circle) [m].
+    /// Grain radius (mid-plane circle) \[m\].
     pub radius: &'a [f64],
-    /// Grain orientation [rad] (arc vertices rotate rigidly with it).
+    /// Grain orientation \[rad\] (arc vertices rotate rigidly with it).
     pub theta: &'a [f64],
     /// Wall positions.
     pub walls: Walls,
@@ -197,7 +197,7 @@ pub struct MeshParams {
     /// Boundary resolution: arc vertices sit on a body-fixed grid of `n_seg` angles per grain,
     /// so a free arc is split into segments of at most `1.3·2π/n_seg` (≥ 3).
     pub n_seg: usize,
-    /// Out-of-plane thickness `t` [m] (spec: `2·R_max`).
+    /// Out-of-plane thickness `t` \[m\] (spec: `2·R_max`).
     pub thickness: f64,
     /// T2T aperture factor γ of Eq. 9, `h = γ·e·sin ω` [-] (Table: 0.008).
     pub gamma: f64,

@@ -18,13 +18,13 @@ pub struct T2tChannels {
     pub vp_a: Vec<u32>,
     /// Second VP.
     pub vp_b: Vec<u32>,
-    /// Channel length `L`: distance between the VP centroids [m].
+    /// Channel length `L`: distance between the VP centroids \[m\].
     pub length: Vec<f64>,
-    /// Shared edge length `e` [m].
+    /// Shared edge length `e` \[m\].
     pub edge: Vec<f64>,
-    /// Angle `ω` between the shared edge and the centroid line [rad], in `(0, π/2]`.
+    /// Angle `ω` between the shared edge and the centroid line \[rad\], in `(0, π/2]`.
     pub omega: Vec<f64>,
-    /// Aperture `h = γ·e·sin ω` (Eq. 9) [m].
+    /// Aperture `h = γ·e·sin ω` (Eq. 9) \[m\].
     pub aperture: Vec<f64>,
     /// Shared edge end vertices.
     pub v0: Vec<u32>,
@@ -45,7 +45,7 @@ pub struct S2sChannels {
     pub vp_a: Vec<u32>,
     /// VP at the `v1` end, or [`NONE`].
     pub vp_b: Vec<u32>,
-    /// Channel length `L` = contact-line length [m].
+    /// Channel length `L` = contact-line length \[m\].
     pub length: Vec<f64>,
     /// The VP whose pressure loads the contact line when both ends are [`NONE`] (the nearest
     /// pore along the contact-line graph), else [`NONE`].
@@ -248,17 +248,17 @@ pub struct Mesh {
     pub params: MeshParams,
     /// Number of grains.
     pub n_grains: usize,
-    /// Vertex positions `[x, y]` [m] (follow the grains between remeshes). Interleaved because
+    /// Vertex positions `[x, y]` \[m\] (follow the grains between remeshes). Interleaved because
     /// every reader (triangle areas, segment lengths, the motion update) wants both coordinates
     /// of a vertex at once: one 16-byte access instead of two. Serialised as the two columns
-    /// `x`, `y` ([`xy_columns`]), the layout checkpoints have always had.
+    /// `x`, `y` (`xy_columns`), the layout checkpoints have always had.
     #[serde(with = "xy_columns")]
     pub vxy: Vec<[f64; 2]>,
     /// VP triangles, counter-clockwise vertex indices.
     pub vp_tri: Vec<[u32; 3]>,
-    /// VP area [m²].
+    /// VP area \[m²\].
     pub vp_area: Vec<f64>,
-    /// VP volume `V = area·t` [m³].
+    /// VP volume `V = area·t` \[m³\].
     pub vp_volume: Vec<f64>,
     /// `dV/dt` of the last [`crate::move_mesh`] (Eq. 25) [m³/s]; zero after a build.
     pub vp_dvdt: Vec<f64>,
@@ -270,11 +270,11 @@ pub struct Mesh {
     pub solid_tri: Vec<[u32; 3]>,
     /// Grain owning each solid cell.
     pub solid_grain: Vec<u32>,
-    /// Solid cell area [m²].
+    /// Solid cell area \[m²\].
     pub solid_area: Vec<f64>,
     /// Solid cells of grain `g` are `grain_solid_start[g]..grain_solid_start[g + 1]`.
     pub grain_solid_start: Vec<u32>,
-    /// Exact area of each grain's clipped disc [m²] (arcs, not polygons).
+    /// Exact area of each grain's clipped disc \[m²\] (arcs, not polygons).
     pub grain_exact_area: Vec<f64>,
     /// The contacts (grain pairs and grain–wall) of this geometry.
     pub contacts: ContactList,
@@ -324,7 +324,7 @@ impl Mesh {
         self.solid_tri.len()
     }
 
-    /// Length of the segment between vertices `a` and `b` [m].
+    /// Length of the segment between vertices `a` and `b` \[m\].
     #[inline]
     pub fn seg_length(&self, a: u32, b: u32) -> f64 {
         let (a, b) = (a as usize, b as usize);
@@ -332,27 +332,27 @@ impl Mesh {
         crate::mesh::len2(xb - xa, yb - ya)
     }
 
-    /// Centroid of VP `i` [m].
+    /// Centroid of VP `i` \[m\].
     pub fn vp_centroid(&self, i: usize) -> [f64; 2] {
         tri_centroid(&self.vxy, self.vp_tri[i])
     }
 
-    /// Centroid of solid cell `i` [m].
+    /// Centroid of solid cell `i` \[m\].
     pub fn solid_centroid(&self, i: usize) -> [f64; 2] {
         tri_centroid(&self.vxy, self.solid_tri[i])
     }
 
-    /// Σ VP area [m²].
+    /// Σ VP area \[m²\].
     pub fn total_vp_area(&self) -> f64 {
         self.vp_area.iter().sum()
     }
 
-    /// Σ solid area [m²].
+    /// Σ solid area \[m²\].
     pub fn total_solid_area(&self) -> f64 {
         self.solid_area.iter().sum()
     }
 
-    /// Polygon (meshed) solid area of grain `g` [m²].
+    /// Polygon (meshed) solid area of grain `g` \[m²\].
     pub fn grain_solid_area(&self, g: usize) -> f64 {
         let (a, b) = (
             self.grain_solid_start[g] as usize,
@@ -362,14 +362,14 @@ impl Mesh {
     }
 }
 
-/// Length of the vector `(x, y)` [m]. Plain `sqrt(x² + y²)`: glibc's `hypot` guards against
+/// Length of the vector `(x, y)` \[m\]. Plain `sqrt(x² + y²)`: glibc's `hypot` guards against
 /// overflow that mesh coordinates (~1e-3 m) cannot reach, at several times the cost.
 #[inline]
 pub fn len2(x: f64, y: f64) -> f64 {
     (x * x + y * y).sqrt()
 }
 
-/// Signed area of a triangle (positive if counter-clockwise) [m²], from differences to the first
+/// Signed area of a triangle (positive if counter-clockwise) \[m²\], from differences to the first
 /// vertex so that far-from-origin coordinates lose no digits.
 #[inline(always)]
 pub fn tri_area(vxy: &[[f64; 2]], t: [u32; 3]) -> f64 {
@@ -378,7 +378,7 @@ pub fn tri_area(vxy: &[[f64; 2]], t: [u32; 3]) -> f64 {
     0.5 * ((xb - x0) * (yc - y0) - (xc - x0) * (yb - y0))
 }
 
-/// Centroid of a triangle [m].
+/// Centroid of a triangle \[m\].
 #[inline]
 pub fn tri_centroid(vxy: &[[f64; 2]], t: [u32; 3]) -> [f64; 2] {
     let ([xa, ya], [xb, yb], [xc, yc]) =

@@ -39,7 +39,7 @@ pub enum RemeshReason {
     Motion {
         /// The grain, or `None` for a wall.
         grain: Option<u32>,
-        /// Its accumulated motion [m].
+        /// Its accumulated motion \[m\].
         amount: f64,
     },
     /// The caller asked for a rebuild.
@@ -75,7 +75,7 @@ pub(crate) fn update_positions(mesh: &mut Mesh, input: &MeshInput<'_>) -> Result
 
 /// Moves the mesh with the grains and walls and updates every VP's area, volume `V = area·t`
 /// and `dV/dt = (V_new − V_old)/dt` (Eq. 25; the finite difference makes the flow's mass update
-/// exactly consistent with the volume change). `dt` [s] > 0.
+/// exactly consistent with the volume change). `dt` \[s\] > 0.
 pub fn move_mesh(mesh: &mut Mesh, input: &MeshInput<'_>, dt: f64) -> Result<(), MeshError> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(MeshError::BadParameter {

@@ -197,7 +197,7 @@ pub(crate) fn small_sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
-/// Below this |x| [rad], [`small_sin_cos`] uses its series.
+/// Below this |x| \[rad\], [`small_sin_cos`] uses its series.
 pub(crate) const SMALL_ANGLE: f64 = 0.1;
 /// Taylor coefficients (−1)ᵏ/(2k+1)! of sin x from x³ on, and (−1)ᵏ/(2k)! of cos x from x² on
 /// (rounded once; their relative error, 1e-16, multiplies terms that are at most 2e-3 of the
@@ -389,10 +389,10 @@ fn move_part(part: &MotionPart, cx: &Ctx<'_, '_>, vxy: &mut [[f64; 2]]) -> bool 
 /// What every part reads.
 struct Ctx<'m, 'i> {
     key: &'m [VKey],
-    /// Grain orientations at the build [rad].
+    /// Grain orientations at the build \[rad\].
     th0: &'m [f64],
     input: &'m MeshInput<'i>,
-    /// Injection slot extent in x [m].
+    /// Injection slot extent in x \[m\].
     slot: (f64, f64),
     /// Whether the AVX2 kernels run ([`crate::motion_avx2::available`]).
     avx2: bool,

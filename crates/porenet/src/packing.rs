@@ -13,13 +13,13 @@ use rand_pcg::Pcg64;
 /// A set of grains in a box (owned arrays; borrow with [`Packing::input`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Packing {
-    /// Centre x [m].
+    /// Centre x \[m\].
     pub x: Vec<f64>,
-    /// Centre y [m].
+    /// Centre y \[m\].
     pub y: Vec<f64>,
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius: Vec<f64>,
-    /// Orientation [rad].
+    /// Orientation \[rad\].
     pub theta: Vec<f64>,
     /// The box.
     pub walls: Walls,
@@ -47,7 +47,7 @@ impl Packing {
         self.x.is_empty()
     }
 
-    /// Largest radius [m].
+    /// Largest radius \[m\].
     pub fn r_max(&self) -> f64 {
         self.radius.iter().cloned().fold(0.0, f64::max)
     }
@@ -59,7 +59,7 @@ impl Packing {
     }
 }
 
-/// Reads a packing file: `x,y,radius` per line [m] (fields separated by commas, semicolons or
+/// Reads a packing file: `x,y,radius` per line \[m\] (fields separated by commas, semicolons or
 /// white space; a non-numeric first line is a header; `#` lines are comments). The DEM's
 /// sections are understood: `# box` followed by `xmin,ymin,xmax,ymax` gives the walls (else
 /// `walls` must be given), `# bonds` and `# wall_seats` are skipped. Orientations are 0.
@@ -211,7 +211,7 @@ impl Grid {
 
 /// Random sequential placement of non-overlapping grains with diameters uniform in
 /// `[d_min, d_max]` until `coverage` (Σ disc area / box area) is reached or placements keep
-/// failing. Every pair keeps a gap ≥ `gap` [m]; grains may touch walls only if `wall_gap < 0`
+/// failing. Every pair keeps a gap ≥ `gap` \[m\]; grains may touch walls only if `wall_gap < 0`
 /// (then they overlap the wall by up to `−wall_gap`).
 pub fn random_loose(
     seed: u64,

@@ -400,7 +400,7 @@ fn quad_into(vb: &VertexBuilder, lp: &[u32], out: &mut Vec<[u32; 3]>) -> bool {
     true
 }
 
-/// Largest pocket triangulated by [`small_cdt`] (its ear search is O(m³)); larger ones go to
+/// Largest pocket triangulated by [`small_cdt_into`] (its ear search is O(m³)); larger ones go to
 /// spade.
 const SMALL_POCKET: usize = 32;
 
@@ -434,7 +434,7 @@ fn small_cdt(vb: &VertexBuilder, lp: &[u32]) -> Option<Vec<[u32; 3]>> {
     small_cdt_into(vb, lp, &mut out).then_some(out)
 }
 
-/// [`small_cdt`] appending to `out`; `false` (nothing appended) where it returns `None`.
+/// `small_cdt` appending to `out`; `false` (nothing appended) where it returns `None`.
 fn small_cdt_into(vb: &VertexBuilder, lp: &[u32], out: &mut Vec<[u32; 3]>) -> bool {
     small_cdt_tris(vb, lp).is_some_and(|(tri, nt)| {
         out.extend(tri[..nt].iter().map(|t| t.map(|i| lp[i as usize])));
@@ -442,7 +442,7 @@ fn small_cdt_into(vb: &VertexBuilder, lp: &[u32], out: &mut Vec<[u32; 3]>) -> bo
     })
 }
 
-/// The triangles of [`small_cdt`] in local indices (`tri[..nt]`), on the stack.
+/// The triangles of [`small_cdt_into`] in local indices (`tri[..nt]`), on the stack.
 fn small_cdt_tris(vb: &VertexBuilder, lp: &[u32]) -> Option<([[u8; 3]; SMALL_POCKET], usize)> {
     let m = lp.len();
     debug_assert!((3..=SMALL_POCKET).contains(&m));

@@ -58,7 +58,7 @@ pub(crate) struct Region {
     pub full: bool,
     /// Counter-clockwise vertices (empty if `full`, or if the region vanished).
     pub verts: Vec<RVert>,
-    /// Polar angle of each vertex about the grain centre [rad], computed once by
+    /// Polar angle of each vertex about the grain centre \[rad\], computed once by
     /// [`clip_grain`] (`atan2` was the costliest call of the polygoniser and the exact area).
     pub ang: Vec<f64>,
 }
@@ -69,7 +69,7 @@ pub(crate) struct ContactLine {
     pub foot: [f64; 2],
     /// Unit normal pointing from grain `a` towards its partner.
     pub n: [f64; 2],
-    /// Half-chord vector h·n [m] as [`pair_chord_vec`] gives it (the ends are computed from it).
+    /// Half-chord vector h·n \[m\] as [`pair_chord_vec`] gives it (the ends are computed from it).
     pub hv: [f64; 2],
     pub ok: bool,
 }
@@ -246,7 +246,7 @@ fn rem_tau(x: f64) -> f64 {
     }
 }
 
-/// Angular tolerance [rad] below which two points on a circle count as the same point: a
+/// Angular tolerance \[rad\] below which two points on a circle count as the same point: a
 /// crossing that close to an arc end is the arc end (round-off twins of degenerate triple
 /// points must not open a spurious full-circle arc).
 const ANG_TOL: f64 = 1e-9;
@@ -505,7 +505,7 @@ fn triple_key(g: u32, o1: u32, o2: u32) -> VKey {
     VKey::Triple(gs)
 }
 
-/// Exact area of a region [m²]: the polygon of its vertices plus a circular segment per arc.
+/// Exact area of a region \[m²\]: the polygon of its vertices plus a circular segment per arc.
 pub(crate) fn exact_area(region: &Region, c: [f64; 2], r: f64) -> f64 {
     if region.full {
         return PI * r * r;

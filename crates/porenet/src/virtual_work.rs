@@ -37,7 +37,7 @@ pub struct VirtualWork {
     tri: Vec<[u32; 3]>,
     vp: Vec<u32>,
     w: Vec<f64>,
-    /// Area of each shared solid cell at the reference [m²].
+    /// Area of each shared solid cell at the reference \[m²\].
     area_ref: Vec<f64>,
 }
 
@@ -145,7 +145,7 @@ impl VirtualWork {
     }
 
     /// Per VP, its share of the change of the shared solid cells since the reference, · t
-    /// [m³], written into `out` (cleared first): `V_p = mesh volume + this`.
+    /// \[m³\], written into `out` (cleared first): `V_p = mesh volume + this`.
     pub fn volume_change(&self, mesh: &Mesh, out: &mut Vec<f64>) {
         out.clear();
         out.resize(mesh.n_vp(), 0.0);

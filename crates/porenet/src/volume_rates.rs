@@ -15,17 +15,17 @@ use crate::error::MeshError;
 use crate::input::{MeshInput, Wall};
 use crate::mesh::{Mesh, NONE};
 
-/// Displacements over one step: grain centres [m], rotations [rad], and each wall's outward
-/// displacement (index `Wall as usize`) [m], or `None` when the walls take no fluid load.
+/// Displacements over one step: grain centres \[m\], rotations \[rad\], and each wall's outward
+/// displacement (index `Wall as usize`) \[m\], or `None` when the walls take no fluid load.
 #[derive(Debug, Clone, Copy)]
 pub struct Displacements<'a> {
-    /// Δx per grain [m].
+    /// Δx per grain \[m\].
     pub dx: &'a [f64],
-    /// Δy per grain [m].
+    /// Δy per grain \[m\].
     pub dy: &'a [f64],
-    /// Δθ per grain [rad].
+    /// Δθ per grain \[rad\].
     pub dtheta: &'a [f64],
-    /// Outward displacement of each wall [m]; `None`: walls do no work on the fluid.
+    /// Outward displacement of each wall \[m\]; `None`: walls do no work on the fluid.
     pub walls: Option<[f64; 4]>,
 }
 
@@ -41,7 +41,7 @@ fn s2s_weights(mesh: &Mesh, k: usize) -> [(u32, f64); 2] {
     }
 }
 
-/// `ΔV_p` [m³] of every VP for the displacements `d`, written into `out`: what
+/// `ΔV_p` \[m³\] of every VP for the displacements `d`, written into `out`: what
 /// [`crate::fluid_forces`] with `slot_pressure = slot` does per unit pressure of each VP, dotted
 /// with the displacements. Shear loads are not included (they are tangential and carry no VP
 /// pressure). `input` is the geometry the forces were computed on.

@@ -13,7 +13,7 @@ use crate::input::{MeshInput, Wall, Walls};
 use crate::mesh::Mesh;
 use crate::solid_region::{triple_position, VKey};
 
-/// Outward normal force on each wall (index `Wall as usize`) [N], from the per-vertex
+/// Outward normal force on each wall (index `Wall as usize`) \[N\], from the per-vertex
 /// `f[v] = Σ w·t·∂A/∂v` of [`crate::VirtualWork::forces`]. Serial in mesh order.
 pub(crate) fn wall_forces(mesh: &Mesh, input: &MeshInput<'_>, f: &[[f64; 2]]) -> [f64; 4] {
     // Generalised force on each wall's coordinate (x for left/right, y for bottom/top).
@@ -92,7 +92,7 @@ pub(crate) fn wall_forces(mesh: &Mesh, input: &MeshInput<'_>, f: &[[f64; 2]]) ->
     out
 }
 
-/// `walls` with wall `w` moved by `d` along its coordinate [m].
+/// `walls` with wall `w` moved by `d` along its coordinate \[m\].
 fn shifted(mut walls: Walls, w: Wall, d: f64) -> Walls {
     match w {
         Wall::Left => walls.x_min += d,

@@ -7,7 +7,7 @@ use common::*;
 use porenet::packing::Packing;
 use porenet::{build_mesh, move_mesh, FluidForces, Mesh, MeshInput, VirtualWork};
 
-/// Fluid volume of every VP with the grains and walls of `inp`, on `mesh`'s topology [m³].
+/// Fluid volume of every VP with the grains and walls of `inp`, on `mesh`'s topology \[m³\].
 fn fluid_volumes(mesh: &Mesh, vw: &VirtualWork, inp: &MeshInput<'_>) -> Vec<f64> {
     let mut m = mesh.clone();
     move_mesh(&mut m, inp, 1.0).unwrap();
@@ -16,7 +16,7 @@ fn fluid_volumes(mesh: &Mesh, vw: &VirtualWork, inp: &MeshInput<'_>) -> Vec<f64>
     m.vp_volume.iter().zip(&dv).map(|(v, d)| v + d).collect()
 }
 
-/// Fluid volumes at grain positions `(x, y, theta)`, walls where they are [m³].
+/// Fluid volumes at grain positions `(x, y, theta)`, walls where they are \[m³\].
 fn volumes(
     mesh: &Mesh,
     vw: &VirtualWork,
@@ -169,7 +169,7 @@ fn total_fluid_volume_is_invariant_under_grain_motion() {
     );
 }
 
-/// Fluid volumes with wall `w` moved outward by `d` [m] (grains where they are).
+/// Fluid volumes with wall `w` moved outward by `d` \[m\] (grains where they are).
 fn volumes_wall_moved(mesh: &Mesh, vw: &VirtualWork, p: &Packing, w: usize, d: f64) -> Vec<f64> {
     let mut walls = p.walls;
     match w {

@@ -9,7 +9,7 @@ use porenet::{
     build_mesh, fluid_forces, segment_volume_changes, Displacements, FluidForces, FluidLoads,
 };
 
-/// Work of forces `f` on the displacements [J].
+/// Work of forces `f` on the displacements \[J\].
 fn work(f: &FluidForces, d: &Displacements<'_>) -> (f64, f64) {
     let mut w = 0.0;
     let mut scale = 0.0;

@@ -4,7 +4,7 @@
 //!
 //! `profile_step N [explicit|implicit] [grid] [fixed|vary] [dt] [serial|parallel]`: `vary`
 //! changes the liquid fraction every step (as in a coupled run: the fluid-side conductances are
-//! then recomputed), `dt` is the heat step [s] (default 1e-8, one DEM step; k·1e-8 for one heat
+//! then recomputed), `dt` is the heat step \[s\] (default 1e-8, one DEM step; k·1e-8 for one heat
 //! step per k DEM steps), `parallel` sets `HeatOptions::parallel` (threads: `RAYON_NUM_THREADS`).
 
 use thermo::synthetic::hash_unit;

@@ -15,7 +15,7 @@ use thermo::{
 
 const T0: f64 = 343.15;
 const T1: f64 = 277.15;
-/// Bar length [m] (kept fixed while the grain count varies).
+/// Bar length \[m\] (kept fixed while the grain count varies).
 const LENGTH: f64 = 0.018;
 
 fn spec(n_grains: usize, n_arc: usize) -> BarSpec {

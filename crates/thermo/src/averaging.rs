@@ -27,7 +27,7 @@ impl FluxAverager {
         Self { sum, time: 0.0 }
     }
 
-    /// Add the fluxes of one flow step of length `dt` [s] (checked like a heat step's fluxes).
+    /// Add the fluxes of one flow step of length `dt` \[s\] (checked like a heat step's fluxes).
     pub fn add(
         &mut self,
         graph: &ThermalGraph,
@@ -80,7 +80,7 @@ impl FluxAverager {
         Ok(())
     }
 
-    /// Total time accumulated [s]: the length of the heat step the average is for.
+    /// Total time accumulated \[s\]: the length of the heat step the average is for.
     pub fn time(&self) -> f64 {
         self.time
     }

@@ -32,7 +32,7 @@ pub(crate) struct Coefficients {
     /// VP heat capacity at the step start and end (`m + dt·Σṁ`).
     pub cap_fluid_start: Vec<f64>,
     pub cap_fluid_end: Vec<f64>,
-    /// Net liquid and gas mass inflow rate per VP [kg/s].
+    /// Net liquid and gas mass inflow rate per VP \[kg/s\].
     pub dm_liquid: Vec<f64>,
     pub dm_gas: Vec<f64>,
     /// Σ of heat-capacity rates `|ṁ| c_p` leaving and entering each VP [W/K].

@@ -101,7 +101,7 @@ pub enum ThermoError {
     /// The time step is not a positive finite number.
     #[error("time step dt = {dt} s is invalid: must be finite and > 0")]
     InvalidTimeStep {
-        /// The step [s].
+        /// The step \[s\].
         dt: f64,
     },
     /// An explicit step above its stability limit with sub-cycling switched off.
@@ -110,9 +110,9 @@ pub enum ThermoError {
          (× safety {safety}) set by {cell}; enable sub-cycling or use a smaller step"
     )]
     StepAboveLimit {
-        /// Requested step [s].
+        /// Requested step \[s\].
         dt: f64,
-        /// The exact monotonicity limit [s].
+        /// The exact monotonicity limit \[s\].
         limit: f64,
         /// Safety factor applied to the limit.
         safety: f64,
@@ -127,7 +127,7 @@ pub enum ThermoError {
          `max_substeps` = {max}"
     )]
     TooManySubsteps {
-        /// Requested step [s].
+        /// Requested step \[s\].
         dt: f64,
         /// Sub-steps needed.
         needed: f64,
@@ -135,7 +135,7 @@ pub enum ThermoError {
         max: usize,
         /// Which limit.
         kind: LimitKind,
-        /// The limit [s].
+        /// The limit \[s\].
         limit: f64,
     },
     /// The mass fluxes would drive a phase mass of a VP negative: they are not the fluxes of a
@@ -149,11 +149,11 @@ pub enum ThermoError {
         vp: usize,
         /// "liquid" or "gas".
         phase: &'static str,
-        /// Mass at the end of the step [kg].
+        /// Mass at the end of the step \[kg\].
         mass: f64,
-        /// Mass at the start [kg].
+        /// Mass at the start \[kg\].
         mass_before: f64,
-        /// Step [s].
+        /// Step \[s\].
         dt: f64,
     },
     /// A cell has no heat capacity but energy or a temperature to carry.
@@ -172,9 +172,9 @@ pub enum ThermoError {
     SolverNotConverged {
         /// Iterations done.
         iterations: usize,
-        /// Temperature residual reached [K].
+        /// Temperature residual reached \[K\].
         residual: f64,
-        /// Requested tolerance [K].
+        /// Requested tolerance \[K\].
         tolerance: f64,
     },
     /// The temperature of a cell could not be recovered from its energy with the property hooks.
@@ -184,9 +184,9 @@ pub enum ThermoError {
     TemperatureInversion {
         /// The cell.
         cell: CellId,
-        /// Its energy [J].
+        /// Its energy \[J\].
         energy: f64,
-        /// Last iterate [K].
+        /// Last iterate \[K\].
         temperature: f64,
     },
     /// The step produced a non-finite temperature (bad fluxes or properties).

@@ -33,7 +33,7 @@ use crate::rates::{dirichlet_flux, reservoir_advection, scatter_exchange, scatte
 use crate::solver::CellPowers;
 use crate::state::ThermalState;
 
-/// Net rates across the system boundary from [`face_rates`] [W].
+/// Net rates across the system boundary from [`face_rates`] \[W\].
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BoundaryRates {
     /// Enthalpy in through reservoir links, summed in link order.
@@ -405,9 +405,9 @@ struct VpConstants {
     /// Liquid and gas `c_p` [J/(kg·K)].
     cq: f64,
     cp: f64,
-    /// Reference temperature [K].
+    /// Reference temperature \[K\].
     tr: f64,
-    /// Step [s].
+    /// Step \[s\].
     dt: f64,
 }
 

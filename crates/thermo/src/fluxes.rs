@@ -4,20 +4,20 @@
 use crate::error::ThermoError;
 use crate::graph::ThermalGraph;
 
-/// Borrowed flow data for one heat step. Mass fluxes [kg/s] are the flow's fluxes averaged over
+/// Borrowed flow data for one heat step. Mass fluxes \[kg/s\] are the flow's fluxes averaged over
 /// the heat step (Σ over flow sub-steps of `ṁ·Δt_flow`, divided by the heat `dt`), so that
 /// `m_end = m_start + dt·Σ ṁ` reproduces the flow's masses.
 #[derive(Debug, Clone, Copy)]
 pub struct FluidFluxes<'a> {
     /// Liquid volume fraction `α_q` per VP [-] (for `λ_eff`, Eq. 34).
     pub liquid_fraction: &'a [f64],
-    /// Liquid mass flux per channel [kg/s], positive from `channels.a` to `channels.b`.
+    /// Liquid mass flux per channel \[kg/s\], positive from `channels.a` to `channels.b`.
     pub channel_liquid: &'a [f64],
-    /// Gas mass flux per channel [kg/s], same sign convention.
+    /// Gas mass flux per channel \[kg/s\], same sign convention.
     pub channel_gas: &'a [f64],
-    /// Liquid mass flux per reservoir link [kg/s], positive into the VP.
+    /// Liquid mass flux per reservoir link \[kg/s\], positive into the VP.
     pub reservoir_liquid: &'a [f64],
-    /// Gas mass flux per reservoir link [kg/s], positive into the VP.
+    /// Gas mass flux per reservoir link \[kg/s\], positive into the VP.
     pub reservoir_gas: &'a [f64],
 }
 

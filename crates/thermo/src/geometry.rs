@@ -1,7 +1,7 @@
 //! Small 2D helpers to fill a [`crate::ThermalGraph`] from triangle arrays: centroids, areas,
 //! and the face geometry (length and centroid-to-face distances) of a shared edge.
 
-/// A 2D point [m].
+/// A 2D point \[m\].
 pub type Point = [f64; 2];
 
 /// Centroid of a triangle.
@@ -26,7 +26,7 @@ pub fn distance_to_line(g: Point, p: Point, q: Point) -> f64 {
 }
 
 /// Geometry of the face between two cells sharing the edge `p–q`, with centroids `ca`, `cb`:
-/// `(length, dist_a, dist_b)` [m], as `SolidFaces`, `ExchangeFaces` and `DirichletFaces` take it.
+/// `(length, dist_a, dist_b)` \[m\], as `SolidFaces`, `ExchangeFaces` and `DirichletFaces` take it.
 pub fn face_geometry(p: Point, q: Point, ca: Point, cb: Point) -> (f64, f64, f64) {
     (
         distance(p, q),

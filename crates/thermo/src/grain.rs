@@ -5,7 +5,7 @@ use crate::error::ThermoError;
 use crate::state::ThermalState;
 use crate::valid::ValidGraph;
 
-/// Area-weighted mean temperature [K] of every grain's solid cells, written into `out`
+/// Area-weighted mean temperature \[K\] of every grain's solid cells, written into `out`
 /// (resized to `n_grains`). Sums run in cell order, so the result is deterministic.
 pub fn grain_mean_temperature_into(
     graph: &ValidGraph,
@@ -30,7 +30,7 @@ pub fn grain_mean_temperature_into(
     Ok(())
 }
 
-/// Area-weighted mean temperature [K] of every grain (see [`grain_mean_temperature_into`]).
+/// Area-weighted mean temperature \[K\] of every grain (see [`grain_mean_temperature_into`]).
 pub fn grain_mean_temperature(
     graph: &ValidGraph,
     state: &ThermalState,

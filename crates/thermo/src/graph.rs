@@ -27,9 +27,9 @@ pub struct Channels {
     pub a: Vec<u32>,
     /// Second VP of each channel.
     pub b: Vec<u32>,
-    /// Cross-section width [m]: `e` (T2T) or `h` (S2S); the face area is `width·t`.
+    /// Cross-section width \[m\]: `e` (T2T) or `h` (S2S); the face area is `width·t`.
     pub width: Vec<f64>,
-    /// Conduction length [m]: centroid distance `L` (T2T) or contact-line length (S2S).
+    /// Conduction length \[m\]: centroid distance `L` (T2T) or contact-line length (S2S).
     pub length: Vec<f64>,
     /// T2T or S2S (diagnostics only: both use `G = λ_face·width·t / length`).
     pub kind: Vec<ChannelKind>,
@@ -38,7 +38,7 @@ pub struct Channels {
 /// Solid cells (triangles of grains).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolidCells {
-    /// Triangle area [m²] (volume = area·t).
+    /// Triangle area \[m²\] (volume = area·t).
     pub area: Vec<f64>,
     /// Volumetric heat capacity `ρ_s·c_p,s` [J/(m³·K)] at the reference state.
     pub rho_cp: Vec<f64>,
@@ -65,11 +65,11 @@ pub struct SolidFaces {
     pub a: Vec<u32>,
     /// Second solid cell.
     pub b: Vec<u32>,
-    /// Face length [m] (edge or contact-line length).
+    /// Face length \[m\] (edge or contact-line length).
     pub length: Vec<f64>,
-    /// Distance from the centroid of `a` to the face line [m].
+    /// Distance from the centroid of `a` to the face line \[m\].
     pub dist_a: Vec<f64>,
-    /// Distance from the centroid of `b` to the face line [m].
+    /// Distance from the centroid of `b` to the face line \[m\].
     pub dist_b: Vec<f64>,
     /// Internal or contact.
     pub kind: Vec<SolidFaceKind>,
@@ -83,11 +83,11 @@ pub struct ExchangeFaces {
     pub solid: Vec<u32>,
     /// Virtual pore.
     pub fluid: Vec<u32>,
-    /// Segment length [m].
+    /// Segment length \[m\].
     pub length: Vec<f64>,
-    /// Distance from the solid cell's centroid to the segment [m].
+    /// Distance from the solid cell's centroid to the segment \[m\].
     pub dist_solid: Vec<f64>,
-    /// Distance from the VP's centroid to the segment [m].
+    /// Distance from the VP's centroid to the segment \[m\].
     pub dist_fluid: Vec<f64>,
 }
 
@@ -97,7 +97,7 @@ pub struct ExchangeFaces {
 pub struct ReservoirLinks {
     /// The VP the reservoir touches.
     pub vp: Vec<u32>,
-    /// Reservoir temperature [K] (the injection temperature).
+    /// Reservoir temperature \[K\] (the injection temperature).
     pub temperature: Vec<f64>,
 }
 
@@ -118,20 +118,20 @@ pub struct DirichletFaces {
     pub side: Vec<CellSide>,
     /// Cell index within its side.
     pub cell: Vec<u32>,
-    /// Face length [m].
+    /// Face length \[m\].
     pub length: Vec<f64>,
-    /// Distance from the cell centroid to the face [m].
+    /// Distance from the cell centroid to the face \[m\].
     pub dist: Vec<f64>,
-    /// Boundary temperature [K].
+    /// Boundary temperature \[K\].
     pub temperature: Vec<f64>,
 }
 
 /// The whole thermal graph.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ThermalGraph {
-    /// Out-of-plane thickness `t` [m].
+    /// Out-of-plane thickness `t` \[m\].
     pub thickness: f64,
-    /// Reference temperature of the energy `E = C·(T − T_ref)` [K] (Eqs. 31, 50).
+    /// Reference temperature of the energy `E = C·(T − T_ref)` \[K\] (Eqs. 31, 50).
     pub t_ref: f64,
     /// Number of fluid cells (VPs).
     pub n_fluid: usize,

@@ -16,8 +16,8 @@ use crate::graph::{CellSide, ThermalGraph};
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ImplicitSystem {
     pub diag: Vec<f64>,
-    /// `Δt/C_i` (or `1/diag_i` for a cell without capacity): turns a residual [W] into the
-    /// temperature error [K] that the conservative energy update would make from it.
+    /// `Δt/C_i` (or `1/diag_i` for a cell without capacity): turns a residual \[W\] into the
+    /// temperature error \[K\] that the conservative energy update would make from it.
     pub weight: Vec<f64>,
     pub rhs: Vec<f64>,
     pub x: Vec<f64>,
@@ -99,7 +99,7 @@ impl ImplicitSystem {
         }
     }
 
-    /// Largest `|r_i|·weight_i` [K].
+    /// Largest `|r_i|·weight_i` \[K\].
     fn temperature_residual(&self) -> f64 {
         self.r
             .iter()
@@ -109,7 +109,7 @@ impl ImplicitSystem {
     }
 
     /// Solve `A x = rhs` from the initial guess in `self.x` until `max_i |r_i|·Δt/C_i` is below
-    /// `tolerance` [K]; returns the iterations used. The criterion is in kelvin because the step
+    /// `tolerance` \[K\]; returns the iterations used. The criterion is in kelvin because the step
     /// then updates energy conservatively from the fluxes of `x`, so `T = E/C` differs from `x`
     /// by exactly `r_i·Δt/C_i`.
     pub fn solve(

@@ -29,7 +29,7 @@ use crate::state::ThermalState;
 pub(crate) struct ImplicitAdvection {
     /// Per VP `C_i' + Δt Σ_out |ṁ| c_p,i` [J/K].
     diag: Vec<f64>,
-    /// Per VP `E_i + Δt·(reservoir enthalpy inflow)` [J].
+    /// Per VP `E_i + Δt·(reservoir enthalpy inflow)` \[J\].
     rhs: Vec<f64>,
     /// Inflow faces per VP (CSR over the downstream VP): upstream VP and `Δt |ṁ| c_p,up` [J/K].
     in_ptr: Vec<u32>,
@@ -50,9 +50,9 @@ pub(crate) struct ImplicitAdvection {
 }
 
 impl ImplicitAdvection {
-    /// Solves the advection step for the VP temperatures [K] into `t_out`. `work` holds the
-    /// masses at the step's end and the energies and temperatures at its start; `dt` [s];
-    /// sweeps on cycles stop when no temperature changes by more than `tolerance` [K].
+    /// Solves the advection step for the VP temperatures \[K\] into `t_out`. `work` holds the
+    /// masses at the step's end and the energies and temperatures at its start; `dt` \[s\];
+    /// sweeps on cycles stop when no temperature changes by more than `tolerance` \[K\].
     /// Returns the sweeps made.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{CellId, LimitKind};
 
-/// The three explicit limits [s] and the cells that set them (`None`: no constraint, limit ∞).
+/// The three explicit limits \[s\] and the cells that set them (`None`: no constraint, limit ∞).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StabilityLimits {
     /// Conduction alone.
@@ -90,7 +90,7 @@ impl InverseMax {
         }
     }
 
-    /// The limit `C/rate` [s] and its cell (`∞` and `None` when nothing constrains).
+    /// The limit `C/rate` \[s\] and its cell (`∞` and `None` when nothing constrains).
     pub fn limit(&self) -> (f64, Option<CellId>) {
         (self.cap / self.rate, self.cell)
     }

@@ -32,7 +32,7 @@ pub struct HeatOptions {
     /// Most sub-steps one call may take.
     pub max_substeps: usize,
     /// The implicit CG stops when `max_i |r_i|·Δt/C_i` (the temperature error the residual would
-    /// leave after the conservative energy update) is below this [K].
+    /// leave after the conservative energy update) is below this \[K\].
     pub cg_tolerance: f64,
     /// Most CG iterations per implicit solve.
     pub cg_max_iterations: usize,

@@ -51,7 +51,7 @@ pub const ROCK_RHO_CP: f64 = 2600.0 * 960.0;
 pub const ROCK_CONDUCTIVITY: f64 = 3.5;
 
 /// Temperature dependence of the properties. Each method receives the base value (from the graph)
-/// and the cell temperature [K] and returns the property at that temperature; the defaults return
+/// and the cell temperature \[K\] and returns the property at that temperature; the defaults return
 /// the base value. Properties are evaluated once per heat step at the step's initial temperatures
 /// (lagged, like Eq. 39's `c_p^n`); energy stays conserved exactly because the conserved variable
 /// is the energy `E = C(T)·(T − T_ref)` and the temperature is recovered from it.
@@ -102,7 +102,7 @@ impl PropertyHooks for ConstantProperties {
 /// ready-made hook (coefficients 0 give constant properties).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LinearProperties {
-    /// Temperature at which the base values hold [K].
+    /// Temperature at which the base values hold \[K\].
     pub t0: f64,
     /// Relative slope of the liquid `c_p` [1/K].
     pub k_cp_liquid: f64,

@@ -1,4 +1,4 @@
-//! Heat rates [W] into every cell for given temperatures: upwind advection (Eq. 37's
+//! Heat rates \[W\] into every cell for given temperatures: upwind advection (Eq. 37's
 //! `ρ_f v_f E_f·A_f` with `E_f` from the upwind cell), conduction across fluid, solid, exchange
 //! and Dirichlet faces (two-point flux `G·(T_a − T_b)`). Every face adds `+q` to one cell and `−q`
 //! to the other, so the rates sum to the boundary inflow (energy is conserved to round-off).
@@ -7,7 +7,7 @@ use crate::coefficients::{upwind, Coefficients};
 use crate::fluxes::FluidFluxes;
 use crate::graph::{CellSide, ThermalGraph};
 
-/// Rates [W] into each cell, split by mechanism (for the paper's Figs. 10 and 16).
+/// Rates \[W\] into each cell, split by mechanism (for the paper's Figs. 10 and 16).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Rates {
     /// Net advected enthalpy into each VP (channels and reservoir links).
@@ -32,7 +32,7 @@ fn zero(v: &mut Vec<f64>, n: usize) {
     v.fill(0.0);
 }
 
-/// Energy flux a → b [W] of a channel carrying liquid `fq` and gas `fp` [kg/s]:
+/// Energy flux a → b \[W\] of a channel carrying liquid `fq` and gas `fp` [kg/s]:
 /// `Σ_k ṁ_k·c_p,k(up)·(T_up − T_ref)`, each phase from its upstream VP. Shared by the fused first
 /// sub-step ([`Coefficients::prepare`]) and [`Rates::add_advection`], so both give the same bits.
 #[inline]
@@ -48,7 +48,7 @@ pub(crate) fn channel_advection(
     fq * cq_up * (tq_up - tr) + fp * cp_up * (tp_up - tr)
 }
 
-/// Enthalpy rate [W] into a VP through a reservoir link carrying `f` [kg/s] (positive in):
+/// Enthalpy rate \[W\] into a VP through a reservoir link carrying `f` \[kg/s\] (positive in):
 /// inflow at the reservoir temperature, outflow at the VP's.
 #[inline]
 pub(crate) fn reservoir_advection(
@@ -66,7 +66,7 @@ pub(crate) fn reservoir_advection(
     }
 }
 
-/// Heat [W] into a cell at `t_cell` through a Dirichlet face of conductance `g` [W/K].
+/// Heat \[W\] into a cell at `t_cell` through a Dirichlet face of conductance `g` [W/K].
 #[inline]
 pub(crate) fn dirichlet_flux(g: f64, t_boundary: f64, t_cell: f64) -> f64 {
     g * (t_boundary - t_cell)
@@ -96,7 +96,7 @@ impl Rates {
         self.boundary = 0.0;
     }
 
-    /// Upwind advection rates from temperatures `tf` (VPs) [K].
+    /// Upwind advection rates from temperatures `tf` (VPs) \[K\].
     pub fn add_advection(
         &mut self,
         graph: &ThermalGraph,
@@ -142,7 +142,7 @@ impl Rates {
         }
     }
 
-    /// Conduction rates from temperatures `tf` (VPs) and `ts` (solid) [K]: channels, solid
+    /// Conduction rates from temperatures `tf` (VPs) and `ts` (solid) \[K\]: channels, solid
     /// faces, exchange faces, Dirichlet faces (each cell array receives its faces in this order,
     /// the same as the fused first sub-step of [`Coefficients::prepare`]).
     pub fn add_conduction(
@@ -204,7 +204,7 @@ impl Rates {
     }
 }
 
-/// Solid–solid conduction `q = G·(T_a − T_b)` [W] of every face into `cond` (`−q` at `a`, `+q`
+/// Solid–solid conduction `q = G·(T_a − T_b)` \[W\] of every face into `cond` (`−q` at `a`, `+q`
 /// at `b`), in face order.
 pub(crate) fn scatter_solid_faces(graph: &ThermalGraph, g: &[f64], ts: &[f64], cond: &mut [f64]) {
     let sf = &graph.solid_faces;
@@ -238,7 +238,7 @@ pub(crate) fn scatter_solid_faces(graph: &ThermalGraph, g: &[f64], ts: &[f64], c
     }
 }
 
-/// Fluid–solid exchange `q = G·(T_s − T_f)` [W] of every face: `+q` into the VP's
+/// Fluid–solid exchange `q = G·(T_s − T_f)` \[W\] of every face: `+q` into the VP's
 /// `exch_fluid`, `−q` into the solid cell's `exch_solid`, in face order.
 pub(crate) fn scatter_exchange(
     graph: &ThermalGraph,

@@ -18,7 +18,7 @@ use crate::rates::Rates;
 use crate::state::ThermalState;
 use crate::valid::ValidGraph;
 
-/// Per-cell heat powers [W] averaged over the last step (positive = heat into the cell); the
+/// Per-cell heat powers \[W\] averaged over the last step (positive = heat into the cell); the
 /// paper's Figs. 10 and 16 plot fluid advection, fluid diffusion and grain diffusion.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CellPowers {
@@ -36,7 +36,7 @@ pub struct CellPowers {
 }
 
 impl CellPowers {
-    /// Total fluid diffusion power per VP: `fluid_conduction + fluid_exchange` [W].
+    /// Total fluid diffusion power per VP: `fluid_conduction + fluid_exchange` \[W\].
     pub fn fluid_diffusion(&self) -> Vec<f64> {
         self.fluid_conduction
             .iter()
@@ -45,7 +45,7 @@ impl CellPowers {
             .collect()
     }
 
-    /// Total solid diffusion power per solid cell: `solid_conduction + solid_exchange` [W].
+    /// Total solid diffusion power per solid cell: `solid_conduction + solid_exchange` \[W\].
     pub fn solid_diffusion(&self) -> Vec<f64> {
         self.solid_conduction
             .iter()
@@ -58,11 +58,11 @@ impl CellPowers {
 /// What a step did.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepReport {
-    /// The step [s].
+    /// The step \[s\].
     pub dt: f64,
     /// Sub-steps taken.
     pub substeps: usize,
-    /// Sub-step length [s].
+    /// Sub-step length \[s\].
     pub dt_sub: f64,
     /// The explicit limits at the start of the step.
     pub limits: StabilityLimits,
@@ -73,9 +73,9 @@ pub struct StepReport {
     /// Gauss–Seidel sweeps of the implicit advection (`Scheme::Implicit`; 1 when the fluxes
     /// have no cycle, 0 for the other schemes).
     pub advection_sweeps: usize,
-    /// Enthalpy brought in by reservoir links during the step [J].
+    /// Enthalpy brought in by reservoir links during the step \[J\].
     pub reservoir_energy: f64,
-    /// Heat conducted in through Dirichlet faces during the step [J].
+    /// Heat conducted in through Dirichlet faces during the step \[J\].
     pub boundary_energy: f64,
 }
 
@@ -87,7 +87,7 @@ pub struct HeatSolver {
     rates: Rates,
     system: ImplicitSystem,
     advection: ImplicitAdvection,
-    /// VP temperatures after the implicit advection [K].
+    /// VP temperatures after the implicit advection \[K\].
     t_adv: Vec<f64>,
     powers: CellPowers,
     tf_new: Vec<f64>,
@@ -186,7 +186,7 @@ impl HeatSolver {
         fluxes.validate(graph)
     }
 
-    /// Advance `state` by `dt` [s] with the flow's mass fluxes (advection) and conduction.
+    /// Advance `state` by `dt` \[s\] with the flow's mass fluxes (advection) and conduction.
     /// Sub-cycles in equal sub-steps below `safety ×` the governing limit, or refuses with
     /// [`ThermoError::StepAboveLimit`] when sub-cycling is off. The VP masses in `state` advance
     /// by `dt·Σ ṁ`; energy crossing reservoir links and Dirichlet faces goes to `state.ledger`.
@@ -338,7 +338,7 @@ impl HeatSolver {
         })
     }
 
-    /// Advection only, over `dt` [s]: the VP masses advance by `dt·Σ ṁ` and the fluid energies
+    /// Advection only, over `dt` \[s\]: the VP masses advance by `dt·Σ ṁ` and the fluid energies
     /// by [`Scheme::Implicit`]'s backward-Euler upwind advection (one step whatever the
     /// throughput, monotone, energy conserved face by face; reservoir enthalpy to
     /// `state.ledger`); no conduction, no fluid–solid exchange, whatever the scheme.

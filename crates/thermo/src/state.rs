@@ -8,19 +8,19 @@ use crate::error::{CellId, ThermoError};
 use crate::graph::{check_positive, ThermalGraph};
 use crate::properties::PropertyHooks;
 
-/// Cumulative energy that crossed the system boundary [J], so that
+/// Cumulative energy that crossed the system boundary \[J\], so that
 /// `E_now − initial − reservoir − boundary − adjustment` is the balance error (round-off only).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct EnergyLedger {
-    /// Total energy when the ledger was opened [J].
+    /// Total energy when the ledger was opened \[J\].
     pub initial: f64,
     /// Net enthalpy brought in by reservoir links (inflow at the reservoir temperature, outflow at
-    /// the VP temperature) [J].
+    /// the VP temperature) \[J\].
     pub reservoir: f64,
-    /// Net heat conducted in through Dirichlet faces [J].
+    /// Net heat conducted in through Dirichlet faces \[J\].
     pub boundary: f64,
     /// Energy changed outside the step by the coupling (mass re-synchronisation, remesh transfer
-    /// round-off), recorded so the balance stays checkable [J].
+    /// round-off), recorded so the balance stays checkable \[J\].
     pub adjustment: f64,
 }
 
@@ -28,19 +28,19 @@ pub struct EnergyLedger {
 /// capacity from `liquid_mass`/`gas_mass` (mass-weighted).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ThermalState {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
-    /// VP temperature [K].
+    /// VP temperature \[K\].
     pub fluid_temperature: Vec<f64>,
-    /// VP energy `E = (m_q c_p,q + m_p c_p,p)(T − T_ref)` [J].
+    /// VP energy `E = (m_q c_p,q + m_p c_p,p)(T − T_ref)` \[J\].
     pub fluid_energy: Vec<f64>,
-    /// VP liquid mass [kg]; advanced by the step with the flow's fluxes.
+    /// VP liquid mass \[kg\]; advanced by the step with the flow's fluxes.
     pub liquid_mass: Vec<f64>,
-    /// VP gas mass [kg].
+    /// VP gas mass \[kg\].
     pub gas_mass: Vec<f64>,
-    /// Solid cell temperature [K].
+    /// Solid cell temperature \[K\].
     pub solid_temperature: Vec<f64>,
-    /// Solid cell energy `E = V ρ_s c_p,s (T − T_ref)` [J].
+    /// Solid cell energy `E = V ρ_s c_p,s (T − T_ref)` \[J\].
     pub solid_energy: Vec<f64>,
     /// Energy ledger.
     pub ledger: EnergyLedger,
@@ -59,7 +59,7 @@ fn check_len(field: &'static str, got: usize, expected: usize) -> Result<(), The
 }
 
 impl ThermalState {
-    /// A state from temperatures [K] and VP phase masses [kg]; opens the ledger at its energy.
+    /// A state from temperatures \[K\] and VP phase masses \[kg\]; opens the ledger at its energy.
     pub fn new<P: PropertyHooks + ?Sized>(
         graph: &ThermalGraph,
         props: &P,
@@ -106,7 +106,7 @@ impl ThermalState {
         Ok(s)
     }
 
-    /// Uniform fluid and solid temperatures [K].
+    /// Uniform fluid and solid temperatures \[K\].
     pub fn uniform<P: PropertyHooks + ?Sized>(
         graph: &ThermalGraph,
         props: &P,
@@ -127,7 +127,7 @@ impl ThermalState {
         )
     }
 
-    /// A state from energies [J] and masses [kg], e.g. after a remesh transfer moved the energies
+    /// A state from energies \[J\] and masses \[kg\], e.g. after a remesh transfer moved the energies
     /// and masses to a new graph; temperatures are recovered from `E = C(T)·(T − T_ref)`.
     /// `ledger` is carried over from the old state.
     pub fn from_energies<P: PropertyHooks + ?Sized>(
@@ -187,7 +187,7 @@ impl ThermalState {
     }
 
     /// Replace the VP masses by the flow solver's (e.g. after it clamped a near-empty VP), keeping
-    /// the temperatures; the energy change goes to `ledger.adjustment`. Returns that change [J].
+    /// the temperatures; the energy change goes to `ledger.adjustment`. Returns that change \[J\].
     pub fn sync_masses<P: PropertyHooks + ?Sized>(
         &mut self,
         graph: &ThermalGraph,
@@ -215,28 +215,28 @@ impl ThermalState {
         Ok(delta)
     }
 
-    /// Σ VP energy [J], summed in index order.
+    /// Σ VP energy \[J\], summed in index order.
     pub fn fluid_energy_total(&self) -> f64 {
         self.fluid_energy.iter().sum()
     }
 
-    /// Σ solid energy [J], summed in index order.
+    /// Σ solid energy \[J\], summed in index order.
     pub fn solid_energy_total(&self) -> f64 {
         self.solid_energy.iter().sum()
     }
 
-    /// Total energy [J].
+    /// Total energy \[J\].
     pub fn total_energy(&self) -> f64 {
         self.fluid_energy_total() + self.solid_energy_total()
     }
 
-    /// `E_now − E_0 − Σ inflows` [J]: zero up to round-off for a correct step.
+    /// `E_now − E_0 − Σ inflows` \[J\]: zero up to round-off for a correct step.
     pub fn energy_balance_error(&self) -> f64 {
         let l = &self.ledger;
         self.total_energy() - l.initial - l.reservoir - l.boundary - l.adjustment
     }
 
-    /// Total liquid and gas mass in the VPs [kg].
+    /// Total liquid and gas mass in the VPs \[kg\].
     pub fn total_mass(&self) -> (f64, f64) {
         (self.liquid_mass.iter().sum(), self.gas_mass.iter().sum())
     }

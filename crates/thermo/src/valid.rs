@@ -47,7 +47,7 @@ impl ValidGraph {
         Ok(())
     }
 
-    /// Replace the channel widths [m] (S2S apertures follow the contact stress every step,
+    /// Replace the channel widths \[m\] (S2S apertures follow the contact stress every step,
     /// Eq. 8; T2T widths stay the edge lengths).
     pub fn set_channel_widths(&mut self, width: &[f64]) -> Result<(), ThermoError> {
         let n = self.graph.n_channels();

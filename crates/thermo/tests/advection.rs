@@ -8,7 +8,7 @@ use thermo::synthetic::chain::channel_chain;
 use thermo::*;
 
 const N: usize = 80;
-/// Liquid and gas mass per VP [kg] (a 0.1 mm × 0.1 mm × 2.6 mm pore at ~1000 and ~170 kg/m³).
+/// Liquid and gas mass per VP \[kg\] (a 0.1 mm × 0.1 mm × 2.6 mm pore at ~1000 and ~170 kg/m³).
 const MQ: f64 = 2.6e-8;
 const MP: f64 = 4.4e-9;
 
@@ -18,7 +18,7 @@ struct Run {
     fluxes: OwnedFluxes,
 }
 
-/// A chain carrying liquid flux `fq` and gas flux `fp` [kg/s] from the inlet reservoir to the
+/// A chain carrying liquid flux `fq` and gas flux `fp` \[kg/s\] from the inlet reservoir to the
 /// outlet; `width` > 0 adds fluid conduction along it.
 fn setup(fq: f64, fp: f64, width: f64, gas: bool) -> Run {
     let graph = ValidGraph::new(channel_chain(

@@ -11,11 +11,11 @@ use thermo::synthetic::specimen::{synthetic_specimen, SpecimenSpec};
 use thermo::*;
 
 const N: usize = 60;
-/// Liquid and gas mass per VP [kg] (as in tests/advection.rs).
+/// Liquid and gas mass per VP \[kg\] (as in tests/advection.rs).
 const MQ: f64 = 2.6e-8;
 const MP: f64 = 4.4e-9;
 
-/// A chain carrying `fq`, `fp` [kg/s] from the inlet reservoir to the outlet, with fluid
+/// A chain carrying `fq`, `fp` \[kg/s\] from the inlet reservoir to the outlet, with fluid
 /// conduction along it; VP `sliver` (if any) holds `1e-4` of the others' fluid.
 fn chain(fq: f64, fp: f64, sliver: Option<usize>) -> (ValidGraph, ThermalState, OwnedFluxes) {
     let graph = ValidGraph::new(channel_chain(
@@ -78,7 +78,7 @@ fn max_diff(a: &ThermalState, b: &ThermalState) -> f64 {
     f.chain(s).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
-/// Largest distance of any cell's temperature from `t` [K].
+/// Largest distance of any cell's temperature from `t` \[K\].
 fn deviation(st: &ThermalState, t: f64) -> f64 {
     st.fluid_temperature
         .iter()

@@ -2,7 +2,7 @@
 //! (named groups of named arrays) and [`DiagnosticsRow`]s from its state; [`H5Writer`] stores
 //! them as `out.h5` (index), `out.frames/NNNNNN.h5` (one file per frame) and `out.xmf` (for
 //! ParaView); [`write_checkpoint`] / [`read_checkpoint`] save and restore the full state
-//! atomically and bit-for-bit; [`info`] summarises an output for `porefrac info`. Every file
+//! atomically and bit-for-bit; [`info()`] summarises an output for `porefrac info`. Every file
 //! is written under a temporary name and renamed into place, so a killed run leaves readable
 //! files only. The layout is documented in `docs/output.md`.
 

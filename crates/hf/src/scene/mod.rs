@@ -91,7 +91,7 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// The initial pore pressure of an injection run [Pa] (`initial.pore_pressure`, default
+    /// The initial pore pressure of an injection run \[Pa\] (`initial.pore_pressure`, default
     /// 15 MPa as in spec §6).
     pub fn initial_pore_pressure(&self) -> f64 {
         self.initial.as_ref().map_or(15e6, |i| i.pore_pressure)
@@ -103,7 +103,7 @@ impl Scene {
         self.injection.is_some() && self.walls.total_stress
     }
 
-    /// The stress the grains carry before the fluid enters for a total confinement `p` [Pa]:
+    /// The stress the grains carry before the fluid enters for a total confinement `p` \[Pa\]:
     /// `p − initial pore pressure` when the walls take the fluid load (a drained start in
     /// equilibrium), else `p`.
     pub fn dry_confinement(&self, p: f64) -> f64 {

@@ -43,7 +43,7 @@ pub struct PhysicsSection {
     /// Linear thermal expansion coefficient `α_exp` [1/K] (Table 1: 8.3e-6).
     #[serde(default = "d_alpha_exp")]
     pub expansion_coefficient: f64,
-    /// Reference temperature of the energy `E = C·(T − T_ref)` [K] (Eqs. 31, 50); default
+    /// Reference temperature of the energy `E = C·(T − T_ref)` \[K\] (Eqs. 31, 50); default
     /// 273.15 K. It scales the energy balance's relative error, not the physics.
     #[serde(default = "d_t_ref")]
     pub t_ref: f64,

@@ -20,21 +20,21 @@ use crate::properties::FluidMaterial;
 pub struct BarSpec {
     /// Number of grains (discs) along the bar.
     pub n_grains: usize,
-    /// Disc radius [m].
+    /// Disc radius \[m\].
     pub radius: f64,
-    /// Centre spacing `s < 2R` [m]; the overlap is `2R − s`.
+    /// Centre spacing `s < 2R` \[m\]; the overlap is `2R − s`.
     pub spacing: f64,
     /// Triangles per arc (two arcs per disc, plus two chord triangles).
     pub n_arc: usize,
-    /// Out-of-plane thickness [m].
+    /// Out-of-plane thickness \[m\].
     pub thickness: f64,
     /// `ρ_s c_p,s` [J/(m³·K)].
     pub rho_cp: f64,
     /// `λ_s` [W/(m·K)].
     pub conductivity: f64,
-    /// Reference temperature of the energy [K].
+    /// Reference temperature of the energy \[K\].
     pub t_ref: f64,
-    /// Temperature held at the left end [K].
+    /// Temperature held at the left end \[K\].
     pub t_left: f64,
 }
 
@@ -43,15 +43,15 @@ pub struct BarSpec {
 pub struct GranularBar {
     /// The thermal graph (solid cells only).
     pub graph: ThermalGraph,
-    /// x of each disc centre [m]; the bar spans `0 ≤ x ≤ length`.
+    /// x of each disc centre \[m\]; the bar spans `0 ≤ x ≤ length`.
     pub centre_x: Vec<f64>,
-    /// Bar length `n_grains · s` [m].
+    /// Bar length `n_grains · s` \[m\].
     pub length: f64,
     /// Thermal resistance of one period [K/W].
     pub period_resistance: f64,
     /// Heat capacity of one grain [J/K].
     pub grain_capacity: f64,
-    /// Effective diffusivity `s²/(R_p C_grain)` [m²/s].
+    /// Effective diffusivity `s²/(R_p C_grain)` \[m²/s\].
     pub diffusivity: f64,
     /// Cells per grain.
     pub cells_per_grain: usize,

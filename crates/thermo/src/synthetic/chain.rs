@@ -4,8 +4,8 @@
 use crate::graph::{ChannelKind, ThermalGraph};
 use crate::properties::FluidMaterial;
 
-/// A chain of `n` VPs, channel `k` joining VP `k` → `k+1` (width `width`, length `length` [m]),
-/// reservoir link 0 feeding VP 0 at `t_inlet` [K], link 1 at VP `n−1` (an outlet: give it a
+/// A chain of `n` VPs, channel `k` joining VP `k` → `k+1` (width `width`, length `length` \[m\]),
+/// reservoir link 0 feeding VP 0 at `t_inlet` \[K\], link 1 at VP `n−1` (an outlet: give it a
 /// negative flux). `width = 0` switches fluid conduction off (pure advection).
 pub fn channel_chain(
     n: usize,

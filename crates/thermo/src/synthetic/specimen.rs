@@ -15,7 +15,7 @@ use crate::properties::{FluidMaterial, ROCK_CONDUCTIVITY, ROCK_RHO_CP};
 /// Size parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpecimenSpec {
-    /// Box side [m].
+    /// Box side \[m\].
     pub side: f64,
     /// Grid squares per side (2 triangles each).
     pub grid: usize,
@@ -23,9 +23,9 @@ pub struct SpecimenSpec {
     pub grains_per_side: usize,
     /// Probability that the border between two touching grains is open pore space.
     pub pore_probability: f64,
-    /// S2S aperture [m] (Eq. 8 at 20 MPa gives ≈ 8.8e-9 m).
+    /// S2S aperture \[m\] (Eq. 8 at 20 MPa gives ≈ 8.8e-9 m).
     pub s2s_aperture: f64,
-    /// Out-of-plane thickness [m] (`2·R_max` = 2.6 mm for d ≤ 1.3 mm).
+    /// Out-of-plane thickness \[m\] (`2·R_max` = 2.6 mm for d ≤ 1.3 mm).
     pub thickness: f64,
 }
 
@@ -50,7 +50,7 @@ pub struct SyntheticSpecimen {
     pub graph: ThermalGraph,
     /// Centroid of each VP.
     pub fluid_centroid: Vec<Point>,
-    /// Area of each VP [m²].
+    /// Area of each VP \[m²\].
     pub fluid_area: Vec<f64>,
     /// Centroid of each solid cell.
     pub solid_centroid: Vec<Point>,

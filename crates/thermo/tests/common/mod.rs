@@ -4,9 +4,9 @@
 use thermo::synthetic::bar::{granular_bar, BarSpec, GranularBar};
 use thermo::{ROCK_CONDUCTIVITY, ROCK_RHO_CP};
 
-/// Initial rock temperature of the paper's gas-content study (Section 5.3) [K].
+/// Initial rock temperature of the paper's gas-content study (Section 5.3) \[K\].
 pub const T_ROCK: f64 = 343.15;
-/// Injected water temperature [K].
+/// Injected water temperature \[K\].
 pub const T_INJ: f64 = 277.15;
 
 /// A bar of `n` grains over a fixed length of 18 mm, spacing `s = 1.8 R` (overlap 0.2 R).
